@@ -1,0 +1,21 @@
+"""The one place numba's options are fixed for every dep_arm kernel.
+
+numba is imported here only, and this module is imported only by modules that compile
+kernels, so ``import dep_arm`` and ``dep-arm --help`` never pay for it.
+"""
+
+from __future__ import annotations
+
+import functools
+
+import numba
+
+#: cache: compiled kernels persist in __pycache__, so a second run starts in about a second.
+#: error_model="numpy": division by zero gives inf/nan as in numpy instead of raising, and
+#: lets LLVM vectorise divisions. No fastmath: it would let LLVM reorder the arithmetic and
+#: the kernels must agree with the reference stepper rounding for rounding.
+JIT_OPTIONS = dict(nopython=True, nogil=True, cache=True, error_model="numpy")
+
+jit = functools.partial(numba.njit, **JIT_OPTIONS)
+parallel_jit = functools.partial(numba.njit, parallel=True, **JIT_OPTIONS)
+prange = numba.prange

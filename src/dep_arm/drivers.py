@@ -1,0 +1,107 @@
+"""Drivers: read the DEP state out as joint angles, θ = D(s) (paper §2.3, eqs 10-12).
+
+Drivers know joint ranges, nothing about the arm's geometry. Each is the readable reference
+for the matching code path in the search kernels.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from dep_arm.dep import DepState
+from dep_arm.errors import ParameterError
+
+#: Below this speed [DEP units/step] a velocity has no usable direction: the circle driver's
+#: triangle (eq 12) is degenerate and θ2 holds its previous value instead of becoming NaN.
+DEGENERATE_SPEED = 1e-12
+
+
+@dataclass(frozen=True)
+class JointRange:
+    """Where each actuated joint's value goes: centre ± half_range [rad].
+
+    Continuous joints use centre 0 and half range π.
+    """
+
+    centre: np.ndarray
+    half_range: np.ndarray
+
+
+@dataclass(frozen=True)
+class ReachDriver:
+    """Eq 11 generalised: θ_i = centre_i + half_range_i · y_i (θ = π y for limits ±π)."""
+
+    name = "reach"
+
+    def joint_angles(self, state: DepState, joints: JointRange) -> np.ndarray:
+        return joints.centre + joints.half_range * state.x_next
+
+    def initial_input(self, q_start: np.ndarray, joints: JointRange) -> np.ndarray:
+        """x0 = D⁻¹(q_start): the DEP input whose readout is the start pose."""
+        return (np.asarray(q_start, dtype=float) - joints.centre) / joints.half_range
+
+
+@dataclass(frozen=True)
+class CircleDriver:
+    """Eq 12: θ1 = θ1(0) + ω t; θ2 = arccos((b² + c² − a²) / (2bc)) on the triangle
+    x^{t+1}, x^t, x^{t-1}; joints after the second hold their start values.
+
+    b = |x^{t+1} − x^t|, c = |x^t − x^{t-1}|, a = |x^{t+1} − x^{t-1}|. When b or c is below
+    :data:`DEGENERATE_SPEED` (a fixed point, and the zero initial velocities at t = 0) θ2 keeps
+    its previous value, starting from the start pose's θ2.
+
+    Attributes:
+        omega: angular speed of joint 1 [rad/step], > 0.
+    """
+
+    omega: float = 2 * math.pi / 100
+    name = "circle"
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.omega, (int, float)) or not math.isfinite(self.omega) or self.omega <= 0:
+            raise ParameterError("omega", self.omega, "must be a finite angular speed > 0 [rad/step]")
+        object.__setattr__(self, "omega", float(self.omega))
+
+    @property
+    def rotation_steps(self) -> int:
+        """Steps of one full rotation of joint 1, T = ceil(2π/ω) [steps]."""
+        return math.ceil(2 * math.pi / self.omega)
+
+    def elbow_angle(self, state: DepState) -> float | None:
+        """θ2 from the law of cosines, or None when the triangle is degenerate."""
+        new = state.x_next - state.x
+        old = state.x - state.x_prev
+        far = state.x_next - state.x_prev
+        b2, c2, a2 = float(new @ new), float(old @ old), float(far @ far)
+        b, c = math.sqrt(b2), math.sqrt(c2)
+        if b < DEGENERATE_SPEED or c < DEGENERATE_SPEED:
+            return None
+        cos_angle = (b2 + c2 - a2) / (2.0 * b * c)
+        # Rounding can push |cos| a hair past 1 on straight-line motion.
+        return math.acos(min(1.0, max(-1.0, cos_angle)))
+
+    def initial_input(self, q_start: np.ndarray, joints: JointRange) -> np.ndarray:
+        """The reach driver's inverse: the start pose read as DEP input."""
+        return ReachDriver().initial_input(q_start, joints)
+
+    def joint_trajectory(self, states: list[DepState], q_start: np.ndarray) -> np.ndarray:
+        """Joint angles for s^0 ... s^T, shape (T + 1, n) [rad]."""
+        q_start = np.asarray(q_start, dtype=float)
+        q = np.tile(q_start, (len(states), 1))
+        elbow = q_start[1]
+        for row, state in zip(q, states):
+            angle = self.elbow_angle(state)
+            if angle is not None:
+                elbow = angle
+            row[0] = q_start[0] + self.omega * state.t
+            row[1] = elbow
+        return q
+
+
+def reach_joint_trajectory(states: list[DepState], joints: JointRange) -> np.ndarray:
+    """Joint angles for s^0 ... s^T under the reach driver, shape (T + 1, n) [rad]."""
+    driver = ReachDriver()
+    return np.array([driver.joint_angles(s, joints) for s in states])
