@@ -7,6 +7,7 @@ for the matching code path in the search kernels.
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass
 
 import numpy as np
@@ -43,6 +44,12 @@ class ReachDriver:
         """x0 = D⁻¹(q_start): the DEP input whose readout is the start pose."""
         return (np.asarray(q_start, dtype=float) - joints.centre) / joints.half_range
 
+    def joint_trajectory(
+        self, states: list[DepState], q_start: np.ndarray, joints: JointRange
+    ) -> np.ndarray:
+        """Joint angles for s^0 ... s^T, shape (T + 1, n) [rad]."""
+        return np.array([self.joint_angles(s, joints) for s in states])
+
 
 @dataclass(frozen=True)
 class CircleDriver:
@@ -61,7 +68,7 @@ class CircleDriver:
     name = "circle"
 
     def __post_init__(self) -> None:
-        if not isinstance(self.omega, (int, float)) or not math.isfinite(self.omega) or self.omega <= 0:
+        if isinstance(self.omega, bool) or not isinstance(self.omega, numbers.Real) or not math.isfinite(self.omega) or self.omega <= 0:
             raise ParameterError("omega", self.omega, "must be a finite angular speed > 0 [rad/step]")
         object.__setattr__(self, "omega", float(self.omega))
 
@@ -87,8 +94,10 @@ class CircleDriver:
         """The reach driver's inverse: the start pose read as DEP input."""
         return ReachDriver().initial_input(q_start, joints)
 
-    def joint_trajectory(self, states: list[DepState], q_start: np.ndarray) -> np.ndarray:
-        """Joint angles for s^0 ... s^T, shape (T + 1, n) [rad]."""
+    def joint_trajectory(
+        self, states: list[DepState], q_start: np.ndarray, joints: JointRange
+    ) -> np.ndarray:
+        """Joint angles for s^0 ... s^T, shape (T + 1, n) [rad]; ``joints`` is unused."""
         q_start = np.asarray(q_start, dtype=float)
         q = np.tile(q_start, (len(states), 1))
         elbow = q_start[1]
@@ -100,8 +109,3 @@ class CircleDriver:
             row[1] = elbow
         return q
 
-
-def reach_joint_trajectory(states: list[DepState], joints: JointRange) -> np.ndarray:
-    """Joint angles for s^0 ... s^T under the reach driver, shape (T + 1, n) [rad]."""
-    driver = ReachDriver()
-    return np.array([driver.joint_angles(s, joints) for s in states])

@@ -1,0 +1,3 @@
+from dep_arm.cli import main
+
+main()

@@ -1,0 +1,306 @@
+"""The ``dep-arm`` command: thin commands that parse, call one library function and print.
+
+Heavy libraries (Pinocchio, numba, rerun) are imported inside the commands, so ``dep-arm
+--help`` stays fast. Every :class:`~dep_arm.errors.DepArmError` becomes a one-line message and
+exit code 2; "no solution found" is not an error of the program: exit code 1.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+from typing import Annotated, Optional
+
+import typer
+
+from dep_arm.errors import DepArmError
+
+app = typer.Typer(
+    name="dep-arm",
+    help="Short-circuit DEP control of robot arms: search C0 for reach and circle tasks "
+    "(Birrell, Abdulali & Iida 2022), record every search to rerun.",
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+)
+
+EXIT_NOT_FOUND = 1
+EXIT_USAGE = 2
+
+
+def _point(text: str) -> tuple[float, ...]:
+    try:
+        values = tuple(float(v) for v in text.split(","))
+    except ValueError:
+        values = ()
+    if len(values) not in (2, 3) or not all(math.isfinite(v) for v in values):
+        raise typer.BadParameter(f"{text!r} is not a position: give X,Y or X,Y,Z in metres, e.g. 0.6,0.3")
+    return values
+
+
+def _finite(name: str, positive: bool = True):
+    def check(value):
+        if value is None:
+            return value
+        if not math.isfinite(value) or (positive and value <= 0):
+            need = "a finite number > 0" if positive else "a finite number"
+            raise typer.BadParameter(f"{name} = {value} is invalid: must be {need}")
+        return value
+
+    return check
+
+
+Start = Annotated[str, typer.Option("--start", help="End-effector start position X,Y[,Z] [m].", show_default=False)]
+Tolerance = Annotated[float, typer.Option(help="Success tolerance ε: [m] for reach, [m²] mean squared radius error for circle.", callback=_finite("tolerance"))]
+Steps = Annotated[int, typer.Option(help="Rollout length per candidate [DEP steps].", min=1)]
+Urdf = Annotated[Optional[Path], typer.Option(help="Arm URDF (default: the paper's 2-DOF planar arm).", show_default=False)]
+EeFrame = Annotated[Optional[str], typer.Option("--ee-frame", help="End-effector frame (default: the tip of the chain).", show_default=False)]
+Tau = Annotated[float, typer.Option(help="DEP time constant τ [steps] (eq 8).", callback=_finite("tau"))]
+Kappa = Annotated[float, typer.Option(help="DEP normalisation gain κ (eq 6).", callback=_finite("kappa"))]
+Rho = Annotated[float, typer.Option(help="DEP normalisation regulariser ρ (eq 6).", callback=_finite("rho"))]
+Bias = Annotated[float, typer.Option("--h", help="DEP activation bias h (eq 7).", callback=_finite("h", positive=False))]
+CReset = Annotated[bool, typer.Option("--c-reset", help="Zero C at t = 2, as the code of Pinneri & Martius (2018).")]
+Record = Annotated[Optional[Path], typer.Option("--record", help="Recording path (default: recordings/<task>-<UTC time>.rrd).", show_default=False)]
+NoRecord = Annotated[bool, typer.Option("--no-record", help="Do not write a recording.")]
+RecordCandidates = Annotated[int, typer.Option("--record-candidates", help="Also record every tried candidate's paths, every K-th step (0: off).", min=0, metavar="K")]
+Json = Annotated[bool, typer.Option("--json", help="Print one JSON object on stdout.")]
+GridSize = Annotated[int, typer.Option("--grid-size", help="Values per C0 entry (paper: 8).", min=1)]
+GridLow = Annotated[float, typer.Option("--grid-low", help="Lowest C0 entry value.", callback=_finite("grid-low", positive=False))]
+GridHigh = Annotated[float, typer.Option("--grid-high", help="Highest C0 entry value.", callback=_finite("grid-high", positive=False))]
+Engine = Annotated[str, typer.Option(help="Search kernel: simd (fast) or scalar (plain compiled, for cross-checks).")]
+
+
+def _fail(message: str, code: int = EXIT_USAGE) -> typer.Exit:
+    typer.echo(f"error: {message}", err=True)
+    return typer.Exit(code)
+
+
+def _progress_bar(json_mode: bool):
+    """A rich progress bar on stderr, or nothing when stderr is not a terminal."""
+    if not sys.stderr.isatty():
+        return None
+    from rich.console import Console
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    return Progress(TextColumn("searching C0"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+                    console=Console(stderr=True), transient=json_mode)
+
+
+def _run(task_name: str, *, start, urdf, ee_frame, steps, params, grid_args, record, no_record,
+         record_candidates, as_json, engine, make_task):
+    from dep_arm.kinematics import Arm, default_urdf_path
+    from dep_arm.search.grid import Grid
+    from dep_arm.search.search import search
+
+    arm = Arm.from_urdf(urdf or default_urdf_path(), ee_frame=ee_frame)
+    record_path = None
+    if not no_record:
+        from dep_arm import recording
+
+        record_path = recording.prepare_path(record) if record else recording.default_recording_path(task_name)
+    grid = Grid(arm.n_joints, *grid_args)
+    start_point = _point(start)
+    task = make_task(arm, start_point)
+    bar = _progress_bar(as_json)
+    if bar is None:
+        result = search(arm, task, start_point, params, steps=steps, grid=grid, engine=engine)
+    else:
+        with bar:
+            job = bar.add_task("search", total=len(grid))
+            result = search(arm, task, start_point, params, steps=steps, grid=grid, engine=engine,
+                            progress=lambda done, total: bar.update(job, completed=done))
+    if record_path is not None:
+        from dep_arm import recording
+
+        candidates = None
+        if record_candidates:
+            candidates = recording.candidate_paths(arm, task, result, every=record_candidates)
+        result.recording = str(recording.record_search(result, record_path, arm.joint_names, candidates))
+    _report(result, as_json)
+    if not result.found:
+        raise typer.Exit(EXIT_NOT_FOUND)
+
+
+def _report(result, as_json: bool) -> None:
+    if as_json:
+        typer.echo(json.dumps(result.to_json()))
+        return
+    if result.found:
+        typer.echo(f"{result.task}: found C0 at search step {result.search_steps} of {len(result.grid)}, "
+                   f"success at DEP step {result.hit_step} ({result.elapsed_s:.2f} s)")
+        typer.echo(f"  C0 = {result.C0.tolist()}")
+        typer.echo(f"  end effector at hit: {[round(v, 4) for v in result.rollout.ee[result.hit_step]]}")
+    else:
+        typer.echo(f"{result.task}: no C0 in {result.candidates_tried} candidates succeeded within "
+                   f"{result.rollout_steps} steps; best was candidate {result.best_candidate} "
+                   f"with error {result.rollout.best:.4g} ({result.elapsed_s:.2f} s)")
+    if result.recording:
+        typer.echo(f"  recording: {result.recording}  (open it: dep-arm view {result.recording})")
+
+
+def _guarded(fn):
+    """Turn user errors into a message and exit code instead of a traceback."""
+    import functools
+
+    @functools.wraps(fn)
+    def wrapper(*args, **kwargs):
+        try:
+            return fn(*args, **kwargs)
+        except DepArmError as error:
+            raise _fail(str(error)) from None
+
+    return wrapper
+
+
+def _params(tau, kappa, rho, h, c_reset):
+    from dep_arm.params import DepParams
+
+    return DepParams(tau=tau, kappa=kappa, rho=rho, h=h, c_reset=c_reset)
+
+
+@app.command()
+@_guarded
+def reach(
+    start: Start,
+    target: Annotated[str, typer.Option(help="End-effector target X,Y[,Z] [m].", show_default=False)],
+    tolerance: Tolerance = 0.01,
+    steps: Steps = 20_000,
+    urdf: Urdf = None,
+    ee_frame: EeFrame = None,
+    tau: Tau = 10.0,
+    kappa: Kappa = 2.0,
+    rho: Rho = 1e-6,
+    h: Bias = 0.0,
+    c_reset: CReset = False,
+    record: Record = None,
+    no_record: NoRecord = False,
+    record_candidates: RecordCandidates = 0,
+    grid_size: GridSize = 8,
+    grid_low: GridLow = -1.0,
+    grid_high: GridHigh = 1.0,
+    engine: Engine = "simd",
+    as_json: Json = False,
+) -> None:
+    """Search C0 so that the end effector reaches TARGET from START (paper §2.4, eq 11)."""
+    from dep_arm.tasks import ReachTask
+
+    target_point = _point(target)
+
+    def make_task(arm, start_point):
+        task = ReachTask(target=target_point, tolerance=tolerance)
+        arm.check_reachable(task.target, what="target")
+        return task
+
+    _run("reach", start=start, urdf=urdf, ee_frame=ee_frame, steps=steps,
+         params=_params(tau, kappa, rho, h, c_reset), grid_args=(grid_size, grid_low, grid_high),
+         record=record, no_record=no_record, record_candidates=record_candidates, as_json=as_json,
+         engine=engine, make_task=make_task)
+
+
+@app.command()
+@_guarded
+def circle(
+    start: Start,
+    radius: Annotated[float, typer.Option(help="Circle radius about the first joint's axis [m].", callback=_finite("radius"), show_default=False)],
+    omega: Annotated[float, typer.Option(help="Joint 1 speed ω [rad/step] (eq 12).", callback=_finite("omega"))] = 2 * math.pi / 100,
+    tolerance: Tolerance = 0.01,
+    steps: Steps = 20_000,
+    urdf: Urdf = None,
+    ee_frame: EeFrame = None,
+    tau: Tau = 10.0,
+    kappa: Kappa = 2.0,
+    rho: Rho = 1e-6,
+    h: Bias = 0.0,
+    c_reset: CReset = False,
+    record: Record = None,
+    no_record: NoRecord = False,
+    record_candidates: RecordCandidates = 0,
+    grid_size: GridSize = 8,
+    grid_low: GridLow = -1.0,
+    grid_high: GridHigh = 1.0,
+    engine: Engine = "simd",
+    as_json: Json = False,
+) -> None:
+    """Search C0 so that the end effector traces a circle of RADIUS about the first joint (eq 12)."""
+    from dep_arm.search.search import make_circle_task
+
+    def make_task(arm, start_point):
+        from dep_arm.tasks import as_point
+
+        q_start = arm.ik(as_point(start_point, "start"))
+        return make_circle_task(arm, q_start, radius, omega, tolerance)
+
+    _run("circle", start=start, urdf=urdf, ee_frame=ee_frame, steps=steps,
+         params=_params(tau, kappa, rho, h, c_reset), grid_args=(grid_size, grid_low, grid_high),
+         record=record, no_record=no_record, record_candidates=record_candidates, as_json=as_json,
+         engine=engine, make_task=make_task)
+
+
+@app.command()
+@_guarded
+def arm(
+    urdf: Urdf = None,
+    ee_frame: EeFrame = None,
+    as_json: Json = False,
+) -> None:
+    """Show an arm's joints, limits, frames and workspace extent."""
+    from dep_arm.kinematics import Arm, default_urdf_path
+
+    info = Arm.from_urdf(urdf or default_urdf_path(), ee_frame=ee_frame).describe()
+    if as_json:
+        typer.echo(json.dumps(info))
+        return
+    typer.echo(f"URDF: {info['urdf']}")
+    typer.echo(f"end-effector frame: {info['ee_frame']}")
+    typer.echo("actuated joints:")
+    for joint in info["joints"]:
+        typer.echo(f"  {joint['name']:<16} {joint['type']:<11} axis {joint['axis']}  "
+                   f"limits [{joint['lower']:+.4f}, {joint['upper']:+.4f}] rad")
+    low, high = info["reach_range"]
+    typer.echo(f"reach: {low:.3f} to {high:.3f} m from the first joint")
+    lo, hi = info["bounds"]
+    typer.echo(f"workspace box: x [{lo[0]:.3f}, {hi[0]:.3f}]  y [{lo[1]:.3f}, {hi[1]:.3f}]  z [{lo[2]:.3f}, {hi[2]:.3f}] m")
+    if info.get("plane"):
+        typer.echo(f"planar: normal {info['plane']['normal']} through {info['plane']['point']}")
+    typer.echo(f"frames: {', '.join(info['frames'])}")
+
+
+@app.command()
+@_guarded
+def view(
+    file: Annotated[Path, typer.Argument(help="A .rrd recording.", show_default=False)],
+    web: Annotated[bool, typer.Option("--web", help="Serve the browser viewer on 127.0.0.1 instead of opening a window.")] = False,
+) -> None:
+    """Open a recording in the rerun viewer."""
+    from dep_arm.recording import check_recording
+
+    check_recording(file)
+    command = [sys.executable, "-m", "rerun"]
+    if web:
+        command += ["--web-viewer", "--bind", "127.0.0.1", str(file)]
+    else:
+        if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")) and sys.platform.startswith("linux"):
+            raise _fail(f"no display to open a viewer window on. Serve it to a browser with "
+                        f"`dep-arm view {file} --web`, or copy the file to a machine with a display and "
+                        f"run `rerun {file}` (rerun-sdk {_rerun_version()}).")
+        command.append(str(file))
+    raise typer.Exit(subprocess.call(command))
+
+
+def _rerun_version() -> str:
+    from importlib.metadata import version
+
+    return version("rerun-sdk")
+
+
+def main() -> None:
+    app()
+
+
+if __name__ == "__main__":
+    main()

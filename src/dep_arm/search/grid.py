@@ -1,0 +1,65 @@
+"""The C0 grid of paper §2.4, in a fixed, documented order.
+
+Each of the n² entries of C0 takes one of ``values`` (default ``numpy.linspace(-1, 1, 8)``);
+candidates come in the order of ``itertools.product(values, repeat=n*n)``, each reshaped
+row-major to n×n, so C0[0, 0] varies slowest and C0[n-1, n-1] fastest. Candidate k (0-based)
+is computed from k directly (mixed radix), so the grid never has to exist in memory: n = 3
+has 8⁹ ≈ 1.3 × 10⁸ candidates.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from dep_arm.errors import ParameterError
+
+
+@dataclass(frozen=True)
+class Grid:
+    """The C0 grid for an n-neuron network.
+
+    Attributes:
+        n: neurons (= actuated joints); C0 is n×n.
+        size: values per entry, ≥ 1 (paper: 8).
+        low, high: range of each entry, both ends included (paper: -1, 1).
+    """
+
+    n: int
+    size: int = 8
+    low: float = -1.0
+    high: float = 1.0
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.n, int) or self.n < 1:
+            raise ParameterError("n", self.n, "must be a positive number of neurons")
+        if not isinstance(self.size, int) or self.size < 1:
+            raise ParameterError("grid size", self.size, "must be an integer ≥ 1")
+        for name in ("low", "high"):
+            if not math.isfinite(getattr(self, name)):
+                raise ParameterError(f"grid {name}", getattr(self, name), "must be finite")
+        if self.low > self.high:
+            raise ParameterError("grid range", (self.low, self.high), "needs low ≤ high")
+
+    @property
+    def values(self) -> np.ndarray:
+        return np.linspace(self.low, self.high, self.size)
+
+    def __len__(self) -> int:
+        return self.size ** (self.n * self.n)
+
+    def candidates(self, start: int, stop: int) -> np.ndarray:
+        """Candidates start … stop−1 (0-based), shape (stop − start, n, n)."""
+        stop = min(stop, len(self))
+        k = np.arange(start, stop, dtype=np.int64)
+        entries = self.n * self.n
+        digits = np.empty((k.size, entries), dtype=np.int64)
+        for position in range(entries - 1, -1, -1):  # last entry is the fastest digit
+            k, digits[:, position] = np.divmod(k, self.size)
+        return self.values[digits].reshape(-1, self.n, self.n)
+
+    def candidate(self, index: int) -> np.ndarray:
+        """Candidate ``index`` (0-based), shape (n, n)."""
+        return self.candidates(index, index + 1)[0]

@@ -1,0 +1,113 @@
+"""Straightforward compiled search kernels: one candidate per thread, libm sin/cos/tanh.
+
+These are the batched search rollouts written as close to the reference (``dep.dep_step``,
+``drivers``, ``tasks``) as compiled code allows; the SIMD engine (``simd.py``) is the fast one.
+Both take the same arguments and are tested equal to the reference.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from dep_arm._jit import jit, parallel_jit, prange
+from dep_arm.drivers import DEGENERATE_SPEED
+from dep_arm.kinematics.chain import chain_position
+
+
+@jit
+def _dep_step(x_prev, x, x_next, C, C_hat, y, tau, kappa, rho, h):
+    """In place: eq 8 on C, eq 6 into C_hat, eq 7 into y; then shift x_prev, x, x_next."""
+    n = x.shape[0]
+    norm2 = 0.0
+    for i in range(n):
+        for j in range(n):
+            C[i, j] = C[i, j] + ((x_next[i] - x[i]) * (x[j] - x_prev[j]) - C[i, j]) / tau
+            norm2 += C[i, j] * C[i, j]
+    scale = norm2**0.5 + rho
+    for i in range(n):
+        for j in range(n):
+            C_hat[i, j] = kappa * C[i, j] / scale
+    for i in range(n):
+        acc = 0.0
+        for j in range(n):
+            acc += C_hat[i, j] * x_next[j]
+        y[i] = math.tanh(acc + h)
+    for i in range(n):
+        x_prev[i] = x[i]
+        x[i] = x_next[i]
+        x_next[i] = y[i]
+
+
+@parallel_jit
+def reach_search(C0s, x0, tau, kappa, rho, h, c_reset, steps, centre, half,
+                 joint_origin, joint_rot, joint_axis, joint_index, ee_offset, target, tol):
+    K, n = C0s.shape[0], x0.shape[0]
+    hit_step = np.full(K, -1, dtype=np.int64)
+    best = np.full(K, np.inf)
+    for k in prange(K):
+        C = C0s[k].copy()
+        C_hat = np.empty((n, n))
+        x_prev, x, x_next = x0.copy(), x0.copy(), x0.copy()
+        y, theta, p = np.empty(n), np.empty(n), np.empty(3)
+        for t in range(1, steps + 1):
+            if c_reset and t == 3:  # the state after 2 steps has its C zeroed (dep.C_RESET_STEP)
+                C[:, :] = 0.0
+            _dep_step(x_prev, x, x_next, C, C_hat, y, tau, kappa, rho, h)
+            for i in range(n):
+                theta[i] = centre[i] + half[i] * x_next[i]
+            chain_position(theta, joint_origin, joint_rot, joint_axis, joint_index, ee_offset, p)
+            d = math.sqrt((p[0] - target[0]) ** 2 + (p[1] - target[1]) ** 2 + (p[2] - target[2]) ** 2)
+            if d < best[k]:
+                best[k] = d
+            if d <= tol:
+                hit_step[k] = t
+                break
+    return hit_step, best
+
+
+@parallel_jit
+def circle_search(C0s, x0, tau, kappa, rho, h, c_reset, steps, q_start, omega,
+                  joint_origin, joint_rot, joint_axis, joint_index, ee_offset,
+                  axis_origin, axis_dir, radius, tol):
+    K, n = C0s.shape[0], x0.shape[0]
+    T = math.ceil(2 * math.pi / omega)
+    hit_step = np.full(K, -1, dtype=np.int64)
+    best = np.full(K, np.inf)
+    mse_at_hit = np.full(K, np.inf)
+    for k in prange(K):
+        C = C0s[k].copy()
+        C_hat = np.empty((n, n))
+        x_prev, x, x_next = x0.copy(), x0.copy(), x0.copy()
+        y, p = np.empty(n), np.empty(3)
+        theta = q_start.copy()
+        window = np.zeros(T)  # squared radius errors of the last T steps, a ring buffer
+        for t in range(1, steps + 1):
+            if c_reset and t == 3:
+                C[:, :] = 0.0
+            _dep_step(x_prev, x, x_next, C, C_hat, y, tau, kappa, rho, h)
+            theta[0] = q_start[0] + omega * t
+            b2, c2, a2 = 0.0, 0.0, 0.0
+            for i in range(n):
+                b2 += (x_next[i] - x[i]) ** 2
+                c2 += (x[i] - x_prev[i]) ** 2
+                a2 += (x_next[i] - x_prev[i]) ** 2
+            b, c = math.sqrt(b2), math.sqrt(c2)
+            if b >= DEGENERATE_SPEED and c >= DEGENERATE_SPEED:
+                theta[1] = math.acos(min(1.0, max(-1.0, (b2 + c2 - a2) / (2.0 * b * c))))
+            chain_position(theta, joint_origin, joint_rot, joint_axis, joint_index, ee_offset, p)
+            d0, d1, d2 = p[0] - axis_origin[0], p[1] - axis_origin[1], p[2] - axis_origin[2]
+            along = d0 * axis_dir[0] + d1 * axis_dir[1] + d2 * axis_dir[2]
+            r0, r1, r2 = d0 - along * axis_dir[0], d1 - along * axis_dir[1], d2 - along * axis_dir[2]
+            window[t % T] = (math.sqrt(r0 * r0 + r1 * r1 + r2 * r2) - radius) ** 2
+            if t >= T:
+                # A fresh sum every step, not a running one: no rounding drift over 20,000 steps.
+                mse = np.mean(window)
+                if mse < best[k]:
+                    best[k] = mse
+                if mse < tol:
+                    hit_step[k] = t
+                    mse_at_hit[k] = mse
+                    break
+    return hit_step, best, mse_at_hit

@@ -1,0 +1,286 @@
+"""The C0 search of paper Fig. 3B: try candidates in grid order, stop at the first success.
+
+Candidates go through a compiled kernel in chunks, in grid order, so the search stops soon
+after the first success instead of simulating the whole grid. The kernel's claim is then
+re-run by the reference stepper with Pinocchio kinematics (:func:`dep_arm.rollout.simulate`)
+and only that verified rollout is reported.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from dep_arm.errors import OutOfReachError, ParameterError
+from dep_arm.params import DepParams
+from dep_arm.rollout import Rollout, simulate
+from dep_arm.search.grid import Grid
+from dep_arm.tasks import CircleTask, ReachTask
+
+if TYPE_CHECKING:
+    from dep_arm.kinematics import Arm
+
+#: Candidates per kernel call. Large enough to keep both cores busy, small enough that the
+#: search stops within a chunk of the first success.
+DEFAULT_CHUNK = 256
+DEFAULT_STEPS = 20_000
+ENGINES = ("simd", "scalar")
+
+Progress = Callable[[int, int], None]
+
+
+@dataclass
+class SearchResult:
+    """What a search found, and everything needed to re-simulate the claim.
+
+    Attributes:
+        task: "reach" or "circle".
+        found: whether a candidate succeeded.
+        search_steps: 1-based grid position of the solution (paper's "search steps"), or None.
+        candidates_tried: candidates simulated, in grid order.
+        hit_step: DEP steps from the initial state to the first success, or None.
+        C0: the solution's initial weights, or the best candidate's when nothing was found, (n, n).
+        best_candidate: 1-based grid position of the candidate with the smallest error.
+        x0: initial DEP input, (n,); the initial state is x_prev = x = x_next = x0, C = C0.
+        q_start: joint angles of the start pose (IK of ``start``), (n,) [rad].
+        start, target: (3,) [m]; for a circle, target is the circle's centre on the first
+            joint's axis.
+        tolerance: ε [m] (reach) or [m²] (circle).
+        rollout: the verified reference rollout of ``C0``, up to the hit (or whole).
+        candidate_best: per candidate tried, the best error it reached, (candidates_tried,).
+        candidate_hit: per candidate tried, its hit step or -1, (candidates_tried,).
+    """
+
+    task: str
+    found: bool
+    search_steps: int | None
+    candidates_tried: int
+    hit_step: int | None
+    C0: np.ndarray
+    best_candidate: int
+    x0: np.ndarray
+    q_start: np.ndarray
+    start: np.ndarray
+    target: np.ndarray
+    tolerance: float
+    params: DepParams
+    rollout_steps: int
+    grid: Grid
+    urdf: str
+    ee_frame: str
+    elapsed_s: float
+    rollout: Rollout
+    candidate_best: np.ndarray
+    candidate_hit: np.ndarray
+    radius: float | None = None
+    omega: float | None = None
+    axis: np.ndarray | None = None
+    recording: str | None = None
+    extra: dict = field(default_factory=dict)
+
+    @property
+    def error_at_hit(self) -> float | None:
+        return None if self.hit_step is None else float(self.rollout.error[self.hit_step])
+
+    def to_json(self) -> dict:
+        """The ``--json`` object of ``dep-arm reach`` / ``dep-arm circle``."""
+        at_hit = self.hit_step
+        out = {
+            "task": self.task,
+            "found": self.found,
+            "search_steps": self.search_steps,
+            "candidates_tried": self.candidates_tried,
+            "hit_step": self.hit_step,
+            "C0": self.C0.tolist(),
+            "initial_state": {"x_prev": self.x0.tolist(), "x": self.x0.tolist(), "x_next": self.x0.tolist()},
+            "params": self.params.to_dict(),
+            "rollout_steps": self.rollout_steps,
+            "tolerance": self.tolerance,
+            "start": self.start.tolist(),
+            "target": self.target.tolist(),
+            "ee_at_hit": None if at_hit is None else self.rollout.ee[at_hit].tolist(),
+            "joint_angles_at_hit": None if at_hit is None else self.rollout.joint_angles[at_hit].tolist(),
+            "joint_angles_start": self.q_start.tolist(),
+            "best_candidate": self.best_candidate,
+            "best_error": float(self.rollout.best),
+            "grid": {"values_per_entry": self.grid.size, "low": self.grid.low, "high": self.grid.high,
+                     "order": "itertools.product(values, repeat=n*n), row-major n×n"},
+            "urdf": self.urdf,
+            "ee_frame": self.ee_frame,
+            "recording": self.recording,
+            "elapsed_s": self.elapsed_s,
+        }
+        if self.task == "circle":
+            out.update(radius=self.radius, omega=self.omega, axis=self.axis.tolist(),
+                       rotation_steps=math.ceil(2 * math.pi / self.omega),
+                       mse_at_hit=self.error_at_hit)
+        out.update(self.extra)
+        return out
+
+
+def _engine(name: str):
+    if name == "simd":
+        from dep_arm.search import simd as engine
+    elif name == "scalar":
+        from dep_arm.search import scalar as engine
+    else:
+        raise ParameterError("engine", name, f"must be one of {', '.join(ENGINES)}")
+    return engine
+
+
+def run_kernel(engine_name, task, arm, params, C0s, x0, q_start, steps):
+    """One kernel call on candidates ``C0s`` (K, n, n) → (hit_step (K,), best (K,))."""
+    from dep_arm.kinematics import KinematicChain
+
+    engine = _engine(engine_name)
+    chain = KinematicChain.from_arm(arm)
+    fk = (chain.joint_origin, chain.joint_rot, chain.joint_axis, chain.joint_index, chain.ee_offset)
+    dep = (float(params.tau), float(params.kappa), float(params.rho), float(params.h), bool(params.c_reset))
+    C0s = np.ascontiguousarray(C0s, dtype=np.float64)
+    if isinstance(task, ReachTask):
+        jr = arm.joint_range
+        return engine.reach_search(C0s, x0, *dep, int(steps), jr.centre, jr.half_range, *fk,
+                                   task.target, task.tolerance)
+    hit, best, _ = engine.circle_search(C0s, x0, *dep, int(steps), q_start, task.omega, *fk,
+                                        task.axis_origin, task.axis_dir, task.radius, task.tolerance)
+    return hit, best
+
+
+def circle_radius_range(arm: Arm, q_start: np.ndarray, axis_origin, axis_dir) -> tuple[float, float]:
+    """Radii the circle driver can trace from ``q_start``: θ2 = arccos(·) spans [0, π] [m]."""
+    sweep = np.tile(np.asarray(q_start, dtype=float), (721, 1))
+    sweep[:, 1] = np.linspace(0.0, math.pi, 721)
+    d = arm.fk_many(sweep) - axis_origin
+    radial = np.linalg.norm(d - np.outer(d @ axis_dir, axis_dir), axis=1)
+    return float(radial.min()), float(radial.max())
+
+
+def make_circle_task(arm: Arm, q_start, radius, omega, tolerance) -> CircleTask:
+    """A circle task about the arm's first joint axis, refusing radii it cannot trace."""
+    from dep_arm.drivers import CircleDriver
+
+    if arm.n_joints < 2:
+        raise ParameterError("circle", arm.urdf_path.name,
+                             "needs an arm with at least two actuated joints (eq 12 drives joints 1 and 2)")
+    origin, direction = arm.base_axis
+    task = CircleTask(radius=radius, axis_origin=origin, axis_dir=direction, tolerance=tolerance,
+                      driver=CircleDriver(omega))
+    low, high = circle_radius_range(arm, q_start, task.axis_origin, task.axis_dir)
+    if high - low < 1e-9:
+        raise ParameterError("circle", arm.urdf_path.name,
+                             "the arm's second joint does not change the distance from the first joint's axis,"
+                             " so eq 12 cannot trace a circle of a chosen radius")
+    if not low <= task.radius <= high:
+        raise OutOfReachError(
+            f"radius {task.radius:g} m is outside what the arm can trace about its first joint "
+            f"from this start: {low:.3f} to {high:.3f} m")
+    return task
+
+
+def search(
+    arm: Arm,
+    task: ReachTask | CircleTask,
+    start,
+    params: DepParams | None = None,
+    *,
+    steps: int = DEFAULT_STEPS,
+    grid: Grid | None = None,
+    chunk_size: int = DEFAULT_CHUNK,
+    engine: str = "simd",
+    progress: Progress | None = None,
+) -> SearchResult:
+    """Search the C0 grid for the first candidate that solves ``task`` from ``start``.
+
+    Args:
+        arm: the arm (URDF + Pinocchio).
+        task: a :class:`ReachTask` or :class:`CircleTask`.
+        start: end-effector start position ee0, 2 or 3 coordinates [m].
+        params: DEP parameters (default :class:`DepParams`).
+        steps: rollout length per candidate [steps], ≥ 1.
+        grid: candidate grid (default: 8 values on [-1, 1] per entry, n = arm.n_joints).
+        chunk_size: candidates per kernel call.
+        engine: "simd" (fast) or "scalar" (plain compiled, for cross-checks).
+        progress: called as progress(candidates_tried, total) after each chunk.
+    """
+    from dep_arm.tasks import as_point
+
+    params = params or DepParams()
+    if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or steps < 1:
+        raise ParameterError("steps", steps, "must be a whole number of DEP steps ≥ 1")
+    if isinstance(chunk_size, bool) or not isinstance(chunk_size, (int, np.integer)) or chunk_size < 1:
+        raise ParameterError("chunk_size", chunk_size, "must be a whole number ≥ 1")
+    _engine(engine)
+    grid = grid or Grid(arm.n_joints)
+    if grid.n != arm.n_joints:
+        raise ParameterError("grid.n", grid.n, f"must equal the arm's {arm.n_joints} actuated joints")
+    start = as_point(start, "start")
+    q_start = arm.ik(start)
+    x0 = task.driver.initial_input(q_start, arm.joint_range)
+
+    t0 = time.perf_counter()
+    total = len(grid)
+    hits, bests = [], []
+    found_index = None
+    verified: Rollout | None = None
+    tried = 0
+    while tried < total and found_index is None:
+        C0s = grid.candidates(tried, tried + chunk_size)
+        hit, best = run_kernel(engine, task, arm, params, C0s, x0, q_start, steps)
+        for offset in np.flatnonzero(hit >= 0):
+            rollout = simulate(arm, task, params, C0s[offset], x0, q_start, steps)
+            if rollout.hit_step is not None:
+                found_index, verified = tried + int(offset), rollout
+                hit[offset] = rollout.hit_step
+                hits.append(hit[: offset + 1])
+                bests.append(best[: offset + 1])
+                break
+            # The kernel's claim did not survive the reference: the reference is the truth.
+            hit[offset] = -1
+        else:
+            hits.append(hit)
+            bests.append(best)
+        tried += len(hits[-1])
+        if progress:
+            progress(tried, total)
+    candidate_hit = np.concatenate(hits)
+    candidate_best = np.concatenate(bests)
+
+    if found_index is None:
+        best_index = int(np.argmin(candidate_best))
+        verified = simulate(arm, task, params, grid.candidate(best_index), x0, q_start, steps)
+    else:
+        best_index = found_index
+    elapsed = time.perf_counter() - t0
+
+    circle = isinstance(task, CircleTask)
+    return SearchResult(
+        task=task.name,
+        found=found_index is not None,
+        search_steps=None if found_index is None else found_index + 1,
+        candidates_tried=tried,
+        hit_step=verified.hit_step if found_index is not None else None,
+        C0=verified.C0,
+        best_candidate=best_index + 1,
+        x0=x0,
+        q_start=q_start,
+        start=start,
+        target=task.axis_origin if circle else task.target,
+        tolerance=task.tolerance,
+        params=params,
+        rollout_steps=steps,
+        grid=grid,
+        urdf=str(arm.urdf_path),
+        ee_frame=arm.ee_frame,
+        elapsed_s=elapsed,
+        rollout=verified,
+        candidate_best=candidate_best,
+        candidate_hit=candidate_hit,
+        radius=task.radius if circle else None,
+        omega=task.omega if circle else None,
+        axis=task.axis_dir if circle else None,
+    )

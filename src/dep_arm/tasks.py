@@ -1,0 +1,130 @@
+"""Tasks: when a rollout succeeds (paper §2.4), stated once for the reference path.
+
+The search kernels implement the same rules; tests hold them equal to :meth:`evaluate`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import NamedTuple
+
+import numpy as np
+
+from dep_arm.drivers import CircleDriver, ReachDriver
+from dep_arm.errors import ParameterError
+
+
+class TaskOutcome(NamedTuple):
+    """How one rollout did.
+
+    Attributes:
+        hit_step: first step at which the task succeeded [steps], or None.
+        error: the task's error per step, shape (T + 1,): distance to target [m] (reach), or
+            the mean squared radius error over the last rotation [m²] (circle; +inf before a
+            full rotation exists).
+        best: smallest error over the steps the task looks at, up to the hit if any.
+    """
+
+    hit_step: int | None
+    error: np.ndarray
+    best: float
+
+
+def _positive(name: str, value: float, unit: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
+        raise ParameterError(name, value, f"must be a number > 0 [{unit}]")
+    value = float(value)
+    if not math.isfinite(value) or value <= 0:
+        raise ParameterError(name, value, f"must be a finite number > 0 [{unit}]")
+    return value
+
+
+def as_point(value, name: str) -> np.ndarray:
+    """A position as a 3-vector [m]; two coordinates mean z = 0."""
+    p = np.asarray(value, dtype=float).ravel()
+    if p.shape == (2,):
+        p = np.append(p, 0.0)
+    if p.shape != (3,) or not np.all(np.isfinite(p)):
+        raise ParameterError(name, value, "must be 2 or 3 finite coordinates [m], e.g. 0.6,0.3")
+    return p
+
+
+@dataclass(frozen=True)
+class ReachTask:
+    """Reach (paper §2.4): success at the first t ≥ 1 with |ee_t − target| ≤ tolerance.
+
+    Attributes:
+        target: end-effector target, shape (3,) [m].
+        tolerance: ε [m], > 0 (paper: 0.01).
+    """
+
+    target: np.ndarray
+    tolerance: float = 0.01
+    driver: ReachDriver = field(default_factory=ReachDriver)
+    name = "reach"
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "target", as_point(self.target, "target"))
+        object.__setattr__(self, "tolerance", _positive("tolerance", self.tolerance, "m"))
+
+    def evaluate(self, ee: np.ndarray) -> TaskOutcome:
+        """``ee``: end-effector positions for steps 0 … T, shape (T + 1, 3) [m]."""
+        distance = np.linalg.norm(ee - self.target, axis=1)
+        hits = np.flatnonzero(distance[1:] <= self.tolerance)
+        hit = int(hits[0]) + 1 if hits.size else None
+        window = distance[1 : (hit + 1 if hit else None)]
+        return TaskOutcome(hit, distance, float(window.min()) if window.size else math.inf)
+
+
+@dataclass(frozen=True)
+class CircleTask:
+    """Circle (paper §2.4): success at the first t ≥ T, T = ceil(2π/ω) steps, where the mean of
+    (radial distance − r)² over steps t − T + 1 … t is below the tolerance.
+
+    Radial distance is measured from the first joint's axis (``axis_origin``, ``axis_dir``).
+
+    Attributes:
+        radius: r [m], > 0.
+        axis_origin, axis_dir: the first joint's axis in the world frame, shape (3,).
+        tolerance: ε [m²] on the mean squared radius error, > 0 (paper: 0.01).
+        driver: carries ω [rad/step].
+    """
+
+    radius: float
+    axis_origin: np.ndarray
+    axis_dir: np.ndarray
+    tolerance: float = 0.01
+    driver: CircleDriver = field(default_factory=CircleDriver)
+    name = "circle"
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "radius", _positive("radius", self.radius, "m"))
+        object.__setattr__(self, "tolerance", _positive("tolerance", self.tolerance, "m²"))
+        object.__setattr__(self, "axis_origin", as_point(self.axis_origin, "axis_origin"))
+        axis = np.asarray(self.axis_dir, dtype=float)
+        object.__setattr__(self, "axis_dir", axis / np.linalg.norm(axis))
+
+    @property
+    def omega(self) -> float:
+        return self.driver.omega
+
+    @property
+    def rotation_steps(self) -> int:
+        return self.driver.rotation_steps
+
+    def radial_distance(self, ee: np.ndarray) -> np.ndarray:
+        """Distance of each position (N, 3) from the first joint's axis [m]."""
+        d = ee - self.axis_origin
+        return np.linalg.norm(d - np.outer(d @ self.axis_dir, self.axis_dir), axis=1)
+
+    def evaluate(self, ee: np.ndarray) -> TaskOutcome:
+        squared = (self.radial_distance(ee) - self.radius) ** 2
+        T = self.rotation_steps
+        mse = np.full(len(ee), math.inf)
+        for t in range(T, len(ee)):
+            mse[t] = np.mean(squared[t - T + 1 : t + 1])
+        hits = np.flatnonzero(mse < self.tolerance)
+        hit = int(hits[0]) if hits.size else None
+        window = mse[T : (hit + 1 if hit else None)]
+        return TaskOutcome(hit, mse, float(window.min()) if window.size else math.inf)
