@@ -14,7 +14,7 @@ import numba
 #: error_model="numpy": division by zero gives inf/nan as in numpy instead of raising, and
 #: lets LLVM vectorise divisions. No fastmath: it would let LLVM reorder the arithmetic and
 #: the kernels must agree with the reference stepper rounding for rounding.
-JIT_OPTIONS = dict(nopython=True, nogil=True, cache=True, error_model="numpy")
+JIT_OPTIONS = dict(nogil=True, cache=True, error_model="numpy")
 
 jit = functools.partial(numba.njit, **JIT_OPTIONS)
 parallel_jit = functools.partial(numba.njit, parallel=True, **JIT_OPTIONS)

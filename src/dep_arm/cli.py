@@ -10,7 +10,6 @@ from __future__ import annotations
 import json
 import math
 import os
-import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -119,7 +118,9 @@ def _run(task_name: str, *, start, urdf, ee_frame, steps, params, grid_args, rec
 
         candidates = None
         if record_candidates:
-            candidates = recording.candidate_paths(arm, task, result, every=record_candidates)
+            from dep_arm.search.search import candidate_paths
+
+            candidates = candidate_paths(arm, task, result, every=record_candidates)
         result.recording = str(recording.record_search(result, record_path, arm.joint_names, candidates))
     _report(result, as_json)
     if not result.found:
@@ -192,8 +193,13 @@ def reach(
     target_point = _point(target)
 
     def make_task(arm, start_point):
+        from dep_arm.errors import OutOfReachError
+
         task = ReachTask(target=target_point, tolerance=tolerance)
-        arm.check_reachable(task.target, what="target")
+        try:
+            arm.check_reachable(task.target)
+        except OutOfReachError as error:
+            raise OutOfReachError(f"target {error}") from None
         return task
 
     _run("reach", start=start, urdf=urdf, ee_frame=ee_frame, steps=steps,
@@ -230,9 +236,10 @@ def circle(
     from dep_arm.search.search import make_circle_task
 
     def make_task(arm, start_point):
+        from dep_arm.search.search import start_pose
         from dep_arm.tasks import as_point
 
-        q_start = arm.ik(as_point(start_point, "start"))
+        q_start = start_pose(arm, as_point(start_point, "start"))
         return make_circle_task(arm, q_start, radius, omega, tolerance)
 
     _run("circle", start=start, urdf=urdf, ee_frame=ee_frame, steps=steps,

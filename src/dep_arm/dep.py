@@ -16,11 +16,14 @@ Everything fast in dep_arm (the search kernels) is tested equal to :func:`dep_st
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import numpy as np
 
 from dep_arm.params import DepParams
+
+tanh = math.tanh  # libm, as compiled kernels call it
 
 #: The step whose C the C-reset variant replaces by zero (paper: "at t = 2").
 C_RESET_STEP = 2
@@ -54,9 +57,29 @@ def initial_state(x0: np.ndarray, C0: np.ndarray) -> DepState:
     return DepState(x0.copy(), x0.copy(), x0.copy(), C0.copy(), 0)
 
 
+def frobenius(C: np.ndarray) -> float:
+    """‖C‖_F, its squares summed left to right in row-major order.
+
+    The order is part of the contract: every kernel sums in the same order, so all engines
+    round identically (DEP transients are chaotic; see :mod:`dep_arm.dep`).
+    """
+    total = 0.0
+    for value in C.ravel():
+        total += float(value) * float(value)
+    return math.sqrt(total)
+
+
 def normalise(C: np.ndarray, params: DepParams) -> np.ndarray:
     """Ĉ = kappa C / (‖C‖_F + rho) (eq 6)."""
-    return params.kappa * C / (np.sqrt(np.sum(C * C)) + params.rho)
+    return params.kappa * C / (frobenius(C) + params.rho)
+
+
+def activate(C_hat: np.ndarray, x: np.ndarray, h: float) -> np.ndarray:
+    """y = tanh(Ĉ x + h) (eq 7), each row's products summed left to right."""
+    z = np.zeros(len(x))
+    for j in range(len(x)):
+        z = z + C_hat[:, j] * x[j]
+    return np.array([tanh(v + h) for v in z])
 
 
 def dep_step(state: DepState, params: DepParams) -> DepState:
@@ -67,8 +90,7 @@ def dep_step(state: DepState, params: DepParams) -> DepState:
     xdot_new = state.x_next - state.x
     xdot_old = state.x - state.x_prev
     C_new = C + (np.outer(xdot_new, xdot_old) - C) / params.tau
-    C_hat = normalise(C_new, params)
-    y = np.tanh(C_hat @ state.x_next + params.h)
+    y = activate(normalise(C_new, params), state.x_next, params.h)
     return DepState(state.x, state.x_next, y, C_new, state.t + 1)
 
 

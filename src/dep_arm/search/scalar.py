@@ -32,12 +32,26 @@ def _dep_step(x_prev, x, x_next, C, C_hat, y, tau, kappa, rho, h):
     for i in range(n):
         acc = 0.0
         for j in range(n):
-            acc += C_hat[i, j] * x_next[j]
+            acc = acc + C_hat[i, j] * x_next[j]
         y[i] = math.tanh(acc + h)
     for i in range(n):
         x_prev[i] = x[i]
         x[i] = x_next[i]
         x_next[i] = y[i]
+
+
+@jit
+def _elbow_angle(x_prev, x, x_next, previous):
+    """Eq 12's θ2 = arccos((b² + c² − a²)/(2bc)), or ``previous`` on a degenerate triangle."""
+    b2, c2, a2 = 0.0, 0.0, 0.0
+    for i in range(x.shape[0]):
+        b2 += (x_next[i] - x[i]) ** 2
+        c2 += (x[i] - x_prev[i]) ** 2
+        a2 += (x_next[i] - x_prev[i]) ** 2
+    b, c = math.sqrt(b2), math.sqrt(c2)
+    if b < DEGENERATE_SPEED or c < DEGENERATE_SPEED:
+        return previous
+    return math.acos(min(1.0, max(-1.0, (b2 + c2 - a2) / (2.0 * b * c))))
 
 
 @parallel_jit
@@ -88,14 +102,7 @@ def circle_search(C0s, x0, tau, kappa, rho, h, c_reset, steps, q_start, omega,
                 C[:, :] = 0.0
             _dep_step(x_prev, x, x_next, C, C_hat, y, tau, kappa, rho, h)
             theta[0] = q_start[0] + omega * t
-            b2, c2, a2 = 0.0, 0.0, 0.0
-            for i in range(n):
-                b2 += (x_next[i] - x[i]) ** 2
-                c2 += (x[i] - x_prev[i]) ** 2
-                a2 += (x_next[i] - x_prev[i]) ** 2
-            b, c = math.sqrt(b2), math.sqrt(c2)
-            if b >= DEGENERATE_SPEED and c >= DEGENERATE_SPEED:
-                theta[1] = math.acos(min(1.0, max(-1.0, (b2 + c2 - a2) / (2.0 * b * c))))
+            theta[1] = _elbow_angle(x_prev, x, x_next, theta[1])
             chain_position(theta, joint_origin, joint_rot, joint_axis, joint_index, ee_offset, p)
             d0, d1, d2 = p[0] - axis_origin[0], p[1] - axis_origin[1], p[2] - axis_origin[2]
             along = d0 * axis_dir[0] + d1 * axis_dir[1] + d2 * axis_dir[2]
@@ -111,3 +118,40 @@ def circle_search(C0s, x0, tau, kappa, rho, h, c_reset, steps, q_start, omega,
                     mse_at_hit[k] = mse
                     break
     return hit_step, best, mse_at_hit
+
+
+@parallel_jit
+def trace_candidates(circle, C0s, x0, tau, kappa, rho, h, c_reset, steps, every, centre, half,
+                     q_start, omega, joint_origin, joint_rot, joint_axis, joint_index, ee_offset):
+    """DEP-space and end-effector paths of every candidate at steps 0, every, 2·every, …
+
+    Returns x (K, m, n) and ee (K, m, 3) with m = steps // every + 1. ``circle`` selects the
+    circle driver (eq 12) instead of the reach driver (eq 11).
+    """
+    K, n = C0s.shape[0], x0.shape[0]
+    m = steps // every + 1
+    xs = np.empty((K, m, n))
+    ees = np.empty((K, m, 3))
+    for k in prange(K):
+        C = C0s[k].copy()
+        C_hat = np.empty((n, n))
+        x_prev, x, x_next = x0.copy(), x0.copy(), x0.copy()
+        y, p = np.empty(n), np.empty(3)
+        theta = q_start.copy()
+        for t in range(steps + 1):
+            if t > 0:
+                if c_reset and t == 3:
+                    C[:, :] = 0.0
+                _dep_step(x_prev, x, x_next, C, C_hat, y, tau, kappa, rho, h)
+            if circle:  # every step: a degenerate triangle holds the previous θ2
+                theta[0] = q_start[0] + omega * t
+                theta[1] = _elbow_angle(x_prev, x, x_next, theta[1])
+            if t % every:
+                continue
+            if not circle:
+                for i in range(n):
+                    theta[i] = centre[i] + half[i] * x_next[i]
+            chain_position(theta, joint_origin, joint_rot, joint_axis, joint_index, ee_offset, p)
+            xs[k, t // every] = x_next
+            ees[k, t // every] = p
+    return xs, ees

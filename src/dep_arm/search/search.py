@@ -133,13 +133,29 @@ def _engine(name: str):
     return engine
 
 
+def candidate_paths(arm: Arm, task, result: SearchResult, every: int):
+    """Every tried candidate's DEP-space and end-effector paths at every ``every``-th step,
+    as :class:`dep_arm.recording.CandidatePath` (for ``--record-candidates``)."""
+    from dep_arm.recording import CandidatePath
+    from dep_arm.search.scalar import trace_candidates
+
+    if isinstance(every, bool) or not isinstance(every, (int, np.integer)) or every < 1:
+        raise ParameterError("every", every, "must be a whole number of steps ≥ 1")
+    params = result.params
+    C0s = np.ascontiguousarray(result.grid.candidates(0, result.candidates_tried))
+    jr = arm.joint_range
+    omega = task.omega if isinstance(task, CircleTask) else 0.0
+    xs, ees = trace_candidates(isinstance(task, CircleTask), C0s, result.x0, params.tau, params.kappa,
+                               params.rho, params.h, params.c_reset, result.rollout_steps, int(every),
+                               jr.centre, jr.half_range, result.q_start, omega, *arm.chain.arrays)
+    return [CandidatePath(index=k + 1, x=xs[k], ee=ees[k], hit=bool(result.candidate_hit[k] >= 0))
+            for k in range(result.candidates_tried)]
+
+
 def run_kernel(engine_name, task, arm, params, C0s, x0, q_start, steps):
     """One kernel call on candidates ``C0s`` (K, n, n) → (hit_step (K,), best (K,))."""
-    from dep_arm.kinematics import KinematicChain
-
     engine = _engine(engine_name)
-    chain = KinematicChain.from_arm(arm)
-    fk = (chain.joint_origin, chain.joint_rot, chain.joint_axis, chain.joint_index, chain.ee_offset)
+    fk = arm.chain.arrays
     dep = (float(params.tau), float(params.kappa), float(params.rho), float(params.h), bool(params.c_reset))
     C0s = np.ascontiguousarray(C0s, dtype=np.float64)
     if isinstance(task, ReachTask):
@@ -158,6 +174,16 @@ def circle_radius_range(arm: Arm, q_start: np.ndarray, axis_origin, axis_dir) ->
     d = arm.fk_many(sweep) - axis_origin
     radial = np.linalg.norm(d - np.outer(d @ axis_dir, axis_dir), axis=1)
     return float(radial.min()), float(radial.max())
+
+
+def start_pose(arm: Arm, start) -> np.ndarray:
+    """Joint angles of the start position ee0 by IK [rad]; the error names it as the start."""
+    from dep_arm.tasks import as_point
+
+    try:
+        return arm.ik(as_point(start, "start"))
+    except OutOfReachError as error:
+        raise OutOfReachError(f"start {error}") from None
 
 
 def make_circle_task(arm: Arm, q_start, radius, omega, tolerance) -> CircleTask:
@@ -219,7 +245,7 @@ def search(
     if grid.n != arm.n_joints:
         raise ParameterError("grid.n", grid.n, f"must equal the arm's {arm.n_joints} actuated joints")
     start = as_point(start, "start")
-    q_start = arm.ik(start)
+    q_start = start_pose(arm, start)
     x0 = task.driver.initial_input(q_start, arm.joint_range)
 
     t0 = time.perf_counter()

@@ -1,0 +1,279 @@
+"""Branch-free sin, cos and tanh that LLVM can vectorise, for the SIMD search kernels.
+
+numba lowers ``math.sin``/``math.cos``/``math.tanh`` to libm calls, which LLVM cannot vectorise
+(the PyPI llvmlite has no SVML, ECOSYSTEM.md), and in the search those calls are most of the
+cost. The functions here are straight-line arithmetic (adds, multiplies, one division, fused
+multiply-adds and bit casts, no branches and no tables), so a lane loop that calls them
+vectorises like any other arithmetic. Each is a numba function: call it from jitted code, where
+LLVM inlines it (or from Python, slowly, to test it).
+
+Accuracy, measured by ``tests/test_fastmath.py`` against a correctly rounded value (x86 80-bit
+``long double``) and against libm (``math.*``) on dense grids and random samples of the whole
+valid domain, error in ulps of the true value:
+
+============  ======================  ===========  ================
+function      valid domain            max vs true  max vs libm
+============  ======================  ===========  ================
+``sin_cos``   ``|x| <= 8192`` [rad]    0.80 ulp     1 ulp
+``fast_tanh`` every float64           0.99 ulp     2 ulp (libm's own error reaches 2.06)
+============  ======================  ===========  ================
+
+(|sin|, |cos| <= 1 and |tanh| <= 1, so 1 ulp is <= 2.2e-16 absolute.) The observed numbers are
+asserted by the tests with a little margin; change a coefficient and they will say so.
+
+Where the numbers come from:
+
+* ``sin_cos``: Cody-Waite reduction by π/2 (fdlibm's ``__ieee754_rem_pio2``, medium case,
+  first two rounds: π/2 to 118 bits), done unconditionally, so it is branch-free. The reduced
+  argument is kept as head + tail and goes through fdlibm's ``__kernel_sin``/``__kernel_cos``
+  (the branch-free versions of FreeBSD and musl, < 1 ulp on [-π/4, π/4]); the quadrant picks
+  the result with selects. The domain bound is where the 118-bit π/2 still gives every argument
+  its full precision: below 8192 rad the closest a double comes to a multiple of π/2 is
+  6.2e-19 (at x ≈ 45.55, checked exhaustively), and the reduction error there is < 0.02 ulp.
+* ``fast_tanh``: tanh|x| = t/(t + 2) with t = expm1(2|x|). expm1 reduces y = k ln2 + r
+  (|r| <= ln2/2, ln2 split as fdlibm's ln2_hi + ln2_lo, the low part of r kept), a degree-13
+  Taylor polynomial (truncation < 0.05 ulp) evaluated with fused multiply-adds, and
+  2^k (1 + p) − 1 in one fused multiply-add, 2^k built from its bits. The quotient is computed
+  with one division and one Newton-style correction, so its own rounding adds 0.5 ulp and no
+  more. |x| is clamped to 20 first: tanh(x) rounds to exactly ±1 beyond 19.06, and the formula
+  gives exactly 1.0 there, so large inputs and ±inf saturate without overflow. The sign is
+  copied from x with bit operations: tanh(−x) = −tanh(x) bit for bit, tanh(±0) = ±0.
+
+Fused multiply-adds are used deliberately inside these approximations (``llvm.fma``, exact by
+definition and the same on every machine; a single instruction on any x86-64 with FMA) and
+nowhere else: the kernels that call them keep numba's strict IEEE arithmetic.
+"""
+
+from __future__ import annotations
+
+from llvmlite import ir
+from numba import types
+from numba.extending import intrinsic
+
+from dep_arm._jit import jit
+
+# --------------------------------------------------------------------------- intrinsics
+
+
+@intrinsic
+def fma(typingctx, a, b, c):
+    """a·b + c rounded once (``llvm.fma.f64``); vectorises to ``vfmadd`` on FMA hardware."""
+    if a == types.float64 and b == types.float64 and c == types.float64:
+
+        def codegen(context, builder, signature, args):
+            return builder.fma(*args)
+
+        return types.float64(types.float64, types.float64, types.float64), codegen
+    return None
+
+
+@intrinsic
+def as_bits(typingctx, x):
+    """The IEEE-754 bit pattern of float64 ``x`` as an int64 (a free register reinterpretation)."""
+    if x == types.float64:
+
+        def codegen(context, builder, signature, args):
+            return builder.bitcast(args[0], ir.IntType(64))
+
+        return types.int64(types.float64), codegen
+    return None
+
+
+@intrinsic
+def from_bits(typingctx, i):
+    """The float64 whose IEEE-754 bit pattern is int64 ``i``."""
+    if i == types.int64:
+
+        def codegen(context, builder, signature, args):
+            return builder.bitcast(args[0], ir.DoubleType())
+
+        return types.float64(types.int64), codegen
+    return None
+
+
+_SIGN_BIT = -0x8000000000000000  # 0x8000000000000000 as an int64
+
+# --------------------------------------------------------------------------- sin and cos
+
+#: Largest |x| [rad] for which sin_cos keeps its accuracy (see the module docstring).
+SIN_COS_MAX_ARGUMENT = 8192.0
+
+_TWO_OVER_PI = 6.36619772367581382433e-01  # 0x3FE45F30 6DC9C883
+#: 1.5 · 2^52: adding it rounds a double to an integer, which lands in the low mantissa bits.
+_SHIFTER = 6755399441055744.0
+# π/2 = PIO2_1 + PIO2_2 + PIO2_2T to 118 bits; PIO2_1 and PIO2_2 have 33 significant bits so
+# that k·PIO2_1 and k·PIO2_2 are exact for |k| < 2^20 (fdlibm e_rem_pio2.c).
+_PIO2_1 = 1.57079632673412561417e00  # 0x3FF921FB 54400000
+_PIO2_2 = 6.07710050630396597660e-11  # 0x3DD0B461 1A600000
+_PIO2_2T = 2.02226624879595063154e-21  # 0x3BA3198A 2E037073
+
+# fdlibm k_sin.c / k_cos.c minimax coefficients on [-π/4, π/4].
+_S1 = -1.66666666666666324348e-01
+_S2 = 8.33333333332248946124e-03
+_S3 = -1.98412698298579493134e-04
+_S4 = 2.75573137070700676789e-06
+_S5 = -2.50507602534068634195e-08
+_S6 = 1.58969099521155010221e-10
+_C1 = 4.16666666666666019037e-02
+_C2 = -1.38888888888741095749e-03
+_C3 = 2.48015872894767294178e-05
+_C4 = -2.75573143513906633035e-07
+_C5 = 2.08757232129817482790e-09
+_C6 = -1.13596475577881948265e-11
+
+
+@jit
+def _kernel_sin(x, y):
+    """sin(x + y) for |x| <= π/4, y the tail of x (fdlibm __kernel_sin, iy = 1)."""
+    z = x * x
+    w = z * z
+    r = _S2 + z * (_S3 + z * _S4) + z * w * (_S5 + z * _S6)
+    v = z * x
+    return x - ((z * (0.5 * y - v * r) - y) - v * _S1)
+
+
+@jit
+def _kernel_cos(x, y):
+    """cos(x + y) for |x| <= π/4, y the tail of x (FreeBSD/musl branch-free __kernel_cos)."""
+    z = x * x
+    w = z * z
+    r = z * (_C1 + z * (_C2 + z * _C3)) + w * w * (_C4 + z * (_C5 + z * _C6))
+    hz = 0.5 * z
+    w = 1.0 - hz
+    return w + (((1.0 - w) - hz) + (z * r - x * y))
+
+
+@jit
+def sin_cos(x):
+    """(sin x, cos x) for |x| <= :data:`SIN_COS_MAX_ARGUMENT` [rad], branch-free, < 1 ulp.
+
+    Outside that domain the result is finite garbage (no exception, no NaN for finite x).
+    """
+    shifted = x * _TWO_OVER_PI + _SHIFTER
+    quadrant = as_bits(shifted)  # low bits: round(x·2/π) in two's complement
+    k = shifted - _SHIFTER
+    # Cody-Waite: x − k·π/2 as head y0 + tail y1; the first two steps are exact.
+    t = x - k * _PIO2_1
+    w = k * _PIO2_2
+    r = t - w
+    w = k * _PIO2_2T - ((t - r) - w)
+    y0 = r - w
+    y1 = (r - y0) - w
+    s = _kernel_sin(y0, y1)
+    c = _kernel_cos(y0, y1)
+    odd = (quadrant & 1) != 0
+    sin_x = c if odd else s
+    cos_x = s if odd else c
+    sin_x = -sin_x if (quadrant & 2) != 0 else sin_x
+    cos_x = -cos_x if ((quadrant + 1) & 2) != 0 else cos_x
+    return sin_x, cos_x
+
+
+@jit
+def fast_sin(x):
+    """sin x for |x| <= :data:`SIN_COS_MAX_ARGUMENT` [rad]; see :func:`sin_cos`."""
+    return sin_cos(x)[0]
+
+
+@jit
+def fast_cos(x):
+    """cos x for |x| <= :data:`SIN_COS_MAX_ARGUMENT` [rad]; see :func:`sin_cos`."""
+    return sin_cos(x)[1]
+
+
+# --------------------------------------------------------------------------- tanh
+
+#: Beyond this |x| the correctly rounded tanh is exactly ±1; inputs are clamped to it.
+_TANH_CLAMP = 20.0
+_INV_LN2 = 1.4426950408889634
+_LN2_HI = 6.93147180369123816490e-01  # 0x3FE62E42 FEE00000: k·_LN2_HI exact for k < 2^11
+_LN2_LO = 1.90821492927058770002e-10
+# 1/k! for k = 2 … 13: expm1(r) = r + r² (E2 + r (E3 + …)).
+_E2 = 0.5
+_E3 = 1.0 / 6.0
+_E4 = 1.0 / 24.0
+_E5 = 1.0 / 120.0
+_E6 = 1.0 / 720.0
+_E7 = 1.0 / 5040.0
+_E8 = 1.0 / 40320.0
+_E9 = 1.0 / 362880.0
+_E10 = 1.0 / 3628800.0
+_E11 = 1.0 / 39916800.0
+_E12 = 1.0 / 479001600.0
+_E13 = 1.0 / 6227020800.0
+
+
+@jit
+def _expm1_nonneg(y):
+    """e^y − 1 for 0 <= y <= 40, < 1 ulp, branch-free."""
+    shifted = y * _INV_LN2 + _SHIFTER
+    k = shifted - _SHIFTER  # round(y / ln 2), 0 … 58
+    hi = y - k * _LN2_HI  # exact
+    lo = k * _LN2_LO
+    r = hi - lo
+    r_tail = (hi - r) - lo  # r + r_tail = y − k ln2 to ~2^-100
+    # Q(r) = E2 + E3 r + … + E13 r^11 by Estrin's scheme: a short dependency chain, so that
+    # the out-of-order core overlaps neighbouring lanes instead of waiting on one long Horner.
+    r2 = r * r
+    r4 = r2 * r2
+    r8 = r4 * r4
+    q = fma(
+        fma(fma(_E13, r, _E12), r2, fma(_E11, r, _E10)),
+        r8,
+        fma(
+            fma(fma(_E9, r, _E8), r2, fma(_E7, r, _E6)),
+            r4,
+            fma(fma(_E5, r, _E4), r2, fma(_E3, r, _E2)),
+        ),
+    )
+    p = fma(r2, q, r)  # expm1(r)
+    p = fma(r_tail, p + 1.0, p)  # expm1(r + r_tail) = expm1(r) + r_tail e^r
+    scale = from_bits((as_bits(shifted) - as_bits(_SHIFTER) + 1023) << 52)  # 2^k
+    return fma(scale, p, scale - 1.0)
+
+
+#: Below this |x|, tanh x = x + x z P(z), z = x²: P is a degree-10 weighted least-squares fit
+#: of (tanh x − x)/x³ on 300 Chebyshev nodes of z in [0, 0.55²], solved in exact rational
+#: arithmetic from 60-digit decimal tanh values; its relative error is < 0.06 ulp.
+_TANH_SMALL = 0.55
+_T0 = -0.333333333333333
+_T1 = 0.13333333333326325
+_T2 = -0.05396825396361135
+_T3 = 0.02186948838202139
+_T4 = -0.008863232543810601
+_T5 = 0.003592091488465451
+_T6 = -0.0014555395618353084
+_T7 = 0.000588431669416535
+_T8 = -0.0002333504355849831
+_T9 = 8.327364281792357e-05
+_T10 = -1.9469233179243163e-05
+
+
+@jit
+def fast_tanh(x):
+    """tanh x for every float64 x but NaN, branch-free, < 1 ulp; tanh(−x) = −tanh(x), tanh(±0) = ±0."""
+    ax = abs(x)
+    # |x| < 0.55: the odd polynomial.
+    z = ax * ax
+    z2 = z * z
+    z4 = z2 * z2
+    p = fma(
+        fma(fma(_T10, z2, fma(_T9, z, _T8)), z4, fma(fma(_T7, z, _T6), z2, fma(_T5, z, _T4))),
+        z4,
+        fma(fma(_T3, z, _T2), z2, fma(_T1, z, _T0)),
+    )  # Estrin's scheme, as in _expm1_nonneg
+    small = fma(ax, z * p, ax)
+    # |x| >= 0.55: t / (t + 2) with t = expm1(2|x|). The denominator as an exact sum q + q_tail
+    # (TwoSum), then one division and a correction step, so the quotient is as good as if t + 2
+    # had been exact.
+    y = min(2.0 * ax, 2.0 * _TANH_CLAMP)
+    t = _expm1_nonneg(y)
+    q = t + 2.0
+    back = q - t
+    q_tail = (t - (q - back)) + (2.0 - back)
+    inv = 1.0 / q
+    u = t * inv
+    residual = fma(-u, q, t) - u * q_tail  # t − u (q + q_tail)
+    large = fma(residual, inv, u)
+    magnitude = small if ax < _TANH_SMALL else large
+    return from_bits(as_bits(magnitude) | (as_bits(x) & _SIGN_BIT))

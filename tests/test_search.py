@@ -1,0 +1,133 @@
+"""The search: compiled kernels equal to the reference rollout, grid order, search_steps."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from dep_arm.params import DepParams
+from dep_arm.rollout import simulate
+from dep_arm.search.grid import Grid
+from dep_arm.search.search import make_circle_task, run_kernel, search, start_pose
+from dep_arm.tasks import ReachTask
+
+ENGINES = ["scalar"]
+
+
+def random_reach_problem(arm, rng):
+    q = rng.uniform(-math.pi, math.pi, size=(2, 2))
+    start, target = arm.fk(q[0]), arm.fk(q[1])
+    return start, ReachTask(target=target, tolerance=0.02)
+
+
+@pytest.mark.parametrize("engine", ENGINES)
+@pytest.mark.parametrize("c_reset", [False, True])
+def test_reach_kernel_agrees_with_the_reference_rollout(arm, rng, engine, c_reset):
+    params = DepParams(c_reset=c_reset)
+    values = Grid(2).values
+    for _ in range(3):
+        start, task = random_reach_problem(arm, rng)
+        q_start = start_pose(arm, start)
+        x0 = task.driver.initial_input(q_start, arm.joint_range)
+        C0s = values[rng.integers(0, 8, size=(12, 2, 2))]
+        hit, best = run_kernel(engine, task, arm, params, C0s, x0, q_start, 1500)
+        for k in range(len(C0s)):
+            ref = simulate(arm, task, params, C0s[k], x0, q_start, 1500)
+            assert hit[k] == (-1 if ref.hit_step is None else ref.hit_step)
+            assert best[k] == pytest.approx(ref.best, abs=1e-9)
+
+
+@pytest.mark.parametrize("engine", ENGINES)
+def test_circle_kernel_agrees_with_the_reference_rollout(arm, rng, engine):
+    params = DepParams()
+    values = Grid(2).values
+    for radius in (0.4, 0.8):
+        start = arm.fk(rng.uniform(-math.pi, math.pi, size=2))
+        q_start = start_pose(arm, start)
+        task = make_circle_task(arm, q_start, radius, 2 * math.pi / 100, 0.01)
+        x0 = task.driver.initial_input(q_start, arm.joint_range)
+        C0s = values[rng.integers(0, 8, size=(12, 2, 2))]
+        hit, best = run_kernel(engine, task, arm, params, C0s, x0, q_start, 1500)
+        for k in range(len(C0s)):
+            ref = simulate(arm, task, params, C0s[k], x0, q_start, 1500)
+            assert hit[k] == (-1 if ref.hit_step is None else ref.hit_step)
+            assert best[k] == pytest.approx(ref.best, abs=1e-9)
+
+
+def brute_force_first(arm, task, start, params, grid, steps):
+    """The definition of search_steps: first candidate in grid order that succeeds."""
+    q_start = start_pose(arm, start)
+    x0 = task.driver.initial_input(q_start, arm.joint_range)
+    for k in range(len(grid)):
+        ref = simulate(arm, task, params, grid.candidate(k), x0, q_start, steps)
+        if ref.hit_step is not None:
+            return k + 1, ref.hit_step
+    return None, None
+
+
+@pytest.mark.parametrize("engine", ENGINES)
+@pytest.mark.parametrize("chunk_size", [1, 7, 256])
+def test_search_steps_is_the_one_based_grid_position_of_the_first_success(arm, engine, chunk_size):
+    grid = Grid(2, size=3)
+    start, task = np.array([0.6, 0.3, 0.0]), ReachTask(target=[-0.6, -0.3], tolerance=0.02)
+    params = DepParams()
+    expected = brute_force_first(arm, task, start, params, grid, 400)
+    result = search(arm, task, start, params, steps=400, grid=grid, chunk_size=chunk_size, engine=engine)
+    assert result.found and (result.search_steps, result.hit_step) == expected
+    assert result.search_steps > 1  # the case exercises candidates that fail first
+    assert result.candidates_tried == result.search_steps
+    np.testing.assert_array_equal(result.C0, grid.candidate(result.search_steps - 1))
+    assert np.linalg.norm(result.rollout.ee[result.hit_step] - task.target) <= task.tolerance
+    assert len(result.candidate_best) == result.candidates_tried
+    assert np.all(result.candidate_hit[:-1] == -1) and result.candidate_hit[-1] == result.hit_step
+
+
+def test_a_search_that_finds_nothing_reports_the_best_candidate(arm):
+    grid = Grid(2, size=2)
+    task = ReachTask(target=[0.3, 0.3], tolerance=1e-9)
+    result = search(arm, task, [0.6, 0.3], steps=200, grid=grid, engine="scalar")
+    assert not result.found and result.search_steps is None and result.hit_step is None
+    assert result.candidates_tried == 16
+    best = int(np.argmin(result.candidate_best))
+    assert result.best_candidate == best + 1
+    np.testing.assert_array_equal(result.C0, grid.candidate(best))
+    assert result.rollout.steps == 200
+    assert result.rollout.best == pytest.approx(result.candidate_best[best], abs=1e-9)
+
+
+JSON_KEYS = {"task", "found", "search_steps", "candidates_tried", "hit_step", "C0", "initial_state",
+             "params", "rollout_steps", "tolerance", "start", "target", "ee_at_hit",
+             "joint_angles_at_hit", "urdf", "ee_frame", "recording", "elapsed_s"}
+
+
+def test_the_json_object_carries_everything_needed_to_resimulate_the_claim(arm):
+    from dep_arm.dep import dep_step, initial_state
+
+    result = search(arm, ReachTask(target=[-0.6, -0.3], tolerance=0.02), [0.6, 0.3], steps=400,
+                    grid=Grid(2, size=3), engine="scalar")
+    out = json.loads(json.dumps(result.to_json()))
+    assert JSON_KEYS <= out.keys()
+    # Re-simulate from the JSON alone: eqs 6-8, theta = pi * y, the paper's 2-link geometry.
+    params = DepParams(**out["params"])
+    s = initial_state(out["initial_state"]["x_next"], out["C0"])
+    for _ in range(out["hit_step"]):
+        s = dep_step(s, params)
+    theta = math.pi * s.x_next
+    ee = [0.5 * math.cos(theta[0]) + 0.5 * math.cos(theta.sum()), 0.5 * math.sin(theta[0]) + 0.5 * math.sin(theta.sum())]
+    np.testing.assert_allclose(ee, out["ee_at_hit"][:2], atol=1e-12)
+    assert math.dist(ee, out["target"][:2]) <= out["tolerance"]
+    np.testing.assert_allclose(theta, out["joint_angles_at_hit"], atol=1e-12)
+    assert out["search_steps"] == result.search_steps and out["task"] == "reach"
+
+
+def test_circle_search_finds_a_verified_circle(arm):
+    q_start = start_pose(arm, [0.6, 0.3])
+    task = make_circle_task(arm, q_start, 0.6, 2 * math.pi / 100, 0.01)
+    result = search(arm, task, [0.6, 0.3], steps=3000, grid=Grid(2, size=4), engine="scalar")
+    assert result.found
+    T = task.rotation_steps
+    radial = task.radial_distance(result.rollout.ee[result.hit_step - T + 1: result.hit_step + 1])
+    assert np.mean((radial - 0.6) ** 2) < 0.01
+    out = result.to_json()
+    assert out["radius"] == 0.6 and out["mse_at_hit"] < 0.01 and out["omega"] == pytest.approx(2 * math.pi / 100)
