@@ -131,3 +131,28 @@ def test_circle_search_finds_a_verified_circle(arm):
     assert np.mean((radial - 0.6) ** 2) < 0.01
     out = result.to_json()
     assert out["radius"] == 0.6 and out["mse_at_hit"] < 0.01 and out["omega"] == pytest.approx(2 * math.pi / 100)
+
+
+@pytest.mark.parametrize("chunk_size", [5, 256])
+def test_fastest_objective_returns_the_fewest_step_candidate_of_an_exhaustive_scan(arm, chunk_size):
+    grid = Grid(2, size=3)
+    start, task = np.array([0.6, 0.3, 0.0]), ReachTask(target=[0.1, 0.4], tolerance=0.05)
+    params = DepParams()
+    q_start = start_pose(arm, start)
+    x0 = task.driver.initial_input(q_start, arm.joint_range)
+    hits = [simulate(arm, task, params, grid.candidate(k), x0, q_start, 400).hit_step for k in range(len(grid))]
+    steps_needed = [h if h is not None else math.inf for h in hits]
+    fastest = int(np.argmin(steps_needed))  # argmin keeps the first of equals: ties go to grid order
+    assert steps_needed.count(steps_needed[fastest]) >= 1 and fastest > 0
+    first = search(arm, task, start, params, steps=400, grid=grid, engine="scalar")
+    result = search(arm, task, start, params, steps=400, grid=grid, engine="scalar", objective="fastest",
+                    chunk_size=chunk_size)
+    assert result.found and result.search_steps == fastest + 1 and result.hit_step == steps_needed[fastest]
+    assert result.hit_step <= first.hit_step and result.to_json()["objective"] == "fastest"
+
+
+def test_an_unknown_objective_is_refused(arm):
+    from dep_arm.errors import ParameterError
+
+    with pytest.raises(ParameterError, match="objective"):
+        search(arm, ReachTask(target=[0.1, 0.4]), [0.6, 0.3], objective="best")

@@ -71,6 +71,7 @@ Json = Annotated[bool, typer.Option("--json", help="Print one JSON object on std
 GridSize = Annotated[int, typer.Option("--grid-size", help="Values per C0 entry (paper: 8).", min=1)]
 GridLow = Annotated[float, typer.Option("--grid-low", help="Lowest C0 entry value.", callback=_finite("grid-low", positive=False))]
 GridHigh = Annotated[float, typer.Option("--grid-high", help="Highest C0 entry value.", callback=_finite("grid-high", positive=False))]
+Objective = Annotated[str, typer.Option(help="first: the first success in grid order (the paper); fastest: the success in the fewest DEP steps.")]
 Engine = Annotated[str, typer.Option(help="Search kernel: simd (fast) or scalar (plain compiled, for cross-checks).")]
 
 
@@ -91,7 +92,7 @@ def _progress_bar(json_mode: bool):
 
 
 def _run(task_name: str, *, start, urdf, ee_frame, steps, params, grid_args, record, no_record,
-         record_candidates, as_json, engine, make_task):
+         record_candidates, as_json, engine, make_task, objective="first"):
     from dep_arm.kinematics import Arm, default_urdf_path
     from dep_arm.search.grid import Grid
     from dep_arm.search.search import search
@@ -107,12 +108,13 @@ def _run(task_name: str, *, start, urdf, ee_frame, steps, params, grid_args, rec
     task = make_task(arm, start_point)
     bar = _progress_bar(as_json)
     if bar is None:
-        result = search(arm, task, start_point, params, steps=steps, grid=grid, engine=engine)
+        result = search(arm, task, start_point, params, steps=steps, grid=grid, engine=engine,
+                        objective=objective)
     else:
         with bar:
             job = bar.add_task("search", total=len(grid))
             result = search(arm, task, start_point, params, steps=steps, grid=grid, engine=engine,
-                            progress=lambda done, total: bar.update(job, completed=done))
+                            objective=objective, progress=lambda done, total: bar.update(job, completed=done))
     if record_path is not None:
         from dep_arm import recording
 
@@ -184,6 +186,7 @@ def reach(
     grid_size: GridSize = 8,
     grid_low: GridLow = -1.0,
     grid_high: GridHigh = 1.0,
+    objective: Objective = "first",
     engine: Engine = "simd",
     as_json: Json = False,
 ) -> None:
@@ -205,7 +208,7 @@ def reach(
     _run("reach", start=start, urdf=urdf, ee_frame=ee_frame, steps=steps,
          params=_params(tau, kappa, rho, h, c_reset), grid_args=(grid_size, grid_low, grid_high),
          record=record, no_record=no_record, record_candidates=record_candidates, as_json=as_json,
-         engine=engine, make_task=make_task)
+         engine=engine, make_task=make_task, objective=objective)
 
 
 @app.command()

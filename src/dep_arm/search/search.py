@@ -30,6 +30,7 @@ if TYPE_CHECKING:
 DEFAULT_CHUNK = 256
 DEFAULT_STEPS = 20_000
 ENGINES = ("simd", "scalar")
+OBJECTIVES = ("first", "fastest")
 
 Progress = Callable[[int, int], None]
 
@@ -77,6 +78,7 @@ class SearchResult:
     rollout: Rollout
     candidate_best: np.ndarray
     candidate_hit: np.ndarray
+    objective: str = "first"
     radius: float | None = None
     omega: float | None = None
     axis: np.ndarray | None = None
@@ -113,6 +115,7 @@ class SearchResult:
             "urdf": self.urdf,
             "ee_frame": self.ee_frame,
             "recording": self.recording,
+            "objective": self.objective,
             "elapsed_s": self.elapsed_s,
         }
         if self.task == "circle":
@@ -218,9 +221,10 @@ def search(
     grid: Grid | None = None,
     chunk_size: int = DEFAULT_CHUNK,
     engine: str = "simd",
+    objective: str = "first",
     progress: Progress | None = None,
 ) -> SearchResult:
-    """Search the C0 grid for the first candidate that solves ``task`` from ``start``.
+    """Search the C0 grid for a candidate that solves ``task`` from ``start``.
 
     Args:
         arm: the arm (URDF + Pinocchio).
@@ -231,6 +235,10 @@ def search(
         grid: candidate grid (default: 8 values on [-1, 1] per entry, n = arm.n_joints).
         chunk_size: candidates per kernel call.
         engine: "simd" (fast) or "scalar" (plain compiled, for cross-checks).
+        objective: "first" (the paper): the first success in grid order; "fastest": the
+            candidate that succeeds in the fewest DEP steps, ties going to grid order. With
+            "fastest" every candidate is simulated, each only as far as the best hit so far
+            (so ``candidate_best`` of later candidates covers shorter rollouts).
         progress: called as progress(candidates_tried, total) after each chunk.
     """
     from dep_arm.tasks import as_point
@@ -241,6 +249,8 @@ def search(
     if isinstance(chunk_size, bool) or not isinstance(chunk_size, (int, np.integer)) or chunk_size < 1:
         raise ParameterError("chunk_size", chunk_size, "must be a whole number ≥ 1")
     _engine(engine)
+    if objective not in OBJECTIVES:
+        raise ParameterError("objective", objective, f"must be one of {', '.join(OBJECTIVES)}")
     grid = grid or Grid(arm.n_joints)
     if grid.n != arm.n_joints:
         raise ParameterError("grid.n", grid.n, f"must equal the arm's {arm.n_joints} actuated joints")
@@ -254,23 +264,30 @@ def search(
     found_index = None
     verified: Rollout | None = None
     tried = 0
-    while tried < total and found_index is None:
+    horizon = steps  # "fastest": later candidates only need to beat the best hit so far
+    while tried < total and horizon >= 1 and (found_index is None or objective == "fastest"):
         C0s = grid.candidates(tried, tried + chunk_size)
-        hit, best = run_kernel(engine, task, arm, params, C0s, x0, q_start, steps)
-        for offset in np.flatnonzero(hit >= 0):
-            rollout = simulate(arm, task, params, C0s[offset], x0, q_start, steps)
-            if rollout.hit_step is not None:
-                found_index, verified = tried + int(offset), rollout
-                hit[offset] = rollout.hit_step
-                hits.append(hit[: offset + 1])
-                bests.append(best[: offset + 1])
-                break
-            # The kernel's claim did not survive the reference: the reference is the truth.
-            hit[offset] = -1
-        else:
-            hits.append(hit)
-            bests.append(best)
-        tried += len(hits[-1])
+        hit, best = run_kernel(engine, task, arm, params, C0s, x0, q_start, horizon)
+        # Claims in the order the objective prefers them: grid order, or fewest steps first.
+        claims = np.flatnonzero(hit >= 0)
+        if objective == "fastest":
+            claims = claims[np.argsort(hit[claims], kind="stable")]
+        used = len(C0s)
+        for offset in claims:
+            rollout = simulate(arm, task, params, C0s[offset], x0, q_start, horizon)
+            if rollout.hit_step is None:
+                hit[offset] = -1  # the kernel's claim did not survive the reference: it is the truth
+                continue
+            hit[offset] = rollout.hit_step
+            found_index, verified = tried + int(offset), rollout
+            if objective == "first":
+                used = int(offset) + 1
+            else:
+                horizon = rollout.hit_step - 1
+            break
+        hits.append(hit[:used])
+        bests.append(best[:used])
+        tried += used
         if progress:
             progress(tried, total)
     candidate_hit = np.concatenate(hits)
@@ -306,6 +323,7 @@ def search(
         rollout=verified,
         candidate_best=candidate_best,
         candidate_hit=candidate_hit,
+        objective=objective,
         radius=task.radius if circle else None,
         omega=task.omega if circle else None,
         axis=task.axis_dir if circle else None,
