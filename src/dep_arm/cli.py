@@ -253,6 +253,53 @@ def circle(
 
 @app.command()
 @_guarded
+def coverage(
+    start: Start,
+    resolution: Annotated[float, typer.Option(help="Cell size of the map [m].", callback=_finite("resolution"))] = 0.02,
+    tolerance: Annotated[Optional[float], typer.Option(help="A cell counts as reached within this of its centre [m] (default: resolution/2).", callback=_finite("tolerance"), show_default=False)] = None,
+    steps: Steps = 20_000,
+    urdf: Urdf = None,
+    ee_frame: EeFrame = None,
+    tau: Tau = 10.0,
+    kappa: Kappa = 2.0,
+    rho: Rho = 1e-6,
+    h: Bias = 0.0,
+    c_reset: CReset = False,
+    grid_size: GridSize = 8,
+    grid_low: GridLow = -1.0,
+    grid_high: GridHigh = 1.0,
+    out: Annotated[Path, typer.Option(help="Folder for coverage.json, coverage.png and coverage.rrd.")] = Path("recordings"),
+    no_record: NoRecord = False,
+    as_json: Json = False,
+) -> None:
+    """Map which targets of a planar arm's workspace some C0 reaches from START, and how fast."""
+    from dep_arm.coverage import coverage_map
+    from dep_arm.coverage.figures import plot_coverage
+    from dep_arm.kinematics import Arm, default_urdf_path
+    from dep_arm.recording import prepare_path
+    from dep_arm.search.grid import Grid
+
+    arm = Arm.from_urdf(urdf or default_urdf_path(), ee_frame=ee_frame)
+    rrd = prepare_path(out / "coverage.rrd")  # fail on an unwritable folder before the work
+    cov = coverage_map(arm, _point(start), _params(tau, kappa, rho, h, c_reset), resolution=resolution,
+                       tolerance=tolerance, steps=steps, grid=Grid(arm.n_joints, grid_size, grid_low, grid_high))
+    summary = cov.to_json()
+    summary["figure"] = str(plot_coverage(cov, out / "coverage.png"))
+    summary["recording"] = None
+    if not no_record:
+        from dep_arm.coverage.record import record_coverage
+
+        summary["recording"] = str(record_coverage(cov, str(arm.urdf_path), rrd))
+    (out / "coverage.json").write_text(json.dumps(summary))
+    if as_json:
+        typer.echo(json.dumps(summary))
+    else:
+        typer.echo(f"coverage from {cov.start.tolist()}: {100 * cov.fraction:.2f} % of {summary['cells_reachable']} "
+                   f"reachable cells ({cov.elapsed_s:.2f} s); map: {summary['figure']}")
+
+
+@app.command()
+@_guarded
 def arm(
     urdf: Urdf = None,
     ee_frame: EeFrame = None,

@@ -216,11 +216,21 @@ def record_search(
     if not urdf.is_file():
         raise RecordingError(f"cannot record the arm: URDF {str(urdf)!r} does not exist")
 
+    return write_recording(path, build_blueprint(result, joint_names, candidates),
+                           lambda rec: _log_recording(rec, result, joint_names, candidates or [], package_dirs))
+
+
+def write_recording(path: Path, blueprint, log) -> Path:
+    """Stream ``log(rec)`` into a temporary file beside ``path``; rename it into place only once
+    it is complete and reads back, so a failure never leaves a half-written file at ``path``."""
+    import rerun as rr
+
+    path = prepare_path(path)
     tmp = _temporary_name(path)
     rec = rr.RecordingStream(application_id=APPLICATION_ID, recording_id=str(uuid.uuid4()))
     try:
-        rec.save(tmp, default_blueprint=build_blueprint(result, joint_names, candidates))
-        _log_recording(rec, result, joint_names, candidates or [], package_dirs)
+        rec.save(tmp, default_blueprint=blueprint)
+        log(rec)
         rec.flush()
         rec.disconnect()
         _check_readable(tmp)

@@ -1,0 +1,80 @@
+"""The coverage kernel: every candidate's whole reach rollout, cells marked as they are reached.
+
+A cell counts as reached at step t when the end effector is within ``tol`` of its centre —
+exactly the reach task of paper §2.4 with the cell centre as target. So the first candidate
+(grid order) to reach a cell and its step are what ``dep-arm reach`` would report for that
+target, and the earliest step over all candidates is what ``--objective fastest`` would.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from dep_arm._jit import parallel_jit, prange
+from dep_arm.kinematics.chain import chain_position
+from dep_arm.search.scalar import _dep_step
+
+NEVER = np.iinfo(np.int64).max
+
+
+@parallel_jit
+def coverage_kernel(C0s, x0, tau, kappa, rho, h, c_reset, steps, centre, half,
+                    joint_origin, joint_rot, joint_axis, joint_index, ee_offset,
+                    origin, e_u, e_v, resolution, half_cells, tol, workers):
+    """Per cell of a (2N+1)² map (N = ``half_cells``), centres at origin + (i−N, j−N)·resolution:
+
+    first_candidate, first_step: the lowest candidate index (0-based) reaching the cell and
+    its first step; fastest_candidate, fastest_step: the fewest steps over all candidates,
+    ties to the lower index. NEVER / -1 where nothing reaches the cell.
+    """
+    K, n = C0s.shape[0], x0.shape[0]
+    side = 2 * half_cells + 1
+    first_step = np.full((workers, side, side), NEVER, dtype=np.int64)
+    first_cand = np.full((workers, side, side), -1, dtype=np.int64)
+    fast_step = np.full((workers, side, side), NEVER, dtype=np.int64)
+    fast_cand = np.full((workers, side, side), -1, dtype=np.int64)
+    per_worker = (K + workers - 1) // workers
+    for w in prange(workers):
+        C, C_hat = np.empty((n, n)), np.empty((n, n))
+        x_prev, x, x_next = np.empty(n), np.empty(n), np.empty(n)
+        y, theta, p = np.empty(n), np.empty(n), np.empty(3)
+        for k in range(w * per_worker, min(K, (w + 1) * per_worker)):
+            C[:, :] = C0s[k]
+            x_prev[:], x[:], x_next[:] = x0, x0, x0
+            for t in range(1, steps + 1):
+                if c_reset and t == 3:
+                    C[:, :] = 0.0
+                _dep_step(x_prev, x, x_next, C, C_hat, y, tau, kappa, rho, h)
+                for i in range(n):
+                    theta[i] = centre[i] + half[i] * x_next[i]
+                chain_position(theta, joint_origin, joint_rot, joint_axis, joint_index, ee_offset, p)
+                d0, d1, d2 = p[0] - origin[0], p[1] - origin[1], p[2] - origin[2]
+                u = (d0 * e_u[0] + d1 * e_u[1] + d2 * e_u[2]) / resolution
+                v = (d0 * e_v[0] + d1 * e_v[1] + d2 * e_v[2]) / resolution
+                r = tol / resolution
+                for i in range(max(-half_cells, math.ceil(u - r)), min(half_cells, math.floor(u + r)) + 1):
+                    for j in range(max(-half_cells, math.ceil(v - r)), min(half_cells, math.floor(v + r)) + 1):
+                        # The exact reach test in metres, as ReachTask: |ee - centre| <= tol.
+                        cu = origin[0] + i * resolution * e_u[0] + j * resolution * e_v[0]
+                        cv = origin[1] + i * resolution * e_u[1] + j * resolution * e_v[1]
+                        cw = origin[2] + i * resolution * e_u[2] + j * resolution * e_v[2]
+                        if math.sqrt((p[0] - cu) ** 2 + (p[1] - cv) ** 2 + (p[2] - cw) ** 2) > tol:
+                            continue
+                        a, b = i + half_cells, j + half_cells
+                        if first_cand[w, a, b] < 0:
+                            first_cand[w, a, b], first_step[w, a, b] = k, t
+                        if t < fast_step[w, a, b]:
+                            fast_cand[w, a, b], fast_step[w, a, b] = k, t
+    # Merge workers: they hold increasing candidate ranges, so the first worker wins ties.
+    out_first_step, out_first_cand = first_step[0].copy(), first_cand[0].copy()
+    out_fast_step, out_fast_cand = fast_step[0].copy(), fast_cand[0].copy()
+    for w in range(1, workers):
+        for a in range(side):
+            for b in range(side):
+                if out_first_cand[a, b] < 0 and first_cand[w, a, b] >= 0:
+                    out_first_cand[a, b], out_first_step[a, b] = first_cand[w, a, b], first_step[w, a, b]
+                if fast_step[w, a, b] < out_fast_step[a, b]:
+                    out_fast_cand[a, b], out_fast_step[a, b] = fast_cand[w, a, b], fast_step[w, a, b]
+    return out_first_cand, out_first_step, out_fast_cand, out_fast_step

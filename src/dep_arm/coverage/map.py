@@ -1,0 +1,157 @@
+"""Coverage maps of the reach space (paper title; DESIGN.md §5, "coverage of the task space")."""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from dep_arm.errors import ParameterError
+from dep_arm.params import DepParams
+from dep_arm.search.grid import Grid
+
+if TYPE_CHECKING:
+    from dep_arm.kinematics import Arm
+
+
+@dataclass
+class CoverageMap:
+    """Which cells of a planar arm's workspace some C0 candidate reaches from one start.
+
+    Cell (i, j) has its centre at ``origin + (i − N)·resolution·e_u + (j − N)·resolution·e_v``.
+
+    Attributes:
+        resolution: cell size [m]; tolerance: reach tolerance ε around each centre [m].
+        origin, e_u, e_v: the map's centre (the first joint's origin) and in-plane axes, (3,).
+        reachable: cells whose centre the arm can reach at all, (2N+1, 2N+1) bool.
+        first_candidate, first_step: the first candidate in grid order (1-based; 0: none) to
+            reach the cell and its hit step (-1: none) — what ``dep-arm reach`` reports.
+        fastest_candidate, fastest_step: the fewest-step candidate (``--objective fastest``).
+    """
+
+    resolution: float
+    tolerance: float
+    origin: np.ndarray
+    e_u: np.ndarray
+    e_v: np.ndarray
+    reachable: np.ndarray
+    first_candidate: np.ndarray
+    first_step: np.ndarray
+    fastest_candidate: np.ndarray
+    fastest_step: np.ndarray
+    start: np.ndarray
+    x0: np.ndarray
+    params: DepParams
+    steps: int
+    grid: Grid
+    elapsed_s: float
+
+    @property
+    def half_cells(self) -> int:
+        return (self.reachable.shape[0] - 1) // 2
+
+    def centre(self, i: int, j: int) -> np.ndarray:
+        """Centre of cell (i, j) [m], shape (3,)."""
+        N = self.half_cells
+        return self.origin + ((i - N) * self.resolution) * self.e_u + ((j - N) * self.resolution) * self.e_v
+
+    @property
+    def covered(self) -> np.ndarray:
+        return self.reachable & (self.first_candidate > 0)
+
+    @property
+    def fraction(self) -> float:
+        return float(self.covered.sum() / max(1, self.reachable.sum()))
+
+    def to_json(self) -> dict:
+        cells = [{"center": self.centre(i, j).tolist(), "candidate": int(self.first_candidate[i, j]),
+                  "step": int(self.first_step[i, j]), "fastest_candidate": int(self.fastest_candidate[i, j]),
+                  "fastest_step": int(self.fastest_step[i, j])}
+                 for i, j in zip(*np.nonzero(self.covered))]
+        return {
+            "coverage": self.fraction,
+            "cells_reachable": int(self.reachable.sum()),
+            "cells_covered": int(self.covered.sum()),
+            "resolution": self.resolution,
+            "tolerance": self.tolerance,
+            "rollout_steps": self.steps,
+            "elapsed_s": self.elapsed_s,
+            "params": self.params.to_dict(),
+            "initial_state": {"x_prev": self.x0.tolist(), "x": self.x0.tolist(), "x_next": self.x0.tolist()},
+            "start": self.start.tolist(),
+            "grid": {"values_per_entry": self.grid.size, "low": self.grid.low, "high": self.grid.high},
+            "cells": cells,
+        }
+
+
+def _plane_axes(normal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """In-plane axes (e_u, e_v) with e_u × e_v = normal; world x, y for the x-y plane."""
+    normal = normal / np.linalg.norm(normal)
+    seed = np.array([1.0, 0.0, 0.0]) if abs(normal[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    e_u = seed - (seed @ normal) * normal
+    e_u /= np.linalg.norm(e_u)
+    return e_u, np.cross(normal, e_u)
+
+
+def coverage_map(
+    arm: Arm,
+    start,
+    params: DepParams | None = None,
+    *,
+    resolution: float = 0.02,
+    tolerance: float | None = None,
+    steps: int = 20_000,
+    grid: Grid | None = None,
+) -> CoverageMap:
+    """Roll out every candidate from ``start`` and mark the cells each one reaches.
+
+    Args:
+        resolution: cell size [m], > 0.
+        tolerance: a cell is reached when the ee is within this of its centre [m]; default
+            ``resolution / 2``, the largest disc inside a cell (0.01 m at 0.02 m: the paper's ε).
+        steps: rollout length [steps].
+    """
+    from dep_arm.search.search import start_pose
+    from dep_arm.tasks import as_point
+    from dep_arm.coverage.kernel import NEVER, coverage_kernel
+    import numba
+
+    params = params or DepParams()
+    for name, value in (("resolution", resolution), ("tolerance", resolution / 2 if tolerance is None else tolerance)):
+        if not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
+            raise ParameterError(name, value, "must be a finite length > 0 [m]")
+    tolerance = resolution / 2 if tolerance is None else float(tolerance)
+    if arm.plane is None:
+        raise ParameterError("coverage", arm.urdf_path.name,
+                             "maps need a planar arm (all joint axes parallel); this arm moves in 3D")
+    grid = grid or Grid(arm.n_joints)
+    start = as_point(start, "start")
+    q_start = start_pose(arm, start)
+    jr = arm.joint_range
+    x0 = (q_start - jr.centre) / jr.half_range
+    origin = arm.base_axis[0]
+    e_u, e_v = _plane_axes(arm.plane[1])
+    r_min, r_max = arm.reach_range
+    N = math.ceil(r_max / resolution)
+
+    t0 = time.perf_counter()
+    C0s = np.ascontiguousarray(grid.candidates(0, len(grid)))
+    first_c, first_s, fast_c, fast_s = coverage_kernel(
+        C0s, x0, params.tau, params.kappa, params.rho, params.h, params.c_reset, int(steps),
+        jr.centre, jr.half_range, *arm.chain.arrays, origin, e_u, e_v, float(resolution), N,
+        tolerance, numba.get_num_threads())
+    elapsed = time.perf_counter() - t0
+
+    offsets = (np.arange(2 * N + 1) - N) * resolution
+    radius = np.hypot(offsets[:, None], offsets[None, :])
+    reachable = (radius >= r_min) & (radius <= r_max)  # the centre itself is a reachable target
+    return CoverageMap(
+        resolution=float(resolution), tolerance=tolerance, origin=origin, e_u=e_u, e_v=e_v,
+        reachable=reachable,
+        first_candidate=first_c + 1, first_step=np.where(first_s == NEVER, -1, first_s),
+        fastest_candidate=fast_c + 1, fastest_step=np.where(fast_s == NEVER, -1, fast_s),
+        start=start, x0=x0, params=params, steps=int(steps), grid=grid, elapsed_s=elapsed,
+    )
