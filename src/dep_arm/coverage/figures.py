@@ -39,7 +39,7 @@ def plot_coverage(cov: CoverageMap, path: Path) -> Path:
         ax.set_aspect("equal")
         if ax is not axes[0]:
             fig.colorbar(image, ax=ax, shrink=0.8)
-    fig.suptitle(f"Reach-space coverage from start {tuple(np.round(cov.start, 3))}: {100 * cov.fraction:.1f} % of "
+    fig.suptitle(f"Reach-space coverage from start {tuple(round(float(v), 3) for v in cov.start)}: {100 * cov.fraction:.1f} % of "
                  f"{int(cov.reachable.sum())} reachable cells ({res} m cells, ε = {cov.tolerance} m, "
                  f"{cov.steps} steps, {len(cov.grid)} C0)")
     fig.savefig(path, dpi=90)

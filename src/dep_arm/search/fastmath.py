@@ -122,35 +122,34 @@ _C5 = 2.08757232129817482790e-09
 _C6 = -1.13596475577881948265e-11
 
 
-@jit
+@jit(inline="always")
 def _kernel_sin(x, y):
     """sin(x + y) for |x| <= π/4, y the tail of x (fdlibm __kernel_sin, iy = 1)."""
     z = x * x
     w = z * z
-    r = _S2 + z * (_S3 + z * _S4) + z * w * (_S5 + z * _S6)
+    r = fma(z * w, fma(z, _S6, _S5), fma(z, fma(z, _S4, _S3), _S2))
     v = z * x
-    return x - ((z * (0.5 * y - v * r) - y) - v * _S1)
+    return x - fma(-v, _S1, fma(z, fma(-v, r, 0.5 * y), -y))
 
 
-@jit
+@jit(inline="always")
 def _kernel_cos(x, y):
     """cos(x + y) for |x| <= π/4, y the tail of x (FreeBSD/musl branch-free __kernel_cos)."""
     z = x * x
     w = z * z
-    r = z * (_C1 + z * (_C2 + z * _C3)) + w * w * (_C4 + z * (_C5 + z * _C6))
+    r = fma(w * w, fma(z, fma(z, _C6, _C5), _C4), z * fma(z, fma(z, _C3, _C2), _C1))
     hz = 0.5 * z
     w = 1.0 - hz
-    return w + (((1.0 - w) - hz) + (z * r - x * y))
+    return w + (((1.0 - w) - hz) + fma(z, r, -(x * y)))
 
 
-@jit
-def sin_cos(x):
-    """(sin x, cos x) for |x| <= :data:`SIN_COS_MAX_ARGUMENT` [rad], branch-free, < 1 ulp.
+@jit(inline="always")
+def reduce_pio2(x):
+    """Stage 1 of :func:`sin_cos`: x = k π/2 + y0 + y1, |y0| <= π/4 + ε; returns (y0, y1, q).
 
-    Outside that domain the result is finite garbage (no exception, no NaN for finite x).
+    q is the float k + 1.5·2^52, whose low mantissa bits hold k (two's complement).
     """
     shifted = x * _TWO_OVER_PI + _SHIFTER
-    quadrant = as_bits(shifted)  # low bits: round(x·2/π) in two's complement
     k = shifted - _SHIFTER
     # Cody-Waite: x − k·π/2 as head y0 + tail y1; the first two steps are exact.
     t = x - k * _PIO2_1
@@ -159,6 +158,13 @@ def sin_cos(x):
     w = k * _PIO2_2T - ((t - r) - w)
     y0 = r - w
     y1 = (r - y0) - w
+    return y0, y1, shifted
+
+
+@jit(inline="always")
+def sin_cos_reduced(y0, y1, q):
+    """Stage 2 of :func:`sin_cos`: (sin x, cos x) from :func:`reduce_pio2`'s (y0, y1, q)."""
+    quadrant = as_bits(q)
     s = _kernel_sin(y0, y1)
     c = _kernel_cos(y0, y1)
     odd = (quadrant & 1) != 0
@@ -169,13 +175,24 @@ def sin_cos(x):
     return sin_x, cos_x
 
 
-@jit
+@jit(inline="always")
+def sin_cos(x):
+    """(sin x, cos x) for |x| <= :data:`SIN_COS_MAX_ARGUMENT` [rad], branch-free, < 1 ulp.
+
+    Outside that domain the result is finite garbage (no exception, no NaN for finite x).
+    The two stages are also exposed, so that a lane loop can run them as two shorter loops.
+    """
+    y0, y1, q = reduce_pio2(x)
+    return sin_cos_reduced(y0, y1, q)
+
+
+@jit(inline="always")
 def fast_sin(x):
     """sin x for |x| <= :data:`SIN_COS_MAX_ARGUMENT` [rad]; see :func:`sin_cos`."""
     return sin_cos(x)[0]
 
 
-@jit
+@jit(inline="always")
 def fast_cos(x):
     """cos x for |x| <= :data:`SIN_COS_MAX_ARGUMENT` [rad]; see :func:`sin_cos`."""
     return sin_cos(x)[1]
@@ -203,21 +220,31 @@ _E12 = 1.0 / 479001600.0
 _E13 = 1.0 / 6227020800.0
 
 
-@jit
-def _expm1_nonneg(y):
-    """e^y − 1 for 0 <= y <= 40, < 1 ulp, branch-free."""
+@jit(inline="always")
+def tanh_reduce(x):
+    """Stage 1 of :func:`fast_tanh`: 2|x| (clamped) = k ln2 + r + r_tail; returns (r, r_tail, q).
+
+    |r| <= ln2/2; q is the float k + 1.5·2^52 (k = 0 … 58 in its low mantissa bits).
+    """
+    y = min(2.0 * abs(x), 2.0 * _TANH_CLAMP)
     shifted = y * _INV_LN2 + _SHIFTER
-    k = shifted - _SHIFTER  # round(y / ln 2), 0 … 58
+    k = shifted - _SHIFTER  # round(y / ln 2)
     hi = y - k * _LN2_HI  # exact
     lo = k * _LN2_LO
     r = hi - lo
     r_tail = (hi - r) - lo  # r + r_tail = y − k ln2 to ~2^-100
+    return r, r_tail, shifted
+
+
+@jit(inline="always")
+def tanh_expm1(r, r_tail, q):
+    """Stage 2 of :func:`fast_tanh`: t = e^(2|x|) − 1 from :func:`tanh_reduce`, < 1 ulp."""
     # Q(r) = E2 + E3 r + … + E13 r^11 by Estrin's scheme: a short dependency chain, so that
     # the out-of-order core overlaps neighbouring lanes instead of waiting on one long Horner.
     r2 = r * r
     r4 = r2 * r2
     r8 = r4 * r4
-    q = fma(
+    poly = fma(
         fma(fma(_E13, r, _E12), r2, fma(_E11, r, _E10)),
         r8,
         fma(
@@ -226,9 +253,9 @@ def _expm1_nonneg(y):
             fma(fma(_E5, r, _E4), r2, fma(_E3, r, _E2)),
         ),
     )
-    p = fma(r2, q, r)  # expm1(r)
+    p = fma(r2, poly, r)  # expm1(r)
     p = fma(r_tail, p + 1.0, p)  # expm1(r + r_tail) = expm1(r) + r_tail e^r
-    scale = from_bits((as_bits(shifted) - as_bits(_SHIFTER) + 1023) << 52)  # 2^k
+    scale = from_bits((as_bits(q) - as_bits(_SHIFTER) + 1023) << 52)  # 2^k
     return fma(scale, p, scale - 1.0)
 
 
@@ -249,11 +276,10 @@ _T9 = 8.327364281792357e-05
 _T10 = -1.9469233179243163e-05
 
 
-@jit
-def fast_tanh(x):
-    """tanh x for every float64 x but NaN, branch-free, < 1 ulp; tanh(−x) = −tanh(x), tanh(±0) = ±0."""
+@jit(inline="always")
+def tanh_small(x):
+    """Stage 3 of :func:`fast_tanh`: the odd polynomial for |x| < 0.55 (of |x|)."""
     ax = abs(x)
-    # |x| < 0.55: the odd polynomial.
     z = ax * ax
     z2 = z * z
     z4 = z2 * z2
@@ -261,19 +287,31 @@ def fast_tanh(x):
         fma(fma(_T10, z2, fma(_T9, z, _T8)), z4, fma(fma(_T7, z, _T6), z2, fma(_T5, z, _T4))),
         z4,
         fma(fma(_T3, z, _T2), z2, fma(_T1, z, _T0)),
-    )  # Estrin's scheme, as in _expm1_nonneg
-    small = fma(ax, z * p, ax)
-    # |x| >= 0.55: t / (t + 2) with t = expm1(2|x|). The denominator as an exact sum q + q_tail
-    # (TwoSum), then one division and a correction step, so the quotient is as good as if t + 2
-    # had been exact.
-    y = min(2.0 * ax, 2.0 * _TANH_CLAMP)
-    t = _expm1_nonneg(y)
+    )  # Estrin's scheme, as in tanh_expm1
+    return fma(ax, z * p, ax)
+
+
+@jit(inline="always")
+def tanh_finish(x, t, small):
+    """Stage 4 of :func:`fast_tanh`: select small, or t / (t + 2), and copy the sign of x."""
+    # t / (t + 2) for |x| >= 0.55, where t >= 2: the denominator as an exact sum q + q_tail
+    # (Fast2Sum), then one division and a correction step, so the quotient is as good as if
+    # t + 2 had been exact.
     q = t + 2.0
-    back = q - t
-    q_tail = (t - (q - back)) + (2.0 - back)
+    q_tail = 2.0 - (q - t)
     inv = 1.0 / q
     u = t * inv
     residual = fma(-u, q, t) - u * q_tail  # t − u (q + q_tail)
     large = fma(residual, inv, u)
-    magnitude = small if ax < _TANH_SMALL else large
+    magnitude = small if abs(x) < _TANH_SMALL else large
     return from_bits(as_bits(magnitude) | (as_bits(x) & _SIGN_BIT))
+
+
+@jit(inline="always")
+def fast_tanh(x):
+    """tanh x for every float64 x but NaN, branch-free, < 1 ulp; tanh(−x) = −tanh(x), tanh(±0) = ±0.
+
+    The four stages are also exposed, so that a lane loop can run them as shorter loops.
+    """
+    r, r_tail, q = tanh_reduce(x)
+    return tanh_finish(x, tanh_expm1(r, r_tail, q), tanh_small(x))
