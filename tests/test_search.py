@@ -156,3 +156,21 @@ def test_an_unknown_objective_is_refused(arm):
 
     with pytest.raises(ParameterError, match="objective"):
         search(arm, ReachTask(target=[0.1, 0.4]), [0.6, 0.3], objective="best")
+
+
+@pytest.mark.parametrize("circle", [False, True])
+def test_compiled_dep_trajectories_are_bit_identical_to_the_reference_stepper(arm, rng, circle):
+    from dep_arm.search.scalar import trace_candidates
+
+    params = DepParams(c_reset=circle)
+    q_start = start_pose(arm, [0.6, 0.3])
+    jr = arm.joint_range
+    x0 = (q_start - jr.centre) / jr.half_range
+    C0s = Grid(2).values[rng.integers(0, 8, size=(6, 2, 2))]
+    xs, ees = trace_candidates(circle, C0s, x0, params.tau, params.kappa, params.rho, params.h, params.c_reset,
+                               600, 1, jr.centre, jr.half_range, q_start, 2 * math.pi / 100, *arm.chain.arrays)
+    task = make_circle_task(arm, q_start, 0.5, 2 * math.pi / 100, 0.01) if circle else ReachTask(target=[0, 0.5])
+    for k, C0 in enumerate(C0s):
+        ref = simulate(arm, task, params, C0, x0, q_start, 600, stop_at_hit=False)
+        np.testing.assert_array_equal(xs[k], ref.x)  # exact: chaos would amplify any difference
+        np.testing.assert_allclose(ees[k], ref.ee, rtol=0, atol=1e-14)

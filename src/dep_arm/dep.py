@@ -12,6 +12,15 @@ This follows the time indexing of lpzrobots' ``dep.cpp``: store the newest senso
 update C, then act with the fresh C; the newer velocity is the row (motor) index.
 
 Everything fast in dep_arm (the search kernels) is tested equal to :func:`dep_step`.
+
+Rounding. DEP transients are chaotic: a last-bit difference in tanh grows to O(1) in DEP space
+within a few hundred steps for many C0 (measured: 3 of 12 random grid candidates between
+numpy's and libm's tanh). Candidates' hit steps then differ between implementations that round
+differently, so the arithmetic here is part of the contract and every engine performs the same
+IEEE operations in the same order: the C update elementwise as written, ‖C‖² summed in
+row-major order, Ĉx summed left to right, and one tanh (``fastmath.fast_tanh``, tested against
+libm and a correctly rounded reference over its whole domain). The engines' DEP trajectories
+are then bit-identical to this stepper's.
 """
 
 from __future__ import annotations
@@ -23,7 +32,9 @@ import numpy as np
 
 from dep_arm.params import DepParams
 
-tanh = math.tanh  # libm, as compiled kernels call it
+#: The tanh of eq 7, shared by every engine (see "Rounding" below): branch-free, < 1 ulp from the
+#: correctly rounded value, and the same on every machine, unlike libm's or numpy's.
+from dep_arm.search.fastmath import fast_tanh as tanh  # noqa: E402
 
 #: The step whose C the C-reset variant replaces by zero (paper: "at t = 2").
 C_RESET_STEP = 2

@@ -1,7 +1,9 @@
 """Straightforward compiled search kernels: one candidate per thread, libm sin/cos/tanh.
 
 These are the batched search rollouts written as close to the reference (``dep.dep_step``,
-``drivers``, ``tasks``) as compiled code allows; the SIMD engine (``simd.py``) is the fast one.
+``drivers``, ``tasks``) as compiled code allows — the same operations in the same order and the
+same tanh, so the DEP trajectories are bit-identical to the reference's; the SIMD engine
+(``simd.py``) is the fast one.
 Both take the same arguments and are tested equal to the reference.
 """
 
@@ -14,6 +16,7 @@ import numpy as np
 from dep_arm._jit import jit, parallel_jit, prange
 from dep_arm.drivers import DEGENERATE_SPEED
 from dep_arm.kinematics.chain import chain_position
+from dep_arm.search.fastmath import fast_tanh
 
 
 @jit
@@ -33,7 +36,7 @@ def _dep_step(x_prev, x, x_next, C, C_hat, y, tau, kappa, rho, h):
         acc = 0.0
         for j in range(n):
             acc = acc + C_hat[i, j] * x_next[j]
-        y[i] = math.tanh(acc + h)
+        y[i] = fast_tanh(acc + h)
     for i in range(n):
         x_prev[i] = x[i]
         x[i] = x_next[i]
