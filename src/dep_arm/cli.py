@@ -59,6 +59,7 @@ Tolerance = Annotated[float, typer.Option(help="Success tolerance ε: [m] for re
 Steps = Annotated[int, typer.Option(help="Rollout length per candidate [DEP steps].", min=1)]
 Urdf = Annotated[Optional[Path], typer.Option(help="Arm URDF (default: the paper's 2-DOF planar arm).", show_default=False)]
 EeFrame = Annotated[Optional[str], typer.Option("--ee-frame", help="End-effector frame (default: the tip of the chain).", show_default=False)]
+Robot = Annotated[Optional[str], typer.Option("--robot", help="A real arm instead of --urdf: panda, ur3, ur5, ur10, so101, xarm7 or kinova (needs pip install 'dep_arm[robots]').", show_default=False)]
 Tau = Annotated[float, typer.Option(help="DEP time constant τ [steps] (eq 8).", callback=_finite("tau"))]
 Kappa = Annotated[float, typer.Option(help="DEP normalisation gain κ (eq 6).", callback=_finite("kappa"))]
 Rho = Annotated[float, typer.Option(help="DEP normalisation regulariser ρ (eq 6).", callback=_finite("rho"))]
@@ -72,7 +73,7 @@ GridSize = Annotated[int, typer.Option("--grid-size", help="Values per C0 entry 
 GridLow = Annotated[float, typer.Option("--grid-low", help="Lowest C0 entry value.", callback=_finite("grid-low", positive=False))]
 GridHigh = Annotated[float, typer.Option("--grid-high", help="Highest C0 entry value.", callback=_finite("grid-high", positive=False))]
 Objective = Annotated[str, typer.Option(help="first: the first success in grid order (the paper); fastest: the success in the fewest DEP steps.")]
-Engine = Annotated[str, typer.Option(help="Search kernel: simd (fast) or scalar (plain compiled, for cross-checks).")]
+Engine = Annotated[str, typer.Option(help="Search kernel: scalar (compiled, bit-identical to the reference) or simd (experimental SIMD engine).")]
 
 
 def _fail(message: str, code: int = EXIT_USAGE) -> typer.Exit:
@@ -91,13 +92,29 @@ def _progress_bar(json_mode: bool):
                     console=Console(stderr=True), transient=json_mode)
 
 
-def _run(task_name: str, *, start, urdf, ee_frame, steps, params, grid_args, record, no_record,
-         record_candidates, as_json, engine, make_task, objective="first"):
+def _load_arm(urdf, ee_frame, robot):
+    """The arm of --urdf (default: the paper's) or of --robot."""
     from dep_arm.kinematics import Arm, default_urdf_path
+
+    if robot is None:
+        return Arm.from_urdf(urdf or default_urdf_path(), ee_frame=ee_frame)
+    from dep_arm.errors import ParameterError
+    from dep_arm.kinematics.robots import resolve_robot
+
+    if urdf is not None:
+        raise ParameterError("--robot", robot, f"cannot be combined with --urdf {urdf}: give one arm")
+    description = resolve_robot(robot)
+    # A gripper's joints do not move the ee frame, and dep_arm cannot drive their prismatic/mimic joints.
+    return Arm.from_urdf(description.urdf_path, ee_frame=ee_frame or description.ee_frame,
+                         package_dirs=list(description.package_dirs), lock_off_chain=True)
+
+
+def _run(task_name: str, *, start, urdf, ee_frame, robot, steps, params, grid_args, record, no_record,
+         record_candidates, as_json, engine, make_task, objective="first"):
     from dep_arm.search.grid import Grid
     from dep_arm.search.search import search
 
-    arm = Arm.from_urdf(urdf or default_urdf_path(), ee_frame=ee_frame)
+    arm = _load_arm(urdf, ee_frame, robot)
     record_path = None
     if not no_record:
         from dep_arm import recording
@@ -123,7 +140,8 @@ def _run(task_name: str, *, start, urdf, ee_frame, steps, params, grid_args, rec
             from dep_arm.search.search import candidate_paths
 
             candidates = candidate_paths(arm, task, result, every=record_candidates)
-        result.recording = str(recording.record_search(result, record_path, arm.joint_names, candidates))
+        result.recording = str(recording.record_search(result, record_path, arm.joint_names, candidates,
+                                                       package_dirs=arm.package_dirs))
     _report(result, as_json)
     if not result.found:
         raise typer.Exit(EXIT_NOT_FOUND)
@@ -137,7 +155,7 @@ def _report(result, as_json: bool) -> None:
         typer.echo(f"{result.task}: found C0 at search step {result.search_steps} of {len(result.grid)}, "
                    f"success at DEP step {result.hit_step} ({result.elapsed_s:.2f} s)")
         typer.echo(f"  C0 = {result.C0.tolist()}")
-        typer.echo(f"  end effector at hit: {[round(v, 4) for v in result.rollout.ee[result.hit_step]]}")
+        typer.echo(f"  end effector at hit: {[round(float(v), 4) for v in result.rollout.ee[result.hit_step]]}")
     else:
         typer.echo(f"{result.task}: no C0 in {result.candidates_tried} candidates succeeded within "
                    f"{result.rollout_steps} steps; best was candidate {result.best_candidate} "
@@ -175,6 +193,7 @@ def reach(
     steps: Steps = 20_000,
     urdf: Urdf = None,
     ee_frame: EeFrame = None,
+    robot: Robot = None,
     tau: Tau = 10.0,
     kappa: Kappa = 2.0,
     rho: Rho = 1e-6,
@@ -187,7 +206,7 @@ def reach(
     grid_low: GridLow = -1.0,
     grid_high: GridHigh = 1.0,
     objective: Objective = "first",
-    engine: Engine = "simd",
+    engine: Engine = "scalar",
     as_json: Json = False,
 ) -> None:
     """Search C0 so that the end effector reaches TARGET from START (paper §2.4, eq 11)."""
@@ -205,7 +224,7 @@ def reach(
             raise OutOfReachError(f"target {error}") from None
         return task
 
-    _run("reach", start=start, urdf=urdf, ee_frame=ee_frame, steps=steps,
+    _run("reach", start=start, urdf=urdf, ee_frame=ee_frame, robot=robot, steps=steps,
          params=_params(tau, kappa, rho, h, c_reset), grid_args=(grid_size, grid_low, grid_high),
          record=record, no_record=no_record, record_candidates=record_candidates, as_json=as_json,
          engine=engine, make_task=make_task, objective=objective)
@@ -221,6 +240,7 @@ def circle(
     steps: Steps = 20_000,
     urdf: Urdf = None,
     ee_frame: EeFrame = None,
+    robot: Robot = None,
     tau: Tau = 10.0,
     kappa: Kappa = 2.0,
     rho: Rho = 1e-6,
@@ -232,7 +252,7 @@ def circle(
     grid_size: GridSize = 8,
     grid_low: GridLow = -1.0,
     grid_high: GridHigh = 1.0,
-    engine: Engine = "simd",
+    engine: Engine = "scalar",
     as_json: Json = False,
 ) -> None:
     """Search C0 so that the end effector traces a circle of RADIUS about the first joint (eq 12)."""
@@ -245,7 +265,7 @@ def circle(
         q_start = start_pose(arm, as_point(start_point, "start"))
         return make_circle_task(arm, q_start, radius, omega, tolerance)
 
-    _run("circle", start=start, urdf=urdf, ee_frame=ee_frame, steps=steps,
+    _run("circle", start=start, urdf=urdf, ee_frame=ee_frame, robot=robot, steps=steps,
          params=_params(tau, kappa, rho, h, c_reset), grid_args=(grid_size, grid_low, grid_high),
          record=record, no_record=no_record, record_candidates=record_candidates, as_json=as_json,
          engine=engine, make_task=make_task)
@@ -303,12 +323,11 @@ def coverage(
 def arm(
     urdf: Urdf = None,
     ee_frame: EeFrame = None,
+    robot: Robot = None,
     as_json: Json = False,
 ) -> None:
     """Show an arm's joints, limits, frames and workspace extent."""
-    from dep_arm.kinematics import Arm, default_urdf_path
-
-    info = Arm.from_urdf(urdf or default_urdf_path(), ee_frame=ee_frame).describe()
+    info = _load_arm(urdf, ee_frame, robot).describe()
     if as_json:
         typer.echo(json.dumps(info))
         return
@@ -320,11 +339,48 @@ def arm(
                    f"limits [{joint['lower']:+.4f}, {joint['upper']:+.4f}] rad")
     low, high = info["reach_range"]
     typer.echo(f"reach: {low:.3f} to {high:.3f} m from the first joint")
-    lo, hi = info["bounds"]
+    lo, hi = info["bounds"]["min"], info["bounds"]["max"]
     typer.echo(f"workspace box: x [{lo[0]:.3f}, {hi[0]:.3f}]  y [{lo[1]:.3f}, {hi[1]:.3f}]  z [{lo[2]:.3f}, {hi[2]:.3f}] m")
     if info.get("plane"):
         typer.echo(f"planar: normal {info['plane']['normal']} through {info['plane']['point']}")
     typer.echo(f"frames: {', '.join(info['frames'])}")
+
+
+urdf_app = typer.Typer(help="Write arm URDF files.", no_args_is_help=True)
+app.add_typer(urdf_app, name="urdf")
+
+
+def _floats(option: str, text: str, count: int | None = None) -> tuple[float, ...]:
+    try:
+        values = tuple(float(v) for v in text.split(","))
+    except ValueError:
+        values = ()
+    if not values or (count is not None and len(values) != count):
+        shape = "L1,L2,...,Ln in metres, e.g. 0.4,0.35,0.25" if count is None else "X,Y,Z in metres, e.g. 0,0,0.5"
+        raise typer.BadParameter(f"{text!r} is not a list of numbers: give {shape}", param_hint=option)
+    return values
+
+
+@urdf_app.command("planar")
+@_guarded
+def urdf_planar(
+    links: Annotated[str, typer.Option("--links", help="Segment lengths L1,L2,...,Ln [m], each > 0.", show_default=False)],
+    out: Annotated[Path, typer.Option("--out", help="URDF file to write (folders are created; an existing file is replaced).", show_default=False)],
+    plane: Annotated[str, typer.Option(help="Plane of motion: xy (joints about +z) or xz (joints about -y).")] = "xy",
+    base_offset: Annotated[str, typer.Option("--base-offset", help="World position X,Y,Z of the first joint [m].")] = "0,0,0",
+    name: Annotated[Optional[str], typer.Option(help="Robot name (default: planar_<n>dof, planar_<n>dof_xz).", show_default=False)] = None,
+) -> None:
+    """Write an n-link planar arm (revolute joints, limits ±π, ee frame ee_link at the tip) and check it loads."""
+    from dep_arm.kinematics.generate import write_planar_arm
+
+    lengths = _floats("--links", links)
+    offset = _floats("--base-offset", base_offset, count=3)
+    path = write_planar_arm(list(lengths), out, plane=plane, name=name, base_offset=offset)
+    axis = "+z" if plane == "xy" else "-y"
+    typer.echo(f"wrote {path}: {len(lengths)} revolute joints about {axis} (limits ±π rad), segments "
+               f"{', '.join(f'{v:g}' for v in lengths)} m (reach {sum(lengths):g} m), first joint at "
+               f"({', '.join(f'{v:g}' for v in offset)}) m, end-effector frame ee_link; loads in Pinocchio and rerun")
+    typer.echo(f"  use it: dep-arm arm --urdf {path}")
 
 
 @app.command()

@@ -78,20 +78,23 @@ def _load_model(path: Path):
     return model
 
 
-def _urdf_joint_types(path: Path) -> dict[str, str]:
-    """Joint name → URDF type; rejects mimic joints, which Pinocchio would silently ignore."""
+def _urdf_joint_types(path: Path, kept=None) -> dict[str, str]:
+    """Joint name → URDF type; rejects mimic joints (among the names in `kept`, default all),
+    which Pinocchio would silently ignore."""
     try:
         root = ET.parse(path).getroot()
     except ET.ParseError as exc:
         raise UrdfError(f"URDF {path} is not valid XML: {exc}") from None
-    for joint in root.iter("joint"):
+    # Direct children only: a <transmission> names joints too, without a type.
+    joints = root.findall("joint")
+    for joint in joints:
         mimic = joint.find("mimic")
-        if mimic is not None:
+        if mimic is not None and (kept is None or joint.get("name") in kept):
             raise UrdfError(
                 f"URDF {path}: joint {joint.get('name')!r} mimics {mimic.get('joint')!r}; mimic "
                 f"joints are not supported, dep_arm drives {SUPPORTED}"
             )
-    return {j.get("name"): j.get("type") for j in root.iter("joint")}
+    return {j.get("name"): j.get("type") for j in joints}
 
 
 def _check_supported(model, path: Path, types: dict[str, str]) -> None:
@@ -115,6 +118,28 @@ def _check_supported(model, path: Path, types: dict[str, str]) -> None:
                 f"URDF {path} branches: joints {', '.join(map(repr, siblings))} all hang from {where}; "
                 f"dep_arm drives {SUPPORTED}"
             )
+
+
+def _frame_id(model, name: str) -> int:
+    """Id of frame `name`; the link (BODY) frame where a joint has the same name, which makes
+    ``getFrameId(name)`` raise."""
+    if model.existFrame(name, pin.FrameType.BODY):
+        return model.getFrameId(name, pin.FrameType.BODY)
+    return model.getFrameId(name)
+
+
+def _lock_off_chain(model, ee_frame: str):
+    """`model` with every joint that does not move `ee_frame` locked at its neutral value (0 for
+    revolute and prismatic joints), and the locked joints' names. Locked joints move nothing
+    the arm drives, so where they are locked changes only how the gripper is drawn."""
+    on_chain, j = set(), model.frames[_frame_id(model, ee_frame)].parentJoint
+    while j != 0:
+        on_chain.add(j)
+        j = model.parents[j]
+    locked = [j for j in range(1, model.njoints) if j not in on_chain]
+    if not locked:
+        return model, []
+    return pin.buildReducedModel(model, locked, pin.neutral(model)), [model.names[j] for j in locked]
 
 
 def _default_ee_frame(model) -> str:
@@ -147,12 +172,15 @@ class Arm:
     positions are world coordinates (3,) [m] of the end-effector frame :attr:`ee_frame`.
     """
 
-    def __init__(self, model, urdf_path: Path, ee_frame: str, joint_types: dict[str, str], package_dirs=None):
+    def __init__(self, model, urdf_path: Path, ee_frame: str, joint_types: dict[str, str], package_dirs=None,
+                 locked_joints=()):
         self.model, self.urdf_path, self.ee_frame = model, urdf_path, ee_frame
         #: Kept for geometry/visual loaders; the kinematic model needs no meshes.
         self.package_dirs = package_dirs
+        #: URDF joints held at their neutral value because they do not move the ee frame.
+        self.locked_joints: list[str] = list(locked_joints)
         self._data = model.createData()
-        self._fid = model.getFrameId(ee_frame)
+        self._fid = self.ee_frame_id = _frame_id(model, ee_frame)
         joints = range(1, model.njoints)
         self.joint_names: list[str] = [model.names[j] for j in joints]
         self.joint_types = [joint_types.get(model.names[j], "revolute") for j in joints]
@@ -166,7 +194,8 @@ class Arm:
         self.axes = np.array([_joint_axis(model, j) for j in joints])
 
     @classmethod
-    def from_urdf(cls, path: str | os.PathLike, ee_frame: str | None = None, package_dirs=None) -> Arm:
+    def from_urdf(cls, path: str | os.PathLike, ee_frame: str | None = None, package_dirs=None,
+                  lock_off_chain: bool = False) -> Arm:
         """Load and validate a URDF.
 
         Args:
@@ -175,22 +204,34 @@ class Arm:
                 actuated joint (following fixed joints; a BODY (link) frame before a fixed-joint
                 frame; among equals, the last in the file), e.g. ``ee_link`` for the default arm.
             package_dirs: where ``package://`` mesh URIs resolve; stored for geometry loaders.
+            lock_off_chain: lock every joint that does not move ``ee_frame`` (a gripper's
+                fingers, which may be prismatic or mimic joints) instead of rejecting or driving
+                it; needs ``ee_frame``. The locked names are in :attr:`locked_joints`.
         Raises:
             UrdfError: missing, malformed or unsupported file. FrameError: unknown ee_frame.
+            ParameterError: lock_off_chain without ee_frame.
         """
         path = Path(path)
         if not path.is_file():
             raise UrdfError(f"URDF file not found: {path}")
         model = _load_model(path)
-        types = _urdf_joint_types(path)
+        locked: list[str] = []
+        if lock_off_chain:
+            if ee_frame is None:
+                raise ParameterError("ee_frame", ee_frame, "must name the end-effector frame when lock_off_chain "
+                                     "is set: the joints that do not move it are the ones locked")
+            if not model.existFrame(ee_frame):
+                raise FrameError(ee_frame, [f.name for f in model.frames])
+            model, locked = _lock_off_chain(model, ee_frame)
+        types = _urdf_joint_types(path, kept=set(model.names) if lock_off_chain else None)
         _check_supported(model, path, types)
         if ee_frame is None:
             ee_frame = _default_ee_frame(model)
         elif not model.existFrame(ee_frame):
             raise FrameError(ee_frame, [f.name for f in model.frames])
-        elif model.frames[model.getFrameId(ee_frame)].parentJoint == 0:
+        elif model.frames[_frame_id(model, ee_frame)].parentJoint == 0:
             raise UrdfError(f"frame {ee_frame!r} is fixed to the base: no joint moves it; choose a frame on the arm")
-        return cls(model, path, ee_frame, types, package_dirs)
+        return cls(model, path, ee_frame, types, package_dirs, locked)
 
     # --- joint space ------------------------------------------------------------------------
 
@@ -251,6 +292,8 @@ class Arm:
         jac = pin.computeFrameJacobian(
             self.model, self._data, self.theta_to_q(theta), self._fid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
         )
+        # eigenpy returns a 6×1 matrix as shape (6,): a one-joint arm's Jacobian needs its column back.
+        jac = np.asarray(jac).reshape(6, self.model.nv)
         # computeFrameJacobian also places the frame, so oMf[fid] is current.
         return self._data.oMf[self._fid].translation.copy(), jac[:3, self._idx_v]
 
@@ -461,6 +504,7 @@ class Arm:
             ],
             "frames": self.frame_names,
             "ee_frame": self.ee_frame,
+            "locked_joints": self.locked_joints,
             "reach_range": list(self.reach_range),
             "plane": None if plane is None else {"point": plane[0].tolist(), "normal": plane[1].tolist()},
             "bounds": {"min": lo.tolist(), "max": hi.tolist()},

@@ -67,7 +67,7 @@ class KinematicChain:
     def from_arm(cls, arm) -> KinematicChain:
         """The chain from the world to `arm`'s ee frame, read off its Pinocchio model."""
         model = arm.model
-        frame = model.frames[model.getFrameId(arm.ee_frame)]
+        frame = model.frames[arm.ee_frame_id]
         path, j = [], frame.parentJoint
         while j != 0:
             path.append(j)

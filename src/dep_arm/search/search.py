@@ -220,7 +220,7 @@ def search(
     steps: int = DEFAULT_STEPS,
     grid: Grid | None = None,
     chunk_size: int = DEFAULT_CHUNK,
-    engine: str = "simd",
+    engine: str = "scalar",
     objective: str = "first",
     progress: Progress | None = None,
 ) -> SearchResult:
@@ -234,7 +234,7 @@ def search(
         steps: rollout length per candidate [steps], ≥ 1.
         grid: candidate grid (default: 8 values on [-1, 1] per entry, n = arm.n_joints).
         chunk_size: candidates per kernel call.
-        engine: "simd" (fast) or "scalar" (plain compiled, for cross-checks).
+        engine: "scalar" (compiled, bit-identical DEP to the reference) or "simd" (experimental).
         objective: "first" (the paper): the first success in grid order; "fastest": the
             candidate that succeeds in the fewest DEP steps, ties going to grid order. With
             "fastest" every candidate is simulated, each only as far as the best hit so far
