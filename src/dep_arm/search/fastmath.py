@@ -122,7 +122,7 @@ _C5 = 2.08757232129817482790e-09
 _C6 = -1.13596475577881948265e-11
 
 
-@jit(inline="always")
+@jit(forceinline=True)
 def _kernel_sin(x, y):
     """sin(x + y) for |x| <= π/4, y the tail of x (fdlibm __kernel_sin, iy = 1)."""
     z = x * x
@@ -132,7 +132,7 @@ def _kernel_sin(x, y):
     return x - fma(-v, _S1, fma(z, fma(-v, r, 0.5 * y), -y))
 
 
-@jit(inline="always")
+@jit(forceinline=True)
 def _kernel_cos(x, y):
     """cos(x + y) for |x| <= π/4, y the tail of x (FreeBSD/musl branch-free __kernel_cos)."""
     z = x * x
@@ -143,7 +143,7 @@ def _kernel_cos(x, y):
     return w + (((1.0 - w) - hz) + fma(z, r, -(x * y)))
 
 
-@jit(inline="always")
+@jit(forceinline=True)
 def reduce_pio2(x):
     """Stage 1 of :func:`sin_cos`: x = k π/2 + y0 + y1, |y0| <= π/4 + ε; returns (y0, y1, q).
 
@@ -161,7 +161,7 @@ def reduce_pio2(x):
     return y0, y1, shifted
 
 
-@jit(inline="always")
+@jit(forceinline=True)
 def sin_cos_reduced(y0, y1, q):
     """Stage 2 of :func:`sin_cos`: (sin x, cos x) from :func:`reduce_pio2`'s (y0, y1, q)."""
     quadrant = as_bits(q)
@@ -175,7 +175,7 @@ def sin_cos_reduced(y0, y1, q):
     return sin_x, cos_x
 
 
-@jit(inline="always")
+@jit(forceinline=True)
 def sin_cos(x):
     """(sin x, cos x) for |x| <= :data:`SIN_COS_MAX_ARGUMENT` [rad], branch-free, < 1 ulp.
 
@@ -186,13 +186,13 @@ def sin_cos(x):
     return sin_cos_reduced(y0, y1, q)
 
 
-@jit(inline="always")
+@jit(forceinline=True)
 def fast_sin(x):
     """sin x for |x| <= :data:`SIN_COS_MAX_ARGUMENT` [rad]; see :func:`sin_cos`."""
     return sin_cos(x)[0]
 
 
-@jit(inline="always")
+@jit(forceinline=True)
 def fast_cos(x):
     """cos x for |x| <= :data:`SIN_COS_MAX_ARGUMENT` [rad]; see :func:`sin_cos`."""
     return sin_cos(x)[1]
@@ -220,7 +220,7 @@ _E12 = 1.0 / 479001600.0
 _E13 = 1.0 / 6227020800.0
 
 
-@jit(inline="always")
+@jit(forceinline=True)
 def tanh_reduce(x):
     """Stage 1 of :func:`fast_tanh`: 2|x| (clamped) = k ln2 + r + r_tail; returns (r, r_tail, q).
 
@@ -236,7 +236,7 @@ def tanh_reduce(x):
     return r, r_tail, shifted
 
 
-@jit(inline="always")
+@jit(forceinline=True)
 def tanh_expm1(r, r_tail, q):
     """Stage 2 of :func:`fast_tanh`: t = e^(2|x|) − 1 from :func:`tanh_reduce`, < 1 ulp."""
     # Q(r) = E2 + E3 r + … + E13 r^11 by Estrin's scheme: a short dependency chain, so that
@@ -276,7 +276,7 @@ _T9 = 8.327364281792357e-05
 _T10 = -1.9469233179243163e-05
 
 
-@jit(inline="always")
+@jit(forceinline=True)
 def tanh_small(x):
     """Stage 3 of :func:`fast_tanh`: the odd polynomial for |x| < 0.55 (of |x|)."""
     ax = abs(x)
@@ -291,7 +291,7 @@ def tanh_small(x):
     return fma(ax, z * p, ax)
 
 
-@jit(inline="always")
+@jit(forceinline=True)
 def tanh_finish(x, t, small):
     """Stage 4 of :func:`fast_tanh`: select small, or t / (t + 2), and copy the sign of x."""
     # t / (t + 2) for |x| >= 0.55, where t >= 2: the denominator as an exact sum q + q_tail
@@ -307,7 +307,7 @@ def tanh_finish(x, t, small):
     return from_bits(as_bits(magnitude) | (as_bits(x) & _SIGN_BIT))
 
 
-@jit(inline="always")
+@jit(forceinline=True)
 def fast_tanh(x):
     """tanh x for every float64 x but NaN, branch-free, < 1 ulp; tanh(−x) = −tanh(x), tanh(±0) = ±0.
 

@@ -128,7 +128,10 @@ class SearchResult:
 
 def _engine(name: str):
     if name == "simd":
-        from dep_arm.search import simd as engine
+        try:
+            from dep_arm.search import simd as engine
+        except ImportError:
+            raise ParameterError("engine", name, "is not available in this version; use scalar") from None
     elif name == "scalar":
         from dep_arm.search import scalar as engine
     else:
