@@ -12,7 +12,7 @@ from dep_arm.search.grid import Grid
 from dep_arm.search.search import make_circle_task, run_kernel, search, start_pose
 from dep_arm.tasks import ReachTask
 
-ENGINES = ["scalar"]
+ENGINES = ["scalar", "simd"]
 
 
 def random_reach_problem(arm, rng):

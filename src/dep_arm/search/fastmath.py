@@ -1,47 +1,58 @@
-"""Branch-free sin, cos and tanh that LLVM can vectorise, for the SIMD search kernels.
+"""Branch-free sin, cos and tanh that LLVM can vectorise, for the SIMD search engine.
 
 numba lowers ``math.sin``/``math.cos``/``math.tanh`` to libm calls, which LLVM cannot vectorise
 (the PyPI llvmlite has no SVML, ECOSYSTEM.md), and in the search those calls are most of the
 cost. The functions here are straight-line arithmetic (adds, multiplies, one division, fused
-multiply-adds and bit casts, no branches and no tables), so a lane loop that calls them
-vectorises like any other arithmetic. Each is a numba function: call it from jitted code, where
-LLVM inlines it (or from Python, slowly, to test it).
+multiply-adds, bit casts and selects; no branches, no tables), so a lane loop that calls them
+vectorises like any other arithmetic. Each is a numba function compiled with
+``forceinline=True`` (LLVM's ``alwaysinline``) and ``cache=False``: it only exists inlined in
+the kernel that calls it. (A cached copy would be linked into a freshly compiled caller as
+object code, which LLVM cannot inline: the lane loops would silently stop vectorising.)
+They can be called from Python, slowly, to test them.
 
-Accuracy, measured by ``tests/test_fastmath.py`` against a correctly rounded value (x86 80-bit
-``long double``) and against libm (``math.*``) on dense grids and random samples of the whole
-valid domain, error in ulps of the true value:
+Accuracy, measured by ``tests/test_fastmath.py`` against the truth (x86 80-bit ``long double``,
+11 bits more than float64) and against libm (``math.*``) on dense grids and random samples of
+the whole valid domain, including ±0, subnormals, powers of two and the doubles nearest to
+every multiple of π/2 in the domain; error in ulps of the true value:
 
-============  ======================  ===========  ================
-function      valid domain            max vs true  max vs libm
-============  ======================  ===========  ================
-``sin_cos``   ``|x| <= 8192`` [rad]    0.80 ulp     1 ulp
-``fast_tanh`` every float64           0.99 ulp     2 ulp (libm's own error reaches 2.06)
-============  ======================  ===========  ================
+=================  ======================  ===========  ==========================================
+function           valid domain            max vs true  max vs libm
+=================  ======================  ===========  ==========================================
+``sin_cos``        ``|x| <= 8192`` [rad]    0.78 ulp     1 ulp
+``fast_tanh``      every float64            0.84 ulp     2 ulp (libm's own tanh is off by 2.07)
+=================  ======================  ===========  ==========================================
 
-(|sin|, |cos| <= 1 and |tanh| <= 1, so 1 ulp is <= 2.2e-16 absolute.) The observed numbers are
-asserted by the tests with a little margin; change a coefficient and they will say so.
+All results are at most 1 in magnitude, so that is < 9.4e-17 absolute (observed). The tests
+assert these bounds with a hair of margin: change a coefficient and they say so.
 
-Where the numbers come from:
+* ``sin_cos``: Cody-Waite reduction by π/2 (fdlibm's ``__ieee754_rem_pio2``, medium case, two
+  rounds, π/2 to 118 bits), done unconditionally, so it is branch-free; the reduced argument is
+  kept as head + tail and goes through fdlibm's ``__kernel_sin``/``__kernel_cos`` (the
+  branch-free versions of FreeBSD and musl, < 1 ulp on [-π/4, π/4], here evaluated with fused
+  multiply-adds); the quadrant picks and signs the result with selects. The domain bound is
+  where 118 bits of π/2 still give every argument its full precision: below 8192 rad the
+  closest a double comes to a multiple of π/2 is 6.2e-19 (at x ≈ 45.55, searched
+  exhaustively), and the reduction error there is < 0.02 ulp. sin(−x) = −sin(x) and
+  cos(−x) = cos(x) bit for bit, sin(±0) = ±0.
+* ``fast_tanh``: below |x| = 0.55 an odd polynomial, x + x z P(z) with z = x² and P of degree
+  10 (a least-squares fit on 300 Chebyshev nodes in exact rational arithmetic; < 0.06 ulp).
+  Above, tanh|x| = t/(t + 2) with t = expm1(2|x|): 2|x| = k ln2 + r (|r| <= ln2/2, ln2 split as
+  fdlibm's ln2_hi + ln2_lo, the low part of r kept), a degree-13 Taylor polynomial for
+  expm1(r) (truncation < 0.05 ulp), then 2^k (1 + p) − 1 in one fused multiply-add with 2^k
+  built from its bits; the quotient takes one division and one correction step, so it is as
+  good as if t + 2 had been exact. |x| is clamped to 20 first: tanh rounds to exactly ±1 from
+  19.06 on, and the formula gives exactly 1.0 there, so large inputs and ±inf saturate without
+  overflow. The sign is copied from x with bit operations: tanh(−x) = −tanh(x) bit for bit and
+  tanh(±0) = ±0; below 2^-27, tanh(x) = x exactly.
 
-* ``sin_cos``: Cody-Waite reduction by π/2 (fdlibm's ``__ieee754_rem_pio2``, medium case,
-  first two rounds: π/2 to 118 bits), done unconditionally, so it is branch-free. The reduced
-  argument is kept as head + tail and goes through fdlibm's ``__kernel_sin``/``__kernel_cos``
-  (the branch-free versions of FreeBSD and musl, < 1 ulp on [-π/4, π/4]); the quadrant picks
-  the result with selects. The domain bound is where the 118-bit π/2 still gives every argument
-  its full precision: below 8192 rad the closest a double comes to a multiple of π/2 is
-  6.2e-19 (at x ≈ 45.55, checked exhaustively), and the reduction error there is < 0.02 ulp.
-* ``fast_tanh``: tanh|x| = t/(t + 2) with t = expm1(2|x|). expm1 reduces y = k ln2 + r
-  (|r| <= ln2/2, ln2 split as fdlibm's ln2_hi + ln2_lo, the low part of r kept), a degree-13
-  Taylor polynomial (truncation < 0.05 ulp) evaluated with fused multiply-adds, and
-  2^k (1 + p) − 1 in one fused multiply-add, 2^k built from its bits. The quotient is computed
-  with one division and one Newton-style correction, so its own rounding adds 0.5 ulp and no
-  more. |x| is clamped to 20 first: tanh(x) rounds to exactly ±1 beyond 19.06, and the formula
-  gives exactly 1.0 there, so large inputs and ±inf saturate without overflow. The sign is
-  copied from x with bit operations: tanh(−x) = −tanh(x) bit for bit, tanh(±0) = ±0.
+Both functions are also exposed as their *stages* (``reduce_pio2`` → ``sin_cos_reduced``;
+``tanh_reduce`` → ``tanh_expm1``, ``tanh_small`` → ``tanh_finish``). Composing the stages is
+the function, bit for bit; the engine runs each stage as its own lane loop, which is faster
+than one long loop body (see :mod:`dep_arm.search.simd`).
 
-Fused multiply-adds are used deliberately inside these approximations (``llvm.fma``, exact by
-definition and the same on every machine; a single instruction on any x86-64 with FMA) and
-nowhere else: the kernels that call them keep numba's strict IEEE arithmetic.
+Fused multiply-adds (``llvm.fma``: one rounding, the same result on every machine, one
+instruction on any x86-64 with FMA) are used inside these approximations and in the engine's
+forward kinematics, and nowhere in the DEP arithmetic, which keeps the reference's rounding.
 """
 
 from __future__ import annotations
@@ -122,7 +133,7 @@ _C5 = 2.08757232129817482790e-09
 _C6 = -1.13596475577881948265e-11
 
 
-@jit(forceinline=True)
+@jit(forceinline=True, cache=False)
 def _kernel_sin(x, y):
     """sin(x + y) for |x| <= π/4, y the tail of x (fdlibm __kernel_sin, iy = 1)."""
     z = x * x
@@ -132,7 +143,7 @@ def _kernel_sin(x, y):
     return x - fma(-v, _S1, fma(z, fma(-v, r, 0.5 * y), -y))
 
 
-@jit(forceinline=True)
+@jit(forceinline=True, cache=False)
 def _kernel_cos(x, y):
     """cos(x + y) for |x| <= π/4, y the tail of x (FreeBSD/musl branch-free __kernel_cos)."""
     z = x * x
@@ -143,7 +154,7 @@ def _kernel_cos(x, y):
     return w + (((1.0 - w) - hz) + fma(z, r, -(x * y)))
 
 
-@jit(forceinline=True)
+@jit(forceinline=True, cache=False)
 def reduce_pio2(x):
     """Stage 1 of :func:`sin_cos`: x = k π/2 + y0 + y1, |y0| <= π/4 + ε; returns (y0, y1, q).
 
@@ -161,7 +172,7 @@ def reduce_pio2(x):
     return y0, y1, shifted
 
 
-@jit(forceinline=True)
+@jit(forceinline=True, cache=False)
 def sin_cos_reduced(y0, y1, q):
     """Stage 2 of :func:`sin_cos`: (sin x, cos x) from :func:`reduce_pio2`'s (y0, y1, q)."""
     quadrant = as_bits(q)
@@ -175,9 +186,9 @@ def sin_cos_reduced(y0, y1, q):
     return sin_x, cos_x
 
 
-@jit(forceinline=True)
+@jit(forceinline=True, cache=False)
 def sin_cos(x):
-    """(sin x, cos x) for |x| <= :data:`SIN_COS_MAX_ARGUMENT` [rad], branch-free, < 1 ulp.
+    """(sin x, cos x) for |x| <= :data:`SIN_COS_MAX_ARGUMENT` [rad], branch-free, max 0.78 ulp.
 
     Outside that domain the result is finite garbage (no exception, no NaN for finite x).
     The two stages are also exposed, so that a lane loop can run them as two shorter loops.
@@ -186,13 +197,13 @@ def sin_cos(x):
     return sin_cos_reduced(y0, y1, q)
 
 
-@jit(forceinline=True)
+@jit(forceinline=True, cache=False)
 def fast_sin(x):
     """sin x for |x| <= :data:`SIN_COS_MAX_ARGUMENT` [rad]; see :func:`sin_cos`."""
     return sin_cos(x)[0]
 
 
-@jit(forceinline=True)
+@jit(forceinline=True, cache=False)
 def fast_cos(x):
     """cos x for |x| <= :data:`SIN_COS_MAX_ARGUMENT` [rad]; see :func:`sin_cos`."""
     return sin_cos(x)[1]
@@ -220,7 +231,7 @@ _E12 = 1.0 / 479001600.0
 _E13 = 1.0 / 6227020800.0
 
 
-@jit(forceinline=True)
+@jit(forceinline=True, cache=False)
 def tanh_reduce(x):
     """Stage 1 of :func:`fast_tanh`: 2|x| (clamped) = k ln2 + r + r_tail; returns (r, r_tail, q).
 
@@ -236,7 +247,7 @@ def tanh_reduce(x):
     return r, r_tail, shifted
 
 
-@jit(forceinline=True)
+@jit(forceinline=True, cache=False)
 def tanh_expm1(r, r_tail, q):
     """Stage 2 of :func:`fast_tanh`: t = e^(2|x|) − 1 from :func:`tanh_reduce`, < 1 ulp."""
     # Q(r) = E2 + E3 r + … + E13 r^11 by Estrin's scheme: a short dependency chain, so that
@@ -276,7 +287,7 @@ _T9 = 8.327364281792357e-05
 _T10 = -1.9469233179243163e-05
 
 
-@jit(forceinline=True)
+@jit(forceinline=True, cache=False)
 def tanh_small(x):
     """Stage 3 of :func:`fast_tanh`: the odd polynomial for |x| < 0.55 (of |x|)."""
     ax = abs(x)
@@ -291,7 +302,7 @@ def tanh_small(x):
     return fma(ax, z * p, ax)
 
 
-@jit(forceinline=True)
+@jit(forceinline=True, cache=False)
 def tanh_finish(x, t, small):
     """Stage 4 of :func:`fast_tanh`: select small, or t / (t + 2), and copy the sign of x."""
     # t / (t + 2) for |x| >= 0.55, where t >= 2: the denominator as an exact sum q + q_tail
@@ -304,14 +315,16 @@ def tanh_finish(x, t, small):
     residual = fma(-u, q, t) - u * q_tail  # t − u (q + q_tail)
     large = fma(residual, inv, u)
     magnitude = small if abs(x) < _TANH_SMALL else large
-    return from_bits(as_bits(magnitude) | (as_bits(x) & _SIGN_BIT))
+    result = from_bits(as_bits(magnitude) | (as_bits(x) & _SIGN_BIT))
+    return x if x != x else result  # NaN in, NaN out (the clamp would turn it into ±1)
 
 
-@jit(forceinline=True)
+@jit(forceinline=True, cache=False)
 def fast_tanh(x):
-    """tanh x for every float64 x but NaN, branch-free, < 1 ulp; tanh(−x) = −tanh(x), tanh(±0) = ±0.
+    """tanh x for every float64 x, branch-free, max error 0.84 ulp (measured); NaN gives NaN.
 
-    The four stages are also exposed, so that a lane loop can run them as shorter loops.
+    tanh(−x) = −tanh(x) and tanh(±0) = ±0 exactly. The four stages are also exposed, so that a
+    lane loop can run them as shorter loops.
     """
     r, r_tail, q = tanh_reduce(x)
     return tanh_finish(x, tanh_expm1(r, r_tail, q), tanh_small(x))

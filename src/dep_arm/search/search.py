@@ -223,7 +223,7 @@ def search(
     steps: int = DEFAULT_STEPS,
     grid: Grid | None = None,
     chunk_size: int = DEFAULT_CHUNK,
-    engine: str = "scalar",
+    engine: str = "simd",
     objective: str = "first",
     progress: Progress | None = None,
 ) -> SearchResult:
@@ -237,7 +237,7 @@ def search(
         steps: rollout length per candidate [steps], ≥ 1.
         grid: candidate grid (default: 8 values on [-1, 1] per entry, n = arm.n_joints).
         chunk_size: candidates per kernel call.
-        engine: "scalar" (compiled, bit-identical DEP to the reference) or "simd" (experimental).
+        engine: "simd" (fast) or "scalar" (one candidate per thread); both bit-identical to the reference.
         objective: "first" (the paper): the first success in grid order; "fastest": the
             candidate that succeeds in the fewest DEP steps, ties going to grid order. With
             "fastest" every candidate is simulated, each only as far as the best hit so far
@@ -277,7 +277,8 @@ def search(
             claims = claims[np.argsort(hit[claims], kind="stable")]
         used = len(C0s)
         for offset in claims:
-            rollout = simulate(arm, task, params, C0s[offset], x0, q_start, horizon)
+            # The reference only needs to run as far as the kernel's claim.
+            rollout = simulate(arm, task, params, C0s[offset], x0, q_start, int(hit[offset]))
             if rollout.hit_step is None:
                 hit[offset] = -1  # the kernel's claim did not survive the reference: it is the truth
                 continue

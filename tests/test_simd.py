@@ -1,0 +1,330 @@
+"""The SIMD search engine against the reference, one candidate at a time.
+
+The DEP oracle is ``dep.dep_step`` itself: it and the engine perform the same IEEE operations
+in the same order with the same tanh (``fastmath.fast_tanh``), so their DEP states are compared
+bit for bit. Forward kinematics is checked by Rodrigues' formula, and the reach and circle
+success rules as the tasks define them.
+"""
+
+from __future__ import annotations
+
+import math
+import platform
+import re
+import warnings
+
+import numba
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from dep_arm.dep import dep_step, initial_state
+from dep_arm.params import DepParams
+
+from dep_arm.search import simd
+
+GRID = np.linspace(-1.0, 1.0, 8)
+PARAMS = dict(tau=10.0, kappa=2.0, rho=1e-6, h=0.0)
+OMEGA = 2 * math.pi / 100  # T = 100 steps
+
+
+# --------------------------------------------------------------------------- arms
+
+
+def chain_arrays(origins, axes, rotations=None, ee_offset=(0.5, 0.0, 0.0)):
+    m = len(origins)
+    rot = np.array(rotations if rotations is not None else [np.eye(3)] * m, dtype=float)
+    axes = np.array(axes, dtype=float)
+    axes /= np.linalg.norm(axes, axis=1, keepdims=True)
+    return (np.array(origins, dtype=float), rot, axes, np.arange(m, dtype=np.int64), np.array(ee_offset, dtype=float))
+
+
+def rot_x(angle):
+    c, s = math.cos(angle), math.sin(angle)
+    return np.array([[1, 0, 0], [0, c, -s], [0, s, c]])
+
+
+#: The paper's arm: two revolute joints about z, l1 = l2 = 0.5 m.
+PLANAR_2 = chain_arrays([[0, 0, 0], [0.5, 0, 0]], [[0, 0, 1], [0, 0, 1]])
+#: A 3-joint chain with tilted axes and a rotated placement: nothing planar to lean on.
+TILTED_3 = chain_arrays(
+    [[0, 0, 0.1], [0.4, 0.05, 0], [0.3, 0, 0.1]],
+    [[0, 0, 1], [0.2, 1, 0.1], [1, 0.3, -0.2]],
+    rotations=[np.eye(3), rot_x(0.3), rot_x(-0.5) @ rot_x(0.1)],
+    ee_offset=(0.25, 0.05, -0.02),
+)
+ARMS = {2: PLANAR_2, 3: TILTED_3}
+
+
+# --------------------------------------------------------------------------- the oracle
+
+
+def dep_rollout(C0, x0, c_reset, steps, tau, kappa, rho, h):
+    """(t, x_prev, x, x_next, C) after each step t = 1 … steps: the reference ``dep_step``."""
+    params = DepParams(tau=tau, kappa=kappa, rho=rho, h=h, c_reset=c_reset)
+    state = initial_state(x0, C0)
+    for _ in range(steps):
+        state = dep_step(state, params)
+        yield state.t, list(state.x_prev), list(state.x), list(state.x_next), state.C.tolist()
+
+
+def rodrigues(axis, angle):
+    k = np.array([[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]])
+    return np.eye(3) + math.sin(angle) * k + (1.0 - math.cos(angle)) * (k @ k)
+
+
+def forward_kinematics(theta, arm):
+    origin, rot, axis, index, ee = arm
+    p = ee.copy()
+    for j in reversed(range(len(index))):
+        p = origin[j] + rot[j] @ rodrigues(axis[j], theta[index[j]]) @ p
+    return p
+
+
+def reach_oracle(C0, x0, c_reset, steps, centre, half, arm, target, tol):
+    best = math.inf
+    for t, _, _, xn, _ in dep_rollout(C0, x0, c_reset, steps, **PARAMS):
+        d = forward_kinematics(centre + half * np.array(xn), arm) - target
+        dist = math.sqrt((d[0] * d[0] + d[1] * d[1]) + d[2] * d[2])
+        best = min(best, dist)
+        if dist <= tol:
+            return t, best
+    return -1, best
+
+
+def circle_oracle(C0, x0, c_reset, steps, q_start, arm, axis_origin, axis_dir, radius, tol):
+    T = math.ceil(2 * math.pi / OMEGA)
+    theta = np.array(q_start, dtype=float)
+    errors, best = [], math.inf
+    for t, xp, x, xn, _ in dep_rollout(C0, x0, c_reset, steps, **PARAMS):
+        new, old, far = np.subtract(xn, x), np.subtract(x, xp), np.subtract(xn, xp)
+        b2, c2, a2 = float(new @ new), float(old @ old), float(far @ far)
+        b, c = math.sqrt(b2), math.sqrt(c2)
+        if b >= 1e-12 and c >= 1e-12:  # drivers.DEGENERATE_SPEED: else θ2 holds
+            theta[1] = math.acos(min(1.0, max(-1.0, (b2 + c2 - a2) / (2.0 * b * c))))
+        theta[0] = q_start[0] + OMEGA * t
+        d = forward_kinematics(theta, arm) - axis_origin
+        radial = d - (d @ axis_dir) * axis_dir
+        errors.append((float(np.linalg.norm(radial)) - radius) ** 2)
+        if t >= T:
+            mse = float(np.mean(errors[-T:]))
+            best = min(best, mse)
+            if mse < tol:
+                return t, best, mse
+    return -1, best, math.inf
+
+
+def between_sorted(values, k):
+    """A tolerance strictly between the k-th and (k+1)-th smallest values: about k hits."""
+    v = np.sort(np.asarray(values))
+    return 0.5 * (v[k - 1] + v[k])
+
+
+# --------------------------------------------------------------------------- fixtures
+
+
+def case(n, seed, K=10):
+    rng = np.random.default_rng(seed)
+    C0s = rng.choice(GRID, size=(K, n, n))
+    x0 = rng.uniform(-1, 1, n)
+    return C0s, x0
+
+
+def run_reach(C0s, x0, c_reset, steps, arm, target, tol, centre=None, half=None):
+    n = x0.shape[0]
+    centre = np.zeros(n) if centre is None else centre
+    half = np.full(n, math.pi) if half is None else half
+    return simd.reach_search(C0s, x0, *PARAMS.values(), c_reset, steps, centre, half, *arm, target, tol)
+
+
+def run_circle(C0s, x0, c_reset, steps, q_start, arm, axis_origin, axis_dir, radius, tol):
+    return simd.circle_search(C0s, x0, *PARAMS.values(), c_reset, steps, q_start, OMEGA, *arm,
+                              axis_origin, axis_dir, radius, tol)
+
+
+# --------------------------------------------------------------------------- DEP
+
+
+@pytest.mark.parametrize("n", [2, 3])
+@pytest.mark.parametrize("c_reset", [False, True])
+def test_dep_state_of_every_lane_is_bit_identical_to_the_oracle(n, c_reset):
+    C0s, x0 = case(n, seed=10 + n, K=6)
+    xp, x, xn, _, _, _, c, *_, rows = simd._layout(n)
+    S = np.empty((rows, simd.LANES))
+    simd._load_block(S, n, C0s, 0, len(C0s), x0)
+    oracles = [dep_rollout(C0, x0, c_reset, 300, **PARAMS) for C0 in C0s]
+    for t in range(300):
+        simd._dep_step(S, n, c_reset, t, *PARAMS.values())
+        for lane, oracle in enumerate(oracles):
+            _, o_xp, o_x, o_xn, o_C = next(oracle)
+            assert list(S[xn:xn + n, lane]) == o_xn and list(S[x:x + n, lane]) == o_x
+            assert list(S[xp:xp + n, lane]) == o_xp
+            assert list(S[c:c + n * n, lane]) == [v for row in o_C for v in row]
+    # Lanes past the last candidate repeat it.
+    state_rows = list(range(xp, xn + n)) + list(range(c, c + n * n))
+    assert np.array_equal(S[state_rows, len(C0s) - 1], S[state_rows, -1])
+
+
+# --------------------------------------------------------------------------- reach
+
+
+@pytest.mark.parametrize("n", [2, 3])
+@pytest.mark.parametrize("c_reset", [False, True])
+def test_reach_hit_steps_and_best_distances_equal_the_oracle(n, c_reset):
+    C0s, x0 = case(n, seed=30 + n + 2 * c_reset)
+    arm = ARMS[n]
+    rng = np.random.default_rng(40 + n)
+    target = forward_kinematics(rng.uniform(-2, 2, n), arm)
+    steps = 1000
+    loose = [reach_oracle(C0, x0, c_reset, steps, np.zeros(n), np.full(n, math.pi), arm, target, -1.0)[1] for C0 in C0s]
+    tol = between_sorted(loose, 5)  # about half the candidates reach it
+    expected = [reach_oracle(C0, x0, c_reset, steps, np.zeros(n), np.full(n, math.pi), arm, target, tol) for C0 in C0s]
+    hit, best = run_reach(C0s, x0, c_reset, steps, arm, target, tol)
+    assert list(hit) == [e[0] for e in expected]
+    assert 0 < np.sum(hit >= 0) < len(C0s)
+    np.testing.assert_allclose(best, [e[1] for e in expected], rtol=1e-12, atol=1e-14)
+
+
+def test_reach_uses_each_joints_range_centre_and_half_range():
+    C0s, x0 = case(2, seed=50)
+    centre, half = np.array([0.3, -0.2]), np.array([1.0, 2.5])
+    target = np.array([0.4, 0.5, 0.0])
+    expected = [reach_oracle(C0, x0, False, 800, centre, half, PLANAR_2, target, 0.05) for C0 in C0s]
+    hit, best = run_reach(C0s, x0, False, 800, PLANAR_2, target, 0.05, centre=centre, half=half)
+    assert list(hit) == [e[0] for e in expected]
+    np.testing.assert_allclose(best, [e[1] for e in expected], rtol=1e-12)
+
+
+def test_a_resting_arm_stays_at_its_start_pose():
+    """C0 = 0 and x0 = 0: C stays 0, y = tanh(0) = 0, θ = 0; the start pose is hit at t = 1."""
+    start = forward_kinematics(np.zeros(2), PLANAR_2)  # (1, 0, 0)
+    hit, best = run_reach(np.zeros((3, 2, 2)), np.zeros(2), False, 500, PLANAR_2, start, 0.0)
+    assert list(hit) == [1, 1, 1] and list(best) == [0.0, 0.0, 0.0]
+    hit, best = run_reach(np.zeros((3, 2, 2)), np.zeros(2), False, 500, PLANAR_2, start + [0, 0.1, 0], 0.05)
+    assert list(hit) == [-1, -1, -1]
+    np.testing.assert_allclose(best, 0.1, rtol=1e-15)
+
+
+def test_the_start_pose_is_hit_at_step_one_exactly_when_the_first_move_is_within_tol():
+    C0s, x0 = case(2, seed=60, K=8)
+    start = forward_kinematics(math.pi * x0, PLANAR_2)
+    first_move = [reach_oracle(C0, x0, False, 1, np.zeros(2), np.full(2, math.pi), PLANAR_2, start, -1.0)[1] for C0 in C0s]
+    tol = between_sorted(first_move, 4)
+    hit, _ = run_reach(C0s, x0, False, 300, PLANAR_2, start, tol)
+    for h, move in zip(hit, first_move):
+        assert (h == 1) == (move <= tol)
+
+
+# --------------------------------------------------------------------------- circle
+
+
+@pytest.mark.parametrize("n", [2, 3])
+@pytest.mark.parametrize("c_reset", [False, True])
+def test_circle_hit_steps_and_mean_square_errors_equal_the_oracle(n, c_reset):
+    C0s, x0 = case(n, seed=70 + n + 2 * c_reset)
+    arm = ARMS[n]
+    q_start = np.random.default_rng(80 + n).uniform(-1, 1, n)
+    axis_origin, axis_dir = arm[0][0], arm[1][0] @ arm[2][0]
+    radius, steps = 0.6, 1000
+    loose = [circle_oracle(C0, x0, c_reset, steps, q_start, arm, axis_origin, axis_dir, radius, -1.0)[1] for C0 in C0s]
+    tol = between_sorted(loose, 5)
+    expected = [circle_oracle(C0, x0, c_reset, steps, q_start, arm, axis_origin, axis_dir, radius, tol) for C0 in C0s]
+    hit, best, mse = run_circle(C0s, x0, c_reset, steps, q_start, arm, axis_origin, axis_dir, radius, tol)
+    assert list(hit) == [e[0] for e in expected]
+    assert 0 < np.sum(hit >= 0) < len(C0s)
+    np.testing.assert_allclose(best, [e[1] for e in expected], rtol=1e-9, atol=1e-15)
+    np.testing.assert_allclose(mse, [e[2] for e in expected], rtol=1e-9, atol=1e-15)
+    assert np.all(np.isinf(mse[hit < 0]))
+
+
+def test_a_resting_arm_traces_its_start_radius_with_the_elbow_held():
+    """b = c = 0 at rest: θ2 keeps its start value and the tip circles at a fixed radius."""
+    q_start = np.array([0.2, 1.1])
+    r0 = float(np.linalg.norm(forward_kinematics(q_start, PLANAR_2)[:2]))
+    hit, best, mse = run_circle(np.zeros((2, 2, 2)), np.zeros(2), False, 400, q_start, PLANAR_2,
+                                np.zeros(3), np.array([0.0, 0.0, 1.0]), 0.5, 1.0)
+    assert list(hit) == [100, 100]  # the first t >= T
+    np.testing.assert_allclose(mse, (r0 - 0.5) ** 2, rtol=1e-12)
+    _, best, mse = run_circle(np.zeros((2, 2, 2)), np.zeros(2), False, 400, q_start, PLANAR_2,
+                              np.zeros(3), np.array([0.0, 0.0, 1.0]), 0.5, (r0 - 0.5) ** 2 * 0.5)
+    np.testing.assert_allclose(best, (r0 - 0.5) ** 2, rtol=1e-12)
+    assert np.all(np.isinf(mse))
+
+
+def test_circle_without_a_full_rotation_has_no_score():
+    hit, best, mse = run_circle(*case(2, seed=90), False, 99, np.zeros(2), PLANAR_2,
+                                np.zeros(3), np.array([0.0, 0.0, 1.0]), 0.5, 1e9)
+    assert np.all(hit == -1) and np.all(np.isinf(best)) and np.all(np.isinf(mse))
+
+
+# --------------------------------------------------------------------------- blocks and chunks
+
+
+def test_results_do_not_depend_on_how_the_grid_is_chunked():
+    g = np.linspace(-1, 1, 4)
+    C0s = np.array(np.meshgrid(g, g, g, g, indexing="ij")).reshape(4, -1).T.reshape(-1, 2, 2)[:150]
+    x0 = np.array([0.3, -0.4])
+    target = np.array([0.2, 0.6, 0.0])
+    tol = between_sorted(run_reach(C0s, x0, False, 600, PLANAR_2, target, -1.0)[1], 60)
+    whole = run_reach(C0s, x0, False, 600, PLANAR_2, target, tol)
+    parts = [run_reach(C0s[i:i + 37], x0, False, 600, PLANAR_2, target, tol) for i in range(0, 150, 37)]
+    assert np.array_equal(whole[0], np.concatenate([p[0] for p in parts]))
+    assert np.array_equal(whole[1], np.concatenate([p[1] for p in parts]))
+    assert 0 < np.sum(whole[0] >= 0) < 150
+
+
+def test_empty_inputs_give_empty_or_untouched_results():
+    hit, best = run_reach(np.zeros((0, 2, 2)), np.zeros(2), False, 100, PLANAR_2, np.ones(3), 0.1)
+    assert hit.shape == best.shape == (0,)
+    hit, best = run_reach(np.zeros((3, 2, 2)), np.zeros(2), False, 0, PLANAR_2, np.ones(3), 0.1)
+    assert list(hit) == [-1] * 3 and np.all(np.isinf(best))
+
+
+def test_wrong_shapes_are_refused_with_a_message():
+    with pytest.raises(ValueError, match="C0s"):
+        run_reach(np.zeros((3, 2, 3)), np.zeros(2), False, 10, PLANAR_2, np.ones(3), 0.1)
+    with pytest.raises(ValueError, match="omega"):
+        simd.circle_search(np.zeros((1, 2, 2)), np.zeros(2), *PARAMS.values(), False, 10, np.zeros(2), 0.0,
+                           *PLANAR_2, np.zeros(3), np.array([0.0, 0.0, 1.0]), 0.5, 0.1)
+
+
+# --------------------------------------------------------------------------- exact thresholds
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.floats(min_value=0.0, max_value=1e150, allow_subnormal=True))
+def test_squared_distance_threshold_is_the_same_test_as_the_distance(tol):
+    v = simd._largest_square_at_most(tol)
+    assert math.sqrt(v) <= tol < math.sqrt(math.nextafter(v, math.inf))
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.floats(min_value=1e-300, max_value=1e100), st.integers(min_value=1, max_value=10_000))
+def test_window_sum_threshold_is_the_same_test_as_the_mean(tol, T):
+    s = simd._smallest_sum_reaching(tol, T)
+    assert s / T >= tol and math.nextafter(s, -math.inf) / T < tol
+
+
+# --------------------------------------------------------------------------- vectorisation
+
+
+@pytest.mark.skipif(platform.machine() not in ("x86_64", "AMD64"), reason="checks x86 vector instructions")
+def test_the_stage_loops_compile_to_packed_vector_code():
+    """A DEP step, the reach angles and the FK of a block, compiled as in the kernels."""
+
+    @numba.njit(error_model="numpy")
+    def stages(S, joint_index, G, B, w_tip, centre, half):
+        layout = simd._layout(2)
+        xn, cos_row, sin_row, fk, scr = layout[2], layout[4], layout[5], layout[9], layout[15]
+        simd._dep_step(S, 2, False, 5, 10.0, 2.0, 1e-6, 0.0)
+        simd._reach_angles(S, 2, xn, cos_row, sin_row, centre, half, scr)
+        simd._forward_kinematics(S, cos_row, sin_row, fk, joint_index, G, B, w_tip)
+
+    S = np.random.default_rng(0).uniform(-0.5, 0.5, (simd._layout(2)[-1], simd.LANES))
+    stages(S, *simd._chain_in_axis_frames(*PLANAR_2), np.zeros(2), np.full(2, math.pi))
+    asm = stages.inspect_asm(stages.signatures[0])
+    assert not re.search(r"call\w*\s+\S*(tanh|sin|cos|exp)", asm)
+    for op in ("vdivpd", "vsqrtpd", "vfmadd"):
+        assert re.search(op + r"\w*\s+[^\n]*%[yz]mm", asm), op
+    assert len(re.findall(r"%[yz]mm", asm)) > 500
