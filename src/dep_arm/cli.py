@@ -28,6 +28,10 @@ app = typer.Typer(
     pretty_exceptions_enable=False,
 )
 
+from dep_arm.experiments.cli import experiment_app  # noqa: E402  (imports only typer)
+
+app.add_typer(experiment_app, name="experiment")
+
 EXIT_NOT_FOUND = 1
 EXIT_USAGE = 2
 
@@ -73,7 +77,7 @@ GridSize = Annotated[int, typer.Option("--grid-size", help="Values per C0 entry 
 GridLow = Annotated[float, typer.Option("--grid-low", help="Lowest C0 entry value.", callback=_finite("grid-low", positive=False))]
 GridHigh = Annotated[float, typer.Option("--grid-high", help="Highest C0 entry value.", callback=_finite("grid-high", positive=False))]
 Objective = Annotated[str, typer.Option(help="first: the first success in grid order (the paper); fastest: the success in the fewest DEP steps.")]
-Engine = Annotated[str, typer.Option(help="Search kernel: scalar (compiled, bit-identical to the reference) or simd (experimental SIMD engine).")]
+Engine = Annotated[str, typer.Option(help="Search kernel: simd (fast, SIMD lanes) or scalar (one candidate per thread); both bit-identical to the reference.")]
 
 
 def _fail(message: str, code: int = EXIT_USAGE) -> typer.Exit:
@@ -206,7 +210,7 @@ def reach(
     grid_low: GridLow = -1.0,
     grid_high: GridHigh = 1.0,
     objective: Objective = "first",
-    engine: Engine = "scalar",
+    engine: Engine = "simd",
     as_json: Json = False,
 ) -> None:
     """Search C0 so that the end effector reaches TARGET from START (paper §2.4, eq 11)."""
@@ -252,7 +256,7 @@ def circle(
     grid_size: GridSize = 8,
     grid_low: GridLow = -1.0,
     grid_high: GridHigh = 1.0,
-    engine: Engine = "scalar",
+    engine: Engine = "simd",
     as_json: Json = False,
 ) -> None:
     """Search C0 so that the end effector traces a circle of RADIUS about the first joint (eq 12)."""

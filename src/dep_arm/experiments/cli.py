@@ -1,0 +1,238 @@
+"""``dep-arm experiment …``: the paper's experiments, one thin command each.
+
+Each command parses, calls one library function, prints (``--json``: one object on stdout;
+progress: one line per trial on stderr). Exit codes: 0 when every trial succeeded, 1 when
+some did not, 2 on bad input (a one-line message, no traceback).
+"""
+
+from __future__ import annotations
+
+import functools
+import json
+from pathlib import Path
+from typing import Annotated, Optional
+
+import typer
+
+from dep_arm.errors import DepArmError
+
+experiment_app = typer.Typer(
+    name="experiment",
+    help="Reproduce the paper's experiments: tables (CSV, JSON), figures (PNG) and one recording per trial.",
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+)
+
+EXIT_SOME_FAILED = 1
+EXIT_USAGE = 2
+
+Seed = Annotated[int, typer.Option(help="Seed of the random starts, targets and radii (a whole number ≥ 0).")]
+Out = Annotated[Path, typer.Option("--out", help="Folder for the tables, figures and recordings.")]
+NoRecord = Annotated[bool, typer.Option("--no-record", help="Write no recordings.")]
+NoRecordDep = Annotated[bool, typer.Option("--no-record", help="Accepted for symmetry: DEP-only experiments write no recordings.")]
+Json = Annotated[bool, typer.Option("--json", help="Print one JSON object on stdout.")]
+Engine = Annotated[str, typer.Option(help="Search kernel: simd (fast) or scalar.")]
+Steps = Annotated[int, typer.Option(help="Rollout length per C0 candidate [DEP steps] (paper: 20,000).", min=1)]
+GridSize = Annotated[int, typer.Option("--grid-size", help="Values per C0 entry (paper: 8).", min=1)]
+Starts = Annotated[Optional[int], typer.Option(help="Random start positions (default: the paper's count).", min=1, show_default=False)]
+Targets = Annotated[Optional[int], typer.Option(help="Random targets (default: the paper's count).", min=1, show_default=False)]
+Tau = Annotated[float, typer.Option(help="DEP time constant τ [steps].")]
+Kappa = Annotated[float, typer.Option(help="DEP normalisation gain κ.")]
+
+
+def _guarded(fn):
+    """User errors → one line on stderr and exit code 2, never a traceback."""
+
+    @functools.wraps(fn)
+    def wrapper(*args, **kwargs):
+        try:
+            return fn(*args, **kwargs)
+        except DepArmError as error:
+            typer.echo(f"error: {error}", err=True)
+            raise typer.Exit(EXIT_USAGE) from None
+
+    return wrapper
+
+
+def _finish(study, as_json: bool) -> None:
+    if as_json:
+        typer.echo(json.dumps(study.to_json(), default=_jsonable))
+    else:
+        typer.echo(f"{study.experiment}: {study.successes}/{study.total} succeeded ({study.elapsed_s:.1f} s)")
+        for line in _summary_lines(study):
+            typer.echo(f"  {line}")
+        shown = [f for f in study.files if not f.endswith(".rrd")]
+        recordings = len(study.files) - len(shown)
+        for f in shown:
+            typer.echo(f"  wrote {f}")
+        if recordings:
+            typer.echo(f"  wrote {recordings} recordings (open one: dep-arm view FILE.rrd)")
+    if not study.all_found:
+        raise typer.Exit(EXIT_SOME_FAILED)
+
+
+def _summary_lines(study) -> list[str]:
+    from dep_arm.experiments.study import SearchStudy, summary
+
+    if getattr(study, "experiment", "") == "all":
+        return [f"{s.experiment}: {s.successes}/{s.total}" for s in study.studies]
+    lines = []
+    if isinstance(study, SearchStudy):
+        s = summary(study.trials)
+        if s["median_search_steps"] is not None:
+            lines.append(f"search steps: median {s['median_search_steps']:.0f}, quartiles {s['q1_search_steps']:.0f}–"
+                         f"{s['q3_search_steps']:.0f}, max {s['max_search_steps']:.0f}")
+    if hasattr(study, "summary_rows"):
+        for row in study.summary_rows():
+            key = ", ".join(f"{k} {row[k]:g}" for k in ("tolerance", "kappa", "tau") if k in row)
+            median = "–" if row["median_search_steps"] is None else f"{row['median_search_steps']:.0f}"
+            lines.append(f"{key}: {row['successes']}/{row['trials']}, median search steps {median}")
+    return lines
+
+
+def _jsonable(value):
+    import numpy as np
+
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    return str(value)
+
+
+def _params(tau: float, kappa: float):
+    from dep_arm.params import DepParams
+
+    return DepParams(tau=tau, kappa=kappa)
+
+
+def _grid(grid_size: int):
+    from dep_arm.search.grid import Grid
+
+    return Grid(_arm().n_joints, size=grid_size)
+
+
+@functools.lru_cache(maxsize=1)
+def _arm():
+    from dep_arm.experiments.reach import default_arm
+
+    return default_arm()
+
+
+def _reduced(value: Optional[int], default: int) -> int:
+    return default if value is None else value
+
+
+@experiment_app.command()
+@_guarded
+def reach(seed: Seed = 0, out: Out = Path("results"), no_record: NoRecord = False, as_json: Json = False,
+          starts: Starts = None, targets: Targets = None, tolerance: Annotated[float, typer.Option(help="ε [m].")] = 0.01,
+          steps: Steps = 20_000, grid_size: GridSize = 8, tau: Tau = 10.0, kappa: Kappa = 2.0,
+          engine: Engine = "simd") -> None:
+    """Reach: 10 random starts × 10 random targets, ε = 0.01 m (paper Fig. 5: 100/100)."""
+    from dep_arm.experiments.reach import run_reach
+    from dep_arm.experiments.study import to_stderr
+
+    _finish(run_reach(_arm(), seed=seed, n_starts=_reduced(starts, 10), n_targets=_reduced(targets, 10),
+                      tolerance=tolerance, params=_params(tau, kappa), steps=steps, grid=_grid(grid_size),
+                      engine=engine, out=out, record=not no_record, progress=to_stderr), as_json)
+
+
+@experiment_app.command()
+@_guarded
+def circle(seed: Seed = 0, out: Out = Path("results"), no_record: NoRecord = False, as_json: Json = False,
+           starts: Starts = None, radii: Annotated[Optional[int], typer.Option(help="Random radii (default 5).", min=1, show_default=False)] = None,
+           tolerance: Annotated[float, typer.Option(help="ε on the mean squared radius error [m²].")] = 0.01,
+           steps: Steps = 20_000, grid_size: GridSize = 8, tau: Tau = 10.0, kappa: Kappa = 2.0,
+           engine: Engine = "simd") -> None:
+    """Circle: 5 random starts × 5 random radii (paper Fig. 6: 25/25)."""
+    from dep_arm.experiments.circle import run_circle
+    from dep_arm.experiments.study import to_stderr
+
+    _finish(run_circle(_arm(), seed=seed, n_starts=_reduced(starts, 5), n_radii=_reduced(radii, 5),
+                       tolerance=tolerance, params=_params(tau, kappa), steps=steps, grid=_grid(grid_size),
+                       engine=engine, out=out, record=not no_record, progress=to_stderr), as_json)
+
+
+@experiment_app.command()
+@_guarded
+def tolerance(seed: Seed = 0, out: Out = Path("results"), no_record: NoRecord = False, as_json: Json = False,
+              starts: Starts = None, targets: Targets = None,
+              tolerances: Annotated[str, typer.Option(help="ε values [m], comma-separated.")] = "0.005,0.01,0.015,0.02,0.025,0.05",
+              steps: Steps = 20_000, grid_size: GridSize = 8, tau: Tau = 10.0, kappa: Kappa = 2.0,
+              engine: Engine = "simd") -> None:
+    """Search steps vs reach tolerance ε on the same 25 start/target pairs (paper Fig. 7)."""
+    from dep_arm.experiments.study import to_stderr
+    from dep_arm.experiments.tolerance import run_tolerance
+
+    _finish(run_tolerance(_arm(), seed=seed, n_starts=_reduced(starts, 5), n_targets=_reduced(targets, 5),
+                          tolerances=_floats("tolerances", tolerances), params=_params(tau, kappa), steps=steps,
+                          grid=_grid(grid_size), engine=engine, out=out, record=not no_record,
+                          progress=to_stderr), as_json)
+
+
+@experiment_app.command()
+@_guarded
+def sensitivity(seed: Seed = 0, out: Out = Path("results"), no_record: NoRecord = False, as_json: Json = False,
+                starts: Starts = None, targets: Targets = None,
+                kappas: Annotated[str, typer.Option(help="κ values, comma-separated.")] = "1.5,2,3",
+                taus: Annotated[str, typer.Option(help="τ values [steps], comma-separated.")] = "1,10,50,100",
+                steps: Steps = 20_000, grid_size: GridSize = 8, engine: Engine = "simd") -> None:
+    """Reach success and search steps over a κ × τ grid (25 reach trials per setting)."""
+    from dep_arm.experiments.sensitivity import run_sensitivity
+    from dep_arm.experiments.study import to_stderr
+
+    _finish(run_sensitivity(_arm(), seed=seed, n_starts=_reduced(starts, 5), n_targets=_reduced(targets, 5),
+                            kappas=_floats("kappas", kappas), taus=_floats("taus", taus), steps=steps,
+                            grid=_grid(grid_size), engine=engine, out=out, record=not no_record,
+                            progress=to_stderr), as_json)
+
+
+@experiment_app.command()
+@_guarded
+def attractors(seed: Seed = 0, out: Out = Path("results"), no_record: NoRecordDep = False, as_json: Json = False,
+               resolution: Annotated[int, typer.Option(help="Initial (x1, x2) per axis (paper map: ≥ 200).", min=2)] = 200,
+               steps: Annotated[int, typer.Option(help="DEP steps per run.", min=2)] = 5000,
+               tau: Tau = 10.0, kappa: Kappa = 2.0) -> None:
+    """The attractor map over initial (x1, x2) ∈ [−1, 1]², strict and with the C reset (paper Fig. 2B)."""
+    from dep_arm.experiments.attractors import run_attractors
+    from dep_arm.experiments.study import to_stderr
+
+    _finish(run_attractors(seed=seed, params=_params(tau, kappa), resolution=resolution, steps=steps,
+                           window=min(100, steps // 2), out=out, progress=to_stderr), as_json)
+
+
+@experiment_app.command("limit-cycles")
+@_guarded
+def limit_cycles(seed: Seed = 0, out: Out = Path("results"), no_record: NoRecordDep = False, as_json: Json = False,
+                 steps: Annotated[int, typer.Option(help="DEP steps per run.", min=4)] = 2000,
+                 tau: Tau = 10.0, kappa: Kappa = 2.0) -> None:
+    """A gallery of DEP limit cycles: rotations, period-2, decay (paper Fig. 2A)."""
+    from dep_arm.experiments.limit_cycles import run_limit_cycles
+    from dep_arm.experiments.study import to_stderr
+
+    _finish(run_limit_cycles(seed=seed, params=_params(tau, kappa), steps=steps, out=out, progress=to_stderr),
+            as_json)
+
+
+@experiment_app.command("all")
+@_guarded
+def all_experiments(seed: Seed = 0, out: Out = Path("results"), no_record: NoRecord = False, as_json: Json = False,
+                    engine: Engine = "simd",
+                    with_sensitivity: Annotated[bool, typer.Option("--with-sensitivity", help="Also run the κ × τ study (300 more searches).")] = False) -> None:
+    """Every experiment above on the paper's protocols, into one folder (with summary.md)."""
+    from dep_arm.experiments.study import to_stderr
+    from dep_arm.experiments.suite import run_all
+
+    _finish(run_all(_arm(), seed=seed, out=out, record=not no_record, engine=engine, sensitivity=with_sensitivity,
+                    progress=to_stderr), as_json)
+
+
+def _floats(name: str, text: str) -> tuple[float, ...]:
+    from dep_arm.errors import ParameterError
+
+    try:
+        return tuple(float(v) for v in text.split(","))
+    except ValueError:
+        raise ParameterError(name, text, "must be comma-separated numbers, e.g. 0.01,0.02") from None

@@ -1,0 +1,118 @@
+"""Parameter sensitivity: reach success and search steps over a grid of kappa × tau.
+
+The paper gives neither kappa nor tau (DESIGN.md §1); this study measures how the reach
+results depend on them, on a reduced reach protocol (the first ``n_starts`` × ``n_targets``
+pairs of the reach study), every other parameter at its default.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from dep_arm.errors import ParameterError
+from dep_arm.experiments import protocols
+from dep_arm.experiments.reach import DEFAULT_TOLERANCE, STEPS, default_arm, reach_specs
+from dep_arm.experiments.study import Progress, SearchStudy, prepare_out, run_trials, summary, to_stderr, write_outputs
+from dep_arm.params import DepParams
+
+if TYPE_CHECKING:
+    from dep_arm.kinematics import Arm
+    from dep_arm.search.grid import Grid
+
+DEFAULT_KAPPAS = (1.5, 2.0, 3.0)
+DEFAULT_TAUS = (1.0, 10.0, 50.0, 100.0)
+
+
+@dataclass
+class SensitivityStudy(SearchStudy):
+    """A :class:`SearchStudy` over (kappa, tau, pair), kappa-major, one summary row per setting."""
+
+    kappas: tuple[float, ...] = ()
+    taus: tuple[float, ...] = ()
+
+    def summary_rows(self) -> list[dict]:
+        rows = []
+        for kappa in self.kappas:
+            for tau in self.taus:
+                trials = [r for r, label in zip(self.trials, self.labels)
+                          if label["kappa"] == kappa and label["tau"] == tau]
+                s = summary(trials)
+                rows.append({"kappa": kappa, "tau": tau, "trials": s["trials"], "successes": s["successes"],
+                             "success_rate": s["successes"] / s["trials"] if s["trials"] else None,
+                             "median_search_steps": s["median_search_steps"],
+                             "q1_search_steps": s["q1_search_steps"], "q3_search_steps": s["q3_search_steps"],
+                             "median_hit_step": s["median_hit_step"],
+                             "mean_elapsed_s": float(np.mean([r.elapsed_s for r in trials])) if trials else None})
+        return rows
+
+    def to_json(self) -> dict:
+        out = super().to_json()
+        out["rows"] = self.summary_rows()
+        return out
+
+
+def _values(name: str, values) -> tuple[float, ...]:
+    out = tuple(float(v) for v in values)
+    if not out or any(not np.isfinite(v) or v <= 0 for v in out) or len(set(out)) != len(out):
+        raise ParameterError(name, values, "must be distinct finite numbers > 0")
+    return out
+
+
+def run_sensitivity(
+    arm: Arm | None = None,
+    *,
+    seed: int = 0,
+    n_starts: int = 5,
+    n_targets: int = 5,
+    kappas=DEFAULT_KAPPAS,
+    taus=DEFAULT_TAUS,
+    tolerance: float = DEFAULT_TOLERANCE,
+    params: DepParams | None = None,
+    steps: int = STEPS,
+    grid: Grid | None = None,
+    engine: str = "simd",
+    out: Path | str | None = None,
+    record: bool = True,
+    progress: Progress | None = to_stderr,
+) -> SensitivityStudy:
+    """Reach trials at every (kappa, tau); ``params`` gives the other parameters (rho, h, c_reset).
+
+    Args:
+        out: folder for ``sensitivity.csv`` (one row per search), ``sensitivity-summary.csv``
+            (one row per setting), ``sensitivity.json`` and the figure; None writes nothing.
+    """
+    arm = arm or default_arm()
+    base = params or DepParams()
+    seed = protocols.check_seed(seed)
+    kappas, taus = _values("kappas", kappas), _values("taus", taus)
+    out = prepare_out(out) if out is not None else None
+    protocol = protocols.reach_protocol(arm, seed, n_starts, n_targets)
+    record_dir = out / "recordings" if (out is not None and record) else None
+    results, labels, elapsed = [], [], 0.0
+    for kappa in kappas:
+        for tau in taus:
+            params = replace(base, kappa=kappa, tau=tau)
+            specs = reach_specs(arm, protocol, tolerance, prefix=f"sensitivity-k{kappa:g}-tau{tau:g}")
+            found, seconds = run_trials(arm, specs, f"sensitivity kappa={kappa:g} tau={tau:g}", params=params,
+                                        steps=steps, grid=grid, engine=engine, record_dir=record_dir,
+                                        progress=progress)
+            for spec in specs:
+                labels.append(dict(spec.label, trial=len(labels), kappa=kappa, tau=tau))
+            results += found
+            elapsed += seconds
+    study = SensitivityStudy("sensitivity", seed, results, labels, elapsed, info={
+        "protocol": {"starts": protocol.starts.tolist(), "targets": protocol.targets.tolist(),
+                     "tolerance": tolerance, "steps": steps, "engine": engine, "kappas": list(kappas),
+                     "taus": list(taus), "pairs": "the first n_starts × n_targets of the reach protocol"},
+        "params": base.to_dict(),
+    }, kappas=kappas, taus=taus)
+    if out is not None:
+        from dep_arm.experiments import figures
+
+        write_outputs(study, out, [lambda: figures.sensitivity_figure(study, out / "sensitivity.png")],
+                      extra_tables=[("sensitivity-summary.csv", study.summary_rows())])
+    return study

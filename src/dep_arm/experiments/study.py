@@ -1,0 +1,285 @@
+"""What every search experiment shares: running trials, the result type, writing tables.
+
+A *study* is a list of searches (:func:`dep_arm.search.search.search`), one per trial of a
+protocol. :class:`SearchStudy` holds them with their protocol labels and writes one CSV row
+and one JSON object per trial; the experiments add their own summary rows and figures.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import sys
+import tempfile
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from dep_arm.errors import DepArmError
+
+if TYPE_CHECKING:
+    from dep_arm.kinematics import Arm
+    from dep_arm.params import DepParams
+    from dep_arm.search.grid import Grid
+    from dep_arm.search.search import SearchResult
+
+Progress = Callable[[str], None]
+
+
+class ExperimentError(DepArmError):
+    """An experiment cannot run as asked (its inputs or where its results go)."""
+
+
+class OutputFolderError(ExperimentError):
+    """The folder for an experiment's results cannot be created or written."""
+
+
+def to_stderr(line: str) -> None:
+    """The default progress: one line per trial on stderr (stdout stays for ``--json``)."""
+    print(line, file=sys.stderr, flush=True)
+
+
+def quiet(line: str) -> None:
+    """Progress that prints nothing."""
+
+
+def prepare_out(out: Path | str) -> Path:
+    """Create ``out`` (and parents) and prove it writable; return it absolute.
+
+    Raises:
+        OutputFolderError: ``out`` is a file, or cannot be created or written.
+    """
+    out = Path(out).expanduser().absolute()
+    if out.exists() and not out.is_dir():
+        raise OutputFolderError(f"--out {str(out)!r} is a file, not a folder: give a folder for the results")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        fd, probe = tempfile.mkstemp(prefix=".write-test-", dir=out)
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as error:
+        raise OutputFolderError(f"cannot write results to {str(out)!r} ({error.strerror or error}); "
+                                "choose a folder you can write with --out") from None
+    return out
+
+
+@dataclass(frozen=True)
+class TrialSpec:
+    """One search to run: ``task`` from ``start`` [m], named ``name`` (its recording's file
+    stem), with ``label`` (protocol indices and values, JSON-serialisable) for the tables."""
+
+    name: str
+    task: object
+    start: np.ndarray
+    label: dict
+
+
+@dataclass
+class SearchStudy:
+    """The trials of one search experiment.
+
+    Attributes:
+        experiment: "reach", "circle", "tolerance" or "sensitivity".
+        seed: the protocol's seed.
+        trials: one search per trial, in protocol order.
+        labels: per trial, its protocol indices and values (the CSV's leading columns).
+        elapsed_s: wall time of the whole study [s].
+        files: what was written (tables, figures, recordings), absolute paths.
+        info: protocol and settings (JSON-serialisable), added to the JSON object.
+        analysis: per trial, derived facts about its solution (CSV columns after the search's,
+            and ``analysis`` in each trial's JSON); empty when the experiment adds none.
+    """
+
+    experiment: str
+    seed: int
+    trials: list[SearchResult]
+    labels: list[dict]
+    elapsed_s: float
+    files: list[str] = field(default_factory=list)
+    info: dict = field(default_factory=dict)
+    analysis: list[dict] = field(default_factory=list)
+
+    @property
+    def total(self) -> int:
+        return len(self.trials)
+
+    @property
+    def successes(self) -> int:
+        return sum(1 for r in self.trials if r.found)
+
+    @property
+    def all_found(self) -> bool:
+        return self.successes == self.total
+
+    def search_steps(self) -> np.ndarray:
+        """Search steps of the trials that succeeded, in trial order."""
+        return np.array([r.search_steps for r in self.trials if r.found], dtype=float)
+
+    def rows(self) -> list[dict]:
+        """One flat row per trial (the CSV)."""
+        extra = self.analysis or [{} for _ in self.trials]
+        return [dict(label, **trial_row(r), **more) for label, r, more in zip(self.labels, self.trials, extra)]
+
+    def to_json(self) -> dict:
+        out = {
+            "experiment": self.experiment,
+            "seed": self.seed,
+            "total": self.total,
+            "successes": self.successes,
+            "trials": [dict(r.to_json(), protocol=label, **({"analysis": more} if more else {}))
+                       for label, r, more in zip(self.labels, self.trials, self.analysis or [{}] * self.total)],
+            "elapsed_s": self.elapsed_s,
+            "summary": summary(self.trials),
+            "files": self.files,
+        }
+        out.update(self.info)
+        return out
+
+
+def summary(trials: Sequence[SearchResult]) -> dict:
+    """Successes and the distribution of search steps and hit steps over the found trials."""
+    found = [r for r in trials if r.found]
+    steps = np.array([r.search_steps for r in found], dtype=float)
+    hits = np.array([r.hit_step for r in found], dtype=float)
+    return {
+        "trials": len(trials),
+        "successes": len(found),
+        "median_search_steps": _stat(np.median, steps),
+        "q1_search_steps": _stat(lambda v: np.percentile(v, 25), steps),
+        "q3_search_steps": _stat(lambda v: np.percentile(v, 75), steps),
+        "min_search_steps": _stat(np.min, steps),
+        "max_search_steps": _stat(np.max, steps),
+        "mean_search_steps": _stat(np.mean, steps),
+        "median_hit_step": _stat(np.median, hits),
+    }
+
+
+def _stat(fn, values: np.ndarray) -> float | None:
+    return float(fn(values)) if values.size else None
+
+
+def trial_row(r: SearchResult) -> dict:
+    """The CSV columns of one search: outcome, C0 entries, best error, time, recording."""
+    row = {
+        "found": r.found,
+        "search_steps": r.search_steps if r.found else "",
+        "hit_step": r.hit_step if r.found else "",
+        "candidates_tried": r.candidates_tried,
+        "error_at_hit": "" if r.error_at_hit is None else r.error_at_hit,
+        "best_error": float(r.rollout.best),
+    }
+    n = r.C0.shape[0]
+    for i in range(n):
+        for j in range(n):
+            row[f"C0_{i}{j}"] = float(r.C0[i, j])
+    row["elapsed_s"] = round(r.elapsed_s, 4)
+    row["recording"] = r.recording or ""
+    return row
+
+
+def point_columns(prefix: str, p: np.ndarray) -> dict:
+    """{prefix_x, prefix_y, prefix_z} [m] of a (3,) point."""
+    return {f"{prefix}_{axis}": float(v) for axis, v in zip("xyz", p)}
+
+
+def run_trials(
+    arm: Arm,
+    specs: Sequence[TrialSpec],
+    experiment: str,
+    *,
+    params: DepParams,
+    steps: int,
+    grid: Grid | None,
+    engine: str,
+    record_dir: Path | None,
+    progress: Progress | None,
+    reuse: Sequence[SearchResult] = (),
+) -> tuple[list[SearchResult], float]:
+    """Search every trial in order (recording each when ``record_dir`` is given); return the
+    results and the wall time [s]. One progress line per trial.
+
+    A result in ``reuse`` that is the same search (same start, task, parameters, rollout
+    length and grid) stands in for running it again.
+    """
+    from dep_arm.search.grid import Grid
+    from dep_arm.search.search import search
+
+    progress = progress or quiet
+    results = []
+    t0 = time.perf_counter()
+    for k, spec in enumerate(specs):
+        same = next((r for r in reuse if _same_search(r, spec, params, steps, grid or Grid(arm.n_joints))), None)
+        if same is not None:
+            results.append(same)
+            progress(f"{experiment} {k + 1:>{len(str(len(specs)))}}/{len(specs)} {spec.name}: {outcome(same)} "
+                     "(the same search as an earlier trial, reused)")
+            continue
+        result = search(arm, spec.task, spec.start, params, steps=steps, grid=grid, engine=engine)
+        if record_dir is not None:
+            from dep_arm.recording import record_search
+
+            result.recording = str(record_search(result, record_dir / f"{spec.name}.rrd", arm.joint_names))
+        results.append(result)
+        progress(f"{experiment} {k + 1:>{len(str(len(specs)))}}/{len(specs)} {spec.name}: {outcome(result)}")
+    return results, time.perf_counter() - t0
+
+
+def _same_search(r: SearchResult, spec: TrialSpec, params: DepParams, steps: int, grid: Grid) -> bool:
+    from dep_arm.tasks import ReachTask
+
+    task = spec.task
+    return (isinstance(task, ReachTask) and r.task == "reach" and np.array_equal(r.start, spec.start)
+            and np.array_equal(r.target, task.target) and r.tolerance == task.tolerance and r.params == params
+            and r.rollout_steps == steps and r.grid == grid)
+
+
+def outcome(r: SearchResult) -> str:
+    if r.found:
+        return (f"found at search step {r.search_steps} (DEP step {r.hit_step}), "
+                f"{r.elapsed_s:.2f} s")
+    return f"not found in {r.candidates_tried} candidates (best error {r.rollout.best:.3g}), {r.elapsed_s:.2f} s"
+
+
+def write_csv(path: Path, rows: Sequence[dict]) -> Path:
+    """Rows of dicts with the same keys → CSV (header from the first row)."""
+    with open(path, "w", newline="") as f:
+        if rows:
+            writer = csv.DictWriter(f, fieldnames=list(rows[0]))
+            writer.writeheader()
+            writer.writerows(rows)
+    return path
+
+
+def write_json(path: Path, obj: dict) -> Path:
+    with open(path, "w") as f:
+        json.dump(obj, f, indent=1, default=_jsonable)
+        f.write("\n")
+    return path
+
+
+def _jsonable(value):
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, Path):
+        return str(value)
+    raise TypeError(f"{type(value).__name__} is not JSON-serialisable")
+
+
+def write_outputs(study: SearchStudy, out: Path, figures: Sequence[Callable[[], Path]],
+                  extra_tables: Sequence[tuple[str, Sequence[dict]]] = ()) -> None:
+    """``<experiment>.csv`` (one row per trial), extra CSV tables, the figures, then
+    ``<experiment>.json`` listing every file written (recordings included)."""
+    files = [write_csv(out / f"{study.experiment}.csv", study.rows())]
+    files += [write_csv(out / name, rows) for name, rows in extra_tables]
+    files += [make() for make in figures]
+    json_path = out / f"{study.experiment}.json"
+    recordings = dict.fromkeys(r.recording for r in study.trials if r.recording)  # reused trials share one
+    study.files = [str(f) for f in [*files, json_path]] + list(recordings)
+    write_json(json_path, study.to_json())

@@ -1,0 +1,176 @@
+"""Every experiment of the paper into one folder (``dep-arm experiment all``), and a summary
+table of the paper's numbers next to ours (``summary.md``, ``summary.json``)."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from dep_arm.experiments.study import Progress, prepare_out, to_stderr, write_json
+
+if TYPE_CHECKING:
+    from dep_arm.kinematics import Arm
+    from dep_arm.params import DepParams
+
+
+@dataclass
+class Suite:
+    """The studies of one ``all`` run, in the order they ran; ``total`` and ``successes``
+    add up theirs. Each study's JSON object is one of ``trials``."""
+
+    seed: int
+    studies: list
+    elapsed_s: float
+    files: list[str] = field(default_factory=list)
+    experiment: str = "all"
+
+    @property
+    def total(self) -> int:
+        return sum(s.total for s in self.studies)
+
+    @property
+    def successes(self) -> int:
+        return sum(s.successes for s in self.studies)
+
+    @property
+    def all_found(self) -> bool:
+        return all(s.all_found for s in self.studies)
+
+    def summary(self) -> dict:
+        """Per experiment: totals, and the numbers the paper reports."""
+        out = {}
+        for s in self.studies:
+            entry = {"total": s.total, "successes": s.successes, "elapsed_s": round(s.elapsed_s, 2)}
+            if hasattr(s, "trials") and s.experiment in ("reach", "circle", "sensitivity"):
+                from dep_arm.experiments.study import summary
+
+                entry.update(summary(s.trials))
+            if s.experiment == "tolerance":
+                entry["rows"] = s.summary_rows()
+                entry["reduction_0.01_to_0.025"] = s.reduction()
+            if s.experiment == "sensitivity":
+                entry["rows"] = s.summary_rows()
+            if s.experiment == "attractors":
+                entry["maps"] = [{"variant": m.variant, "C0": m.C0.tolist(), "counts": m.counts(),
+                                  "attractors": m.attractors()} for m in s.maps]
+            out[s.experiment] = entry
+        return out
+
+    def to_json(self) -> dict:
+        return {"experiment": self.experiment, "seed": self.seed, "total": self.total,
+                "successes": self.successes, "trials": [s.to_json() for s in self.studies],
+                "elapsed_s": self.elapsed_s, "summary": self.summary(), "files": self.files}
+
+
+def run_all(
+    arm: Arm | None = None,
+    *,
+    seed: int = 0,
+    out: Path | str = "results",
+    record: bool = True,
+    engine: str = "simd",
+    params: DepParams | None = None,
+    sensitivity: bool = False,
+    progress: Progress | None = to_stderr,
+    sizes: dict | None = None,
+) -> Suite:
+    """Reach, circle, tolerance, attractors and limit cycles (and, with ``sensitivity``, the
+    kappa × tau study) on their paper-sized protocols, all written into ``out``.
+
+    The tolerance study's pairs at ε = 0.01 m are reach trials already run: they are reused.
+    ``sizes`` overrides protocol sizes for a quick run (keys: reach, circle, tolerance,
+    sensitivity: (starts, targets or radii); steps [DEP steps]; grid (a Grid); resolution;
+    map_steps; cycle_steps).
+    """
+    from dep_arm.experiments.attractors import DEFAULT_MAP_STEPS, DEFAULT_RESOLUTION, DEFAULT_WINDOW, run_attractors
+    from dep_arm.experiments.circle import run_circle
+    from dep_arm.experiments.limit_cycles import run_limit_cycles
+    from dep_arm.experiments.protocols import check_seed
+    from dep_arm.experiments.reach import default_arm, run_reach
+    from dep_arm.experiments.sensitivity import run_sensitivity
+    from dep_arm.experiments.tolerance import run_tolerance
+
+    seed = check_seed(seed)
+    out = prepare_out(out)
+    arm = arm or default_arm()
+    t0 = time.perf_counter()
+    z = dict(sizes or {})
+    common = dict(seed=seed, out=out, record=record, engine=engine, params=params, progress=progress)
+    if "steps" in z:
+        common["steps"] = z["steps"]
+    if "grid" in z:
+        common["grid"] = z["grid"]
+    n, m = z.get("reach", (10, 10))
+    studies = [run_reach(arm, n_starts=n, n_targets=m, **common)]
+    n, m = z.get("circle", (5, 5))
+    studies.append(run_circle(arm, n_starts=n, n_radii=m, **common))
+    n, m = z.get("tolerance", (5, 5))
+    studies.append(run_tolerance(arm, n_starts=n, n_targets=m, reuse=studies[0].trials, **common))
+    map_steps = z.get("map_steps", DEFAULT_MAP_STEPS)
+    studies.append(run_attractors(seed=seed, out=out, params=params, progress=progress,
+                                  resolution=z.get("resolution", DEFAULT_RESOLUTION), steps=map_steps,
+                                  window=min(DEFAULT_WINDOW, map_steps // 2)))
+    studies.append(run_limit_cycles(seed=seed, out=out, params=params, progress=progress,
+                                    steps=z.get("cycle_steps", 2000)))
+    if sensitivity:
+        n, m = z.get("sensitivity", (5, 5))
+        studies.append(run_sensitivity(arm, n_starts=n, n_targets=m, **common))
+    suite = Suite(seed, studies, time.perf_counter() - t0)
+    summary_md = out / "summary.md"
+    summary_md.write_text(summary_markdown(suite))
+    suite.files = list(dict.fromkeys([f for s in studies for f in s.files] + [str(summary_md), str(out / "summary.json")]))
+    write_json(out / "summary.json", {k: v for k, v in suite.to_json().items() if k != "trials"})
+    return suite
+
+
+def _fmt(value, digits: int = 0) -> str:
+    if value is None:
+        return "–"
+    return f"{value:.{digits}f}"
+
+
+def _attractor_name(a: dict) -> str:
+    return a["label"] if a["angle"] is None else f"{a['label']} {a['angle']:+.2f} rad"
+
+
+def summary_markdown(suite: Suite) -> str:
+    """The paper's numbers next to ours, as a Markdown table."""
+    s = suite.summary()
+    lines = [f"# Paper vs. this run (seed {suite.seed}, {suite.elapsed_s:.0f} s)", "",
+             "| experiment | paper | here |", "|---|---|---|"]
+    if "reach" in s:
+        r = s["reach"]
+        lines.append(f"| reach, ε = 0.01 m | 100/100; examples 1,541 and 179 search steps | "
+                     f"{r['successes']}/{r['total']}; median {_fmt(r['median_search_steps'])} search steps "
+                     f"(IQR {_fmt(r['q1_search_steps'])}–{_fmt(r['q3_search_steps'])}, max "
+                     f"{_fmt(r['max_search_steps'])}), median hit at DEP step {_fmt(r['median_hit_step'])} |")
+    if "circle" in s:
+        c = s["circle"]
+        lines.append(f"| circle, ε = 0.01 m² | 25/25; examples 50 and 3,412 search steps | "
+                     f"{c['successes']}/{c['total']}; median {_fmt(c['median_search_steps'])} search steps "
+                     f"(range {_fmt(c['min_search_steps'])}–{_fmt(c['max_search_steps'])}) |")
+    if "tolerance" in s:
+        t = s["tolerance"]
+        cells = ", ".join(f"{row['tolerance']:g}: {_fmt(row['median_search_steps'])} ({row['successes']}/{row['trials']})"
+                          for row in t["rows"])
+        reduction = t["reduction_0.01_to_0.025"]
+        lines.append(f"| tolerance | fewer search steps as ε grows; 0.01 → 0.025 m: −75 % | median search steps "
+                     f"(successes) per ε: {cells}; 0.01 → 0.025 m: "
+                     f"{'–' if reduction is None else f'{-100 * reduction:+.0f} %'} |")
+    if "attractors" in s:
+        for m in s["attractors"]["maps"]:
+            kinds = ", ".join(f"{_attractor_name(a)} {100 * a['fraction']:.1f} %" for a in m["attractors"][:6])
+            C0 = [[round(v, 3) for v in row] for row in m["C0"]]
+            lines.append(f"| attractor map, {m['variant']}, C0 = {C0} | reset variant has basins, strict "
+                         f"does not; same attractors | {kinds} |")
+    if "limit-cycles" in s:
+        lc = s["limit-cycles"]
+        lines.append(f"| limit cycles | rotations, period-2, decay | {lc['successes']}/{lc['total']} kinds found |")
+    if "sensitivity" in s:
+        rows = s["sensitivity"]["rows"]
+        cells = "; ".join(f"κ {row['kappa']:g} τ {row['tau']:g}: {row['successes']}/{row['trials']}, "
+                          f"median {_fmt(row['median_search_steps'])}" for row in rows)
+        lines.append(f"| sensitivity (reach, 25 pairs) | – | {cells} |")
+    return "\n".join(lines) + "\n"

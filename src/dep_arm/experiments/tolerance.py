@@ -1,0 +1,133 @@
+"""Search steps against the reach tolerance ε (paper §3.2, Fig. 7).
+
+Paper: a stricter ε needs more search steps, with more variance; 0.01 → 0.025 m cuts the
+search steps by about 75 %. Here the same start/target pairs (the first ``n_starts`` ×
+``n_targets`` of the reach protocol, so they are also reach trials) are searched at every ε.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from dep_arm.experiments import protocols
+from dep_arm.experiments.reach import STEPS, default_arm, reach_specs
+from dep_arm.experiments.study import Progress, SearchStudy, prepare_out, run_trials, summary, to_stderr, write_outputs
+from dep_arm.errors import ParameterError
+from dep_arm.params import DepParams
+
+if TYPE_CHECKING:
+    from dep_arm.kinematics import Arm
+    from dep_arm.search.grid import Grid
+
+DEFAULT_TOLERANCES = (0.005, 0.01, 0.015, 0.02, 0.025, 0.05)
+#: The paper's comparison: from this ε …
+BASELINE = 0.01
+#: … to this one.
+RELAXED = 0.025
+
+
+@dataclass
+class ToleranceStudy(SearchStudy):
+    """A :class:`SearchStudy` over (ε, pair), ε-major, with one summary row per ε.
+
+    Attributes:
+        tolerances: the ε values [m], ascending.
+    """
+
+    tolerances: tuple[float, ...] = ()
+
+    def summary_rows(self) -> list[dict]:
+        """Per ε: trials, successes, median and quartiles of the search steps of the successes,
+        and the median's change relative to ε = BASELINE (when it was measured)."""
+        rows = []
+        for tol in self.tolerances:
+            trials = [r for r, label in zip(self.trials, self.labels) if label["tolerance"] == tol]
+            s = summary(trials)
+            rows.append({"tolerance": tol, "trials": s["trials"], "successes": s["successes"],
+                         "median_search_steps": s["median_search_steps"],
+                         "q1_search_steps": s["q1_search_steps"], "q3_search_steps": s["q3_search_steps"],
+                         "min_search_steps": s["min_search_steps"], "max_search_steps": s["max_search_steps"],
+                         "mean_search_steps": s["mean_search_steps"], "median_hit_step": s["median_hit_step"]})
+        base = next((r["median_search_steps"] for r in rows if r["tolerance"] == BASELINE), None)
+        for row in rows:
+            m = row["median_search_steps"]
+            row["median_change_vs_0.01"] = None if (base is None or m is None) else m / base - 1.0
+        return rows
+
+    def reduction(self, low: float = BASELINE, high: float = RELAXED) -> float | None:
+        """1 − median(high)/median(low): the paper's "cut by ~75 %" (0.75) from 0.01 to 0.025 m."""
+        medians = {r["tolerance"]: r["median_search_steps"] for r in self.summary_rows()}
+        if medians.get(low) is None or medians.get(high) is None:
+            return None
+        return 1.0 - medians[high] / medians[low]
+
+    def to_json(self) -> dict:
+        out = super().to_json()
+        rows = self.summary_rows()
+        out["rows"] = rows
+        out["reduction_0.01_to_0.025"] = self.reduction()
+        return out
+
+
+def check_tolerances(tolerances) -> tuple[float, ...]:
+    values = tuple(sorted(float(t) for t in tolerances))
+    if not values or any(not np.isfinite(t) or t <= 0 for t in values) or len(set(values)) != len(values):
+        raise ParameterError("tolerances", tolerances, "must be distinct finite numbers > 0 [m]")
+    return values
+
+
+def run_tolerance(
+    arm: Arm | None = None,
+    *,
+    seed: int = 0,
+    n_starts: int = 5,
+    n_targets: int = 5,
+    tolerances=DEFAULT_TOLERANCES,
+    params: DepParams | None = None,
+    steps: int = STEPS,
+    grid: Grid | None = None,
+    engine: str = "simd",
+    out: Path | str | None = None,
+    record: bool = True,
+    progress: Progress | None = to_stderr,
+    reuse=(),
+) -> ToleranceStudy:
+    """Search the same ``n_starts`` × ``n_targets`` reach pairs at every ε of ``tolerances``.
+
+    Args:
+        tolerances: ε values [m] (at least the paper's range 0.005 … 0.05).
+        reuse: earlier searches (e.g. the reach study's) to take instead of repeating them.
+        out: folder for ``tolerance.csv`` (one row per search), ``tolerance-summary.csv`` (one
+            row per ε), ``tolerance.json`` and the figure; None writes nothing.
+    """
+    arm = arm or default_arm()
+    params = params or DepParams()
+    seed = protocols.check_seed(seed)
+    tolerances = check_tolerances(tolerances)
+    out = prepare_out(out) if out is not None else None
+    protocol = protocols.reach_protocol(arm, seed, n_starts, n_targets)
+    specs = []
+    for tol in tolerances:
+        for spec in reach_specs(arm, protocol, tol, prefix=f"tolerance-{tol:g}"):
+            spec.label["trial"] = len(specs)
+            specs.append(spec)
+    record_dir = out / "recordings" if (out is not None and record) else None
+    results, elapsed = run_trials(arm, specs, "tolerance", params=params, steps=steps, grid=grid, engine=engine,
+                                  record_dir=record_dir, progress=progress, reuse=reuse)
+    study = ToleranceStudy("tolerance", seed, results, [s.label for s in specs], elapsed, info={
+        "protocol": {"starts": protocol.starts.tolist(), "targets": protocol.targets.tolist(),
+                     "tolerances": list(tolerances), "steps": steps, "engine": engine,
+                     "pairs": "the first n_starts × n_targets of the reach protocol, the same for every ε"},
+        "params": params.to_dict(),
+        "paper": {"reduction_0.01_to_0.025": 0.75},
+    }, tolerances=tolerances)
+    if out is not None:
+        from dep_arm.experiments import figures
+
+        write_outputs(study, out, [lambda: figures.tolerance_figure(study, out / "fig7-tolerance.png")],
+                      extra_tables=[("tolerance-summary.csv", study.summary_rows())])
+    return study
