@@ -127,6 +127,10 @@ def _run(task_name: str, *, start, urdf, ee_frame, robot, steps, params, grid_ar
     grid = Grid(arm.n_joints, *grid_args)
     start_point = _point(start)
     task = make_task(arm, start_point)
+    from dep_arm.search.search import kernels_cached
+
+    if not kernels_cached(engine):
+        typer.echo(f"compiling the {engine} search kernels (first run only, about 10-20 s)...", err=True)
     bar = _progress_bar(as_json)
     if bar is None:
         result = search(arm, task, start_point, params, steps=steps, grid=grid, engine=engine,

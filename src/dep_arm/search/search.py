@@ -126,6 +126,17 @@ class SearchResult:
         return out
 
 
+def kernels_cached(name: str) -> bool:
+    """Whether engine ``name``'s compiled kernels are in numba's cache (no import, no compile)."""
+    import importlib.util
+    from pathlib import Path
+
+    spec = importlib.util.find_spec(f"dep_arm.search.{name}")
+    if spec is None or spec.origin is None:
+        return False
+    return any((Path(spec.origin).parent / "__pycache__").glob(f"{name}.*.nbi"))
+
+
 def _engine(name: str):
     if name == "simd":
         try:
