@@ -77,6 +77,9 @@ GridSize = Annotated[int, typer.Option("--grid-size", help="Values per C0 entry 
 GridLow = Annotated[float, typer.Option("--grid-low", help="Lowest C0 entry value.", callback=_finite("grid-low", positive=False))]
 GridHigh = Annotated[float, typer.Option("--grid-high", help="Highest C0 entry value.", callback=_finite("grid-high", positive=False))]
 Objective = Annotated[str, typer.Option(help="first: the first success in grid order (the paper); fastest: the success in the fewest DEP steps.")]
+Sampler = Annotated[Optional[str], typer.Option(help="C0 candidates: grid (the paper's), random or sobol (default: grid for ≤ 2 joints, sobol beyond).", show_default=False)]
+Candidates = Annotated[Optional[int], typer.Option("--candidates", help="Candidate budget of the random and sobol samplers (default 4096).", min=1, show_default=False)]
+Seed = Annotated[int, typer.Option("--seed", help="Seed of the random and sobol samplers.", min=0)]
 Engine = Annotated[str, typer.Option(help="Search kernel: simd (fast, SIMD lanes) or scalar (one candidate per thread); both bit-identical to the reference.")]
 
 
@@ -115,7 +118,7 @@ def _load_arm(urdf, ee_frame, robot):
 
 def _run(task_name: str, *, start, urdf, ee_frame, robot, steps, params, grid_args, record, no_record,
          record_candidates, as_json, engine, make_task, objective="first"):
-    from dep_arm.search.grid import Grid
+    from dep_arm.search.samplers import make_sampler
     from dep_arm.search.search import search
 
     arm = _load_arm(urdf, ee_frame, robot)
@@ -124,7 +127,8 @@ def _run(task_name: str, *, start, urdf, ee_frame, robot, steps, params, grid_ar
         from dep_arm import recording
 
         record_path = recording.prepare_path(record) if record else recording.default_recording_path(task_name)
-    grid = Grid(arm.n_joints, *grid_args)
+    size, low, high, sampler, candidates, seed = grid_args
+    grid = make_sampler(sampler, arm.n_joints, candidates=candidates, seed=seed, grid_size=size, low=low, high=high)
     start_point = _point(start)
     task = make_task(arm, start_point)
     from dep_arm.search.search import kernels_cached
@@ -213,6 +217,9 @@ def reach(
     grid_size: GridSize = 8,
     grid_low: GridLow = -1.0,
     grid_high: GridHigh = 1.0,
+    sampler: Sampler = None,
+    candidates: Candidates = None,
+    seed: Seed = 0,
     objective: Objective = "first",
     engine: Engine = "simd",
     as_json: Json = False,
@@ -233,7 +240,7 @@ def reach(
         return task
 
     _run("reach", start=start, urdf=urdf, ee_frame=ee_frame, robot=robot, steps=steps,
-         params=_params(tau, kappa, rho, h, c_reset), grid_args=(grid_size, grid_low, grid_high),
+         params=_params(tau, kappa, rho, h, c_reset), grid_args=(grid_size, grid_low, grid_high, sampler, candidates, seed),
          record=record, no_record=no_record, record_candidates=record_candidates, as_json=as_json,
          engine=engine, make_task=make_task, objective=objective)
 
@@ -260,6 +267,9 @@ def circle(
     grid_size: GridSize = 8,
     grid_low: GridLow = -1.0,
     grid_high: GridHigh = 1.0,
+    sampler: Sampler = None,
+    candidates: Candidates = None,
+    seed: Seed = 0,
     engine: Engine = "simd",
     as_json: Json = False,
 ) -> None:
@@ -274,7 +284,7 @@ def circle(
         return make_circle_task(arm, q_start, radius, omega, tolerance)
 
     _run("circle", start=start, urdf=urdf, ee_frame=ee_frame, robot=robot, steps=steps,
-         params=_params(tau, kappa, rho, h, c_reset), grid_args=(grid_size, grid_low, grid_high),
+         params=_params(tau, kappa, rho, h, c_reset), grid_args=(grid_size, grid_low, grid_high, sampler, candidates, seed),
          record=record, no_record=no_record, record_candidates=record_candidates, as_json=as_json,
          engine=engine, make_task=make_task)
 

@@ -82,7 +82,7 @@ class CoverageMap:
             "params": self.params.to_dict(),
             "initial_state": {"x_prev": self.x0.tolist(), "x": self.x0.tolist(), "x_next": self.x0.tolist()},
             "start": self.start.tolist(),
-            "grid": {"values_per_entry": self.grid.size, "low": self.grid.low, "high": self.grid.high},
+            "grid": self.grid.describe(),
             "cells": cells,
         }
 

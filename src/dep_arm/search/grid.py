@@ -63,3 +63,7 @@ class Grid:
     def candidate(self, index: int) -> np.ndarray:
         """Candidate ``index`` (0-based), shape (n, n)."""
         return self.candidates(index, index + 1)[0]
+
+    def describe(self) -> dict:
+        return {"sampler": "grid", "values_per_entry": self.size, "low": self.low, "high": self.high,
+                "order": "itertools.product(values, repeat=n*n), row-major n×n"}
