@@ -363,3 +363,26 @@ def test_bad_kappa_and_tolerance_lists_are_refused_with_exit_2(tmp_path):
 
 def test_experiment_errors_are_dep_arm_errors():
     assert issubclass(OutputFolderError, DepArmError)
+
+
+def test_coverage_study_tabulates_fraction_per_start_and_tolerance(tmp_path):
+    import csv as _csv
+    import json as _json
+
+    from dep_arm.experiments.coverage import run_coverage
+    from dep_arm.kinematics import Arm, default_urdf_path
+    from dep_arm.search.grid import Grid
+
+    arm = Arm.from_urdf(default_urdf_path())
+    study = run_coverage(arm, seed=0, n_starts=2, tolerances=(0.02, 0.05), resolution=0.1, steps=100,
+                         grid=Grid(2, size=3), out=tmp_path, progress=None)
+    assert len(study.rows) == 4
+    for s in (0, 1):
+        small, large = (r["coverage"] for r in study.rows if r["start_index"] == s)
+        assert 0 <= small <= large <= 1  # a larger ε can only cover more cell centres
+    with open(tmp_path / "coverage.csv") as f:
+        rows = list(_csv.DictReader(f))
+    assert len(rows) == 4 and float(rows[0]["coverage"]) == pytest.approx(study.rows[0]["coverage"])
+    assert _json.loads((tmp_path / "coverage.json").read_text())["total"] == 4
+    for png in ("coverage-vs-tolerance.png", "coverage-map.png"):
+        assert (tmp_path / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and (tmp_path / png).stat().st_size > 10_000

@@ -236,3 +236,22 @@ def _floats(name: str, text: str) -> tuple[float, ...]:
         return tuple(float(v) for v in text.split(","))
     except ValueError:
         raise ParameterError(name, text, "must be comma-separated numbers, e.g. 0.01,0.02") from None
+
+
+@experiment_app.command("coverage")
+@_guarded
+def coverage(seed: Seed = 0, out: Out = Path("results"), no_record: NoRecordDep = False, as_json: Json = False,
+             starts: Starts = None, steps: Steps = 20_000, grid_size: GridSize = 8,
+             resolution: Annotated[float, typer.Option(help="Cell size [m].", min=1e-4)] = 0.02,
+             tau: Tau = 10.0, kappa: Kappa = 2.0) -> None:
+    """Reach-space coverage over random starts and tolerances ε ∈ {0.005, 0.01, 0.02} m."""
+    from dep_arm.experiments.coverage import run_coverage
+
+    study = run_coverage(_arm(), seed=seed, n_starts=_reduced(starts, 5), resolution=resolution, steps=steps,
+                         params=_params(tau, kappa), grid=_grid(grid_size), out=out)
+    if as_json:
+        typer.echo(json.dumps(study.to_json()))
+    else:
+        for row in study.rows:
+            typer.echo(f"start {row['start_index']} ε = {row['tolerance']} m: {100 * row['coverage']:.2f} % of "
+                       f"{row['cells_reachable']} cells")
