@@ -6,6 +6,9 @@ import numpy as np
 import pytest
 
 from dep_arm.coverage import coverage_map
+from dep_arm.coverage import kernel as scalar_kernel
+from dep_arm.coverage import simd_kernel
+from dep_arm.errors import ParameterError
 from dep_arm.search.grid import Grid
 from dep_arm.search.search import search
 from dep_arm.tasks import ReachTask
@@ -13,9 +16,9 @@ from dep_arm.tasks import ReachTask
 GRID, STEPS = Grid(2, size=3), 150
 
 
-@pytest.fixture(scope="module")
-def coarse(arm):
-    return coverage_map(arm, [0.6, 0.3], resolution=0.1, tolerance=0.05, steps=STEPS, grid=GRID)
+@pytest.fixture(scope="module", params=["simd", "scalar"])
+def coarse(arm, request):
+    return coverage_map(arm, [0.6, 0.3], resolution=0.1, tolerance=0.05, steps=STEPS, grid=GRID, engine=request.param)
 
 
 def test_each_cell_agrees_with_a_reach_search_for_its_centre(arm, coarse):
@@ -52,3 +55,50 @@ def test_coverage_cli_writes_json_and_maps(tmp_path):
     out = json.loads(result.stdout)
     assert out["cells_reachable"] > 0 and (tmp_path / "coverage.png").stat().st_size > 10_000
     assert json.loads((tmp_path / "coverage.json").read_text())["cells_covered"] == out["cells_covered"]
+
+
+MAP_ARRAYS = ("first_candidate", "first_step", "fastest_candidate", "fastest_step")
+
+
+@pytest.mark.parametrize("tolerance", [None, 0.01, 0.05, 0.075])  # res/2; < res/2; res; 1.5 res
+def test_simd_and_scalar_maps_are_identical(arm, tolerance):
+    maps = [coverage_map(arm, [0.6, 0.3], resolution=0.05, tolerance=tolerance, steps=1000, grid=Grid(2, size=4),
+                         engine=engine) for engine in ("simd", "scalar")]
+    assert maps[0].covered.sum() > 100
+    for name in MAP_ARRAYS:
+        np.testing.assert_array_equal(getattr(maps[0], name), getattr(maps[1], name), err_msg=name)
+
+
+def fixed_ee_chain(x):
+    """Two joints about z turning nothing: the end effector stays at (x, 0, 0) [m]."""
+    return (np.array([[x, 0.0, 0.0], [0.0, 0.0, 0.0]]), np.array([np.eye(3), np.eye(3)]),
+            np.array([[0.0, 0.0, 1.0], [0.0, 0.0, 1.0]]), np.array([0, 1], dtype=np.int64), np.zeros(3))
+
+
+@pytest.mark.parametrize("x, reached", [
+    (0.025, [(0, 0), (1, 0)]),  # on the border of two cells, exactly tol from both centres
+    (0.03, [(1, 0)]),
+    (0.25, []),  # outside the map
+    (-0.1, [(-2, 0)]),  # the map's last cell
+])
+def test_kernels_agree_on_cell_borders_and_outside_the_map(x, reached):
+    N, res = 2, 0.05
+    C0s = Grid(2, size=2).candidates(0, 16)
+    args = (C0s, np.zeros(2), 10.0, 2.0, 1e-6, 0.0, False, 5, np.zeros(2), np.ones(2), *fixed_ee_chain(x),
+            np.zeros(3), np.array([1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0]), res, N, res / 2, 2)
+    simd = simd_kernel.coverage_kernel(*args)
+    scalar = scalar_kernel.coverage_kernel(*args)
+    for a, b in zip(simd, scalar):
+        np.testing.assert_array_equal(a, b)
+    first_cand, first_step, fast_cand, fast_step = simd
+    expected = np.full((2 * N + 1, 2 * N + 1), -1)
+    for i, j in reached:
+        expected[i + N, j + N] = 0
+    np.testing.assert_array_equal(first_cand, expected)
+    np.testing.assert_array_equal(fast_cand, expected)
+    assert (first_step[expected == 0] == 1).all() and (fast_step[expected == 0] == 1).all()
+
+
+def test_an_unknown_engine_is_refused(arm):
+    with pytest.raises(ParameterError, match="engine"):
+        coverage_map(arm, [0.6, 0.3], resolution=0.1, steps=10, grid=GRID, engine="gpu")

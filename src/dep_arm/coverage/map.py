@@ -105,6 +105,7 @@ def coverage_map(
     tolerance: float | None = None,
     steps: int = 20_000,
     grid: Grid | None = None,
+    engine: str = "simd",
 ) -> CoverageMap:
     """Roll out every candidate from ``start`` and mark the cells each one reaches.
 
@@ -113,12 +114,19 @@ def coverage_map(
         tolerance: a cell is reached when the ee is within this of its centre [m]; default
             ``resolution / 2``, the largest disc inside a cell (0.01 m at 0.02 m: the paper's ε).
         steps: rollout length [steps].
+        engine: "simd" (:mod:`dep_arm.coverage.simd_kernel`, candidates in SIMD lanes, fast) or
+            "scalar" (:mod:`dep_arm.coverage.kernel`, one candidate at a time); same results.
     """
     from dep_arm.search.search import start_pose
     from dep_arm.tasks import as_point
-    from dep_arm.coverage.kernel import NEVER, coverage_kernel
     import numba
 
+    if engine == "simd":
+        from dep_arm.coverage.simd_kernel import NEVER, coverage_kernel
+    elif engine == "scalar":
+        from dep_arm.coverage.kernel import NEVER, coverage_kernel
+    else:
+        raise ParameterError("engine", engine, "must be one of simd, scalar")
     params = params or DepParams()
     for name, value in (("resolution", resolution), ("tolerance", resolution / 2 if tolerance is None else tolerance)):
         if not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:

@@ -1,0 +1,332 @@
+"""The fast coverage kernel: the SIMD engine's reach rollouts, cells marked lane by lane.
+
+Same arguments and results as :func:`dep_arm.coverage.kernel.coverage_kernel` (the scalar
+kernel), and the same contract: cell (i, j) (i, j = −N … N) is reached at step t ≥ 1 when
+|ee_t − centre(i, j)| ≤ tol; per cell, the first candidate (lowest index) to reach it and its
+first step, and the fastest (fewest steps, ties to the lower index). The centre is computed
+with the float operations of :meth:`CoverageMap.centre`, ``(o + (i·res)·e_u) + (j·res)·e_v``
+per coordinate, and the test as the reach kernels do it (|d|² against the largest square whose
+root is <= tol, as :func:`dep_arm.search.simd.reach_search`).
+
+How. Candidates go in blocks of :data:`~dep_arm.search.simd.LANES`, stepped by the SIMD search
+engine's own helpers (``_load_block``, ``_dep_step``, ``_reach_angles``, ``_forward_kinematics``):
+DEP bit-identical to the reference and to the scalar kernels; FK rounds a few ulps differently
+from Rodrigues' formula (``chain_position``), so a cell whose centre some ee lies within a few
+ulps of tol from could differ from the scalar kernel's (none does in the tests). Per step,
+after FK:
+
+1. a lane loop (vectorised) projects the ee on the map plane, u = ((ee − o)·e_u)/res and v
+   likewise (fused and multiplied by 1/res: u, v only *select* cells), and takes the nearest
+   cell (i, j) = (floor(u + ½), floor(v + ½)), clamped to the map. With r = tol/res and
+   R = max(0, ⌈r − ½⌉), every cell within tol lies in the (2R+1)² stencil around (i, j)
+   unless the lane is an *edge lane*, |u − i| or |v − j| >= R + 1 − r − ε (ε = 1e-6 cells; for
+   the default tol = res/2, R = 0 and that is an ee within ε of a cell border, or off the
+   map: ~1e-6 of the lane-steps). Edge lanes get a scalar search of every cell with
+   |u − i|, |v − j| <= r + ε, as the scalar kernel does it. That is exact: a cell within tol
+   has |u − i| <= r + O(1e-13) (the in-plane part of the distance; rounding of u, v and the
+   centres), and extra candidates only cost a test.
+2. R = 0 (tol <= res/2): only the nearest cell can be within tol. A lane skips it if
+   it recorded that cell at one of its last HISTORY steps (recording it again would change
+   nothing): DEP mostly settles on limit cycles of period 2 or 4 whose ee jumps ~0.1 m per
+   step, so ~94 % of the lane-steps stop here. The others (a bit mask of lanes, walked with
+   ``tzcnt``) get the exact test and the updates in scalar code.
+3. R >= 1: per stencil offset, a lane loop does the exact test of that cell, and the lanes
+   that pass (a bit mask) get the updates.
+
+Updates, per worker, order-independent: first: ``k < first_cand`` → (k, t) (a lane's steps
+run forward, so its first record of a cell is at its first step there); fastest:
+(t, k) < (fast_step, fast_cand) lexicographically. Re-applying an update changes nothing
+(what lets step 2 skip, and edge lanes be re-done in full). Workers take every
+``workers``-th block (chaotic and periodic candidates cluster in the grid: with contiguous
+halves, one had 28× the other's lanes to test) and merge by the same rules.
+
+Cost (default map: 4096 candidates × 20,000 steps, 0.02 m cells; 2-core Zen 2, idle):
+0.875 s, against 0.77 s for the engine's reach search on the same rollouts and 9.1 s for the
+scalar coverage kernel (``bench/bench_coverage.py``).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from llvmlite import ir
+from numba import types
+from numba.extending import intrinsic
+
+from dep_arm._jit import jit, parallel_jit, prange
+from dep_arm.errors import ParameterError
+from dep_arm.search.fastmath import fma
+from dep_arm.search.simd import (
+    LANES,
+    _array,
+    _chain_in_axis_frames,
+    _dep_step,
+    _forward_kinematics,
+    _largest_square_at_most,
+    _layout,
+    _load_block,
+    _reach_angles,
+)
+
+NEVER = np.iinfo(np.int64).max
+#: Margin [cells] of the stencil's cell selection against rounding in u, v and the centres
+#: (those are ~1e-13 cells); lanes within it of a stencil border take the scalar path.
+SELECT_MARGIN = 1e-6
+#: Steps of a lane's recorded cells kept to skip its revisits (R = 0): limit cycles of period
+#: 2 and 4 are the common ones (lane-steps left to test, keeping 1, 2, 4, 8 steps: 91 %, 20 %,
+#: 3.7 %, 3.4 %; a sample of 256 candidates of the default map).
+HISTORY = 4
+#: Rows of a block's state after the engine's: i, j, the cell to test, the history.
+EXTRA_ROWS = 3 + HISTORY
+
+# Columns of the per-worker record rec[cell, :].
+FIRST_CAND, FIRST_STEP, FAST_STEP, FAST_CAND = 0, 1, 2, 3
+
+
+@intrinsic
+def _cttz(typingctx, x):
+    """The number of trailing zero bits of x != 0 (``llvm.cttz.i64``: ``tzcnt``)."""
+    if x == types.int64:
+
+        def codegen(context, builder, signature, args):
+            return builder.cttz(args[0], ir.Constant(ir.IntType(1), 1))
+
+        return types.int64(types.int64), codegen
+    return None
+
+
+@jit(forceinline=True, cache=False)
+def _lanes_not(S, row, value, count):
+    """Bit mask of the lanes < count with S[row, lane] != value (an integer OR-reduction)."""
+    m = np.int64(0)
+    for lane in range(LANES):
+        m |= (np.int64(1) << lane) if S[row, lane] != value else np.int64(0)
+    if count < LANES:
+        m &= (np.int64(1) << count) - 1
+    return m
+
+
+@jit(forceinline=True, cache=False)
+def _record(rec, c, k, step):
+    """First/fastest updates of cell c by candidate k at ``step`` (see the module docstring)."""
+    if k < rec[c, FIRST_CAND]:
+        rec[c, FIRST_CAND] = k
+        rec[c, FIRST_STEP] = step
+    if step <= rec[c, FAST_STEP]:
+        if step < rec[c, FAST_STEP] or k < rec[c, FAST_CAND]:
+            rec[c, FAST_STEP] = step
+            rec[c, FAST_CAND] = k
+
+
+@jit(forceinline=True, cache=False)
+def _all_cells(rec, k, step, p0, p1, p2, o0, o1, o2, eu0, eu1, eu2, ev0, ev1, ev2,
+               res, inv_res, N, r_sel, d2_hit):
+    """Every cell within tol of (p0, p1, p2), by a scalar loop over its candidate range."""
+    side = 2 * N + 1
+    d0, d1, d2 = p0 - o0, p1 - o1, p2 - o2
+    u = ((d0 * eu0 + d1 * eu1) + d2 * eu2) * inv_res
+    v = ((d0 * ev0 + d1 * ev1) + d2 * ev2) * inv_res
+    for i in range(max(-N, math.ceil(u - r_sel)), min(N, math.floor(u + r_sel)) + 1):
+        si = i * res
+        for j in range(max(-N, math.ceil(v - r_sel)), min(N, math.floor(v + r_sel)) + 1):
+            sj = j * res
+            dx = p0 - ((o0 + si * eu0) + sj * ev0)
+            dy = p1 - ((o1 + si * eu1) + sj * ev1)
+            dz = p2 - ((o2 + si * eu2) + sj * ev2)
+            if (dx * dx + dy * dy) + dz * dz <= d2_hit:
+                _record(rec, (i + N) * side + (j + N), k, step)
+
+
+@jit(forceinline=True, cache=False)
+def _hit(p0, p1, p2, i, j, o0, o1, o2, eu0, eu1, eu2, ev0, ev1, ev2, res, d2_hit):
+    """The exact reach test of cell (i, j) (floats with integer values), as the reach kernels."""
+    si, sj = i * res, j * res
+    dx = p0 - ((o0 + si * eu0) + sj * ev0)
+    dy = p1 - ((o1 + si * eu1) + sj * ev1)
+    dz = p2 - ((o2 + si * eu2) + sj * ev2)
+    return (dx * dx + dy * dy) + dz * dz <= d2_hit
+
+
+@jit
+def _coverage_block(shape_n, C0s, first, count, x0, tau, kappa, rho, h, c_reset, steps, centre, half,
+                    joint_index, G, B, w_tip, origin, e_u, e_v, res, inv_res, N, R, lim, r_sel, d2_hit, rec):
+    # shape_n: a tuple of n zeros, so that n (and every row index below) is a compile-time
+    # constant, as in the engine's blocks.
+    n = len(shape_n)
+    _, _, xn, _, cos_row, sin_row, _, _, _, fk, _, _, _, _, _, scr, rows = _layout(n)
+    iu_row, jv_row, cell_row, hist = rows, rows + 1, rows + 2, rows + 3
+    S = np.empty((rows + EXTRA_ROWS, LANES))
+    _load_block(S, n, C0s, first, count, x0)
+    side = 2 * N + 1
+    dummy = float(side * side)  # rec's last row: the cell of lanes with nothing to record
+    fN, fside = float(N), float(side)
+    offset = fN * fside + fN  # cell (i, j) is row (i + N)·side + (j + N) of rec
+    o0, o1, o2 = origin[0], origin[1], origin[2]
+    eu0, eu1, eu2 = e_u[0], e_u[1], e_u[2]
+    ev0, ev1, ev2 = e_v[0], e_v[1], e_v[2]
+    for r in range(hist, hist + HISTORY):
+        for lane in range(LANES):
+            S[r, lane] = -1.0
+    for t in range(steps):
+        _dep_step(S, n, c_reset, t, tau, kappa, rho, h)
+        _reach_angles(S, n, xn, cos_row, sin_row, centre, half, scr)
+        _forward_kinematics(S, cos_row, sin_row, fk, joint_index, G, B, w_tip)
+        step = t + 1
+        # The nearest cell (i, j) of every lane, clamped to the map (the map's other cells are
+        # then farther still); edge lanes (cell −2) may have cells outside the stencil.
+        for lane in range(LANES):
+            q0, q1, q2 = S[fk, lane] - o0, S[fk + 1, lane] - o1, S[fk + 2, lane] - o2
+            u = fma(q2, eu2, fma(q1, eu1, q0 * eu0)) * inv_res
+            v = fma(q2, ev2, fma(q1, ev1, q0 * ev0)) * inv_res
+            i = min(max(np.floor(u + 0.5), -fN), fN)
+            j = min(max(np.floor(v + 0.5), -fN), fN)
+            S[iu_row, lane] = i
+            S[jv_row, lane] = j
+            edge = (abs(u - i) >= lim) | (abs(v - j) >= lim)
+            cell = fma(i, fside, j) + offset
+            S[cell_row, lane] = -2.0 if edge else cell
+        if R == 0:
+            _nearest_cell(S, iu_row, jv_row, cell_row, hist, dummy, rec, first, count, step, fk, o0, o1, o2,
+                          eu0, eu1, eu2, ev0, ev1, ev2, res, inv_res, N, r_sel, d2_hit)
+        else:
+            _stencil(S, iu_row, jv_row, cell_row, dummy, rec, first, count, step, fk, o0, o1, o2,
+                     eu0, eu1, eu2, ev0, ev1, ev2, res, inv_res, N, R, r_sel, d2_hit)
+
+
+@jit(forceinline=True, cache=False)
+def _nearest_cell(S, iu_row, jv_row, cell_row, hist, dummy, rec, first, count, step, fk, o0, o1, o2,
+                  eu0, eu1, eu2, ev0, ev1, ev2, res, inv_res, N, r_sel, d2_hit):
+    """R = 0: the nearest cell (row cell_row: its index, −2 for edge lanes) or nothing.
+
+    Rows hist … hist + HISTORY − 1 hold, per lane and newest first, the cell it had at each of
+    its last HISTORY steps if it is known to have recorded it, else −1: a cell among them needs
+    no test. The others get the exact test and the updates, edge lanes the scalar search.
+    """
+    for lane in range(LANES):
+        cell = S[cell_row, lane]
+        h1, h2, h3, h4 = S[hist, lane], S[hist + 1, lane], S[hist + 2, lane], S[hist + 3, lane]
+        seen = (cell == h1) | (cell == h2) | (cell == h3) | (cell == h4)
+        S[hist + 3, lane] = h3
+        S[hist + 2, lane] = h2
+        S[hist + 1, lane] = h1
+        S[hist, lane] = cell if seen else -1.0
+        S[cell_row, lane] = dummy if seen else cell
+    todo = _lanes_not(S, cell_row, dummy, count)
+    while todo != 0:
+        lane = _cttz(todo)
+        todo &= todo - 1
+        c = S[cell_row, lane]
+        k = first + lane
+        p0, p1, p2 = S[fk, lane], S[fk + 1, lane], S[fk + 2, lane]
+        if c >= 0.0:
+            if _hit(p0, p1, p2, S[iu_row, lane], S[jv_row, lane], o0, o1, o2, eu0, eu1, eu2, ev0, ev1, ev2,
+                    res, d2_hit):
+                _record(rec, np.int64(c), k, step)
+                S[hist, lane] = c
+        else:
+            _all_cells(rec, k, step, p0, p1, p2, o0, o1, o2, eu0, eu1, eu2, ev0, ev1, ev2,
+                       res, inv_res, N, r_sel, d2_hit)
+
+
+@jit(forceinline=True, cache=False)
+def _stencil(S, iu_row, jv_row, cell_row, dummy, rec, first, count, step, fk, o0, o1, o2,
+             eu0, eu1, eu2, ev0, ev1, ev2, res, inv_res, N, R, r_sel, d2_hit):
+    """R >= 1 (tol > res/2): the exact test of the (2R+1)² cells around the nearest one, in
+    lane loops, and the updates in scalar code; edge lanes (cell −2) get the scalar search."""
+    fN = float(N)
+    fside = float(2 * N + 1)
+    offset = fN * fside + fN
+    for lane in range(count):
+        if S[cell_row, lane] < 0.0:
+            _all_cells(rec, first + lane, step, S[fk, lane], S[fk + 1, lane], S[fk + 2, lane], o0, o1, o2,
+                       eu0, eu1, eu2, ev0, ev1, ev2, res, inv_res, N, r_sel, d2_hit)
+    for di in range(-R, R + 1):
+        for dj in range(-R, R + 1):
+            for lane in range(LANES):
+                i, j = S[iu_row, lane] + di, S[jv_row, lane] + dj
+                hit = _hit(S[fk, lane], S[fk + 1, lane], S[fk + 2, lane], i, j, o0, o1, o2,
+                           eu0, eu1, eu2, ev0, ev1, ev2, res, d2_hit) & (abs(i) <= fN) & (abs(j) <= fN)
+                S[cell_row, lane] = fma(i, fside, j) + offset if hit else dummy
+            todo = _lanes_not(S, cell_row, dummy, count)
+            while todo != 0:
+                lane = _cttz(todo)
+                todo &= todo - 1
+                _record(rec, np.int64(S[cell_row, lane]), first + lane, step)
+
+
+@parallel_jit
+def _coverage_kernel(shape_n, C0s, x0, tau, kappa, rho, h, c_reset, steps, centre, half,
+                     joint_index, G, B, w_tip, origin, e_u, e_v, res, inv_res, N, R, lim, r_sel, d2_hit,
+                     workers):
+    K = C0s.shape[0]
+    side = 2 * N + 1
+    cells = side * side
+    rec = np.empty((workers, cells + 1, 4), dtype=np.int64)
+    blocks = (K + LANES - 1) // LANES
+    for w in prange(workers):
+        for c in range(cells + 1):
+            rec[w, c, FIRST_CAND] = NEVER
+            rec[w, c, FIRST_STEP] = NEVER
+            rec[w, c, FAST_STEP] = NEVER
+            rec[w, c, FAST_CAND] = NEVER
+        for b in range(w, blocks, workers):  # interleaved: chaotic and periodic candidates mix
+            first = b * LANES
+            _coverage_block(shape_n, C0s, first, min(LANES, K - first), x0, tau, kappa, rho, h, c_reset, steps,
+                            centre, half, joint_index, G, B, w_tip, origin, e_u, e_v, res, inv_res, N, R, lim,
+                            r_sel, d2_hit, rec[w])
+    first_cand = np.full((side, side), -1, dtype=np.int64)
+    first_step = np.full((side, side), NEVER, dtype=np.int64)
+    fast_cand = np.full((side, side), -1, dtype=np.int64)
+    fast_step = np.full((side, side), NEVER, dtype=np.int64)
+    for a in range(side):
+        for b in range(side):
+            c = a * side + b
+            fc, fs, ss, sc = NEVER, NEVER, NEVER, NEVER
+            for w in range(workers):
+                if rec[w, c, FIRST_CAND] < fc:
+                    fc, fs = rec[w, c, FIRST_CAND], rec[w, c, FIRST_STEP]
+                s, k = rec[w, c, FAST_STEP], rec[w, c, FAST_CAND]
+                if s < ss or (s == ss and k < sc):
+                    ss, sc = s, k
+            if fc != NEVER:
+                first_cand[a, b], first_step[a, b] = fc, fs
+            if ss != NEVER:
+                fast_cand[a, b], fast_step[a, b] = sc, ss
+    return first_cand, first_step, fast_cand, fast_step
+
+
+def coverage_kernel(C0s, x0, tau, kappa, rho, h, c_reset, steps, centre, half,
+                    joint_origin, joint_rot, joint_axis, joint_index, ee_offset,
+                    origin, e_u, e_v, resolution, half_cells, tol, workers):
+    """As :func:`dep_arm.coverage.kernel.coverage_kernel`: per cell of the (2N+1)² map
+    (N = ``half_cells``), first_candidate, first_step, fastest_candidate, fastest_step
+    (0-based candidates; -1 / NEVER where nothing reaches the cell)."""
+    C0s = _array(C0s)
+    x0 = _array(x0)
+    if x0.ndim != 1 or C0s.ndim != 3 or C0s.shape[1:] != (x0.shape[0], x0.shape[0]):
+        raise ParameterError("C0s", C0s.shape, f"must have shape (K, n, n) with n = len(x0) = {x0.shape}")
+    n = x0.shape[0]
+    N = int(half_cells)
+    steps = int(steps)
+    if steps < 0:
+        raise ParameterError("steps", steps, "must be >= 0")
+    res, tol = float(resolution), float(tol)
+    if not (math.isfinite(res) and res > 0):
+        raise ParameterError("resolution", res, "must be a finite length > 0 [m]")
+    side = 2 * N + 1
+    K = C0s.shape[0]
+    if K == 0 or steps == 0 or not tol >= 0.0:
+        empty = np.full((side, side), -1, dtype=np.int64)
+        never = np.full((side, side), NEVER, dtype=np.int64)
+        return empty, never, empty.copy(), never.copy()
+    joint_index, G, B, w_tip = _chain_in_axis_frames(joint_origin, joint_rot, joint_axis, joint_index, ee_offset)
+    r = tol / res
+    R = max(0, math.ceil(r - 0.5))
+    lim = R + 1 - r - SELECT_MARGIN
+    workers = max(1, min(int(workers), (K + LANES - 1) // LANES))
+    return _coverage_kernel(
+        (0,) * n, C0s, x0, float(tau), float(kappa), float(rho), float(h), bool(c_reset), steps,
+        _array(centre).reshape(n), _array(half).reshape(n), joint_index, G, B, w_tip,
+        _array(origin).reshape(3), _array(e_u).reshape(3), _array(e_v).reshape(3), res, 1.0 / res, N, R,
+        float(lim), r + SELECT_MARGIN, _largest_square_at_most(tol), workers)
