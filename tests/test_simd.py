@@ -11,7 +11,6 @@ from __future__ import annotations
 import math
 import platform
 import re
-import warnings
 
 import numba
 import numpy as np

@@ -53,7 +53,6 @@ import numpy as np
 from dep_arm.errors import ParameterError, RecordingError
 
 if TYPE_CHECKING:
-    import rerun as rr
     import rerun.blueprint as rrb
 
     from dep_arm.search.search import SearchResult
@@ -203,7 +202,6 @@ def record_search(
         RecordingError: the path cannot be written, the URDF cannot be read by rerun, or
             ``joint_names`` does not match the URDF and the rollout.
     """
-    import rerun as rr
 
     path = prepare_path(path)
     rollout = result.rollout

@@ -9,6 +9,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from dep_arm.drivers import ReachDriver
 from dep_arm.errors import ParameterError
 from dep_arm.params import DepParams
 from dep_arm.search.grid import Grid
@@ -139,7 +140,7 @@ def coverage_map(
     start = as_point(start, "start")
     q_start = start_pose(arm, start)
     jr = arm.joint_range
-    x0 = (q_start - jr.centre) / jr.half_range
+    x0 = ReachDriver().initial_input(q_start, jr)
     origin = arm.base_axis[0]
     e_u, e_v = _plane_axes(arm.plane[1])
     r_min, r_max = arm.reach_range

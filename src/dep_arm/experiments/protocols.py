@@ -43,6 +43,17 @@ def check_count(name: str, value) -> int:
     return int(value)
 
 
+def distinct_positive(name: str, values) -> tuple[float, ...]:
+    """Distinct finite numbers > 0, in ascending order (tolerances, kappas, taus)."""
+    try:
+        out = tuple(sorted(float(v) for v in values))
+    except (TypeError, ValueError):
+        out = ()
+    if not out or any(not np.isfinite(v) or v <= 0 for v in out) or len(set(out)) != len(out):
+        raise ParameterError(name, values, "must be distinct finite numbers > 0")
+    return out
+
+
 def rng(seed: int, stream: int) -> np.random.Generator:
     """The generator of one kind of quantity (``stream``) for ``seed``."""
     return np.random.default_rng([check_seed(seed), stream])

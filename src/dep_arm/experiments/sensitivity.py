@@ -13,7 +13,6 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from dep_arm.errors import ParameterError
 from dep_arm.experiments import protocols
 from dep_arm.experiments.reach import DEFAULT_TOLERANCE, STEPS, default_arm, reach_specs
 from dep_arm.experiments.study import Progress, SearchStudy, prepare_out, run_trials, summary, to_stderr, write_outputs
@@ -55,12 +54,6 @@ class SensitivityStudy(SearchStudy):
         return out
 
 
-def _values(name: str, values) -> tuple[float, ...]:
-    out = tuple(float(v) for v in values)
-    if not out or any(not np.isfinite(v) or v <= 0 for v in out) or len(set(out)) != len(out):
-        raise ParameterError(name, values, "must be distinct finite numbers > 0")
-    return out
-
 
 def run_sensitivity(
     arm: Arm | None = None,
@@ -88,7 +81,7 @@ def run_sensitivity(
     arm = arm or default_arm()
     base = params or DepParams()
     seed = protocols.check_seed(seed)
-    kappas, taus = _values("kappas", kappas), _values("taus", taus)
+    kappas, taus = protocols.distinct_positive("kappas", kappas), protocols.distinct_positive("taus", taus)
     out = prepare_out(out) if out is not None else None
     protocol = protocols.reach_protocol(arm, seed, n_starts, n_targets)
     record_dir = out / "recordings" if (out is not None and record) else None

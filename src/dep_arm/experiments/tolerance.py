@@ -11,12 +11,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-import numpy as np
 
 from dep_arm.experiments import protocols
 from dep_arm.experiments.reach import STEPS, default_arm, reach_specs
 from dep_arm.experiments.study import Progress, SearchStudy, prepare_out, run_trials, summary, to_stderr, write_outputs
-from dep_arm.errors import ParameterError
 from dep_arm.params import DepParams
 
 if TYPE_CHECKING:
@@ -74,10 +72,7 @@ class ToleranceStudy(SearchStudy):
 
 
 def check_tolerances(tolerances) -> tuple[float, ...]:
-    values = tuple(sorted(float(t) for t in tolerances))
-    if not values or any(not np.isfinite(t) or t <= 0 for t in values) or len(set(values)) != len(values):
-        raise ParameterError("tolerances", tolerances, "must be distinct finite numbers > 0 [m]")
-    return values
+    return protocols.distinct_positive("tolerances", tolerances)
 
 
 def run_tolerance(

@@ -8,7 +8,6 @@ position of the solution in the sampler's order — and ``describe()`` for the J
 from __future__ import annotations
 
 import functools
-import math
 from dataclasses import dataclass
 
 import numpy as np
