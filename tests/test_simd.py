@@ -313,17 +313,56 @@ def test_the_stage_loops_compile_to_packed_vector_code():
     """A DEP step, the reach angles and the FK of a block, compiled as in the kernels."""
 
     @numba.njit(error_model="numpy")
-    def stages(S, joint_index, G, B, w_tip, centre, half):
+    def stages(S, chain, centre, half):
         layout = simd._layout(2)
         xn, cos_row, sin_row, fk, scr = layout[2], layout[4], layout[5], layout[9], layout[15]
         simd._dep_step(S, 2, False, 5, 10.0, 2.0, 1e-6, 0.0)
         simd._reach_angles(S, 2, xn, cos_row, sin_row, centre, half, scr)
-        simd._forward_kinematics(S, cos_row, sin_row, fk, joint_index, G, B, w_tip)
+        simd._forward_kinematics(S, cos_row, sin_row, fk, chain)
 
     S = np.random.default_rng(0).uniform(-0.5, 0.5, (simd._layout(2)[-1], simd.LANES))
-    stages(S, *simd._chain_in_axis_frames(*PLANAR_2), np.zeros(2), np.full(2, math.pi))
+    stages(S, simd._chain_in_axis_frames(*PLANAR_2), np.zeros(2), np.full(2, math.pi))
     asm = stages.inspect_asm(stages.signatures[0])
     assert not re.search(r"call\w*\s+\S*(tanh|sin|cos|exp)", asm)
     for op in ("vdivpd", "vsqrtpd", "vfmadd"):
         assert re.search(op + r"\w*\s+[^\n]*%[yz]mm", asm), op
     assert len(re.findall(r"%[yz]mm", asm)) > 500
+
+
+# --------------------------------------------------------------------------- turn-only joints
+
+#: Three joints about z at different heights: planar, with offsets along the axis.
+PLANAR_3_RAISED = chain_arrays([[0.1, -0.2, 0.3], [0.5, 0, 0.05], [0.3, 0.1, -0.02]], [[0, 0, 1]] * 3,
+                               ee_offset=(0.2, 0.1, 0.04))
+
+
+@numba.njit(error_model="numpy")
+def _fk_of_rows(S, chain):
+    layout = simd._layout(3)
+    simd._forward_kinematics(S, layout[4], layout[5], layout[9], chain)
+
+
+#: The xz-plane arm: joints about y, so the base frame is turned onto the axis frame.
+PLANAR_XZ = chain_arrays([[0, 0, 0.1], [0.5, 0, 0]], [[0, 1, 0], [0, 1, 0]])
+
+
+@pytest.mark.parametrize("arm, turn_only", [(PLANAR_2, [True, True]), (PLANAR_3_RAISED, [True] * 3),
+                                             (PLANAR_XZ, [False, True]), (TILTED_3, [True, False, False])])
+def test_joints_with_no_fixed_rotation_in_their_axis_frame_only_turn(arm, turn_only):
+    assert simd._chain_in_axis_frames(*arm)[-1].tolist() == turn_only
+
+
+@pytest.mark.parametrize("arm", [PLANAR_2, PLANAR_3_RAISED, PLANAR_XZ, TILTED_3])
+def test_the_turn_only_forward_kinematics_rounds_exactly_as_the_general_one(arm):
+    chain = simd._chain_in_axis_frames(*arm)
+    layout = simd._layout(3)
+    theta = np.random.default_rng(3).uniform(-math.pi, math.pi, (3, simd.LANES))
+    S = np.zeros((layout[-1], simd.LANES))
+    S[layout[4]:layout[4] + 3], S[layout[5]:layout[5] + 3] = np.cos(theta), np.sin(theta)
+    fk = slice(layout[9], layout[9] + 3)
+    turned, general = S.copy(), S.copy()
+    _fk_of_rows(turned, chain)
+    _fk_of_rows(general, chain[:-1] + (np.zeros_like(chain[-1]),))
+    assert np.array_equal(turned[fk], general[fk])
+    expected = [forward_kinematics(theta[:, lane], arm) for lane in range(simd.LANES)]
+    np.testing.assert_allclose(turned[fk].T, expected, rtol=0, atol=1e-15)

@@ -150,7 +150,7 @@ def _hit(p0, p1, p2, i, j, o0, o1, o2, eu0, eu1, eu2, ev0, ev1, ev2, res, d2_hit
 
 @jit
 def _coverage_block(shape_n, C0s, first, count, x0, tau, kappa, rho, h, c_reset, steps, centre, half,
-                    joint_index, G, B, w_tip, origin, e_u, e_v, res, inv_res, N, R, lim, r_sel, d2_hit, rec):
+                    chain, origin, e_u, e_v, res, inv_res, N, R, lim, r_sel, d2_hit, rec):
     # shape_n: a tuple of n zeros, so that n (and every row index below) is a compile-time
     # constant, as in the engine's blocks.
     n = len(shape_n)
@@ -171,7 +171,7 @@ def _coverage_block(shape_n, C0s, first, count, x0, tau, kappa, rho, h, c_reset,
     for t in range(steps):
         _dep_step(S, n, c_reset, t, tau, kappa, rho, h)
         _reach_angles(S, n, xn, cos_row, sin_row, centre, half, scr)
-        _forward_kinematics(S, cos_row, sin_row, fk, joint_index, G, B, w_tip)
+        _forward_kinematics(S, cos_row, sin_row, fk, chain)
         step = t + 1
         # The nearest cell (i, j) of every lane, clamped to the map (the map's other cells are
         # then farther still); edge lanes (cell −2) may have cells outside the stencil.
@@ -257,7 +257,7 @@ def _stencil(S, iu_row, jv_row, cell_row, dummy, rec, first, count, step, fk, o0
 
 @parallel_jit
 def _coverage_kernel(shape_n, C0s, x0, tau, kappa, rho, h, c_reset, steps, centre, half,
-                     joint_index, G, B, w_tip, origin, e_u, e_v, res, inv_res, N, R, lim, r_sel, d2_hit,
+                     chain, origin, e_u, e_v, res, inv_res, N, R, lim, r_sel, d2_hit,
                      workers):
     K = C0s.shape[0]
     side = 2 * N + 1
@@ -273,7 +273,7 @@ def _coverage_kernel(shape_n, C0s, x0, tau, kappa, rho, h, c_reset, steps, centr
         for b in range(w, blocks, workers):  # interleaved: chaotic and periodic candidates mix
             first = b * LANES
             _coverage_block(shape_n, C0s, first, min(LANES, K - first), x0, tau, kappa, rho, h, c_reset, steps,
-                            centre, half, joint_index, G, B, w_tip, origin, e_u, e_v, res, inv_res, N, R, lim,
+                            centre, half, chain, origin, e_u, e_v, res, inv_res, N, R, lim,
                             r_sel, d2_hit, rec[w])
     first_cand = np.full((side, side), -1, dtype=np.int64)
     first_step = np.full((side, side), NEVER, dtype=np.int64)
@@ -320,13 +320,13 @@ def coverage_kernel(C0s, x0, tau, kappa, rho, h, c_reset, steps, centre, half,
         empty = np.full((side, side), -1, dtype=np.int64)
         never = np.full((side, side), NEVER, dtype=np.int64)
         return empty, never, empty.copy(), never.copy()
-    joint_index, G, B, w_tip = _chain_in_axis_frames(joint_origin, joint_rot, joint_axis, joint_index, ee_offset)
+    chain = _chain_in_axis_frames(joint_origin, joint_rot, joint_axis, joint_index, ee_offset)
     r = tol / res
     R = max(0, math.ceil(r - 0.5))
     lim = R + 1 - r - SELECT_MARGIN
     workers = max(1, min(int(workers), (K + LANES - 1) // LANES))
     return _coverage_kernel(
         (0,) * n, C0s, x0, float(tau), float(kappa), float(rho), float(h), bool(c_reset), steps,
-        _array(centre).reshape(n), _array(half).reshape(n), joint_index, G, B, w_tip,
+        _array(centre).reshape(n), _array(half).reshape(n), chain,
         _array(origin).reshape(3), _array(e_u).reshape(3), _array(e_v).reshape(3), res, 1.0 / res, N, R,
         float(lim), r + SELECT_MARGIN, _largest_square_at_most(tol), workers)

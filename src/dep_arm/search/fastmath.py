@@ -25,14 +25,15 @@ function           valid domain            max vs true  max vs libm
 All results are at most 1 in magnitude, so that is < 9.4e-17 absolute (observed). The tests
 assert these bounds with a hair of margin: change a coefficient and they say so.
 
-* ``sin_cos``: Cody-Waite reduction by π/2 (fdlibm's ``__ieee754_rem_pio2``, medium case, two
-  rounds, π/2 to 118 bits), done unconditionally, so it is branch-free; the reduced argument is
-  kept as head + tail and goes through fdlibm's ``__kernel_sin``/``__kernel_cos`` (the
+* ``sin_cos``: Cody-Waite reduction by π/2 with fused multiply-adds, done unconditionally, so
+  it is branch-free: π/2 is split into three doubles (159 bits); x − k·PIO2_HI is exact in one
+  fma, the product k·PIO2_MID is kept with its exact rounding error, and the reduced argument
+  is kept as head + tail. That goes through fdlibm's ``__kernel_sin``/``__kernel_cos`` (the
   branch-free versions of FreeBSD and musl, < 1 ulp on [-π/4, π/4], here evaluated with fused
-  multiply-adds); the quadrant picks and signs the result with selects. The domain bound is
-  where 118 bits of π/2 still give every argument its full precision: below 8192 rad the
-  closest a double comes to a multiple of π/2 is 6.2e-19 (at x ≈ 45.55, searched
-  exhaustively), and the reduction error there is < 0.02 ulp. sin(−x) = −sin(x) and
+  multiply-adds); the quadrant picks the result with selects and signs it by flipping the sign
+  bit. The domain bound is where the split still gives every argument its full precision:
+  below 8192 rad the closest a double comes to a multiple of π/2 is 6.2e-19 (at x ≈ 45.55,
+  searched exhaustively), and the reduction error there is < 0.02 ulp. sin(−x) = −sin(x) and
   cos(−x) = cos(x) bit for bit, sin(±0) = ±0.
 * ``fast_tanh``: below |x| = 0.55 an odd polynomial, x + x z P(z) with z = x² and P of degree
   10 (a least-squares fit on 300 Chebyshev nodes in exact rational arithmetic; < 0.06 ulp).
@@ -112,11 +113,10 @@ SIN_COS_MAX_ARGUMENT = 8192.0
 _TWO_OVER_PI = 6.36619772367581382433e-01  # 0x3FE45F30 6DC9C883
 #: 1.5 · 2^52: adding it rounds a double to an integer, which lands in the low mantissa bits.
 _SHIFTER = 6755399441055744.0
-# π/2 = PIO2_1 + PIO2_2 + PIO2_2T to 118 bits; PIO2_1 and PIO2_2 have 33 significant bits so
-# that k·PIO2_1 and k·PIO2_2 are exact for |k| < 2^20 (fdlibm e_rem_pio2.c).
-_PIO2_1 = 1.57079632673412561417e00  # 0x3FF921FB 54400000
-_PIO2_2 = 6.07710050630396597660e-11  # 0x3DD0B461 1A600000
-_PIO2_2T = 2.02226624879595063154e-21  # 0x3BA3198A 2E037073
+# π/2 = PIO2_HI + PIO2_MID + PIO2_LO to 159 bits, each the double nearest to what is left.
+_PIO2_HI = 1.5707963267948966  # 0x3FF921FB 54442D18
+_PIO2_MID = 6.123233995736766e-17  # 0x3C91A626 33145C07
+_PIO2_LO = -1.4973849048591698e-33  # 0xB91F1976 B7ED8FBC
 
 # fdlibm k_sin.c / k_cos.c minimax coefficients on [-π/4, π/4].
 _S1 = -1.66666666666666324348e-01
@@ -162,13 +162,13 @@ def reduce_pio2(x):
     """
     shifted = x * _TWO_OVER_PI + _SHIFTER
     k = shifted - _SHIFTER
-    # Cody-Waite: x − k·π/2 as head y0 + tail y1; the first two steps are exact.
-    t = x - k * _PIO2_1
-    w = k * _PIO2_2
-    r = t - w
-    w = k * _PIO2_2T - ((t - r) - w)
+    # x − k·PIO2_HI is exact: both are multiples of 2^-53 (x of a coarser power of two when
+    # |x| >= 1) and the difference is below π/4 + ε, so it fits in 53 bits; the fma never rounds.
+    r = fma(-k, _PIO2_HI, x)
+    w = k * _PIO2_MID
+    w_err = fma(k, _PIO2_MID, -w)  # k·PIO2_MID − w, exactly
     y0 = r - w
-    y1 = (r - y0) - w
+    y1 = ((r - y0) - w) - fma(k, _PIO2_LO, w_err)
     return y0, y1, shifted
 
 
@@ -181,8 +181,9 @@ def sin_cos_reduced(y0, y1, q):
     odd = (quadrant & 1) != 0
     sin_x = c if odd else s
     cos_x = s if odd else c
-    sin_x = -sin_x if (quadrant & 2) != 0 else sin_x
-    cos_x = -cos_x if ((quadrant + 1) & 2) != 0 else cos_x
+    # Quadrants 2, 3 negate sin and 1, 2 negate cos: bit 1 of k (of k + 1) moved to the sign.
+    sin_x = from_bits(as_bits(sin_x) ^ ((quadrant << 62) & _SIGN_BIT))
+    cos_x = from_bits(as_bits(cos_x) ^ (((quadrant + 1) << 62) & _SIGN_BIT))
     return sin_x, cos_x
 
 

@@ -43,6 +43,10 @@ Forward kinematics. Each joint's axis is turned into z once, Rot(a, q) = Q Rz(q)
 orthonormal and Q e_z = a, and the constant matrices of neighbouring joints are merged, so a
 joint costs a planar rotation and a 3×3 product per lane (with fused multiply-adds):
 w ← B_j + G_j Rz(θ_j) w. This rounds differently from Rodrigues' formula (a few ulps of |p|).
+Where G_j = I (every joint of a planar arm, flagged ``turn_only``), the product is skipped:
+multiplying by its ones and zeros is exact, so the result is the same to the bit, at a third of
+the cost. The FK's constants are read as scalars (a NumPy view per joint and step, such as
+``G[j].ravel()``, cost as much as the arithmetic of a 64-lane block).
 
 Tasks, evaluated exactly as the drivers define them:
 
@@ -268,44 +272,57 @@ def _dep_step(S, n, c_reset, t, tau, kappa, rho, h):
 
 
 @jit(forceinline=True, cache=False)
-def _forward_kinematics(S, cos_row, sin_row, fk, joint_index, G, B, w_tip):
-    """End-effector position of every lane into rows fk … fk + 2 (see the module docstring)."""
+def _forward_kinematics(S, cos_row, sin_row, fk, chain):
+    """End-effector position of every lane into rows fk … fk + 2 (see the module docstring).
+
+    The joints are applied last to first, to the tip vector and then to the vector so far. While
+    they only turn (``turn_only``), the vector's z is the same in every lane: it stays a scalar,
+    summed in the same order as the general joints would, until a general joint needs its row.
+    """
+    joint_index, G, B, w_tip, turn_only = chain
     m = joint_index.shape[0]
-    if m == 0:
-        for lane in range(LANES):
-            S[fk, lane] = w_tip[0]
-            S[fk + 1, lane] = w_tip[1]
-            S[fk + 2, lane] = w_tip[2]
-        return
-    # The last joint turns the constant tip vector; the others turn the vector so far.
-    j = m - 1
-    cr, sr = cos_row + joint_index[j], sin_row + joint_index[j]
-    t0, t1, t2 = w_tip[0], w_tip[1], w_tip[2]
-    g00, g01, g02, g10, g11, g12, g20, g21, g22 = G[j].ravel()
-    b0, b1, b2 = fma(g02, t2, B[j, 0]), fma(g12, t2, B[j, 1]), fma(g22, t2, B[j, 2])
+    w2 = w_tip[2]
+    z_in_row = False
     for lane in range(LANES):
-        co, si = S[cr, lane], S[sr, lane]
-        u0 = fma(co, t0, -(si * t1))
-        u1 = fma(si, t0, co * t1)
-        S[fk, lane] = fma(g00, u0, fma(g01, u1, b0))
-        S[fk + 1, lane] = fma(g10, u0, fma(g11, u1, b1))
-        S[fk + 2, lane] = fma(g20, u0, fma(g21, u1, b2))
-    for j in range(m - 2, -1, -1):
+        S[fk, lane] = w_tip[0]
+        S[fk + 1, lane] = w_tip[1]
+    for j in range(m - 1, -1, -1):
         cr, sr = cos_row + joint_index[j], sin_row + joint_index[j]
-        g00, g01, g02, g10, g11, g12, g20, g21, g22 = G[j].ravel()
         b0, b1, b2 = B[j, 0], B[j, 1], B[j, 2]
+        if turn_only[j]:  # G_j = I: its products are exact, so this rounds as the general case
+            for lane in range(LANES):
+                co, si = S[cr, lane], S[sr, lane]
+                w0, w1 = S[fk, lane], S[fk + 1, lane]
+                S[fk, lane] = fma(co, w0, -(si * w1)) + b0
+                S[fk + 1, lane] = fma(si, w0, co * w1) + b1
+            if z_in_row:
+                for lane in range(LANES):
+                    S[fk + 2, lane] = S[fk + 2, lane] + b2
+            else:
+                w2 = w2 + b2
+            continue
+        if not z_in_row:
+            for lane in range(LANES):
+                S[fk + 2, lane] = w2
+            z_in_row = True
+        g00, g01, g02 = G[j, 0, 0], G[j, 0, 1], G[j, 0, 2]
+        g10, g11, g12 = G[j, 1, 0], G[j, 1, 1], G[j, 1, 2]
+        g20, g21, g22 = G[j, 2, 0], G[j, 2, 1], G[j, 2, 2]
         for lane in range(LANES):
             co, si = S[cr, lane], S[sr, lane]
-            w0, w1, w2 = S[fk, lane], S[fk + 1, lane], S[fk + 2, lane]
+            w0, w1, w2_lane = S[fk, lane], S[fk + 1, lane], S[fk + 2, lane]
             u0 = fma(co, w0, -(si * w1))
             u1 = fma(si, w0, co * w1)
-            S[fk, lane] = fma(g00, u0, fma(g01, u1, fma(g02, w2, b0)))
-            S[fk + 1, lane] = fma(g10, u0, fma(g11, u1, fma(g12, w2, b1)))
-            S[fk + 2, lane] = fma(g20, u0, fma(g21, u1, fma(g22, w2, b2)))
+            S[fk, lane] = fma(g00, u0, fma(g01, u1, fma(g02, w2_lane, b0)))
+            S[fk + 1, lane] = fma(g10, u0, fma(g11, u1, fma(g12, w2_lane, b1)))
+            S[fk + 2, lane] = fma(g20, u0, fma(g21, u1, fma(g22, w2_lane, b2)))
+    if not z_in_row:
+        for lane in range(LANES):
+            S[fk + 2, lane] = w2
 
 
 def _chain_in_axis_frames(joint_origin, joint_rot, joint_axis, joint_index, ee_offset):
-    """(joint_index, G (m, 3, 3), B (m, 3), w_tip (3,)) of the kernels' FK form."""
+    """The kernels' FK form: (joint_index, G (m, 3, 3), B (m, 3), w_tip (3,), turn_only (m,))."""
     joint_origin = np.asarray(joint_origin, dtype=np.float64).reshape(-1, 3)
     joint_rot = np.asarray(joint_rot, dtype=np.float64).reshape(-1, 3, 3)
     joint_axis = np.asarray(joint_axis, dtype=np.float64).reshape(-1, 3)
@@ -332,7 +349,10 @@ def _chain_in_axis_frames(joint_origin, joint_rot, joint_axis, joint_index, ee_o
             G[j] = Q[j - 1].T @ joint_rot[j] @ Q[j]
             B[j] = Q[j - 1].T @ joint_origin[j]
     w_tip = Q[m - 1].T @ ee_offset if m else ee_offset.copy()
-    return joint_index, G, B, _array(w_tip)
+    # turn_only[j]: G_j = I, the joint only turns the vector about its axis before B_j is added
+    # (every joint of a planar arm after the first; the first too when it is the base's z).
+    turn_only = np.array([np.array_equal(g, np.eye(3)) for g in G], dtype=np.bool_)
+    return joint_index, G, B, _array(w_tip), turn_only
 
 
 # --------------------------------------------------------------------------- reach
@@ -340,7 +360,7 @@ def _chain_in_axis_frames(joint_origin, joint_rot, joint_axis, joint_index, ee_o
 
 @jit
 def _reach_block(shape_n, C0s, first, count, x0, tau, kappa, rho, h, c_reset, steps, centre, half,
-                 joint_index, G, B, w_tip, target, d2_hit, hit_out, best_out):
+                 chain, target, d2_hit, hit_out, best_out):
     # shape_n is a tuple of n zeros: its length is part of its type, so each n gets its own
     # compiled block in which every row index of the layout is a constant. That is what lets
     # LLVM vectorise the stage loops without run-time overlap checks.
@@ -352,7 +372,7 @@ def _reach_block(shape_n, C0s, first, count, x0, tau, kappa, rho, h, c_reset, st
     for t in range(steps):
         _dep_step(S, n, c_reset, t, tau, kappa, rho, h)
         _reach_angles(S, n, xn, cos_row, sin_row, centre, half, scr)
-        _forward_kinematics(S, cos_row, sin_row, fk, joint_index, G, B, w_tip)
+        _forward_kinematics(S, cos_row, sin_row, fk, chain)
         step = t + 1
         for lane in range(LANES):
             dx = S[fk, lane] - tx
@@ -380,12 +400,12 @@ def _all_hit(S, hit):
 
 @parallel_jit
 def _reach_kernel(shape_n, C0s, x0, tau, kappa, rho, h, c_reset, steps, centre, half,
-                  joint_index, G, B, w_tip, target, d2_hit, hit_out, best_out):
+                  chain, target, d2_hit, hit_out, best_out):
     K = C0s.shape[0]
     for b in prange((K + LANES - 1) // LANES):
         first = b * LANES
         _reach_block(shape_n, C0s, first, min(LANES, K - first), x0, tau, kappa, rho, h, c_reset, steps,
-                     centre, half, joint_index, G, B, w_tip, target, d2_hit, hit_out, best_out)
+                     centre, half, chain, target, d2_hit, hit_out, best_out)
 
 
 # --------------------------------------------------------------------------- circle
@@ -423,7 +443,7 @@ def _elbow(S, n, cos1, sin1, tmp):
 
 @jit
 def _circle_block(shape_n, C0s, first, count, x0, tau, kappa, rho, h, c_reset, steps, cos0, sin0, q_start,
-                  joint_index, G, B, w_tip, axis_origin, axis_dir, radius, T, sum_hit,
+                  chain, axis_origin, axis_dir, radius, T, sum_hit,
                   hit_out, best_out, mse_out):
     # shape_n is a tuple of n zeros: its length is part of its type, so each n gets its own
     # compiled block in which every row index of the layout is a constant. That is what lets
@@ -449,7 +469,7 @@ def _circle_block(shape_n, C0s, first, count, x0, tau, kappa, rho, h, c_reset, s
             S[cos_row, lane] = co
             S[sin_row, lane] = si
         _elbow(S, n, cos_row + 1, sin_row + 1, tmp)
-        _forward_kinematics(S, cos_row, sin_row, fk, joint_index, G, B, w_tip)
+        _forward_kinematics(S, cos_row, sin_row, fk, chain)
         slot = (step - 1) % T
         for lane in range(LANES):
             dx = S[fk, lane] - ox
@@ -486,13 +506,13 @@ def _circle_block(shape_n, C0s, first, count, x0, tau, kappa, rho, h, c_reset, s
 
 @parallel_jit
 def _circle_kernel(shape_n, C0s, x0, tau, kappa, rho, h, c_reset, steps, cos0, sin0, q_start,
-                   joint_index, G, B, w_tip, axis_origin, axis_dir, radius, T, sum_hit,
+                   chain, axis_origin, axis_dir, radius, T, sum_hit,
                    hit_out, best_out, mse_out):
     K = C0s.shape[0]
     for b in prange((K + LANES - 1) // LANES):
         first = b * LANES
         _circle_block(shape_n, C0s, first, min(LANES, K - first), x0, tau, kappa, rho, h, c_reset, steps,
-                      cos0, sin0, q_start, joint_index, G, B, w_tip, axis_origin, axis_dir, radius, T,
+                      cos0, sin0, q_start, chain, axis_origin, axis_dir, radius, T,
                       sum_hit, hit_out, best_out, mse_out)
 
 
@@ -576,14 +596,14 @@ def reach_search(C0s, x0, tau, kappa, rho, h, c_reset, steps, centre, half,
     n = x0.shape[0]
     centre = _array(centre).reshape(n)
     half = _array(half).reshape(n)
-    joint_index, G, B, w_tip = _chain_in_axis_frames(joint_origin, joint_rot, joint_axis, joint_index, ee_offset)
+    chain = _chain_in_axis_frames(joint_origin, joint_rot, joint_axis, joint_index, ee_offset)
     target = _array(target).reshape(3)
     K = C0s.shape[0]
     hit = np.full(K, -1, dtype=np.int64)
     best = np.full(K, np.inf)
     if K and steps:
         _reach_kernel((0,) * n, C0s, x0, tau, kappa, rho, h, bool(c_reset), steps, centre, half,
-                      joint_index, G, B, w_tip, target, _largest_square_at_most(float(tol)), hit, best)
+                      chain, target, _largest_square_at_most(float(tol)), hit, best)
     return hit, best
 
 
@@ -612,7 +632,7 @@ def circle_search(C0s, x0, tau, kappa, rho, h, c_reset, steps, q_start, omega,
         raise ParameterError("omega", omega, "must be a finite angular speed > 0 [rad/step]")
     T = math.ceil(2 * math.pi / omega)
     q_start = _array(q_start).reshape(n)
-    joint_index, G, B, w_tip = _chain_in_axis_frames(joint_origin, joint_rot, joint_axis, joint_index, ee_offset)
+    chain = _chain_in_axis_frames(joint_origin, joint_rot, joint_axis, joint_index, ee_offset)
     axis_origin = _array(axis_origin).reshape(3)
     axis_dir = _array(axis_dir).reshape(3)
     K = C0s.shape[0]
@@ -622,6 +642,6 @@ def circle_search(C0s, x0, tau, kappa, rho, h, c_reset, steps, q_start, omega,
     if K and steps >= T:  # fewer steps than one rotation: no window, no score
         cos0, sin0 = _first_joint_table(float(q_start[0]), omega, steps)
         _circle_kernel((0,) * n, C0s, x0, tau, kappa, rho, h, bool(c_reset), steps, cos0, sin0, q_start,
-                       joint_index, G, B, w_tip, axis_origin, axis_dir, float(radius), T,
+                       chain, axis_origin, axis_dir, float(radius), T,
                        _smallest_sum_reaching(float(tol), T), hit, best, mse)
     return hit, best, mse
