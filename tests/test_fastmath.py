@@ -191,3 +191,10 @@ def test_fma_is_fused_not_two_roundings():
 
 def test_tanh_of_nan_is_nan():
     assert np.isnan(_tanh(np.array([np.nan, -np.nan]))).all()
+
+
+def test_the_reference_steppers_cached_tanh_is_fast_tanh_bit_for_bit(rng):
+    x = tanh_arguments(rng)[::50]
+    got = np.array([fastmath.reference_tanh(v) for v in x])
+    assert np.array_equal(got, _tanh(x), equal_nan=True)
+    assert all(math.copysign(1, g) == math.copysign(1, v) for g, v in zip(got, x) if g == 0)

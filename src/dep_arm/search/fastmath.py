@@ -329,3 +329,13 @@ def fast_tanh(x):
     """
     r, r_tail, q = tanh_reduce(x)
     return tanh_finish(x, tanh_expm1(r, r_tail, q), tanh_small(x))
+
+
+@jit
+def reference_tanh(x):
+    """:func:`fast_tanh`, bit for bit, compiled once and cached: the reference stepper's tanh.
+
+    ``fast_tanh`` itself is inline-only (``cache=False``), so calling it from Python compiles it
+    again in every process, 0.7 s before the first DEP step of every command.
+    """
+    return fast_tanh(x)
