@@ -146,12 +146,15 @@ def coverage_map(
     r_min, r_max = arm.reach_range
     N = math.ceil(r_max / resolution)
 
+    def run(C0s, rollout_steps):
+        return coverage_kernel(
+            np.ascontiguousarray(C0s), x0, params.tau, params.kappa, params.rho, params.h, params.c_reset,
+            int(rollout_steps), jr.centre, jr.half_range, *arm.chain.arrays, origin, e_u, e_v,
+            float(resolution), N, tolerance, numba.get_num_threads())
+
+    run(grid.candidates(0, 1), 1)  # compile or load the kernel before the clock starts
     t0 = time.perf_counter()
-    C0s = np.ascontiguousarray(grid.candidates(0, len(grid)))
-    first_c, first_s, fast_c, fast_s = coverage_kernel(
-        C0s, x0, params.tau, params.kappa, params.rho, params.h, params.c_reset, int(steps),
-        jr.centre, jr.half_range, *arm.chain.arrays, origin, e_u, e_v, float(resolution), N,
-        tolerance, numba.get_num_threads())
+    first_c, first_s, fast_c, fast_s = run(grid.candidates(0, len(grid)), steps)
     elapsed = time.perf_counter() - t0
 
     offsets = (np.arange(2 * N + 1) - N) * resolution

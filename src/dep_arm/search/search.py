@@ -52,6 +52,8 @@ class SearchResult:
         start, target: (3,) [m]; for a circle, target is the circle's centre on the first
             joint's axis.
         tolerance: ε [m] (reach) or [m²] (circle).
+        elapsed_s: wall time of the search [s]: the kernel calls and the reference
+            verification, not the one-off compilation (or cache load) of the kernel before it.
         rollout: the verified reference rollout of ``C0``, up to the hit (or whole).
         candidate_best: per candidate tried, the best error it reached, (candidates_tried,).
         candidate_hit: per candidate tried, its hit step or -1, (candidates_tried,).
@@ -270,6 +272,11 @@ def search(
     start = as_point(start, "start")
     q_start = start_pose(arm, start)
     x0 = task.driver.initial_input(q_start, arm.joint_range)
+
+    # Compile (first run) or load the cached kernel before the clock starts, so that elapsed_s
+    # is the search: one candidate, and for the circle one window (fewer steps skip the kernel).
+    warm_up = min(steps, math.ceil(2 * math.pi / task.omega)) if isinstance(task, CircleTask) else 1
+    run_kernel(engine, task, arm, params, grid.candidates(0, 1), x0, q_start, warm_up)
 
     t0 = time.perf_counter()
     total = len(grid)
