@@ -73,9 +73,11 @@ from __future__ import annotations
 import functools
 import math
 
+import numba
 import numpy as np
 
 from dep_arm._jit import jit, parallel_jit, prange
+from dep_arm.dep import C_RESET_STEP
 from dep_arm.drivers import DEGENERATE_SPEED
 from dep_arm.errors import ParameterError
 from dep_arm.search.fastmath import (
@@ -94,6 +96,13 @@ from dep_arm.search.fastmath import (
 LANES = 64
 #: Steps between checks whether every lane of a block has hit.
 EXIT_CHECK = 64
+#: Reach: steps between the checks that write out finished candidates and refill their lanes.
+REFILL_CHECK = 16
+#: Reach: steps between the snapshots of every lane's state that later states are compared with;
+#: a cycle of the DEP state up to this period is noticed within two windows of entering it.
+CYCLE_WINDOW = 256
+#: Reach: lane queues per thread (the candidates are split into contiguous queues).
+QUEUES_PER_THREAD = 2
 
 # --------------------------------------------------------------------------- layout
 
@@ -358,36 +367,144 @@ def _chain_in_axis_frames(joint_origin, joint_rot, joint_axis, joint_index, ee_o
 # --------------------------------------------------------------------------- reach
 
 
+@jit(forceinline=True, cache=False)
+def _queue_layout(n):
+    """Rows of the reach queue after :func:`_layout`'s: the lane's bookkeeping."""
+    first = _layout(n)[-1]
+    tort = first  # 3n + n² rows: a recent state (x_prev, x, x_next, then C), NaN if none
+    lane_t = tort + 3 * n + n * n  # steps the lane's candidate has made
+    cand = lane_t + 1  # the lane's candidate (an index into C0s), -1 once the queue is empty
+    cycled = cand + 1  # 1 once the lane's state has repeated exactly
+    rows = cycled + 1
+    return tort, lane_t, cand, cycled, rows
+
+
+@jit(forceinline=True, cache=False)
+def _load_lane(S, n, lane, C0s, k, x0):
+    """Lane ``lane`` starts candidate k from the initial state (x0, x0, x0, C0s[k]) at t = 0."""
+    xp, x, xn, _, _, _, c, _, _, _, best, hit, _, _, _, _, _ = _layout(n)
+    tort, lane_t, cand, cycled, _ = _queue_layout(n)
+    for i in range(n):
+        S[xp + i, lane] = x0[i]
+        S[x + i, lane] = x0[i]
+        S[xn + i, lane] = x0[i]
+        for j in range(n):
+            S[c + i * n + j, lane] = C0s[k, i, j]
+    for r in range(3 * n + n * n):
+        S[tort + r, lane] = np.nan  # equal to nothing: no repeat before the first snapshot
+    S[best, lane] = np.inf
+    S[hit, lane] = -1.0
+    S[lane_t, lane] = 0.0
+    S[cand, lane] = k
+    S[cycled, lane] = 0.0
+
+
+@jit(forceinline=True, cache=False)
+def _reset_lanes_at_c_reset_step(S, n):
+    """The C-reset variant: C = 0 in the lanes about to make step t = C_RESET_STEP → + 1."""
+    c = _layout(n)[6]
+    lane_t = _queue_layout(n)[1]
+    for r in range(c, c + n * n):
+        for lane in range(LANES):
+            S[r, lane] = 0.0 if S[lane_t, lane] == C_RESET_STEP else S[r, lane]
+
+
+@jit(forceinline=True, cache=False)
+def _note_repeats(S, n, snapshot):
+    """Mark lanes whose state equals their snapshot; take a new snapshot if ``snapshot``."""
+    xp, c = _layout(n)[0], _layout(n)[6]
+    tort, lane_t, _, cycled, _ = _queue_layout(n)
+    for lane in range(LANES):
+        same = S[xp, lane] == S[tort, lane]
+        for r in range(1, 3 * n):  # x_prev, x, x_next are rows 0 … 3n-1
+            same = same & (S[xp + r, lane] == S[tort + r, lane])
+        for q in range(n * n):
+            same = same & (S[c + q, lane] == S[tort + 3 * n + q, lane])
+        S[cycled, lane] = 1.0 if same else S[cycled, lane]
+    if snapshot:
+        for r in range(3 * n + n * n):
+            src = xp + r if r < 3 * n else c + r - 3 * n
+            for lane in range(LANES):
+                # Only once the step map no longer depends on t (after the C reset).
+                S[tort + r, lane] = S[src, lane] if S[lane_t, lane] > C_RESET_STEP else np.nan
+
+
+@jit(forceinline=True, cache=False)
+def _retire_and_refill(S, n, C0s, next_k, hi, x0, steps, hit_out, best_out):
+    """Write out the lanes whose candidate is finished and give them the next ones.
+
+    Returns (next_k, whether any lane still holds a candidate).
+    """
+    best, hit = _layout(n)[10], _layout(n)[11]
+    _, lane_t, cand, cycled, _ = _queue_layout(n)
+    busy = False
+    for lane in range(LANES):
+        k = np.int64(S[cand, lane])
+        if k < 0:
+            continue
+        if S[hit, lane] < 0.0 and S[cycled, lane] == 0.0 and S[lane_t, lane] < steps:
+            busy = True
+            continue
+        hit_out[k] = np.int64(S[hit, lane])
+        best_out[k] = math.sqrt(S[best, lane])
+        if next_k < hi:
+            _load_lane(S, n, lane, C0s, next_k, x0)
+            next_k += 1
+            busy = True
+        else:
+            S[cand, lane] = -1.0  # idle: keeps stepping its last state, which nothing reads
+    return next_k, busy
+
+
 @jit
-def _reach_block(shape_n, C0s, first, count, x0, tau, kappa, rho, h, c_reset, steps, centre, half,
+def _reach_queue(shape_n, C0s, lo, hi, x0, tau, kappa, rho, h, c_reset, steps, centre, half,
                  chain, target, d2_hit, hit_out, best_out):
     # shape_n is a tuple of n zeros: its length is part of its type, so each n gets its own
     # compiled block in which every row index of the layout is a constant. That is what lets
     # LLVM vectorise the stage loops without run-time overlap checks.
     n = len(shape_n)
-    _, _, xn, _, cos_row, sin_row, _, _, _, fk, best, hit, _, _, _, scr, rows = _layout(n)
+    _, _, xn, _, cos_row, sin_row, _, _, _, fk, best, hit, _, _, _, scr, _ = _layout(n)
+    _, lane_t, _, cycled, rows = _queue_layout(n)
     S = np.empty((rows, LANES))
-    _load_block(S, n, C0s, first, count, x0)
+    for lane in range(LANES):  # the lanes beyond the queue repeat its last candidate, idle
+        _load_lane(S, n, lane, C0s, min(lo + lane, hi - 1), x0)
+        if lo + lane >= hi:
+            S[_queue_layout(n)[2], lane] = -1.0
+    next_k = min(lo + LANES, hi)
     tx, ty, tz = target[0], target[1], target[2]
-    for t in range(steps):
-        _dep_step(S, n, c_reset, t, tau, kappa, rho, h)
+    block_t = 0
+    while True:
+        if c_reset:
+            _reset_lanes_at_c_reset_step(S, n)
+        _dep_step(S, n, False, 0, tau, kappa, rho, h)
         _reach_angles(S, n, xn, cos_row, sin_row, centre, half, scr)
         _forward_kinematics(S, cos_row, sin_row, fk, chain)
-        step = t + 1
         for lane in range(LANES):
+            step = S[lane_t, lane] + 1.0
+            S[lane_t, lane] = step
             dx = S[fk, lane] - tx
             dy = S[fk + 1, lane] - ty
             dz = S[fk + 2, lane] - tz
             d2 = (dx * dx + dy * dy) + dz * dz
-            active = S[hit, lane] < 0.0
+            active = S[hit, lane] < 0.0 and S[cycled, lane] == 0.0 and step <= steps
             b = S[best, lane]
             S[best, lane] = min(b, d2) if active else b
             S[hit, lane] = step if (active and d2 <= d2_hit) else S[hit, lane]
-        if step % EXIT_CHECK == 0 and _all_hit(S, hit):
-            break
-    for lane in range(count):
-        hit_out[first + lane] = np.int64(S[hit, lane])
-        best_out[first + lane] = math.sqrt(S[best, lane])
+        block_t += 1
+        _note_repeats(S, n, block_t % CYCLE_WINDOW == 0)
+        if block_t % REFILL_CHECK == 0:
+            next_k, busy = _retire_and_refill(S, n, C0s, next_k, hi, x0, steps, hit_out, best_out)
+            if not busy:
+                break
+
+
+@parallel_jit
+def _reach_kernel(shape_n, C0s, x0, tau, kappa, rho, h, c_reset, steps, centre, half,
+                  chain, target, d2_hit, hit_out, best_out, queues):
+    K = C0s.shape[0]
+    for q in prange(queues):
+        _reach_queue(shape_n, C0s, q * K // queues, (q + 1) * K // queues, x0, tau, kappa, rho, h, c_reset,
+                     steps, centre, half, chain, target, d2_hit, hit_out, best_out)
 
 
 @jit(forceinline=True, cache=False)
@@ -396,16 +513,6 @@ def _all_hit(S, hit):
         if S[hit, lane] < 0.0:
             return False
     return True
-
-
-@parallel_jit
-def _reach_kernel(shape_n, C0s, x0, tau, kappa, rho, h, c_reset, steps, centre, half,
-                  chain, target, d2_hit, hit_out, best_out):
-    K = C0s.shape[0]
-    for b in prange((K + LANES - 1) // LANES):
-        first = b * LANES
-        _reach_block(shape_n, C0s, first, min(LANES, K - first), x0, tau, kappa, rho, h, c_reset, steps,
-                     centre, half, chain, target, d2_hit, hit_out, best_out)
 
 
 # --------------------------------------------------------------------------- circle
@@ -603,8 +710,15 @@ def reach_search(C0s, x0, tau, kappa, rho, h, c_reset, steps, centre, half,
     best = np.full(K, np.inf)
     if K and steps:
         _reach_kernel((0,) * n, C0s, x0, tau, kappa, rho, h, bool(c_reset), steps, centre, half,
-                      chain, target, _largest_square_at_most(float(tol)), hit, best)
+                      chain, target, _largest_square_at_most(float(tol)), hit, best, _queues(K))
     return hit, best
+
+
+def _queues(K: int) -> int:
+    """How many lane queues to split K candidates into: at least a block's worth each, and
+    enough for every thread; fewer, longer queues keep more lanes busy (see the module docstring)."""
+    threads = numba.get_num_threads()
+    return max(1, min(threads * QUEUES_PER_THREAD, -(-K // LANES)))
 
 
 def circle_search(C0s, x0, tau, kappa, rho, h, c_reset, steps, q_start, omega,
