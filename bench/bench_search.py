@@ -3,7 +3,9 @@
 Times, for the reach and the circle task on the default 2-link arm:
 
 1. the SIMD engine (``dep_arm.search.simd``), after a warm-up call so compilation is excluded,
-   once on the whole grid and once in chunks of 256 candidates as the search loop calls it;
+   once on the whole grid and once in chunks as the search loop calls it (``search.DEFAULT_CHUNK``);
+   for reach also with ``cycles=False``, which simulates every step of every candidate instead
+   of finishing those whose DEP state repeats exactly (same results: the raw throughput);
 2. a straightforward compiled scalar kernel written below: numba ``prange`` over candidates,
    one candidate per iteration, libm ``math.sin``/``math.cos``/``math.tanh``;
 3. a notebook-style numpy loop (numpy 2×2 operations per step, one candidate at a time) on a
@@ -30,6 +32,7 @@ with warnings.catch_warnings():
     warnings.filterwarnings("ignore", message="nopython is set for njit", category=RuntimeWarning)
     from dep_arm._jit import parallel_jit, prange
     from dep_arm.search import simd
+    from dep_arm.search.search import DEFAULT_CHUNK
 
 L1 = L2 = 0.5  # [m], paper §2.3
 START = (0.6, 0.3)  # [m]
@@ -199,7 +202,7 @@ def main():
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--numpy-candidates", type=int, default=4)
     parser.add_argument("--numpy-steps", type=int, default=2_000)
-    parser.add_argument("--chunk", type=int, default=256)
+    parser.add_argument("--chunk", type=int, default=DEFAULT_CHUNK)
     parser.add_argument("--threads", type=int, default=0, help="numba threads (default: all cores)")
     args = parser.parse_args()
     if args.threads:
@@ -214,8 +217,9 @@ def main():
     centre, half = np.zeros(2), np.full(2, math.pi)
     lane_steps = K * steps
 
-    def engine_reach(C=C0s, s=steps):
-        return simd.reach_search(C, x0, TAU, KAPPA, RHO, H, False, s, centre, half, *ARM, TARGET, TOL)
+    def engine_reach(C=C0s, s=steps, cycles=True, steps_out=None):
+        return simd.reach_search(C, x0, TAU, KAPPA, RHO, H, False, s, centre, half, *ARM, TARGET, TOL,
+                                 cycles=cycles, steps_out=steps_out)
 
     def engine_circle(C=C0s, s=steps):
         return simd.circle_search(C, x0, TAU, KAPPA, RHO, H, False, s, q_start, OMEGA, *ARM,
@@ -250,12 +254,21 @@ def main():
         t_numpy = t_sample * (K / len(sample)) * (steps / args.numpy_steps)
         rows.append((task, "SIMD engine, one call", t_engine, t_engine))
         rows.append((task, f"SIMD engine, chunks of {args.chunk}", t_chunks, t_engine))
+        if task == "reach":
+            needed = np.zeros(K, dtype=np.int64)
+            engine_reach(steps_out=needed)
+            simulated = needed.sum() / lane_steps
+            t_every = best_of(repeat, lambda: engine_reach(cycles=False))
+            rows.append((task, "SIMD engine, every step simulated (cycles=False)", t_every, t_engine))
         rows.append((task, "scalar numba prange, libm", t_scalar, t_engine))
         rows.append((task, f"numpy loop (extrapolated from {len(sample)}×{args.numpy_steps})", t_numpy, t_engine))
     load_after = os.getloadavg()
 
     print(f"{K} candidates × {steps:,} steps = {lane_steps:.3g} candidate-steps per task; "
           f"tol = {TOL:g} (no hits); start {START} m → θ = ({q_start[0]:.4f}, {q_start[1]:.4f}) rad")
+    print(f"reach: candidates whose DEP state repeats exactly are finished there; the steps they needed "
+          f"are {100 * simulated:.1f} % of all (the rest: {K - np.sum(needed < steps)} candidates never repeat "
+          f"within {steps:,} steps)")
     print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, "
           f"numba threads = {numba.get_num_threads()}; "
           f"load average {load_before[0]:.2f} before, {load_after[0]:.2f} after")

@@ -130,11 +130,11 @@ def case(n, seed, K=10):
     return C0s, x0
 
 
-def run_reach(C0s, x0, c_reset, steps, arm, target, tol, centre=None, half=None):
+def run_reach(C0s, x0, c_reset, steps, arm, target, tol, centre=None, half=None, **options):
     n = x0.shape[0]
     centre = np.zeros(n) if centre is None else centre
     half = np.full(n, math.pi) if half is None else half
-    return simd.reach_search(C0s, x0, *PARAMS.values(), c_reset, steps, centre, half, *arm, target, tol)
+    return simd.reach_search(C0s, x0, *PARAMS.values(), c_reset, steps, centre, half, *arm, target, tol, **options)
 
 
 def run_circle(C0s, x0, c_reset, steps, q_start, arm, axis_origin, axis_dir, radius, tol):
@@ -255,6 +255,42 @@ def test_circle_without_a_full_rotation_has_no_score():
     hit, best, mse = run_circle(*case(2, seed=90), False, 99, np.zeros(2), PLANAR_2,
                                 np.zeros(3), np.array([0.0, 0.0, 1.0]), 0.5, 1e9)
     assert np.all(hit == -1) and np.all(np.isinf(best)) and np.all(np.isinf(mse))
+
+
+# --------------------------------------------------------------------------- lane queues and repeating states
+
+
+def paper_grid():
+    """The paper's 8⁴ grid, C0[0, 0] slowest."""
+    return np.array(np.meshgrid(GRID, GRID, GRID, GRID, indexing="ij")).reshape(4, -1).T.reshape(-1, 2, 2).copy()
+
+
+@pytest.mark.parametrize("n, c_reset", [(2, False), (2, True), (3, False)])
+def test_finishing_a_candidate_whose_state_repeats_changes_no_result(n, c_reset):
+    """A lane whose DEP state equals an earlier one can only revisit tested poses: stopping it
+    there gives the hit steps and best distances of simulating every step, to the bit."""
+    if n == 2:
+        C0s, x0 = paper_grid()[::7], np.array([-0.118, 0.532])  # 586: several blocks per queue
+    else:
+        C0s, x0 = case(3, seed=70, K=300)
+    arm, steps = ARMS[n], 3000
+    target = forward_kinematics(np.random.default_rng(71).uniform(-2, 2, n), arm)
+    misses_everything = -1.0
+    some_hit = between_sorted(run_reach(C0s, x0, c_reset, steps, arm, target, misses_everything)[1], 40)
+    for tol in (misses_everything, some_hit):
+        early, full = np.zeros(len(C0s), dtype=np.int64), np.zeros(len(C0s), dtype=np.int64)
+        hit, best = run_reach(C0s, x0, c_reset, steps, arm, target, tol, steps_out=early)
+        hit_full, best_full = run_reach(C0s, x0, c_reset, steps, arm, target, tol, cycles=False, steps_out=full)
+        assert np.array_equal(hit, hit_full) and np.array_equal(best, best_full)
+        missed = hit < 0
+        assert np.all(full[missed] == steps) and np.all(early[~missed] == hit[~missed])
+        assert np.mean(early[missed] < steps) > 0.3  # the test means something: many misses end early
+
+
+def test_steps_out_must_be_one_int64_per_candidate():
+    C0s, x0 = case(2, seed=72)
+    with pytest.raises(ValueError, match="steps_out"):
+        run_reach(C0s, x0, False, 10, PLANAR_2, np.ones(3), 0.1, steps_out=np.zeros(3, dtype=np.int64))
 
 
 # --------------------------------------------------------------------------- blocks and chunks

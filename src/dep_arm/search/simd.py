@@ -102,7 +102,7 @@ REFILL_CHECK = 16
 #: a cycle of the DEP state up to this period is noticed within two windows of entering it.
 CYCLE_WINDOW = 256
 #: Reach: lane queues per thread (the candidates are split into contiguous queues).
-QUEUES_PER_THREAD = 2
+QUEUES_PER_THREAD = 1
 
 # --------------------------------------------------------------------------- layout
 
@@ -374,7 +374,7 @@ def _queue_layout(n):
     tort = first  # 3n + n² rows: a recent state (x_prev, x, x_next, then C), NaN if none
     lane_t = tort + 3 * n + n * n  # steps the lane's candidate has made
     cand = lane_t + 1  # the lane's candidate (an index into C0s), -1 once the queue is empty
-    cycled = cand + 1  # 1 once the lane's state has repeated exactly
+    cycled = cand + 1  # the step at which the lane's state repeated an earlier one exactly, or 0
     rows = cycled + 1
     return tort, lane_t, cand, cycled, rows
 
@@ -420,7 +420,7 @@ def _note_repeats(S, n, snapshot):
             same = same & (S[xp + r, lane] == S[tort + r, lane])
         for q in range(n * n):
             same = same & (S[c + q, lane] == S[tort + 3 * n + q, lane])
-        S[cycled, lane] = 1.0 if same else S[cycled, lane]
+        S[cycled, lane] = S[lane_t, lane] if (same and S[cycled, lane] == 0.0) else S[cycled, lane]
     if snapshot:
         for r in range(3 * n + n * n):
             src = xp + r if r < 3 * n else c + r - 3 * n
@@ -430,7 +430,7 @@ def _note_repeats(S, n, snapshot):
 
 
 @jit(forceinline=True, cache=False)
-def _retire_and_refill(S, n, C0s, next_k, hi, x0, steps, hit_out, best_out):
+def _retire_and_refill(S, n, C0s, next_k, hi, x0, steps, hit_out, best_out, steps_out):
     """Write out the lanes whose candidate is finished and give them the next ones.
 
     Returns (next_k, whether any lane still holds a candidate).
@@ -447,6 +447,12 @@ def _retire_and_refill(S, n, C0s, next_k, hi, x0, steps, hit_out, best_out):
             continue
         hit_out[k] = np.int64(S[hit, lane])
         best_out[k] = math.sqrt(S[best, lane])
+        if S[hit, lane] >= 0.0:
+            steps_out[k] = np.int64(S[hit, lane])
+        elif S[cycled, lane] > 0.0:
+            steps_out[k] = np.int64(S[cycled, lane])
+        else:
+            steps_out[k] = steps
         if next_k < hi:
             _load_lane(S, n, lane, C0s, next_k, x0)
             next_k += 1
@@ -458,7 +464,7 @@ def _retire_and_refill(S, n, C0s, next_k, hi, x0, steps, hit_out, best_out):
 
 @jit
 def _reach_queue(shape_n, C0s, lo, hi, x0, tau, kappa, rho, h, c_reset, steps, centre, half,
-                 chain, target, d2_hit, hit_out, best_out):
+                 chain, target, d2_hit, hit_out, best_out, steps_out, cycle_window):
     # shape_n is a tuple of n zeros: its length is part of its type, so each n gets its own
     # compiled block in which every row index of the layout is a constant. That is what lets
     # LLVM vectorise the stage loops without run-time overlap checks.
@@ -491,20 +497,21 @@ def _reach_queue(shape_n, C0s, lo, hi, x0, tau, kappa, rho, h, c_reset, steps, c
             S[best, lane] = min(b, d2) if active else b
             S[hit, lane] = step if (active and d2 <= d2_hit) else S[hit, lane]
         block_t += 1
-        _note_repeats(S, n, block_t % CYCLE_WINDOW == 0)
+        if cycle_window > 0:
+            _note_repeats(S, n, block_t % cycle_window == 0)
         if block_t % REFILL_CHECK == 0:
-            next_k, busy = _retire_and_refill(S, n, C0s, next_k, hi, x0, steps, hit_out, best_out)
+            next_k, busy = _retire_and_refill(S, n, C0s, next_k, hi, x0, steps, hit_out, best_out, steps_out)
             if not busy:
                 break
 
 
 @parallel_jit
 def _reach_kernel(shape_n, C0s, x0, tau, kappa, rho, h, c_reset, steps, centre, half,
-                  chain, target, d2_hit, hit_out, best_out, queues):
+                  chain, target, d2_hit, hit_out, best_out, steps_out, queues, cycle_window):
     K = C0s.shape[0]
     for q in prange(queues):
         _reach_queue(shape_n, C0s, q * K // queues, (q + 1) * K // queues, x0, tau, kappa, rho, h, c_reset,
-                     steps, centre, half, chain, target, d2_hit, hit_out, best_out)
+                     steps, centre, half, chain, target, d2_hit, hit_out, best_out, steps_out, cycle_window)
 
 
 @jit(forceinline=True, cache=False)
@@ -684,7 +691,8 @@ def _common(C0s, x0, tau, kappa, rho, h, steps):
 
 
 def reach_search(C0s, x0, tau, kappa, rho, h, c_reset, steps, centre, half,
-                 joint_origin, joint_rot, joint_axis, joint_index, ee_offset, target, tol):
+                 joint_origin, joint_rot, joint_axis, joint_index, ee_offset, target, tol, *, cycles=True,
+                 steps_out=None):
     """Roll out every candidate under the reach driver (eq 11) and test |p_t − target| <= tol.
 
     Args:
@@ -694,6 +702,10 @@ def reach_search(C0s, x0, tau, kappa, rho, h, c_reset, steps, centre, half,
         centre, half: (n,) [rad] joint range centres and half ranges: θ = centre + half · y.
         joint_origin … ee_offset: the kinematic chain (:class:`~dep_arm.kinematics.chain.KinematicChain`).
         target: (3,) [m]; tol: [m].
+        cycles: finish a candidate once its DEP state repeats exactly (the results are the
+            same either way; False simulates every step, for benchmarks and tests).
+        steps_out: optional (K,) int64 array, set to the steps each candidate needed: its hit
+            step, the step at which its state repeated an earlier one exactly, or ``steps``.
 
     Returns:
         hit_step: (K,) int64, the first t >= 1 with |p_t − target| <= tol, or -1.
@@ -708,9 +720,15 @@ def reach_search(C0s, x0, tau, kappa, rho, h, c_reset, steps, centre, half,
     K = C0s.shape[0]
     hit = np.full(K, -1, dtype=np.int64)
     best = np.full(K, np.inf)
+    if steps_out is None:
+        steps_out = np.empty(K, dtype=np.int64)
+    elif not (isinstance(steps_out, np.ndarray) and steps_out.shape == (K,) and steps_out.dtype == np.int64):
+        raise ParameterError("steps_out", getattr(steps_out, "shape", steps_out), f"must be an int64 array of shape ({K},)")
+    steps_out[:] = 0
     if K and steps:
         _reach_kernel((0,) * n, C0s, x0, tau, kappa, rho, h, bool(c_reset), steps, centre, half,
-                      chain, target, _largest_square_at_most(float(tol)), hit, best, _queues(K))
+                      chain, target, _largest_square_at_most(float(tol)), hit, best, steps_out, _queues(K),
+                      CYCLE_WINDOW if cycles else 0)
     return hit, best
 
 
