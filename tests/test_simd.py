@@ -137,9 +137,9 @@ def run_reach(C0s, x0, c_reset, steps, arm, target, tol, centre=None, half=None,
     return simd.reach_search(C0s, x0, *PARAMS.values(), c_reset, steps, centre, half, *arm, target, tol, **options)
 
 
-def run_circle(C0s, x0, c_reset, steps, q_start, arm, axis_origin, axis_dir, radius, tol):
+def run_circle(C0s, x0, c_reset, steps, q_start, arm, axis_origin, axis_dir, radius, tol, **options):
     return simd.circle_search(C0s, x0, *PARAMS.values(), c_reset, steps, q_start, OMEGA, *arm,
-                              axis_origin, axis_dir, radius, tol)
+                              axis_origin, axis_dir, radius, tol, **options)
 
 
 # --------------------------------------------------------------------------- DEP
@@ -285,6 +285,40 @@ def test_finishing_a_candidate_whose_state_repeats_changes_no_result(n, c_reset)
         missed = hit < 0
         assert np.all(full[missed] == steps) and np.all(early[~missed] == hit[~missed])
         assert np.mean(early[missed] < steps) > 0.3  # the test means something: many misses end early
+
+
+@pytest.mark.parametrize("n, c_reset", [(2, False), (2, True), (3, False)])
+def test_finishing_a_circle_whose_state_repeats_changes_no_result(n, c_reset):
+    """The circle's window repeats a while after the DEP state does (lcm of the two periods):
+    finishing there gives the results of simulating every step, to the bit."""
+    if n == 2:
+        C0s, x0 = paper_grid()[::9], np.array([-0.118, 0.532])
+    else:
+        C0s, x0 = case(3, seed=73, K=200)
+    arm, steps = ARMS[n], 3000
+    q_start = np.random.default_rng(74).uniform(-1, 1, n)
+    axis_origin, axis_dir = arm[0][0], arm[1][0] @ arm[2][0]
+    misses_everything = 0.0
+    some_hit = between_sorted(run_circle(C0s, x0, c_reset, steps, q_start, arm, axis_origin, axis_dir, 0.6,
+                                         misses_everything)[1], 30)
+    for tol in (misses_everything, some_hit):
+        early, full = np.zeros(len(C0s), dtype=np.int64), np.zeros(len(C0s), dtype=np.int64)
+        got = run_circle(C0s, x0, c_reset, steps, q_start, arm, axis_origin, axis_dir, 0.6, tol, steps_out=early)
+        want = run_circle(C0s, x0, c_reset, steps, q_start, arm, axis_origin, axis_dir, 0.6, tol, cycles=False,
+                          steps_out=full)
+        assert all(np.array_equal(g, w) for g, w in zip(got, want))
+        missed = got[0] < 0
+        assert np.all(full[missed] == steps) and np.all(early[~missed] == got[0][~missed])
+        assert np.mean(early[missed] < steps) > 0.3
+
+
+def test_the_circle_is_traced_about_the_first_joint_axis_only():
+    C0s, x0 = case(2, seed=75)
+    with pytest.raises(ValueError, match="first joint's axis"):
+        run_circle(C0s, x0, False, 200, np.zeros(2), PLANAR_2, np.array([0.1, 0.0, 0.0]), np.array([0.0, 0.0, 1.0]),
+                   0.5, 0.1)
+    with pytest.raises(ValueError, match="first joint's axis"):
+        run_circle(C0s, x0, False, 200, np.zeros(2), PLANAR_2, np.zeros(3), np.array([0.0, 1.0, 0.0]), 0.5, 0.1)
 
 
 def test_steps_out_must_be_one_int64_per_candidate():

@@ -70,7 +70,6 @@ drops the cached kernels when any of their sources (this file, :mod:`fastmath`, 
 
 from __future__ import annotations
 
-import functools
 import math
 
 import numba
@@ -94,8 +93,6 @@ from dep_arm.search.fastmath import (
 #: rows of a block's state are a constant stride apart and LLVM can prove they never overlap.
 #: (32: 13 % slower, 128: 5 % faster but coarser early exit, on the 2-core Zen 2.)
 LANES = 64
-#: Steps between checks whether every lane of a block has hit.
-EXIT_CHECK = 64
 #: Reach: steps between the checks that write out finished candidates and refill their lanes.
 REFILL_CHECK = 16
 #: Reach: steps between the snapshots of every lane's state that later states are compared with;
@@ -368,98 +365,149 @@ def _chain_in_axis_frames(joint_origin, joint_rot, joint_axis, joint_index, ee_o
 
 
 @jit(forceinline=True, cache=False)
-def _queue_layout(n):
-    """Rows of the reach queue after :func:`_layout`'s: the lane's bookkeeping."""
+def _queue_layout(n, held):
+    """Rows of a lane queue after :func:`_layout`'s: the lanes' bookkeeping.
+
+    A lane's state is x_prev, x, x_next (rows 0 … 3n-1), C, and ``held`` more rows that carry
+    over from step to step (the circle's held elbow: cos and sin of θ_1).
+    """
     first = _layout(n)[-1]
-    tort = first  # 3n + n² rows: a recent state (x_prev, x, x_next, then C), NaN if none
-    lane_t = tort + 3 * n + n * n  # steps the lane's candidate has made
+    tort = first  # the state rows at the last snapshot (NaN: none yet)
+    tort_t = tort + 3 * n + n * n + held  # the lane's step at that snapshot
+    lane_t = tort_t + 1  # steps the lane's candidate has made
     cand = lane_t + 1  # the lane's candidate (an index into C0s), -1 once the queue is empty
-    cycled = cand + 1  # the step at which the lane's state repeated an earlier one exactly, or 0
-    rows = cycled + 1
-    return tort, lane_t, cand, cycled, rows
+    cycled = cand + 1  # the step at which the lane's state repeated the snapshot exactly, or 0
+    finish = cycled + 1  # circle: the step after which the repeat can show nothing new
+    rows = finish + 1
+    return tort, tort_t, lane_t, cand, cycled, finish, rows
 
 
 @jit(forceinline=True, cache=False)
-def _load_lane(S, n, lane, C0s, k, x0):
+def _load_lane(S, n, held, lane, C0s, k, x0):
     """Lane ``lane`` starts candidate k from the initial state (x0, x0, x0, C0s[k]) at t = 0."""
-    xp, x, xn, _, _, _, c, _, _, _, best, hit, _, _, _, _, _ = _layout(n)
-    tort, lane_t, cand, cycled, _ = _queue_layout(n)
+    xp, x, xn, _, _, _, c, _, _, _, best, hit, window, sum_at_hit, _, _, _ = _layout(n)
+    tort, tort_t, lane_t, cand, cycled, finish, _ = _queue_layout(n, held)
     for i in range(n):
         S[xp + i, lane] = x0[i]
         S[x + i, lane] = x0[i]
         S[xn + i, lane] = x0[i]
         for j in range(n):
             S[c + i * n + j, lane] = C0s[k, i, j]
-    for r in range(3 * n + n * n):
+    for r in range(3 * n + n * n + held):
         S[tort + r, lane] = np.nan  # equal to nothing: no repeat before the first snapshot
+    S[tort_t, lane] = 0.0
     S[best, lane] = np.inf
     S[hit, lane] = -1.0
+    S[window, lane] = 0.0
+    S[sum_at_hit, lane] = np.inf
     S[lane_t, lane] = 0.0
     S[cand, lane] = k
     S[cycled, lane] = 0.0
+    S[finish, lane] = np.inf
 
 
 @jit(forceinline=True, cache=False)
-def _reset_lanes_at_c_reset_step(S, n):
+def _reset_lanes_at_c_reset_step(S, n, held):
     """The C-reset variant: C = 0 in the lanes about to make step t = C_RESET_STEP → + 1."""
     c = _layout(n)[6]
-    lane_t = _queue_layout(n)[1]
+    lane_t = _queue_layout(n, held)[2]
     for r in range(c, c + n * n):
         for lane in range(LANES):
             S[r, lane] = 0.0 if S[lane_t, lane] == C_RESET_STEP else S[r, lane]
 
 
 @jit(forceinline=True, cache=False)
-def _note_repeats(S, n, snapshot):
-    """Mark lanes whose state equals their snapshot; take a new snapshot if ``snapshot``."""
-    xp, c = _layout(n)[0], _layout(n)[6]
-    tort, lane_t, _, cycled, _ = _queue_layout(n)
-    for lane in range(LANES):
-        same = S[xp, lane] == S[tort, lane]
-        for r in range(1, 3 * n):  # x_prev, x, x_next are rows 0 … 3n-1
-            same = same & (S[xp + r, lane] == S[tort + r, lane])
-        for q in range(n * n):
-            same = same & (S[c + q, lane] == S[tort + 3 * n + q, lane])
-        S[cycled, lane] = S[lane_t, lane] if (same and S[cycled, lane] == 0.0) else S[cycled, lane]
-    if snapshot:
-        for r in range(3 * n + n * n):
-            src = xp + r if r < 3 * n else c + r - 3 * n
-            for lane in range(LANES):
-                # Only once the step map no longer depends on t (after the C reset).
-                S[tort + r, lane] = S[src, lane] if S[lane_t, lane] > C_RESET_STEP else np.nan
+def _state_row(n, r, held_first):
+    """Row of the r-th state variable: x_prev, x, x_next, then C, then the held rows."""
+    c = _layout(n)[6]
+    if r < 3 * n:
+        return r
+    if r < 3 * n + n * n:
+        return c + r - 3 * n
+    return held_first + r - 3 * n - n * n
 
 
 @jit(forceinline=True, cache=False)
-def _retire_and_refill(S, n, C0s, next_k, hi, x0, steps, hit_out, best_out, steps_out):
+def _note_repeats(S, n, held, held_first, snapshot):
+    """Mark the lanes whose state equals their snapshot; take new snapshots if ``snapshot``.
+
+    ``==`` leaves NaN equal to nothing (no snapshot yet); it takes -0.0 for +0.0, which is safe:
+    no DEP operation turns zeros of different sign into different non-zero numbers (there is no
+    division by a state value), and poses and errors depend on squares and sums of them.
+    """
+    tort, tort_t, lane_t, _, cycled, _, _ = _queue_layout(n, held)
+    count = 3 * n + n * n + held
+    for lane in range(LANES):
+        same = S[0, lane] == S[tort, lane]
+        for r in range(1, count):
+            same = same & (S[_state_row(n, r, held_first), lane] == S[tort + r, lane])
+        S[cycled, lane] = S[lane_t, lane] if (same and S[cycled, lane] == 0.0) else S[cycled, lane]
+    if snapshot:
+        # A lane that has repeated keeps its snapshot (the circle needs its step); the others
+        # take one once the step map no longer depends on t (after the C reset).
+        for r in range(count):
+            src = _state_row(n, r, held_first)
+            for lane in range(LANES):
+                now = S[src, lane] if S[lane_t, lane] > C_RESET_STEP else np.nan
+                S[tort + r, lane] = S[tort + r, lane] if S[cycled, lane] > 0.0 else now
+        for lane in range(LANES):
+            S[tort_t, lane] = S[tort_t, lane] if S[cycled, lane] > 0.0 else S[lane_t, lane]
+
+
+@jit(forceinline=True, cache=False)
+def _retire_and_refill(S, n, held, C0s, next_k, hi, x0, steps, T, hit_out, best_out, mse_out, steps_out):
     """Write out the lanes whose candidate is finished and give them the next ones.
 
-    Returns (next_k, whether any lane still holds a candidate).
+    Reach (T = 0): finished at its hit, at its first repeat, or after ``steps``. Circle: the
+    window and its running sum repeat too, but only later (see the module docstring), so a
+    lane finishes at its ``finish`` step. Returns (next_k, whether any lane holds a candidate).
     """
-    best, hit = _layout(n)[10], _layout(n)[11]
-    _, lane_t, cand, cycled, _ = _queue_layout(n)
+    best, hit, sum_at_hit = _layout(n)[10], _layout(n)[11], _layout(n)[13]
+    _, tort_t, lane_t, cand, cycled, finish, _ = _queue_layout(n, held)
     busy = False
     for lane in range(LANES):
         k = np.int64(S[cand, lane])
         if k < 0:
             continue
-        if S[hit, lane] < 0.0 and S[cycled, lane] == 0.0 and S[lane_t, lane] < steps:
+        repeated = S[cycled, lane] > 0.0
+        if T > 0 and repeated and S[finish, lane] == np.inf:
+            period = np.int64(S[cycled, lane] - S[tort_t, lane])
+            S[finish, lane] = S[tort_t, lane] + 2 * T + period * T // math.gcd(period, T)
+        done = S[hit, lane] >= 0.0 or S[lane_t, lane] >= steps
+        done = done or (repeated and (T == 0 or S[lane_t, lane] >= S[finish, lane]))
+        if not done:
             busy = True
             continue
         hit_out[k] = np.int64(S[hit, lane])
-        best_out[k] = math.sqrt(S[best, lane])
+        if T == 0:
+            best_out[k] = math.sqrt(S[best, lane])
+        else:
+            best_out[k] = S[best, lane] / T
+            mse_out[k] = S[sum_at_hit, lane] / T
         if S[hit, lane] >= 0.0:
             steps_out[k] = np.int64(S[hit, lane])
-        elif S[cycled, lane] > 0.0:
-            steps_out[k] = np.int64(S[cycled, lane])
+        elif repeated:
+            steps_out[k] = np.int64(min(S[cycled, lane] if T == 0 else S[finish, lane], steps))
         else:
             steps_out[k] = steps
         if next_k < hi:
-            _load_lane(S, n, lane, C0s, next_k, x0)
+            _load_lane(S, n, held, lane, C0s, next_k, x0)
             next_k += 1
             busy = True
         else:
             S[cand, lane] = -1.0  # idle: keeps stepping its last state, which nothing reads
     return next_k, busy
+
+
+@jit(forceinline=True, cache=False)
+def _start_queue(S, n, held, C0s, lo, hi, x0):
+    """Load lanes with candidates lo, lo + 1, …; lanes beyond hi repeat the last one, idle."""
+    cand = _queue_layout(n, held)[3]
+    for lane in range(LANES):
+        _load_lane(S, n, held, lane, C0s, min(lo + lane, hi - 1), x0)
+        if lo + lane >= hi:
+            S[cand, lane] = -1.0
+    return min(lo + LANES, hi)
 
 
 @jit
@@ -470,18 +518,14 @@ def _reach_queue(shape_n, C0s, lo, hi, x0, tau, kappa, rho, h, c_reset, steps, c
     # LLVM vectorise the stage loops without run-time overlap checks.
     n = len(shape_n)
     _, _, xn, _, cos_row, sin_row, _, _, _, fk, best, hit, _, _, _, scr, _ = _layout(n)
-    _, lane_t, _, cycled, rows = _queue_layout(n)
+    _, _, lane_t, _, cycled, _, rows = _queue_layout(n, 0)
     S = np.empty((rows, LANES))
-    for lane in range(LANES):  # the lanes beyond the queue repeat its last candidate, idle
-        _load_lane(S, n, lane, C0s, min(lo + lane, hi - 1), x0)
-        if lo + lane >= hi:
-            S[_queue_layout(n)[2], lane] = -1.0
-    next_k = min(lo + LANES, hi)
+    next_k = _start_queue(S, n, 0, C0s, lo, hi, x0)
     tx, ty, tz = target[0], target[1], target[2]
     block_t = 0
     while True:
         if c_reset:
-            _reset_lanes_at_c_reset_step(S, n)
+            _reset_lanes_at_c_reset_step(S, n, 0)
         _dep_step(S, n, False, 0, tau, kappa, rho, h)
         _reach_angles(S, n, xn, cos_row, sin_row, centre, half, scr)
         _forward_kinematics(S, cos_row, sin_row, fk, chain)
@@ -498,9 +542,10 @@ def _reach_queue(shape_n, C0s, lo, hi, x0, tau, kappa, rho, h, c_reset, steps, c
             S[hit, lane] = step if (active and d2 <= d2_hit) else S[hit, lane]
         block_t += 1
         if cycle_window > 0:
-            _note_repeats(S, n, block_t % cycle_window == 0)
+            _note_repeats(S, n, 0, 0, block_t % cycle_window == 0)
         if block_t % REFILL_CHECK == 0:
-            next_k, busy = _retire_and_refill(S, n, C0s, next_k, hi, x0, steps, hit_out, best_out, steps_out)
+            next_k, busy = _retire_and_refill(S, n, 0, C0s, next_k, hi, x0, steps, 0,
+                                              hit_out, best_out, best_out, steps_out)
             if not busy:
                 break
 
@@ -512,14 +557,6 @@ def _reach_kernel(shape_n, C0s, x0, tau, kappa, rho, h, c_reset, steps, centre, 
     for q in prange(queues):
         _reach_queue(shape_n, C0s, q * K // queues, (q + 1) * K // queues, x0, tau, kappa, rho, h, c_reset,
                      steps, centre, half, chain, target, d2_hit, hit_out, best_out, steps_out, cycle_window)
-
-
-@jit(forceinline=True, cache=False)
-def _all_hit(S, hit):
-    for lane in range(LANES):
-        if S[hit, lane] < 0.0:
-            return False
-    return True
 
 
 # --------------------------------------------------------------------------- circle
@@ -556,78 +593,77 @@ def _elbow(S, n, cos1, sin1, tmp):
 
 
 @jit
-def _circle_block(shape_n, C0s, first, count, x0, tau, kappa, rho, h, c_reset, steps, cos0, sin0, q_start,
-                  chain, axis_origin, axis_dir, radius, T, sum_hit,
-                  hit_out, best_out, mse_out):
-    # shape_n is a tuple of n zeros: its length is part of its type, so each n gets its own
-    # compiled block in which every row index of the layout is a constant. That is what lets
-    # LLVM vectorise the stage loops without run-time overlap checks.
+def _circle_queue(shape_n, C0s, lo, hi, x0, tau, kappa, rho, h, c_reset, steps, q_start,
+                  arm_chain, radius, T, sum_hit, hit_out, best_out, mse_out, steps_out, cycle_window):
+    # shape_n: see _reach_queue. arm_chain is the chain after the first joint: its FK gives the
+    # tip in the first joint's axis frame, whose distance from the axis is independent of θ_0.
     n = len(shape_n)
-    _, _, _, _, cos_row, sin_row, _, _, _, fk, best, hit, window, sum_at_hit, tmp, _, rows = _layout(n)
+    _, _, _, _, cos_row, sin_row, _, _, _, fk, best, hit, window, sum_at_hit, tmp, _, _ = _layout(n)
+    _, _, lane_t, _, cycled, _, rows = _queue_layout(n, 2)
     S = np.empty((rows, LANES))
-    ring = np.zeros((T, LANES))  # e_t of the last T steps; e_t in row (t - 1) % T
-    _load_block(S, n, C0s, first, count, x0)
-    for k in range(n):
+    ring = np.zeros((T, LANES))  # e_t of the last T steps; e_t in row (t - 1) % T of every lane
+    next_k = _start_queue(S, n, 2, C0s, lo, hi, x0)
+    for k in range(1, n):  # θ_1 starts at q_start_1 (held while degenerate); θ_k>=2 stay there
         co, si = math.cos(q_start[k]), math.sin(q_start[k])
         for lane in range(LANES):
             S[cos_row + k, lane] = co
             S[sin_row + k, lane] = si
-    ox, oy, oz = axis_origin[0], axis_origin[1], axis_origin[2]
-    ax, ay, az = axis_dir[0], axis_dir[1], axis_dir[2]
-    for t in range(steps):
-        _dep_step(S, n, c_reset, t, tau, kappa, rho, h)
-        step = t + 1
-        # θ_0 from the shared table; θ_1 from the law of cosines; θ_k>=2 stay at q_start.
-        co, si = cos0[step], sin0[step]
-        for lane in range(LANES):
-            S[cos_row, lane] = co
-            S[sin_row, lane] = si
+    block_t = 0
+    while True:
+        if c_reset:
+            _reset_lanes_at_c_reset_step(S, n, 2)
+        _dep_step(S, n, False, 0, tau, kappa, rho, h)
         _elbow(S, n, cos_row + 1, sin_row + 1, tmp)
-        _forward_kinematics(S, cos_row, sin_row, fk, chain)
-        slot = (step - 1) % T
+        _forward_kinematics(S, cos_row, sin_row, fk, arm_chain)
+        block_t += 1
+        slot = (block_t - 1) % T  # lanes start at multiples of T, so this is (t - 1) % T for each
         for lane in range(LANES):
-            dx = S[fk, lane] - ox
-            dy = S[fk + 1, lane] - oy
-            dz = S[fk + 2, lane] - oz
-            along = (dx * ax + dy * ay) + dz * az
-            rx, ry, rz = dx - along * ax, dy - along * ay, dz - along * az
-            e = math.sqrt((rx * rx + ry * ry) + rz * rz) - radius
+            w0, w1 = S[fk, lane], S[fk + 1, lane]
+            e = math.sqrt(w0 * w0 + w1 * w1) - radius
             e = e * e
             S[window, lane] = max((S[window, lane] - ring[slot, lane]) + e, 0.0)
             ring[slot, lane] = e
+            S[lane_t, lane] = S[lane_t, lane] + 1.0
         if slot == T - 1:  # the window is rows 0 … T-1, oldest first: re-sum it exactly
             for lane in range(LANES):
                 S[window, lane] = ring[0, lane]
             for r in range(1, T):
                 for lane in range(LANES):
                     S[window, lane] = S[window, lane] + ring[r, lane]
-        if step >= T:
-            for lane in range(LANES):
-                s = S[window, lane]
-                active = S[hit, lane] < 0.0
-                b = S[best, lane]
-                S[best, lane] = min(b, s) if active else b
-                now = active and s < sum_hit
-                S[hit, lane] = step if now else S[hit, lane]
-                S[sum_at_hit, lane] = s if now else S[sum_at_hit, lane]
-            if step % EXIT_CHECK == 0 and _all_hit(S, hit):
+        for lane in range(LANES):
+            step = S[lane_t, lane]
+            s = S[window, lane]
+            active = S[hit, lane] < 0.0 and step >= T and step <= steps
+            b = S[best, lane]
+            S[best, lane] = min(b, s) if active else b
+            now = active and s < sum_hit
+            S[hit, lane] = step if now else S[hit, lane]
+            S[sum_at_hit, lane] = s if now else S[sum_at_hit, lane]
+        if cycle_window > 0:
+            _note_repeats(S, n, 2, cos_row + 1, block_t % cycle_window == 0)
+        if slot == T - 1:  # refill only here, so that every lane's window starts at row 0
+            before = next_k
+            next_k, busy = _retire_and_refill(S, n, 2, C0s, next_k, hi, x0, steps, T,
+                                              hit_out, best_out, mse_out, steps_out)
+            if not busy:
                 break
-    for lane in range(count):
-        hit_out[first + lane] = np.int64(S[hit, lane])
-        best_out[first + lane] = S[best, lane] / T
-        mse_out[first + lane] = S[sum_at_hit, lane] / T
+            if next_k > before:
+                for lane in range(LANES):
+                    if S[lane_t, lane] == 0.0:  # just loaded: an empty window, the start pose
+                        for r in range(T):
+                            ring[r, lane] = 0.0
+                        S[cos_row + 1, lane] = math.cos(q_start[1])
+                        S[sin_row + 1, lane] = math.sin(q_start[1])
 
 
 @parallel_jit
-def _circle_kernel(shape_n, C0s, x0, tau, kappa, rho, h, c_reset, steps, cos0, sin0, q_start,
-                   chain, axis_origin, axis_dir, radius, T, sum_hit,
-                   hit_out, best_out, mse_out):
+def _circle_kernel(shape_n, C0s, x0, tau, kappa, rho, h, c_reset, steps, q_start,
+                   arm_chain, radius, T, sum_hit, hit_out, best_out, mse_out, steps_out, queues, cycle_window):
     K = C0s.shape[0]
-    for b in prange((K + LANES - 1) // LANES):
-        first = b * LANES
-        _circle_block(shape_n, C0s, first, min(LANES, K - first), x0, tau, kappa, rho, h, c_reset, steps,
-                      cos0, sin0, q_start, chain, axis_origin, axis_dir, radius, T,
-                      sum_hit, hit_out, best_out, mse_out)
+    for q in prange(queues):
+        _circle_queue(shape_n, C0s, q * K // queues, (q + 1) * K // queues, x0, tau, kappa, rho, h, c_reset,
+                      steps, q_start, arm_chain, radius, T, sum_hit, hit_out, best_out, mse_out, steps_out,
+                      cycle_window)
 
 
 # --------------------------------------------------------------------------- wrappers
@@ -659,19 +695,6 @@ def _smallest_sum_reaching(tol: float, T: int) -> float:
     while s / T < tol:
         s = math.nextafter(s, math.inf)
     return s
-
-
-@functools.lru_cache(maxsize=8)
-def _first_joint_table(q0: float, omega: float, steps: int):
-    """cos, sin of θ_0 = q0 + ω t, t = 0 … steps (libm via numpy; the same for every lane).
-
-    Cached: the search calls the kernel chunk after chunk with the same driver.
-    """
-    theta0 = q0 + omega * np.arange(steps + 1, dtype=np.float64)  # as the driver computes it
-    cos0, sin0 = np.cos(theta0), np.sin(theta0)
-    cos0.setflags(write=False)
-    sin0.setflags(write=False)
-    return cos0, sin0
 
 
 def _array(a, dtype=np.float64):
@@ -720,16 +743,22 @@ def reach_search(C0s, x0, tau, kappa, rho, h, c_reset, steps, centre, half,
     K = C0s.shape[0]
     hit = np.full(K, -1, dtype=np.int64)
     best = np.full(K, np.inf)
-    if steps_out is None:
-        steps_out = np.empty(K, dtype=np.int64)
-    elif not (isinstance(steps_out, np.ndarray) and steps_out.shape == (K,) and steps_out.dtype == np.int64):
-        raise ParameterError("steps_out", getattr(steps_out, "shape", steps_out), f"must be an int64 array of shape ({K},)")
-    steps_out[:] = 0
+    steps_out = _steps_out(steps_out, K)
     if K and steps:
         _reach_kernel((0,) * n, C0s, x0, tau, kappa, rho, h, bool(c_reset), steps, centre, half,
                       chain, target, _largest_square_at_most(float(tol)), hit, best, steps_out, _queues(K),
                       CYCLE_WINDOW if cycles else 0)
     return hit, best
+
+
+def _steps_out(steps_out, K):
+    """The caller's steps_out array (checked and zeroed), or a scratch one."""
+    if steps_out is None:
+        return np.zeros(K, dtype=np.int64)
+    if not (isinstance(steps_out, np.ndarray) and steps_out.shape == (K,) and steps_out.dtype == np.int64):
+        raise ParameterError("steps_out", getattr(steps_out, "shape", steps_out), f"must be an int64 array of shape ({K},)")
+    steps_out[:] = 0
+    return steps_out
 
 
 def _queues(K: int) -> int:
@@ -741,7 +770,7 @@ def _queues(K: int) -> int:
 
 def circle_search(C0s, x0, tau, kappa, rho, h, c_reset, steps, q_start, omega,
                   joint_origin, joint_rot, joint_axis, joint_index, ee_offset,
-                  axis_origin, axis_dir, radius, tol):
+                  axis_origin, axis_dir, radius, tol, *, cycles=True, steps_out=None):
     """Roll out every candidate under the circle driver (eq 12) and test the windowed MSE.
 
     Args:
@@ -749,6 +778,7 @@ def circle_search(C0s, x0, tau, kappa, rho, h, c_reset, steps, q_start, omega,
         q_start: (n,) [rad] start pose; omega: [rad/step] > 0; T = ceil(2π/omega) [steps].
         joint_origin … ee_offset: the kinematic chain.
         axis_origin, axis_dir: (3,) [m], (3,) unit: the first joint's axis; radius [m]; tol [m²].
+        cycles, steps_out: as :func:`reach_search`.
 
     Returns:
         hit_step: (K,) int64, the first t >= T with mse_t < tol, or -1.
@@ -764,16 +794,24 @@ def circle_search(C0s, x0, tau, kappa, rho, h, c_reset, steps, q_start, omega,
         raise ParameterError("omega", omega, "must be a finite angular speed > 0 [rad/step]")
     T = math.ceil(2 * math.pi / omega)
     q_start = _array(q_start).reshape(n)
-    chain = _chain_in_axis_frames(joint_origin, joint_rot, joint_axis, joint_index, ee_offset)
+    joint_index, G, B, w_tip, turn_only = _chain_in_axis_frames(joint_origin, joint_rot, joint_axis,
+                                                                 joint_index, ee_offset)
     axis_origin = _array(axis_origin).reshape(3)
     axis_dir = _array(axis_dir).reshape(3)
+    first_axis = G[0][:, 2]  # the first joint's axis in the base frame; its origin is B[0]
+    if not (np.allclose(axis_dir, first_axis, rtol=0, atol=1e-12)
+            and np.linalg.norm(np.cross(axis_origin - B[0], first_axis)) <= 1e-12):
+        raise ParameterError("axis", (axis_origin.tolist(), axis_dir.tolist()),
+                             f"must be the first joint's axis (through {B[0].tolist()} along "
+                             f"{first_axis.tolist()}): the circle is traced about it")
+    arm_chain = (joint_index[1:].copy(), G[1:].copy(), B[1:].copy(), w_tip, turn_only[1:].copy())
     K = C0s.shape[0]
     hit = np.full(K, -1, dtype=np.int64)
     best = np.full(K, np.inf)
     mse = np.full(K, np.inf)
+    steps_out = _steps_out(steps_out, K)
     if K and steps >= T:  # fewer steps than one rotation: no window, no score
-        cos0, sin0 = _first_joint_table(float(q_start[0]), omega, steps)
-        _circle_kernel((0,) * n, C0s, x0, tau, kappa, rho, h, bool(c_reset), steps, cos0, sin0, q_start,
-                       chain, axis_origin, axis_dir, float(radius), T,
-                       _smallest_sum_reaching(float(tol), T), hit, best, mse)
+        _circle_kernel((0,) * n, C0s, x0, tau, kappa, rho, h, bool(c_reset), steps, q_start,
+                       arm_chain, float(radius), T, _smallest_sum_reaching(float(tol), T),
+                       hit, best, mse, steps_out, _queues(K), CYCLE_WINDOW if cycles else 0)
     return hit, best, mse
