@@ -221,9 +221,9 @@ def main():
         return simd.reach_search(C, x0, TAU, KAPPA, RHO, H, False, s, centre, half, *ARM, TARGET, TOL,
                                  cycles=cycles, steps_out=steps_out)
 
-    def engine_circle(C=C0s, s=steps):
+    def engine_circle(C=C0s, s=steps, cycles=True, steps_out=None):
         return simd.circle_search(C, x0, TAU, KAPPA, RHO, H, False, s, q_start, OMEGA, *ARM,
-                                  AXIS_ORIGIN, AXIS_DIR, RADIUS, TOL)
+                                  AXIS_ORIGIN, AXIS_DIR, RADIUS, TOL, cycles=cycles, steps_out=steps_out)
 
     def chunked(run):
         return lambda: [run(C0s[i:i + args.chunk]) for i in range(0, K, args.chunk)]
@@ -235,7 +235,7 @@ def main():
     scalar_reach(C0s[:4], x0, TAU, KAPPA, RHO, H, 200, TARGET, TOL)
     scalar_circle(C0s[:4], x0, TAU, KAPPA, RHO, H, 200, q_start, OMEGA, RADIUS, TOL)
 
-    rows = []
+    rows, needs = [], []
     for task, engine, scalar, numpy_loop in (
         ("reach", engine_reach,
          lambda: scalar_reach(C0s, x0, TAU, KAPPA, RHO, H, steps, TARGET, TOL),
@@ -254,21 +254,20 @@ def main():
         t_numpy = t_sample * (K / len(sample)) * (steps / args.numpy_steps)
         rows.append((task, "SIMD engine, one call", t_engine, t_engine))
         rows.append((task, f"SIMD engine, chunks of {args.chunk}", t_chunks, t_engine))
-        if task == "reach":
-            needed = np.zeros(K, dtype=np.int64)
-            engine_reach(steps_out=needed)
-            simulated = needed.sum() / lane_steps
-            t_every = best_of(repeat, lambda: engine_reach(cycles=False))
-            rows.append((task, "SIMD engine, every step simulated (cycles=False)", t_every, t_engine))
+        needed = np.zeros(K, dtype=np.int64)
+        engine(steps_out=needed)
+        needs.append((task, needed.sum() / lane_steps, int(np.sum(needed == steps))))
+        t_every = best_of(repeat, lambda: engine(cycles=False))
+        rows.append((task, "SIMD engine, every step simulated (cycles=False)", t_every, t_engine))
         rows.append((task, "scalar numba prange, libm", t_scalar, t_engine))
         rows.append((task, f"numpy loop (extrapolated from {len(sample)}×{args.numpy_steps})", t_numpy, t_engine))
     load_after = os.getloadavg()
 
     print(f"{K} candidates × {steps:,} steps = {lane_steps:.3g} candidate-steps per task; "
           f"tol = {TOL:g} (no hits); start {START} m → θ = ({q_start[0]:.4f}, {q_start[1]:.4f}) rad")
-    print(f"reach: candidates whose DEP state repeats exactly are finished there; the steps they needed "
-          f"are {100 * simulated:.1f} % of all (the rest: {K - np.sum(needed < steps)} candidates never repeat "
-          f"within {steps:,} steps)")
+    for task, fraction, never in needs:
+        print(f"{task}: candidates are finished once their DEP state repeats exactly; the steps needed are "
+              f"{100 * fraction:.1f} % of all ({never} candidates run all {steps:,} steps)")
     print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, "
           f"numba threads = {numba.get_num_threads()}; "
           f"load average {load_before[0]:.2f} before, {load_after[0]:.2f} after")

@@ -24,9 +24,31 @@ the lane loop inside, the same arithmetic in every lane), which LLVM turns into 
 * the hit step kept as a float row of ``S`` (an int array next to it blocked vectorisation).
 
 ``tests/test_simd.py`` checks the machine code for packed divisions, square roots and FMAs.
-Both cores work on blocks (``prange``); memory is O(n² + T) rows per block, never O(steps).
-A block stops once all its lanes have hit (checked every :data:`EXIT_CHECK` steps); a lane
-that has hit keeps stepping but its results are frozen.
+
+Lane queues. The candidates are split into one contiguous queue per thread (``prange``); a
+block of :data:`LANES` lanes works through its queue, each lane with its own step count, and
+every :data:`REFILL_CHECK` steps (circle: every T) writes out the lanes whose candidate is
+finished and loads the next candidates into them. Memory is O(n² + T) rows per block, never
+O(steps). A candidate is finished at its hit, after ``steps``, or when its fate is sealed:
+
+* Repeats. The DEP step map is deterministic and, after the C reset, does not depend on t; so
+  once a lane's state (x_prev, x, x_next, C) equals an earlier one exactly, its future is the
+  cycle between the two. Every :data:`CYCLE_WINDOW` steps each lane's state is copied aside, and
+  every step compared with that copy. On the paper's grid from (0.6, 0.3) m, 3,887 of the 4,096
+  candidates repeat within 20,000 steps (314 fixed points, 2,932 of period 2, 607 of period 4,
+  the longest 248), most by step 513, so the steps a search needs are 11 % of all its steps.
+  Reach: the pose and the distance depend on the state only, so every later pose is one
+  already tested: the candidate is finished, with the results of running every step. Circle:
+  the error e_t depends on the state and on θ_0 = q_start_0 + ω t, but only through the tip's
+  distance from the first joint's axis, which θ_0 does not change. The kernel therefore
+  computes it from the tip in the first joint's axis frame, where θ_0 does not enter at all
+  (not from the world position: there θ_0's rotation rounds differently at every step). Then
+  e_t repeats with the state's period p, the ring of the last T errors from T steps later,
+  and the running window sum (reset at every T-th step) once it has been re-summed: from
+  there on it repeats with period lcm(p, T). So the candidate is finished 2T + lcm(p, T)
+  steps after the first state of the repeat.
+  ``cycles=False`` compares nothing and simulates every step; the tests check that the
+  results are the same to the bit.
 
 Rounding. The DEP arithmetic is the reference's (``dep.dep_step``), operation for operation,
 with true divisions: the C update as ``C + (np.outer(dn, do) - C) / tau``; ‖C‖² summed left to
@@ -53,10 +75,12 @@ Tasks, evaluated exactly as the drivers define them:
 * reach: hit at the first t >= 1 with |p_t − target| <= tol. The kernel compares |d|² with the
   largest double whose correctly rounded square root is <= tol, which is the same test, and
   keeps min |d|², whose square root is the min distance (sqrt is monotone).
-* circle: θ_0 = q_start_0 + ω t (cos, sin from one libm table shared by all lanes); θ_1 by the
-  law of cosines, cos θ_1 = clip((b² + c² − a²)/(2bc), −1, 1) and sin θ_1 = √((1 − u)(1 + u))
-  (no arccos); θ_1 holds its value while b or c < 1e-12; θ_k>=2 stay at q_start_k.
-  e_t = (radial_t − radius)² and mse_t = (sum of the last T errors)/T. The sum is a running
+* circle: θ_1 by the law of cosines, cos θ_1 = clip((b² + c² − a²)/(2bc), −1, 1) and
+  sin θ_1 = √((1 − u)(1 + u)) (no arccos); θ_1 holds its value while b or c < 1e-12; θ_k>=2
+  stay at q_start_k. e_t = (radial_t − radius)², radial_t = |(w_x, w_y)| for the tip w in the
+  first joint's axis frame (θ_0 = q_start_0 + ω t turns w about that axis, which leaves the
+  distance as it is; the world-frame computation of the reference rounds differently, by
+  ~1e-16 m), and mse_t = (sum of the last T errors)/T. The sum is a running
   one (subtract the error leaving the window, add the new one; a ring of T rows per block),
   re-summed from scratch, oldest first, every T steps. Between re-sums it drifts by at most
   2(T − 1) roundings of the largest window sum since the last re-sum, |Δmse| <= 2Tε·max mse
