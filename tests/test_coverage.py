@@ -102,3 +102,21 @@ def test_kernels_agree_on_cell_borders_and_outside_the_map(x, reached):
 def test_an_unknown_engine_is_refused(arm):
     with pytest.raises(ParameterError, match="engine"):
         coverage_map(arm, [0.6, 0.3], resolution=0.1, steps=10, grid=GRID, engine="gpu")
+
+
+@pytest.mark.parametrize("tolerance, c_reset", [(0.01, False), (0.01, True), (0.05, False)])  # R = 0, R = 1
+def test_finishing_candidates_whose_state_repeats_leaves_the_map_as_it_is(arm, tolerance, c_reset):
+    """A lane whose DEP state repeats can only revisit cells it has recorded."""
+    from dep_arm.drivers import ReachDriver
+    from dep_arm.search.search import start_pose
+
+    jr = arm.joint_range
+    x0 = ReachDriver().initial_input(start_pose(arm, [0.6, 0.3]), jr)
+    C0s = Grid(2).candidates(0, 4096)[::5]
+    args = (C0s, x0, 10.0, 2.0, 1e-6, 0.0, c_reset, 2500, jr.centre, jr.half_range, *arm.chain.arrays,
+            arm.base_axis[0], np.array([1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0]), 0.05, 21, tolerance, 2)
+    early = simd_kernel.coverage_kernel(*args)
+    full = simd_kernel.coverage_kernel(*args, cycles=False)
+    for a, b in zip(early, full):
+        np.testing.assert_array_equal(a, b)
+    assert (early[0] >= 0).sum() > 100

@@ -148,13 +148,18 @@ def run_circle(C0s, x0, c_reset, steps, q_start, arm, axis_origin, axis_dir, rad
 @pytest.mark.parametrize("n", [2, 3])
 @pytest.mark.parametrize("c_reset", [False, True])
 def test_dep_state_of_every_lane_is_bit_identical_to_the_oracle(n, c_reset):
+    """Loaded and stepped as the kernels do it: a queue of 6 candidates, the C reset per lane."""
     C0s, x0 = case(n, seed=10 + n, K=6)
-    xp, x, xn, _, _, _, c, *_, rows = simd._layout(n)
+    xp, x, xn, _, _, _, c, *_ = simd._layout(n)
+    lane_t, rows = simd._queue_layout(n, 0)[2], simd._queue_layout(n, 0)[-1]
     S = np.empty((rows, simd.LANES))
-    simd._load_block(S, n, C0s, 0, len(C0s), x0)
+    simd._start_queue(S, n, 0, C0s, 0, len(C0s), x0)
     oracles = [dep_rollout(C0, x0, c_reset, 300, **PARAMS) for C0 in C0s]
-    for t in range(300):
-        simd._dep_step(S, n, c_reset, t, *PARAMS.values())
+    for _ in range(300):
+        if c_reset:
+            simd._reset_lanes_at_c_reset_step(S, n, 0)
+        simd._dep_step(S, n, *PARAMS.values())
+        S[lane_t] += 1.0
         for lane, oracle in enumerate(oracles):
             _, o_xp, o_x, o_xn, o_C = next(oracle)
             assert list(S[xn:xn + n, lane]) == o_xn and list(S[x:x + n, lane]) == o_x
@@ -386,7 +391,7 @@ def test_the_stage_loops_compile_to_packed_vector_code():
     def stages(S, chain, centre, half):
         layout = simd._layout(2)
         xn, cos_row, sin_row, fk, scr = layout[2], layout[4], layout[5], layout[9], layout[15]
-        simd._dep_step(S, 2, False, 5, 10.0, 2.0, 1e-6, 0.0)
+        simd._dep_step(S, 2, 10.0, 2.0, 1e-6, 0.0)
         simd._reach_angles(S, 2, xn, cos_row, sin_row, centre, half, scr)
         simd._forward_kinematics(S, cos_row, sin_row, fk, chain)
 

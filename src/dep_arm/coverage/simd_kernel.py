@@ -8,12 +8,15 @@ with the float operations of :meth:`CoverageMap.centre`, ``(o + (i·res)·e_u) +
 per coordinate, and the test as the reach kernels do it (|d|² against the largest square whose
 root is <= tol, as :func:`dep_arm.search.simd.reach_search`).
 
-How. Candidates go in blocks of :data:`~dep_arm.search.simd.LANES`, stepped by the SIMD search
-engine's own helpers (``_load_block``, ``_dep_step``, ``_reach_angles``, ``_forward_kinematics``):
+How. Candidates go through lane queues as in the SIMD search engine's reach kernel, stepped by
+its own helpers (``_start_queue``, ``_dep_step``, ``_reach_angles``, ``_forward_kinematics``), and
+a candidate is finished once its DEP state repeats exactly (``_note_repeats``): from then on it
+only revisits cells it has recorded, and recording a cell again changes nothing (below).
+``cycles=False`` simulates every step; the maps are the same (tested). The steps:
 DEP bit-identical to the reference and to the scalar kernels; FK rounds a few ulps differently
 from Rodrigues' formula (``chain_position``), so a cell whose centre some ee lies within a few
 ulps of tol from could differ from the scalar kernel's (none does in the tests). Per step,
-after FK:
+after FK (lanes that are idle, repeated or past ``steps`` take the dummy cell):
 
 1. a lane loop (vectorised) projects the ee on the map plane, u = ((ee − o)·e_u)/res and v
    likewise (fused and multiplied by 1/res: u, v only *select* cells), and takes the nearest
@@ -36,13 +39,14 @@ after FK:
 Updates, per worker, order-independent: first: ``k < first_cand`` → (k, t) (a lane's steps
 run forward, so its first record of a cell is at its first step there); fastest:
 (t, k) < (fast_step, fast_cand) lexicographically. Re-applying an update changes nothing
-(what lets step 2 skip, and edge lanes be re-done in full). Workers take every
-``workers``-th block (chaotic and periodic candidates cluster in the grid: with contiguous
-halves, one had 28× the other's lanes to test) and merge by the same rules.
+(what lets step 2 skip, edge lanes be re-done in full, and repeated candidates stop). Worker w
+takes candidates w, w + workers, … (chaotic and periodic candidates cluster in the grid: with
+contiguous halves, one had 28× the other's lanes to test) and the workers merge by the same
+rules.
 
 Cost (default map: 4096 candidates × 20,000 steps, 0.02 m cells; 2-core Zen 2, idle):
-0.875 s, against 0.77 s for the engine's reach search on the same rollouts and 9.1 s for the
-scalar coverage kernel (``bench/bench_coverage.py``).
+0.152 s, against 0.148 s for the engine's reach search on the same rollouts and 9.0 s for the
+scalar coverage kernel (``bench/bench_coverage.py``); 0.785 s before repeats were detected.
 """
 
 from __future__ import annotations
@@ -58,15 +62,21 @@ from dep_arm._jit import jit, parallel_jit, prange
 from dep_arm.errors import ParameterError
 from dep_arm.search.fastmath import fma
 from dep_arm.search.simd import (
+    CYCLE_WINDOW,
     LANES,
+    REFILL_CHECK,
     _array,
     _chain_in_axis_frames,
     _dep_step,
     _forward_kinematics,
     _largest_square_at_most,
     _layout,
-    _load_block,
+    _load_lane,
+    _note_repeats,
+    _queue_layout,
     _reach_angles,
+    _reset_lanes_at_c_reset_step,
+    _start_queue,
 )
 
 NEVER = np.iinfo(np.int64).max
@@ -77,8 +87,9 @@ SELECT_MARGIN = 1e-6
 #: 2 and 4 are the common ones (lane-steps left to test, keeping 1, 2, 4, 8 steps: 91 %, 20 %,
 #: 3.7 %, 3.4 %; a sample of 256 candidates of the default map).
 HISTORY = 4
-#: Rows of a block's state after the engine's: i, j, the cell to test, the history.
-EXTRA_ROWS = 3 + HISTORY
+#: Rows of a block's state after the engine's queue rows: i, j, the nearest cell, a stencil
+#: cell, the history.
+EXTRA_ROWS = 4 + HISTORY
 
 # Columns of the per-worker record rec[cell, :].
 FIRST_CAND, FIRST_STEP, FAST_STEP, FAST_CAND = 0, 1, 2, 3
@@ -149,15 +160,20 @@ def _hit(p0, p1, p2, i, j, o0, o1, o2, eu0, eu1, eu2, ev0, ev1, ev2, res, d2_hit
 
 
 @jit
-def _coverage_block(shape_n, C0s, first, count, x0, tau, kappa, rho, h, c_reset, steps, centre, half,
-                    chain, origin, e_u, e_v, res, inv_res, N, R, lim, r_sel, d2_hit, rec):
+def _coverage_queue(shape_n, C0s, order, lo, hi, x0, tau, kappa, rho, h, c_reset, steps, centre, half,
+                    chain, origin, e_u, e_v, res, inv_res, N, R, lim, r_sel, d2_hit, rec, cycle_window):
     # shape_n: a tuple of n zeros, so that n (and every row index below) is a compile-time
-    # constant, as in the engine's blocks.
+    # constant, as in the engine's blocks. Candidates order[lo:hi] go through the lanes as in
+    # the engine's reach queues: a lane whose state repeats can only revisit recorded cells.
     n = len(shape_n)
-    _, _, xn, _, cos_row, sin_row, _, _, _, fk, _, _, _, _, _, scr, rows = _layout(n)
-    iu_row, jv_row, cell_row, hist = rows, rows + 1, rows + 2, rows + 3
+    _, _, xn, _, cos_row, sin_row, _, _, _, fk, _, _, _, _, _, scr, _ = _layout(n)
+    _, _, lane_t, cand, cycled, _, rows = _queue_layout(n, 0)
+    iu_row, jv_row, cell_row, tested, hist = rows, rows + 1, rows + 2, rows + 3, rows + 4
     S = np.empty((rows + EXTRA_ROWS, LANES))
-    _load_block(S, n, C0s, first, count, x0)
+    next_k = _start_queue(S, n, 0, C0s, lo, hi, x0)
+    for r in range(hist, hist + HISTORY):
+        for lane in range(LANES):
+            S[r, lane] = -1.0
     side = 2 * N + 1
     dummy = float(side * side)  # rec's last row: the cell of lanes with nothing to record
     fN, fside = float(N), float(side)
@@ -165,17 +181,19 @@ def _coverage_block(shape_n, C0s, first, count, x0, tau, kappa, rho, h, c_reset,
     o0, o1, o2 = origin[0], origin[1], origin[2]
     eu0, eu1, eu2 = e_u[0], e_u[1], e_u[2]
     ev0, ev1, ev2 = e_v[0], e_v[1], e_v[2]
-    for r in range(hist, hist + HISTORY):
-        for lane in range(LANES):
-            S[r, lane] = -1.0
-    for t in range(steps):
-        _dep_step(S, n, c_reset, t, tau, kappa, rho, h)
+    block_t = 0
+    while True:
+        if c_reset:
+            _reset_lanes_at_c_reset_step(S, n, 0)
+        _dep_step(S, n, tau, kappa, rho, h)
         _reach_angles(S, n, xn, cos_row, sin_row, centre, half, scr)
         _forward_kinematics(S, cos_row, sin_row, fk, chain)
-        step = t + 1
         # The nearest cell (i, j) of every lane, clamped to the map (the map's other cells are
-        # then farther still); edge lanes (cell −2) may have cells outside the stencil.
+        # then farther still); edge lanes (cell −2) may have cells outside the stencil. Lanes
+        # with nothing more to record (idle, repeated, or past ``steps``) get the dummy cell.
         for lane in range(LANES):
+            step = S[lane_t, lane] + 1.0
+            S[lane_t, lane] = step
             q0, q1, q2 = S[fk, lane] - o0, S[fk + 1, lane] - o1, S[fk + 2, lane] - o2
             u = fma(q2, eu2, fma(q1, eu1, q0 * eu0)) * inv_res
             v = fma(q2, ev2, fma(q1, ev1, q0 * ev0)) * inv_res
@@ -185,17 +203,38 @@ def _coverage_block(shape_n, C0s, first, count, x0, tau, kappa, rho, h, c_reset,
             S[jv_row, lane] = j
             edge = (abs(u - i) >= lim) | (abs(v - j) >= lim)
             cell = fma(i, fside, j) + offset
-            S[cell_row, lane] = -2.0 if edge else cell
+            live = S[cand, lane] >= 0.0 and S[cycled, lane] == 0.0 and step <= steps
+            S[cell_row, lane] = (-2.0 if edge else cell) if live else dummy
         if R == 0:
-            _nearest_cell(S, iu_row, jv_row, cell_row, hist, dummy, rec, first, count, step, fk, o0, o1, o2,
+            _nearest_cell(S, iu_row, jv_row, cell_row, hist, dummy, rec, order, cand, lane_t, fk, o0, o1, o2,
                           eu0, eu1, eu2, ev0, ev1, ev2, res, inv_res, N, r_sel, d2_hit)
         else:
-            _stencil(S, iu_row, jv_row, cell_row, dummy, rec, first, count, step, fk, o0, o1, o2,
+            _stencil(S, iu_row, jv_row, cell_row, tested, dummy, rec, order, cand, lane_t, fk, o0, o1, o2,
                      eu0, eu1, eu2, ev0, ev1, ev2, res, inv_res, N, R, r_sel, d2_hit)
+        block_t += 1
+        if cycle_window > 0:
+            _note_repeats(S, n, 0, 0, block_t % cycle_window == 0)
+        if block_t % REFILL_CHECK == 0:
+            busy = False
+            for lane in range(LANES):
+                if S[cand, lane] < 0.0:
+                    continue
+                if S[cycled, lane] == 0.0 and S[lane_t, lane] < steps:
+                    busy = True
+                elif next_k < hi:
+                    _load_lane(S, n, 0, lane, C0s, next_k, x0)
+                    for r in range(hist, hist + HISTORY):
+                        S[r, lane] = -1.0
+                    next_k += 1
+                    busy = True
+                else:
+                    S[cand, lane] = -1.0
+            if not busy:
+                break
 
 
 @jit(forceinline=True, cache=False)
-def _nearest_cell(S, iu_row, jv_row, cell_row, hist, dummy, rec, first, count, step, fk, o0, o1, o2,
+def _nearest_cell(S, iu_row, jv_row, cell_row, hist, dummy, rec, order, cand, lane_t, fk, o0, o1, o2,
                   eu0, eu1, eu2, ev0, ev1, ev2, res, inv_res, N, r_sel, d2_hit):
     """R = 0: the nearest cell (row cell_row: its index, −2 for edge lanes) or nothing.
 
@@ -212,12 +251,13 @@ def _nearest_cell(S, iu_row, jv_row, cell_row, hist, dummy, rec, first, count, s
         S[hist + 1, lane] = h1
         S[hist, lane] = cell if seen else -1.0
         S[cell_row, lane] = dummy if seen else cell
-    todo = _lanes_not(S, cell_row, dummy, count)
+    todo = _lanes_not(S, cell_row, dummy, LANES)
     while todo != 0:
         lane = _cttz(todo)
         todo &= todo - 1
         c = S[cell_row, lane]
-        k = first + lane
+        k = order[np.int64(S[cand, lane])]
+        step = np.int64(S[lane_t, lane])
         p0, p1, p2 = S[fk, lane], S[fk + 1, lane], S[fk + 2, lane]
         if c >= 0.0:
             if _hit(p0, p1, p2, S[iu_row, lane], S[jv_row, lane], o0, o1, o2, eu0, eu1, eu2, ev0, ev1, ev2,
@@ -230,51 +270,48 @@ def _nearest_cell(S, iu_row, jv_row, cell_row, hist, dummy, rec, first, count, s
 
 
 @jit(forceinline=True, cache=False)
-def _stencil(S, iu_row, jv_row, cell_row, dummy, rec, first, count, step, fk, o0, o1, o2,
+def _stencil(S, iu_row, jv_row, cell_row, tested, dummy, rec, order, cand, lane_t, fk, o0, o1, o2,
              eu0, eu1, eu2, ev0, ev1, ev2, res, inv_res, N, R, r_sel, d2_hit):
     """R >= 1 (tol > res/2): the exact test of the (2R+1)² cells around the nearest one, in
     lane loops, and the updates in scalar code; edge lanes (cell −2) get the scalar search."""
     fN = float(N)
     fside = float(2 * N + 1)
     offset = fN * fside + fN
-    for lane in range(count):
-        if S[cell_row, lane] < 0.0:
-            _all_cells(rec, first + lane, step, S[fk, lane], S[fk + 1, lane], S[fk + 2, lane], o0, o1, o2,
-                       eu0, eu1, eu2, ev0, ev1, ev2, res, inv_res, N, r_sel, d2_hit)
+    for lane in range(LANES):
+        if S[cell_row, lane] == -2.0:
+            _all_cells(rec, order[np.int64(S[cand, lane])], np.int64(S[lane_t, lane]), S[fk, lane], S[fk + 1, lane],
+                       S[fk + 2, lane], o0, o1, o2, eu0, eu1, eu2, ev0, ev1, ev2, res, inv_res, N, r_sel, d2_hit)
     for di in range(-R, R + 1):
         for dj in range(-R, R + 1):
             for lane in range(LANES):
                 i, j = S[iu_row, lane] + di, S[jv_row, lane] + dj
                 hit = _hit(S[fk, lane], S[fk + 1, lane], S[fk + 2, lane], i, j, o0, o1, o2,
                            eu0, eu1, eu2, ev0, ev1, ev2, res, d2_hit) & (abs(i) <= fN) & (abs(j) <= fN)
-                S[cell_row, lane] = fma(i, fside, j) + offset if hit else dummy
-            todo = _lanes_not(S, cell_row, dummy, count)
+                S[tested, lane] = fma(i, fside, j) + offset if (hit and S[cell_row, lane] != dummy) else dummy
+            todo = _lanes_not(S, tested, dummy, LANES)
             while todo != 0:
                 lane = _cttz(todo)
                 todo &= todo - 1
-                _record(rec, np.int64(S[cell_row, lane]), first + lane, step)
+                _record(rec, np.int64(S[tested, lane]), order[np.int64(S[cand, lane])], np.int64(S[lane_t, lane]))
 
 
 @parallel_jit
-def _coverage_kernel(shape_n, C0s, x0, tau, kappa, rho, h, c_reset, steps, centre, half,
+def _coverage_kernel(shape_n, C0s, order, x0, tau, kappa, rho, h, c_reset, steps, centre, half,
                      chain, origin, e_u, e_v, res, inv_res, N, R, lim, r_sel, d2_hit,
-                     workers):
+                     workers, cycle_window):
     K = C0s.shape[0]
     side = 2 * N + 1
     cells = side * side
     rec = np.empty((workers, cells + 1, 4), dtype=np.int64)
-    blocks = (K + LANES - 1) // LANES
     for w in prange(workers):
         for c in range(cells + 1):
             rec[w, c, FIRST_CAND] = NEVER
             rec[w, c, FIRST_STEP] = NEVER
             rec[w, c, FAST_STEP] = NEVER
             rec[w, c, FAST_CAND] = NEVER
-        for b in range(w, blocks, workers):  # interleaved: chaotic and periodic candidates mix
-            first = b * LANES
-            _coverage_block(shape_n, C0s, first, min(LANES, K - first), x0, tau, kappa, rho, h, c_reset, steps,
-                            centre, half, chain, origin, e_u, e_v, res, inv_res, N, R, lim,
-                            r_sel, d2_hit, rec[w])
+        _coverage_queue(shape_n, C0s, order, w * K // workers, (w + 1) * K // workers, x0, tau, kappa, rho, h,
+                        c_reset, steps, centre, half, chain, origin, e_u, e_v, res, inv_res, N, R, lim,
+                        r_sel, d2_hit, rec[w], cycle_window)
     first_cand = np.full((side, side), -1, dtype=np.int64)
     first_step = np.full((side, side), NEVER, dtype=np.int64)
     fast_cand = np.full((side, side), -1, dtype=np.int64)
@@ -298,10 +335,11 @@ def _coverage_kernel(shape_n, C0s, x0, tau, kappa, rho, h, c_reset, steps, centr
 
 def coverage_kernel(C0s, x0, tau, kappa, rho, h, c_reset, steps, centre, half,
                     joint_origin, joint_rot, joint_axis, joint_index, ee_offset,
-                    origin, e_u, e_v, resolution, half_cells, tol, workers):
+                    origin, e_u, e_v, resolution, half_cells, tol, workers, *, cycles=True):
     """As :func:`dep_arm.coverage.kernel.coverage_kernel`: per cell of the (2N+1)² map
     (N = ``half_cells``), first_candidate, first_step, fastest_candidate, fastest_step
-    (0-based candidates; -1 / NEVER where nothing reaches the cell)."""
+    (0-based candidates; -1 / NEVER where nothing reaches the cell). ``cycles=False``
+    simulates every step of every candidate (the same maps; for tests and benchmarks)."""
     C0s = _array(C0s)
     x0 = _array(x0)
     if x0.ndim != 1 or C0s.ndim != 3 or C0s.shape[1:] != (x0.shape[0], x0.shape[0]):
@@ -325,8 +363,11 @@ def coverage_kernel(C0s, x0, tau, kappa, rho, h, c_reset, steps, centre, half,
     R = max(0, math.ceil(r - 0.5))
     lim = R + 1 - r - SELECT_MARGIN
     workers = max(1, min(int(workers), (K + LANES - 1) // LANES))
+    # Worker w's queue is candidates w, w + workers, …: periodic and chaotic candidates cluster
+    # in the grid, so contiguous halves gave one worker 28× the other's lanes to test.
+    order = np.concatenate([np.arange(w, K, workers) for w in range(workers)])
     return _coverage_kernel(
-        (0,) * n, C0s, x0, float(tau), float(kappa), float(rho), float(h), bool(c_reset), steps,
-        _array(centre).reshape(n), _array(half).reshape(n), chain,
+        (0,) * n, np.ascontiguousarray(C0s[order]), order, x0, float(tau), float(kappa), float(rho), float(h),
+        bool(c_reset), steps, _array(centre).reshape(n), _array(half).reshape(n), chain,
         _array(origin).reshape(3), _array(e_u).reshape(3), _array(e_v).reshape(3), res, 1.0 / res, N, R,
-        float(lim), r + SELECT_MARGIN, _largest_square_at_most(tol), workers)
+        float(lim), r + SELECT_MARGIN, _largest_square_at_most(tol), workers, CYCLE_WINDOW if cycles else 0)

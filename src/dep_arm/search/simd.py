@@ -193,24 +193,6 @@ def _reach_angles(S, n, xn, cos_row, sin_row, centre, half, scr):
 
 
 @jit(forceinline=True, cache=False)
-def _load_block(S, n, C0s, first, count, x0):
-    """Lanes 0 … count-1 get candidates first …; the rest repeat the last one."""
-    xp, x, xn, _, _, _, c, _, _, _, best, hit, window, sum_at_hit, _, _, _ = _layout(n)
-    for lane in range(LANES):
-        k = first + min(lane, count - 1)
-        for i in range(n):
-            S[xp + i, lane] = x0[i]
-            S[x + i, lane] = x0[i]
-            S[xn + i, lane] = x0[i]
-            for j in range(n):
-                S[c + i * n + j, lane] = C0s[k, i, j]
-        S[best, lane] = np.inf
-        S[hit, lane] = -1.0
-        S[window, lane] = 0.0
-        S[sum_at_hit, lane] = np.inf
-
-
-@jit(forceinline=True, cache=False)
 def _dep_step_2(S, tau, kappa, rho, h):
     """One DEP step (eqs 6-8) of every lane, n = 2, on constant rows."""
     xp, x, xn, pre, _, _, c, _, den, _, _, _, _, _, _, scr, _ = _layout(2)
@@ -285,13 +267,8 @@ def _frobenius_sq(S, count, c, acc, tmp):
 
 
 @jit(forceinline=True, cache=False)
-def _dep_step(S, n, c_reset, t, tau, kappa, rho, h):
-    """Step t → t + 1 of every lane; the C-reset variant zeroes C at t = 2 (dep.C_RESET_STEP)."""
-    if c_reset and t == 2:
-        c = _layout(n)[6]
-        for r in range(c, c + n * n):
-            for lane in range(LANES):
-                S[r, lane] = 0.0
+def _dep_step(S, n, tau, kappa, rho, h):
+    """One DEP step of every lane (the C-reset variant's reset: :func:`_reset_lanes_at_c_reset_step`)."""
     if n == 2:
         _dep_step_2(S, tau, kappa, rho, h)
     else:
@@ -550,7 +527,7 @@ def _reach_queue(shape_n, C0s, lo, hi, x0, tau, kappa, rho, h, c_reset, steps, c
     while True:
         if c_reset:
             _reset_lanes_at_c_reset_step(S, n, 0)
-        _dep_step(S, n, False, 0, tau, kappa, rho, h)
+        _dep_step(S, n, tau, kappa, rho, h)
         _reach_angles(S, n, xn, cos_row, sin_row, centre, half, scr)
         _forward_kinematics(S, cos_row, sin_row, fk, chain)
         for lane in range(LANES):
@@ -636,7 +613,7 @@ def _circle_queue(shape_n, C0s, lo, hi, x0, tau, kappa, rho, h, c_reset, steps, 
     while True:
         if c_reset:
             _reset_lanes_at_c_reset_step(S, n, 2)
-        _dep_step(S, n, False, 0, tau, kappa, rho, h)
+        _dep_step(S, n, tau, kappa, rho, h)
         _elbow(S, n, cos_row + 1, sin_row + 1, tmp)
         _forward_kinematics(S, cos_row, sin_row, fk, arm_chain)
         block_t += 1
