@@ -22,6 +22,7 @@ from dep_arm.dep import dep_step, initial_state
 from dep_arm.params import DepParams
 
 from dep_arm.search import simd
+from dep_arm.search.simd import circle, kinematics, lanes, reach, stages
 
 GRID = np.linspace(-1.0, 1.0, 8)
 PARAMS = dict(tau=10.0, kappa=2.0, rho=1e-6, h=0.0)
@@ -150,15 +151,15 @@ def run_circle(C0s, x0, c_reset, steps, q_start, arm, axis_origin, axis_dir, rad
 def test_dep_state_of_every_lane_is_bit_identical_to_the_oracle(n, c_reset):
     """Loaded and stepped as the kernels do it: a queue of 6 candidates, the C reset per lane."""
     C0s, x0 = case(n, seed=10 + n, K=6)
-    xp, x, xn, _, _, _, c, *_ = simd._layout(n)
-    lane_t, rows = simd._queue_layout(n, 0)[2], simd._queue_layout(n, 0)[-1]
+    xp, x, xn, _, _, _, c, *_ = lanes._layout(n)
+    lane_t, rows = lanes._queue_layout(n, 0)[2], lanes._queue_layout(n, 0)[-1]
     S = np.empty((rows, simd.LANES))
-    simd._start_queue(S, n, 0, C0s, 0, len(C0s), x0)
+    lanes._start_queue(S, n, 0, C0s, 0, len(C0s), x0)
     oracles = [dep_rollout(C0, x0, c_reset, 300, **PARAMS) for C0 in C0s]
     for _ in range(300):
         if c_reset:
-            simd._reset_lanes_at_c_reset_step(S, n, 0)
-        simd._dep_step(S, n, *PARAMS.values())
+            lanes._reset_lanes_at_c_reset_step(S, n, 0)
+        stages._dep_step(S, n, *PARAMS.values())
         S[lane_t] += 1.0
         for lane, oracle in enumerate(oracles):
             _, o_xp, o_x, o_xn, o_C = next(oracle)
@@ -369,14 +370,14 @@ def test_wrong_shapes_are_refused_with_a_message():
 @settings(max_examples=300, deadline=None)
 @given(st.floats(min_value=0.0, max_value=1e150, allow_subnormal=True))
 def test_squared_distance_threshold_is_the_same_test_as_the_distance(tol):
-    v = simd._largest_square_at_most(tol)
+    v = reach._largest_square_at_most(tol)
     assert math.sqrt(v) <= tol < math.sqrt(math.nextafter(v, math.inf))
 
 
 @settings(max_examples=300, deadline=None)
 @given(st.floats(min_value=1e-300, max_value=1e100), st.integers(min_value=1, max_value=10_000))
 def test_window_sum_threshold_is_the_same_test_as_the_mean(tol, T):
-    s = simd._smallest_sum_reaching(tol, T)
+    s = circle._smallest_sum_reaching(tol, T)
     assert s / T >= tol and math.nextafter(s, -math.inf) / T < tol
 
 
@@ -388,16 +389,16 @@ def test_the_stage_loops_compile_to_packed_vector_code():
     """A DEP step, the reach angles and the FK of a block, compiled as in the kernels."""
 
     @numba.njit(error_model="numpy")
-    def stages(S, chain, centre, half):
-        layout = simd._layout(2)
+    def one_step(S, chain, centre, half):
+        layout = lanes._layout(2)
         xn, cos_row, sin_row, fk, scr = layout[2], layout[4], layout[5], layout[9], layout[15]
-        simd._dep_step(S, 2, 10.0, 2.0, 1e-6, 0.0)
-        simd._reach_angles(S, 2, xn, cos_row, sin_row, centre, half, scr)
-        simd._forward_kinematics(S, cos_row, sin_row, fk, chain)
+        stages._dep_step(S, 2, 10.0, 2.0, 1e-6, 0.0)
+        stages._reach_angles(S, 2, xn, cos_row, sin_row, centre, half, scr)
+        kinematics._forward_kinematics(S, cos_row, sin_row, fk, chain)
 
-    S = np.random.default_rng(0).uniform(-0.5, 0.5, (simd._layout(2)[-1], simd.LANES))
-    stages(S, simd._chain_in_axis_frames(*PLANAR_2), np.zeros(2), np.full(2, math.pi))
-    asm = stages.inspect_asm(stages.signatures[0])
+    S = np.random.default_rng(0).uniform(-0.5, 0.5, (lanes._layout(2)[-1], simd.LANES))
+    one_step(S, kinematics._chain_in_axis_frames(*PLANAR_2), np.zeros(2), np.full(2, math.pi))
+    asm = one_step.inspect_asm(one_step.signatures[0])
     assert not re.search(r"call\w*\s+\S*(tanh|sin|cos|exp)", asm)
     for op in ("vdivpd", "vsqrtpd", "vfmadd"):
         assert re.search(op + r"\w*\s+[^\n]*%[yz]mm", asm), op
@@ -413,8 +414,8 @@ PLANAR_3_RAISED = chain_arrays([[0.1, -0.2, 0.3], [0.5, 0, 0.05], [0.3, 0.1, -0.
 
 @numba.njit(error_model="numpy")
 def _fk_of_rows(S, chain):
-    layout = simd._layout(3)
-    simd._forward_kinematics(S, layout[4], layout[5], layout[9], chain)
+    layout = lanes._layout(3)
+    kinematics._forward_kinematics(S, layout[4], layout[5], layout[9], chain)
 
 
 #: The xz-plane arm: joints about y, so the base frame is turned onto the axis frame.
@@ -424,13 +425,13 @@ PLANAR_XZ = chain_arrays([[0, 0, 0.1], [0.5, 0, 0]], [[0, 1, 0], [0, 1, 0]])
 @pytest.mark.parametrize("arm, turn_only", [(PLANAR_2, [True, True]), (PLANAR_3_RAISED, [True] * 3),
                                              (PLANAR_XZ, [False, True]), (TILTED_3, [True, False, False])])
 def test_joints_with_no_fixed_rotation_in_their_axis_frame_only_turn(arm, turn_only):
-    assert simd._chain_in_axis_frames(*arm)[-1].tolist() == turn_only
+    assert kinematics._chain_in_axis_frames(*arm)[-1].tolist() == turn_only
 
 
 @pytest.mark.parametrize("arm", [PLANAR_2, PLANAR_3_RAISED, PLANAR_XZ, TILTED_3])
 def test_the_turn_only_forward_kinematics_rounds_exactly_as_the_general_one(arm):
-    chain = simd._chain_in_axis_frames(*arm)
-    layout = simd._layout(3)
+    chain = kinematics._chain_in_axis_frames(*arm)
+    layout = lanes._layout(3)
     theta = np.random.default_rng(3).uniform(-math.pi, math.pi, (3, simd.LANES))
     S = np.zeros((layout[-1], simd.LANES))
     S[layout[4]:layout[4] + 3], S[layout[5]:layout[5] + 3] = np.cos(theta), np.sin(theta)

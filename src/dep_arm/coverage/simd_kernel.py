@@ -61,23 +61,21 @@ from numba.extending import intrinsic
 from dep_arm._jit import jit, parallel_jit, prange
 from dep_arm.errors import ParameterError
 from dep_arm.search.fastmath import fma
-from dep_arm.search.simd import (
+from dep_arm.search.simd.inputs import _array
+from dep_arm.search.simd.kinematics import _chain_in_axis_frames, _forward_kinematics
+from dep_arm.search.simd.lanes import (
     CYCLE_WINDOW,
     LANES,
     REFILL_CHECK,
-    _array,
-    _chain_in_axis_frames,
-    _dep_step,
-    _forward_kinematics,
-    _largest_square_at_most,
     _layout,
     _load_lane,
     _note_repeats,
     _queue_layout,
-    _reach_angles,
     _reset_lanes_at_c_reset_step,
     _start_queue,
 )
+from dep_arm.search.simd.reach import _largest_square_at_most
+from dep_arm.search.simd.stages import _dep_step, _reach_angles
 
 NEVER = np.iinfo(np.int64).max
 #: Margin [cells] of the stencil's cell selection against rounding in u, v and the centres

@@ -3,7 +3,7 @@
 These are the batched search rollouts written as close to the reference (``dep.dep_step``,
 ``drivers``, ``tasks``) as compiled code allows — the same operations in the same order and the
 same tanh, so the DEP trajectories are bit-identical to the reference's; the SIMD engine
-(``simd.py``) is the fast one.
+(the ``simd`` package) is the fast one.
 Both take the same arguments and are tested equal to the reference.
 """
 

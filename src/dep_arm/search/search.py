@@ -27,7 +27,7 @@ if TYPE_CHECKING:
 
 #: Candidates per kernel call. Large enough to keep both cores busy, small enough that the
 #: search stops within a chunk of the first success. Most candidates that miss now end early
-#: (their DEP state cycles, see simd.py), but each call lasts as long as its slowest lane, so
+#: (their DEP state cycles, see the simd package), but each call lasts as long as its slowest lane, so
 #: fewer calls are faster: 10 searches took 1.56 s in chunks of 256, 1.34 s in chunks of 512 or
 #: 1024, 2.30 s in one call of 4096 (it simulates the whole grid even for an early success).
 DEFAULT_CHUNK = 1024

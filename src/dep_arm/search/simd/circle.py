@@ -1,0 +1,162 @@
+"""The circle kernel: lane queues under the circle driver (eq 12) and the windowed MSE test."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from dep_arm._jit import jit, parallel_jit, prange
+from dep_arm.errors import ParameterError
+from dep_arm.search.simd.inputs import _array, _common
+from dep_arm.search.simd.kinematics import _chain_in_axis_frames, _forward_kinematics
+from dep_arm.search.simd.lanes import (
+    CYCLE_WINDOW,
+    LANES,
+    _layout,
+    _note_repeats,
+    _queue_layout,
+    _queues,
+    _reset_lanes_at_c_reset_step,
+    _retire_and_refill,
+    _start_queue,
+    _steps_out,
+)
+from dep_arm.search.simd.stages import _dep_step, _elbow
+
+
+@jit
+def _circle_queue(shape_n, C0s, lo, hi, x0, tau, kappa, rho, h, c_reset, steps, q_start,
+                  arm_chain, radius, T, sum_hit, hit_out, best_out, mse_out, steps_out, cycle_window):
+    # shape_n: see _reach_queue. arm_chain is the chain after the first joint: its FK gives the
+    # tip in the first joint's axis frame, whose distance from the axis is independent of θ_0.
+    n = len(shape_n)
+    _, _, _, _, cos_row, sin_row, _, _, _, fk, best, hit, window, sum_at_hit, tmp, _, _ = _layout(n)
+    _, _, lane_t, _, cycled, _, rows = _queue_layout(n, 2)
+    S = np.empty((rows, LANES))
+    ring = np.zeros((T, LANES))  # e_t of the last T steps; e_t in row (t - 1) % T of every lane
+    next_k = _start_queue(S, n, 2, C0s, lo, hi, x0)
+    for k in range(1, n):  # θ_1 starts at q_start_1 (held while degenerate); θ_k>=2 stay there
+        co, si = math.cos(q_start[k]), math.sin(q_start[k])
+        for lane in range(LANES):
+            S[cos_row + k, lane] = co
+            S[sin_row + k, lane] = si
+    block_t = 0
+    while True:
+        if c_reset:
+            _reset_lanes_at_c_reset_step(S, n, 2)
+        _dep_step(S, n, tau, kappa, rho, h)
+        _elbow(S, n, cos_row + 1, sin_row + 1, tmp)
+        _forward_kinematics(S, cos_row, sin_row, fk, arm_chain)
+        block_t += 1
+        slot = (block_t - 1) % T  # lanes start at multiples of T, so this is (t - 1) % T for each
+        for lane in range(LANES):
+            w0, w1 = S[fk, lane], S[fk + 1, lane]
+            e = math.sqrt(w0 * w0 + w1 * w1) - radius
+            e = e * e
+            S[window, lane] = max((S[window, lane] - ring[slot, lane]) + e, 0.0)
+            ring[slot, lane] = e
+            S[lane_t, lane] = S[lane_t, lane] + 1.0
+        if slot == T - 1:  # the window is rows 0 … T-1, oldest first: re-sum it exactly
+            for lane in range(LANES):
+                S[window, lane] = ring[0, lane]
+            for r in range(1, T):
+                for lane in range(LANES):
+                    S[window, lane] = S[window, lane] + ring[r, lane]
+        for lane in range(LANES):
+            step = S[lane_t, lane]
+            s = S[window, lane]
+            active = S[hit, lane] < 0.0 and step >= T and step <= steps
+            b = S[best, lane]
+            S[best, lane] = min(b, s) if active else b
+            now = active and s < sum_hit
+            S[hit, lane] = step if now else S[hit, lane]
+            S[sum_at_hit, lane] = s if now else S[sum_at_hit, lane]
+        if cycle_window > 0:
+            _note_repeats(S, n, 2, cos_row + 1, block_t % cycle_window == 0)
+        if slot == T - 1:  # refill only here, so that every lane's window starts at row 0
+            before = next_k
+            next_k, busy = _retire_and_refill(S, n, 2, C0s, next_k, hi, x0, steps, T,
+                                              hit_out, best_out, mse_out, steps_out)
+            if not busy:
+                break
+            if next_k > before:
+                for lane in range(LANES):
+                    if S[lane_t, lane] == 0.0:  # just loaded: an empty window, the start pose
+                        for r in range(T):
+                            ring[r, lane] = 0.0
+                        S[cos_row + 1, lane] = math.cos(q_start[1])
+                        S[sin_row + 1, lane] = math.sin(q_start[1])
+
+
+@parallel_jit
+def _circle_kernel(shape_n, C0s, x0, tau, kappa, rho, h, c_reset, steps, q_start,
+                   arm_chain, radius, T, sum_hit, hit_out, best_out, mse_out, steps_out, queues, cycle_window):
+    K = C0s.shape[0]
+    for q in prange(queues):
+        _circle_queue(shape_n, C0s, q * K // queues, (q + 1) * K // queues, x0, tau, kappa, rho, h, c_reset,
+                      steps, q_start, arm_chain, radius, T, sum_hit, hit_out, best_out, mse_out, steps_out,
+                      cycle_window)
+
+
+def _smallest_sum_reaching(tol: float, T: int) -> float:
+    """The smallest double s >= 0 with s / T >= tol (rounded): "s / T < tol" is "s < this"."""
+    if not tol > 0.0:
+        return 0.0  # a mean square is never below 0 (nor below NaN)
+    if math.isinf(tol):
+        return math.inf
+    s = tol * T
+    while s / T >= tol:
+        s = math.nextafter(s, -math.inf)
+    while s / T < tol:
+        s = math.nextafter(s, math.inf)
+    return s
+
+
+def circle_search(C0s, x0, tau, kappa, rho, h, c_reset, steps, q_start, omega,
+                  joint_origin, joint_rot, joint_axis, joint_index, ee_offset,
+                  axis_origin, axis_dir, radius, tol, *, cycles=True, steps_out=None):
+    """Roll out every candidate under the circle driver (eq 12) and test the windowed MSE.
+
+    Args:
+        C0s, x0, tau … steps: as :func:`reach_search`; n >= 2.
+        q_start: (n,) [rad] start pose; omega: [rad/step] > 0; T = ceil(2π/omega) [steps].
+        joint_origin … ee_offset: the kinematic chain.
+        axis_origin, axis_dir: (3,) [m], (3,) unit: the first joint's axis; radius [m]; tol [m²].
+        cycles, steps_out: as :func:`reach_search`.
+
+    Returns:
+        hit_step: (K,) int64, the first t >= T with mse_t < tol, or -1.
+        best: (K,) float64 [m²], min mse_t over t = T … hit_step (or … steps); inf if steps < T.
+        mse_at_hit: (K,) float64 [m²], mse at hit_step, inf where there is none.
+    """
+    C0s, x0, tau, kappa, rho, h, steps = _common(C0s, x0, tau, kappa, rho, h, steps)
+    n = x0.shape[0]
+    if n < 2:
+        raise ParameterError("n", n, "the circle driver needs at least 2 joints")
+    omega = float(omega)
+    if not (math.isfinite(omega) and omega > 0):
+        raise ParameterError("omega", omega, "must be a finite angular speed > 0 [rad/step]")
+    T = math.ceil(2 * math.pi / omega)
+    q_start = _array(q_start).reshape(n)
+    joint_index, G, B, w_tip, turn_only = _chain_in_axis_frames(joint_origin, joint_rot, joint_axis,
+                                                                 joint_index, ee_offset)
+    axis_origin = _array(axis_origin).reshape(3)
+    axis_dir = _array(axis_dir).reshape(3)
+    first_axis = G[0][:, 2]  # the first joint's axis in the base frame; its origin is B[0]
+    if not (np.allclose(axis_dir, first_axis, rtol=0, atol=1e-12)
+            and np.linalg.norm(np.cross(axis_origin - B[0], first_axis)) <= 1e-12):
+        raise ParameterError("axis", (axis_origin.tolist(), axis_dir.tolist()),
+                             f"must be the first joint's axis (through {B[0].tolist()} along "
+                             f"{first_axis.tolist()}): the circle is traced about it")
+    arm_chain = (joint_index[1:].copy(), G[1:].copy(), B[1:].copy(), w_tip, turn_only[1:].copy())
+    K = C0s.shape[0]
+    hit = np.full(K, -1, dtype=np.int64)
+    best = np.full(K, np.inf)
+    mse = np.full(K, np.inf)
+    steps_out = _steps_out(steps_out, K)
+    if K and steps >= T:  # fewer steps than one rotation: no window, no score
+        _circle_kernel((0,) * n, C0s, x0, tau, kappa, rho, h, bool(c_reset), steps, q_start,
+                       arm_chain, float(radius), T, _smallest_sum_reaching(float(tol), T),
+                       hit, best, mse, steps_out, _queues(K), CYCLE_WINDOW if cycles else 0)
+    return hit, best, mse

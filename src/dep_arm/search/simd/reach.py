@@ -1,0 +1,126 @@
+"""The reach kernel: lane queues under the reach driver (eq 11) and the distance test."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from dep_arm._jit import jit, parallel_jit, prange
+from dep_arm.search.simd.inputs import _array, _common
+from dep_arm.search.simd.kinematics import _chain_in_axis_frames, _forward_kinematics
+from dep_arm.search.simd.lanes import (
+    CYCLE_WINDOW,
+    LANES,
+    REFILL_CHECK,
+    _layout,
+    _note_repeats,
+    _queue_layout,
+    _queues,
+    _reset_lanes_at_c_reset_step,
+    _retire_and_refill,
+    _start_queue,
+    _steps_out,
+)
+from dep_arm.search.simd.stages import _dep_step, _reach_angles
+
+
+@jit
+def _reach_queue(shape_n, C0s, lo, hi, x0, tau, kappa, rho, h, c_reset, steps, centre, half,
+                 chain, target, d2_hit, hit_out, best_out, steps_out, cycle_window):
+    # shape_n is a tuple of n zeros: its length is part of its type, so each n gets its own
+    # compiled block in which every row index of the layout is a constant. That is what lets
+    # LLVM vectorise the stage loops without run-time overlap checks.
+    n = len(shape_n)
+    _, _, xn, _, cos_row, sin_row, _, _, _, fk, best, hit, _, _, _, scr, _ = _layout(n)
+    _, _, lane_t, _, cycled, _, rows = _queue_layout(n, 0)
+    S = np.empty((rows, LANES))
+    next_k = _start_queue(S, n, 0, C0s, lo, hi, x0)
+    tx, ty, tz = target[0], target[1], target[2]
+    block_t = 0
+    while True:
+        if c_reset:
+            _reset_lanes_at_c_reset_step(S, n, 0)
+        _dep_step(S, n, tau, kappa, rho, h)
+        _reach_angles(S, n, xn, cos_row, sin_row, centre, half, scr)
+        _forward_kinematics(S, cos_row, sin_row, fk, chain)
+        for lane in range(LANES):
+            step = S[lane_t, lane] + 1.0
+            S[lane_t, lane] = step
+            dx = S[fk, lane] - tx
+            dy = S[fk + 1, lane] - ty
+            dz = S[fk + 2, lane] - tz
+            d2 = (dx * dx + dy * dy) + dz * dz
+            active = S[hit, lane] < 0.0 and S[cycled, lane] == 0.0 and step <= steps
+            b = S[best, lane]
+            S[best, lane] = min(b, d2) if active else b
+            S[hit, lane] = step if (active and d2 <= d2_hit) else S[hit, lane]
+        block_t += 1
+        if cycle_window > 0:
+            _note_repeats(S, n, 0, 0, block_t % cycle_window == 0)
+        if block_t % REFILL_CHECK == 0:
+            next_k, busy = _retire_and_refill(S, n, 0, C0s, next_k, hi, x0, steps, 0,
+                                              hit_out, best_out, best_out, steps_out)
+            if not busy:
+                break
+
+
+@parallel_jit
+def _reach_kernel(shape_n, C0s, x0, tau, kappa, rho, h, c_reset, steps, centre, half,
+                  chain, target, d2_hit, hit_out, best_out, steps_out, queues, cycle_window):
+    K = C0s.shape[0]
+    for q in prange(queues):
+        _reach_queue(shape_n, C0s, q * K // queues, (q + 1) * K // queues, x0, tau, kappa, rho, h, c_reset,
+                     steps, centre, half, chain, target, d2_hit, hit_out, best_out, steps_out, cycle_window)
+
+
+def _largest_square_at_most(tol: float) -> float:
+    """The largest double v with sqrt(v) <= tol (correctly rounded sqrt), or -1 if none."""
+    if not tol >= 0.0:
+        return -1.0
+    if math.isinf(tol):
+        return math.inf
+    v = tol * tol
+    while math.sqrt(v) > tol:
+        v = math.nextafter(v, -math.inf)
+    while v < math.inf and math.sqrt(math.nextafter(v, math.inf)) <= tol:
+        v = math.nextafter(v, math.inf)
+    return v
+
+
+def reach_search(C0s, x0, tau, kappa, rho, h, c_reset, steps, centre, half,
+                 joint_origin, joint_rot, joint_axis, joint_index, ee_offset, target, tol, *, cycles=True,
+                 steps_out=None):
+    """Roll out every candidate under the reach driver (eq 11) and test |p_t − target| <= tol.
+
+    Args:
+        C0s: (K, n, n) initial weights; x0: (n,) initial DEP input (zero initial velocities).
+        tau [steps], kappa, rho, h, c_reset: DEP parameters (:class:`~dep_arm.params.DepParams`).
+        steps: rollout length [steps].
+        centre, half: (n,) [rad] joint range centres and half ranges: θ = centre + half · y.
+        joint_origin … ee_offset: the kinematic chain (:class:`~dep_arm.kinematics.chain.KinematicChain`).
+        target: (3,) [m]; tol: [m].
+        cycles: finish a candidate once its DEP state repeats exactly (the results are the
+            same either way; False simulates every step, for benchmarks and tests).
+        steps_out: optional (K,) int64 array, set to the steps each candidate needed: its hit
+            step, the step at which its state repeated an earlier one exactly, or ``steps``.
+
+    Returns:
+        hit_step: (K,) int64, the first t >= 1 with |p_t − target| <= tol, or -1.
+        best: (K,) float64 [m], min |p_t − target| over t = 1 … hit_step (or … steps).
+    """
+    C0s, x0, tau, kappa, rho, h, steps = _common(C0s, x0, tau, kappa, rho, h, steps)
+    n = x0.shape[0]
+    centre = _array(centre).reshape(n)
+    half = _array(half).reshape(n)
+    chain = _chain_in_axis_frames(joint_origin, joint_rot, joint_axis, joint_index, ee_offset)
+    target = _array(target).reshape(3)
+    K = C0s.shape[0]
+    hit = np.full(K, -1, dtype=np.int64)
+    best = np.full(K, np.inf)
+    steps_out = _steps_out(steps_out, K)
+    if K and steps:
+        _reach_kernel((0,) * n, C0s, x0, tau, kappa, rho, h, bool(c_reset), steps, centre, half,
+                      chain, target, _largest_square_at_most(float(tol)), hit, best, steps_out, _queues(K),
+                      CYCLE_WINDOW if cycles else 0)
+    return hit, best
