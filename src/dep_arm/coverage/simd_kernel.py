@@ -62,7 +62,7 @@ from dep_arm._jit import jit, parallel_jit, prange
 from dep_arm.errors import ParameterError
 from dep_arm.search.fastmath import fma
 from dep_arm.search.simd.inputs import _array
-from dep_arm.search.simd.kinematics import _chain_in_axis_frames, _forward_kinematics
+from dep_arm.search.simd.kinematics import _chain_in_axis_frames
 from dep_arm.search.simd.lanes import (
     CYCLE_WINDOW,
     LANES,
@@ -71,11 +71,9 @@ from dep_arm.search.simd.lanes import (
     _load_lane,
     _note_repeats,
     _queue_layout,
-    _reset_lanes_at_c_reset_step,
     _start_queue,
 )
-from dep_arm.search.simd.reach import _largest_square_at_most
-from dep_arm.search.simd.stages import _dep_step, _reach_angles
+from dep_arm.search.simd.reach import _largest_square_at_most, _step_to_pose
 
 NEVER = np.iinfo(np.int64).max
 #: Margin [cells] of the stencil's cell selection against rounding in u, v and the centres
@@ -164,7 +162,7 @@ def _coverage_queue(shape_n, C0s, order, lo, hi, x0, tau, kappa, rho, h, c_reset
     # constant, as in the engine's blocks. Candidates order[lo:hi] go through the lanes as in
     # the engine's reach queues: a lane whose state repeats can only revisit recorded cells.
     n = len(shape_n)
-    _, _, xn, _, cos_row, sin_row, _, _, _, fk, _, _, _, _, _, scr, _ = _layout(n)
+    fk = _layout(n)[9]
     _, _, lane_t, cand, cycled, _, rows = _queue_layout(n, 0)
     iu_row, jv_row, cell_row, tested, hist = rows, rows + 1, rows + 2, rows + 3, rows + 4
     S = np.empty((rows + EXTRA_ROWS, LANES))
@@ -181,11 +179,7 @@ def _coverage_queue(shape_n, C0s, order, lo, hi, x0, tau, kappa, rho, h, c_reset
     ev0, ev1, ev2 = e_v[0], e_v[1], e_v[2]
     block_t = 0
     while True:
-        if c_reset:
-            _reset_lanes_at_c_reset_step(S, n, 0)
-        _dep_step(S, n, tau, kappa, rho, h)
-        _reach_angles(S, n, xn, cos_row, sin_row, centre, half, scr)
-        _forward_kinematics(S, cos_row, sin_row, fk, chain)
+        _step_to_pose(S, n, c_reset, tau, kappa, rho, h, centre, half, chain)
         # The nearest cell (i, j) of every lane, clamped to the map (the map's other cells are
         # then farther still); edge lanes (cell −2) may have cells outside the stencil. Lanes
         # with nothing more to record (idle, repeated, or past ``steps``) get the dummy cell.

@@ -25,6 +25,18 @@ from dep_arm.search.simd.lanes import (
 from dep_arm.search.simd.stages import _dep_step, _reach_angles
 
 
+@jit(forceinline=True, cache=False)
+def _step_to_pose(S, n, c_reset, tau, kappa, rho, h, centre, half, chain):
+    """One DEP step of every lane (the C reset per lane), then its pose under the reach driver
+    (eq 11): the end-effector position in rows fk … fk + 2."""
+    _, _, xn, _, cos_row, sin_row, _, _, _, fk, _, _, _, _, _, scr, _ = _layout(n)
+    if c_reset:
+        _reset_lanes_at_c_reset_step(S, n, 0)
+    _dep_step(S, n, tau, kappa, rho, h)
+    _reach_angles(S, n, xn, cos_row, sin_row, centre, half, scr)
+    _forward_kinematics(S, cos_row, sin_row, fk, chain)
+
+
 @jit
 def _reach_queue(shape_n, C0s, lo, hi, x0, tau, kappa, rho, h, c_reset, steps, centre, half,
                  chain, target, d2_hit, hit_out, best_out, steps_out, cycle_window):
@@ -32,18 +44,14 @@ def _reach_queue(shape_n, C0s, lo, hi, x0, tau, kappa, rho, h, c_reset, steps, c
     # compiled block in which every row index of the layout is a constant. That is what lets
     # LLVM vectorise the stage loops without run-time overlap checks.
     n = len(shape_n)
-    _, _, xn, _, cos_row, sin_row, _, _, _, fk, best, hit, _, _, _, scr, _ = _layout(n)
+    fk, best, hit = _layout(n)[9:12]
     _, _, lane_t, _, cycled, _, rows = _queue_layout(n, 0)
     S = np.empty((rows, LANES))
     next_k = _start_queue(S, n, 0, C0s, lo, hi, x0)
     tx, ty, tz = target[0], target[1], target[2]
     block_t = 0
     while True:
-        if c_reset:
-            _reset_lanes_at_c_reset_step(S, n, 0)
-        _dep_step(S, n, tau, kappa, rho, h)
-        _reach_angles(S, n, xn, cos_row, sin_row, centre, half, scr)
-        _forward_kinematics(S, cos_row, sin_row, fk, chain)
+        _step_to_pose(S, n, c_reset, tau, kappa, rho, h, centre, half, chain)
         for lane in range(LANES):
             step = S[lane_t, lane] + 1.0
             S[lane_t, lane] = step
