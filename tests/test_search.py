@@ -1,7 +1,9 @@
 """The search: compiled kernels equal to the reference rollout, grid order, search_steps."""
 
+import hashlib
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -174,3 +176,17 @@ def test_compiled_dep_trajectories_are_bit_identical_to_the_reference_stepper(ar
         ref = simulate(arm, task, params, C0, x0, q_start, 600, stop_at_hit=False)
         np.testing.assert_array_equal(xs[k], ref.x)  # exact: chaos would amplify any difference
         np.testing.assert_allclose(ees[k], ref.ee, rtol=0, atol=1e-14)
+
+
+def test_the_compiling_notice_knows_when_the_engines_kernels_are_cached(tmp_path, monkeypatch):
+    from dep_arm.search import simd  # noqa: F401  (compiles or loads nothing by itself)
+    from dep_arm.search.search import kernels_cached
+
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
+    assert not kernels_cached("simd") and not kernels_cached("scalar")
+    package = Path(simd.__file__).resolve().parent
+    where = tmp_path / f"simd_{hashlib.sha1(str(package).encode()).hexdigest()}"
+    where.mkdir()
+    (where / "reach._reach_kernel-1.py311.nbi").write_bytes(b"")
+    assert kernels_cached("simd") and not kernels_cached("scalar")
+    assert not kernels_cached("no_such_engine")
