@@ -318,6 +318,24 @@ def test_finishing_a_circle_whose_state_repeats_changes_no_result(n, c_reset):
         assert np.mean(early[missed] < steps) > 0.3
 
 
+@pytest.mark.parametrize("n", [2, 3])
+def test_a_circle_lane_repeats_only_if_its_held_elbow_is_the_same_too(n):
+    """The held cos θ_1 and sin θ_1 carry over from step to step: part of the compared state."""
+    C0s, x0 = case(n, seed=76, K=3)
+    cos_row, sin_row = lanes._layout(n)[4:6]
+    _, _, lane_t, _, cycled, _, rows = lanes._queue_layout(n, 2)
+    S = np.zeros((rows, simd.LANES))
+    lanes._start_queue(S, n, 2, C0s, 0, len(C0s), x0)
+    S[cos_row + 1], S[sin_row + 1] = 0.6, 0.8
+    S[lane_t] = 10.0
+    circle._note_circle_repeats(S, n, True)  # the snapshot
+    assert np.all(S[cycled] == 0.0)
+    S[sin_row + 1, 1] = -0.8  # lane 1: same DEP state and cos θ_1, the other elbow
+    S[cos_row + 1, 2] = 0.59  # lane 2: another cos θ_1
+    circle._note_circle_repeats(S, n, False)
+    assert S[cycled, 0] == 10.0 and S[cycled, 1] == 0.0 and S[cycled, 2] == 0.0
+
+
 def test_the_circle_is_traced_about_the_first_joint_axis_only():
     C0s, x0 = case(2, seed=75)
     with pytest.raises(ValueError, match="first joint's axis"):

@@ -205,7 +205,7 @@ def _coverage_queue(shape_n, C0s, order, lo, hi, x0, tau, kappa, rho, h, c_reset
                      eu0, eu1, eu2, ev0, ev1, ev2, res, inv_res, N, R, r_sel, d2_hit)
         block_t += 1
         if cycle_window > 0:
-            _note_repeats(S, n, 0, 0, block_t % cycle_window == 0)
+            _note_repeats(S, n, 0, 0, 0, block_t % cycle_window == 0)
         if block_t % REFILL_CHECK == 0:
             busy = False
             for lane in range(LANES):

@@ -25,6 +25,13 @@ from dep_arm.search.simd.lanes import (
 from dep_arm.search.simd.stages import _dep_step, _elbow
 
 
+@jit(forceinline=True, cache=False)
+def _note_circle_repeats(S, n, snapshot):
+    """:func:`_note_repeats` with the held elbow in the state: rows cos θ_1 and sin θ_1."""
+    cos_row, sin_row = _layout(n)[4:6]
+    _note_repeats(S, n, 2, cos_row + 1, sin_row - cos_row, snapshot)
+
+
 @jit
 def _circle_queue(shape_n, C0s, lo, hi, x0, tau, kappa, rho, h, c_reset, steps, q_start,
                   arm_chain, radius, T, sum_hit, hit_out, best_out, mse_out, steps_out, cycle_window):
@@ -73,7 +80,7 @@ def _circle_queue(shape_n, C0s, lo, hi, x0, tau, kappa, rho, h, c_reset, steps, 
             S[hit, lane] = step if now else S[hit, lane]
             S[sum_at_hit, lane] = s if now else S[sum_at_hit, lane]
         if cycle_window > 0:
-            _note_repeats(S, n, 2, cos_row + 1, block_t % cycle_window == 0)
+            _note_circle_repeats(S, n, block_t % cycle_window == 0)
         if slot == T - 1:  # refill only here, so that every lane's window starts at row 0
             before = next_k
             next_k, busy = _retire_and_refill(S, n, 2, C0s, next_k, hi, x0, steps, T,

@@ -118,18 +118,19 @@ def _reset_lanes_at_c_reset_step(S, n, held):
 
 
 @jit(forceinline=True, cache=False)
-def _state_row(n, r, held_first):
-    """Row of the r-th state variable: x_prev, x, x_next, then C, then the held rows."""
+def _state_row(n, r, held_first, held_stride):
+    """Row of the r-th state variable: x_prev, x, x_next, then C, then the held rows
+    held_first, held_first + held_stride, … (the circle: cos θ_1 and sin θ_1, n rows apart)."""
     c = _layout(n)[6]
     if r < 3 * n:
         return r
     if r < 3 * n + n * n:
         return c + r - 3 * n
-    return held_first + r - 3 * n - n * n
+    return held_first + (r - 3 * n - n * n) * held_stride
 
 
 @jit(forceinline=True, cache=False)
-def _note_repeats(S, n, held, held_first, snapshot):
+def _note_repeats(S, n, held, held_first, held_stride, snapshot):
     """Mark the lanes whose state equals their snapshot; take new snapshots if ``snapshot``.
 
     ``==`` leaves NaN equal to nothing (no snapshot yet); it takes -0.0 for +0.0, which is safe:
@@ -141,13 +142,13 @@ def _note_repeats(S, n, held, held_first, snapshot):
     for lane in range(LANES):
         same = S[0, lane] == S[tort, lane]
         for r in range(1, count):
-            same = same & (S[_state_row(n, r, held_first), lane] == S[tort + r, lane])
+            same = same & (S[_state_row(n, r, held_first, held_stride), lane] == S[tort + r, lane])
         S[cycled, lane] = S[lane_t, lane] if (same and S[cycled, lane] == 0.0) else S[cycled, lane]
     if snapshot:
         # A lane that has repeated keeps its snapshot (the circle needs its step); the others
         # take one once the step map no longer depends on t (after the C reset).
         for r in range(count):
-            src = _state_row(n, r, held_first)
+            src = _state_row(n, r, held_first, held_stride)
             for lane in range(LANES):
                 now = S[src, lane] if S[lane_t, lane] > C_RESET_STEP else np.nan
                 S[tort + r, lane] = S[tort + r, lane] if S[cycled, lane] > 0.0 else now
