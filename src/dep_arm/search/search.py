@@ -131,29 +131,18 @@ class SearchResult:
 
 
 def kernels_cached(name: str) -> bool:
-    """Whether engine ``name``'s compiled kernels are in numba's cache (no import, no compile).
-
-    Looks where numba puts them: the module's (or package's) ``__pycache__``, or with
-    ``NUMBA_CACHE_DIR`` the directory numba derives from the module's path (as
-    :func:`dep_arm._jit.cache_directories`, which imports numba).
-    """
-    import hashlib
+    """Whether engine ``name``'s compiled kernels are in numba's cache (no import, no compile)."""
     import importlib.util
     import os
     from pathlib import Path
 
+    from dep_arm._kernel_cache import numba_cache_dir
+
     spec = importlib.util.find_spec(f"dep_arm.search.{name}")
     if spec is None or spec.origin is None:
         return False
-    source = Path(spec.origin).resolve()
     pattern = "*.nbi" if spec.submodule_search_locations else f"{name}.*.nbi"  # a package: any module
-    cache_dir = os.environ.get("NUMBA_CACHE_DIR", "")
-    if cache_dir:
-        parent = source.parent
-        where = Path(cache_dir) / f"{parent.name}_{hashlib.sha1(str(parent).encode()).hexdigest()}"
-    else:
-        where = source.parent / "__pycache__"
-    return any(where.glob(pattern))
+    return any(numba_cache_dir(Path(spec.origin), os.environ.get("NUMBA_CACHE_DIR", "")).glob(pattern))
 
 
 def _engine(name: str):

@@ -92,7 +92,7 @@ Tasks, evaluated exactly as the drivers define them:
   pairwise; the two agree to that bound. Hit at the first t >= T with mse_t < tol, tested as
   "sum < the smallest double s with s/T >= tol" (the same test); best = (min sum)/T.
 
-numba's cache does not track what a kernel inlines from other modules; :mod:`dep_arm._jit`
+numba's cache does not track what a kernel inlines from other modules; :mod:`dep_arm._kernel_cache`
 drops the cached kernels when any of their sources (this file, :mod:`fastmath`, …) changes.
 """
 
