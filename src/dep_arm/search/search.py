@@ -282,7 +282,7 @@ def search(
 
     # Compile (first run) or load the cached kernel before the clock starts, so that elapsed_s
     # is the search: one candidate, and for the circle one window (fewer steps skip the kernel).
-    warm_up = min(steps, math.ceil(2 * math.pi / task.omega)) if isinstance(task, CircleTask) else 1
+    warm_up = min(steps, task.rotation_steps) if isinstance(task, CircleTask) else 1
     run_kernel(engine, task, arm, params, grid.candidates(0, 1), x0, q_start, warm_up)
 
     t0 = time.perf_counter()
