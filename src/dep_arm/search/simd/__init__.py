@@ -31,13 +31,13 @@ the lane loop inside, the same arithmetic in every lane), which LLVM turns into 
 
 Lane queues. The candidates are split into one contiguous queue per thread (``prange``); a
 block of :data:`LANES` lanes works through its queue, each lane with its own step count, and
-every :data:`REFILL_CHECK` steps (circle: every T) writes out the lanes whose candidate is
+every :data:`.lanes.REFILL_CHECK` steps (circle: every T) writes out the lanes whose candidate is
 finished and loads the next candidates into them. Memory is O(n² + T) rows per block, never
 O(steps). A candidate is finished at its hit, after ``steps``, or when its fate is sealed:
 
 * Repeats. The DEP step map is deterministic and, after the C reset, does not depend on t; so
   once a lane's state (x_prev, x, x_next, C) equals an earlier one exactly, its future is the
-  cycle between the two. Every :data:`CYCLE_WINDOW` steps each lane's state is copied aside, and
+  cycle between the two. Every :data:`.lanes.CYCLE_WINDOW` steps each lane's state is copied aside, and
   every step compared with that copy. On the paper's grid from (0.6, 0.3) m, 3,887 of the 4,096
   candidates repeat within 20,000 steps (314 fixed points, 2,932 of period 2, 607 of period 4,
   the longest 248), most by step 513, so the steps a search needs are 11 % of all its steps.
@@ -97,7 +97,7 @@ drops the cached kernels when any of their sources (this file, :mod:`fastmath`, 
 """
 
 from dep_arm.search.simd.circle import circle_search
-from dep_arm.search.simd.lanes import CYCLE_WINDOW, LANES, QUEUES_PER_THREAD, REFILL_CHECK
+from dep_arm.search.simd.lanes import LANES
 from dep_arm.search.simd.reach import reach_search
 
-__all__ = ["CYCLE_WINDOW", "LANES", "QUEUES_PER_THREAD", "REFILL_CHECK", "circle_search", "reach_search"]
+__all__ = ["LANES", "circle_search", "reach_search"]

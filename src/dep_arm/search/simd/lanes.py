@@ -19,7 +19,7 @@ from dep_arm.errors import ParameterError
 
 #: Candidates per block: 16 AVX2 vectors of 4 doubles. A compile-time constant, so that the
 #: rows of a block's state are a constant stride apart and LLVM can prove they never overlap.
-#: (32: 13 % slower, 128: 5 % faster but coarser early exit, on the 2-core Zen 2.)
+#: (Every step simulated, on the 2-core Zen 2: 32 lanes 13 % slower, 128 about 1 % faster.)
 LANES = 64
 #: Steps between the checks that write out finished candidates and refill their lanes.
 REFILL_CHECK = 16
