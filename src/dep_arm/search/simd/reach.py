@@ -67,7 +67,7 @@ def _reach_queue(shape_n, C0s, lo, hi, x0, tau, kappa, rho, h, c_reset, steps, c
         if cycle_window > 0:
             _note_repeats(S, n, 0, 0, 0, block_t % cycle_window == 0)
         if block_t % REFILL_CHECK == 0:
-            next_k, busy = _retire_and_refill(S, n, 0, C0s, next_k, hi, x0, steps, 0,
+            next_k, busy = _retire_and_refill(S, n, 0, C0s, next_k, hi, x0, steps, 0,  # T = 0: reach, no MSE
                                               hit_out, best_out, best_out, steps_out)
             if not busy:
                 break
