@@ -198,3 +198,49 @@ def test_the_reference_steppers_cached_tanh_is_fast_tanh_bit_for_bit(rng):
     got = np.array([fastmath.reference_tanh(v) for v in x])
     assert np.array_equal(got, _tanh(x), equal_nan=True)
     assert all(math.copysign(1, g) == math.copysign(1, v) for g, v in zip(got, x) if g == 0)
+
+
+# --------------------------------------------------------------------------- acos (eq 12)
+
+#: fdlibm's acos is < 1 ulp from the truth; observed max on the arguments below: see the test.
+ACOS_ULP = 1.0
+
+
+@numba.njit(error_model="numpy")
+def _acos_many(x, out):
+    for i in range(x.size):
+        out[i] = fastmath.fixed_acos(x[i])
+
+
+def _acos(x):
+    out = np.empty_like(x)
+    _acos_many(np.ascontiguousarray(x, dtype=np.float64), out)
+    return out
+
+
+def acos_arguments(rng):
+    """The whole domain [−1, 1]: uniform, dense near ±1 and ±0.5 (the branch switches), tiny."""
+    return np.concatenate([
+        rng.uniform(-1.0, 1.0, 200_000), np.linspace(-1.0, 1.0, 20_001),
+        1.0 - rng.uniform(0.0, 1e-6, 5_000), -1.0 + rng.uniform(0.0, 1e-6, 5_000),
+        0.5 + rng.uniform(-1e-9, 1e-9, 5_000), -0.5 + rng.uniform(-1e-9, 1e-9, 5_000),
+        rng.uniform(-1e-17, 1e-17, 1_000), [0.0, -0.0, 0.5, -0.5, 1.0, -1.0, 2.0**-57, -(2.0**-57)],
+    ])
+
+
+@needs_long_double
+def test_acos_is_within_one_ulp_of_the_truth_over_its_domain(rng):
+    x = acos_arguments(rng)
+    assert ulp_error(_acos(x), np.arccos(x.astype(np.longdouble))).max() < ACOS_ULP
+
+
+def test_acos_agrees_with_libm_to_one_ulp_and_keeps_exact_values(rng):
+    x = acos_arguments(rng)
+    assert ulp_apart(_acos(x), np.array([math.acos(v) for v in x])).max() <= 1.0
+    assert _acos(np.array([1.0, -1.0]))[0] == 0.0 and _acos(np.array([-1.0]))[0] == math.pi
+    assert np.isnan(_acos(np.array([1.0 + 2**-52, -1.0 - 2**-52, np.nan, np.inf]))).all()
+
+
+def test_the_drivers_cached_acos_is_fixed_acos_bit_for_bit(rng):
+    x = acos_arguments(rng)[::100]
+    assert np.array_equal(np.array([fastmath.reference_acos(v) for v in x]), _acos(x))

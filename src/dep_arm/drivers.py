@@ -14,6 +14,10 @@ import numpy as np
 
 from dep_arm.dep import DepState
 from dep_arm.errors import ParameterError
+from dep_arm.fixed_order import dot
+
+#: Eq 12's arccos, shared by every engine: fdlibm's method, the same last bit on every machine.
+from dep_arm.search.fastmath import reference_acos as acos
 
 #: Below this speed [DEP units/step] a velocity has no usable direction: the circle driver's
 #: triangle (eq 12) is degenerate and θ2 holds its previous value instead of becoming NaN.
@@ -82,13 +86,15 @@ class CircleDriver:
         new = state.x_next - state.x
         old = state.x - state.x_prev
         far = state.x_next - state.x_prev
-        b2, c2, a2 = float(new @ new), float(old @ old), float(far @ far)
+        # Squares summed left to right and the project's own arccos: the kernels' order, and the
+        # same last bit on every CPU (a BLAS ``new @ new`` is not; see dep_arm.fixed_order).
+        b2, c2, a2 = dot(new, new), dot(old, old), dot(far, far)
         b, c = math.sqrt(b2), math.sqrt(c2)
         if b < DEGENERATE_SPEED or c < DEGENERATE_SPEED:
             return None
         cos_angle = (b2 + c2 - a2) / (2.0 * b * c)
         # Rounding can push |cos| a hair past 1 on straight-line motion.
-        return math.acos(min(1.0, max(-1.0, cos_angle)))
+        return acos(min(1.0, max(-1.0, cos_angle)))
 
     def initial_input(self, q_start: np.ndarray, joints: JointRange) -> np.ndarray:
         """The reach driver's inverse: the start pose read as DEP input."""

@@ -13,6 +13,7 @@ import numpy as np
 
 from dep_arm.drivers import CircleDriver, ReachDriver
 from dep_arm.errors import ParameterError
+from dep_arm.fixed_order import norm, row_dots, row_norms, window_means
 
 
 class TaskOutcome(NamedTuple):
@@ -70,7 +71,7 @@ class ReachTask:
 
     def evaluate(self, ee: np.ndarray) -> TaskOutcome:
         """``ee``: end-effector positions for steps 0 … T, shape (T + 1, 3) [m]."""
-        distance = np.linalg.norm(ee - self.target, axis=1)
+        distance = row_norms(ee - self.target)  # (dx² + dy²) + dz², as the kernels
         hits = np.flatnonzero(distance[1:] <= self.tolerance)
         hit = int(hits[0]) + 1 if hits.size else None
         window = distance[1 : (hit + 1 if hit else None)]
@@ -103,7 +104,7 @@ class CircleTask:
         object.__setattr__(self, "tolerance", _positive("tolerance", self.tolerance, "m²"))
         object.__setattr__(self, "axis_origin", as_point(self.axis_origin, "axis_origin"))
         axis = np.asarray(self.axis_dir, dtype=float)
-        object.__setattr__(self, "axis_dir", axis / np.linalg.norm(axis))
+        object.__setattr__(self, "axis_dir", axis / norm(axis))
 
     @property
     def omega(self) -> float:
@@ -115,15 +116,16 @@ class CircleTask:
 
     def radial_distance(self, ee: np.ndarray) -> np.ndarray:
         """Distance of each position (N, 3) from the first joint's axis [m]."""
-        d = ee - self.axis_origin
-        return np.linalg.norm(d - np.outer(d @ self.axis_dir, self.axis_dir), axis=1)
+        d = np.asarray(ee, dtype=float) - self.axis_origin
+        return row_norms(d - np.outer(row_dots(d, self.axis_dir), self.axis_dir))
 
     def evaluate(self, ee: np.ndarray) -> TaskOutcome:
         squared = (self.radial_distance(ee) - self.radius) ** 2
         T = self.rotation_steps
         mse = np.full(len(ee), math.inf)
-        for t in range(T, len(ee)):
-            mse[t] = np.mean(squared[t - T + 1 : t + 1])
+        # mse_t for t >= T: the window t − T + 1 … t summed oldest first (not np.mean's pairwise
+        # order, which depends on the numpy build), then divided by T.
+        mse[T:] = window_means(squared[1:], T)
         hits = np.flatnonzero(mse < self.tolerance)
         hit = int(hits[0]) if hits.size else None
         window = mse[T : (hit + 1 if hit else None)]

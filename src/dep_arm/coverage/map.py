@@ -11,6 +11,7 @@ import numpy as np
 
 from dep_arm.drivers import ReachDriver
 from dep_arm.errors import ParameterError
+from dep_arm.fixed_order import dot, norm
 from dep_arm.params import DepParams
 from dep_arm.search.grid import Grid
 
@@ -65,7 +66,7 @@ class CoverageMap:
 
     @property
     def fraction(self) -> float:
-        return float(self.covered.sum() / max(1, self.reachable.sum()))
+        return float(np.count_nonzero(self.covered) / max(1, np.count_nonzero(self.reachable)))
 
     def to_json(self) -> dict:
         cells = [{"center": self.centre(i, j).tolist(), "candidate": int(self.first_candidate[i, j]),
@@ -74,8 +75,8 @@ class CoverageMap:
                  for i, j in zip(*np.nonzero(self.covered))]
         return {
             "coverage": self.fraction,
-            "cells_reachable": int(self.reachable.sum()),
-            "cells_covered": int(self.covered.sum()),
+            "cells_reachable": int(np.count_nonzero(self.reachable)),
+            "cells_covered": int(np.count_nonzero(self.covered)),
             "resolution": self.resolution,
             "tolerance": self.tolerance,
             "rollout_steps": self.steps,
@@ -90,10 +91,10 @@ class CoverageMap:
 
 def _plane_axes(normal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """In-plane axes (e_u, e_v) with e_u × e_v = normal; world x, y for the x-y plane."""
-    normal = normal / np.linalg.norm(normal)
+    normal = normal / norm(normal)
     seed = np.array([1.0, 0.0, 0.0]) if abs(normal[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-    e_u = seed - (seed @ normal) * normal
-    e_u /= np.linalg.norm(e_u)
+    e_u = seed - dot(seed, normal) * normal
+    e_u /= norm(e_u)
     return e_u, np.cross(normal, e_u)
 
 
@@ -158,7 +159,7 @@ def coverage_map(
     elapsed = time.perf_counter() - t0
 
     offsets = (np.arange(2 * N + 1) - N) * resolution
-    radius = np.hypot(offsets[:, None], offsets[None, :])
+    radius = np.sqrt(offsets[:, None] * offsets[:, None] + offsets[None, :] * offsets[None, :])
     reachable = (radius >= r_min) & (radius <= r_max)  # the centre itself is a reachable target
     return CoverageMap(
         resolution=float(resolution), tolerance=tolerance, origin=origin, e_u=e_u, e_v=e_v,

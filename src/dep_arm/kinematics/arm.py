@@ -300,8 +300,10 @@ class Arm:
     @property
     def base_axis(self) -> tuple[np.ndarray, np.ndarray]:
         """Origin (3,) [m] and unit direction (3,) of the first joint's axis in the world frame."""
+        from dep_arm.fixed_order import matvec  # the circle task's axis: a fixed order (fixed_order)
+
         placement = self.model.jointPlacements[1]
-        return placement.translation.copy(), placement.rotation @ self.axes[0]
+        return placement.translation.copy(), matvec(np.asarray(placement.rotation), self.axes[0])
 
     # --- inverse kinematics ------------------------------------------------------------------
 

@@ -22,6 +22,8 @@ import numpy as np
 
 from dep_arm._jit import jit
 from dep_arm.errors import ParameterError
+from dep_arm.fixed_order import matvec, row_norms
+from dep_arm.search.fastmath import SIN_COS_MAX_ARGUMENT, sin_cos
 
 
 @dataclass(frozen=True, eq=False)
@@ -60,7 +62,7 @@ class KinematicChain:
                 raise ParameterError(name, getattr(self, name).shape, f"must have shape {shape} for {m} chain joints")
         if m and not (0 <= self.joint_index.min() and self.joint_index.max() < self.n_joints):
             raise ParameterError("joint_index", self.joint_index, f"must index θ of length {self.n_joints}")
-        if not np.allclose(np.linalg.norm(self.joint_axis, axis=1), 1.0, rtol=0, atol=1e-12):
+        if not np.allclose(row_norms(self.joint_axis), 1.0, rtol=0, atol=1e-12):
             raise ParameterError("joint_axis", self.joint_axis, "rows must be unit vectors")
 
     @classmethod
@@ -91,7 +93,7 @@ class KinematicChain:
     @property
     def base_axis(self) -> tuple[np.ndarray, np.ndarray]:
         """Origin (3,) [m] and unit world direction (3,) of chain joint 0's axis."""
-        return self.joint_origin[0].copy(), self.joint_rot[0] @ self.joint_axis[0]
+        return self.joint_origin[0].copy(), matvec(self.joint_rot[0], self.joint_axis[0])
 
     def position(self, theta) -> np.ndarray:
         """ee world position (3,) [m] at joint angles θ (n_joints,) [rad]."""
@@ -132,7 +134,12 @@ def chain_position(theta, joint_origin, joint_rot, joint_axis, joint_index, ee_o
     px, py, pz = ee_offset[0], ee_offset[1], ee_offset[2]
     for j in range(joint_index.shape[0] - 1, -1, -1):
         angle = theta[joint_index[j]]
-        c, s = math.cos(angle), math.sin(angle)
+        if not abs(angle) <= SIN_COS_MAX_ARGUMENT:
+            # Only the circle's θ_0 = q_0 + ω t, after ~1.3e5 steps. The remainder is exact (fmod)
+            # plus at most one IEEE addition, so the same everywhere; the double 2π is off by
+            # 2.4e-16, which moves such angles by ~1e-12 rad.
+            angle = angle % (2.0 * math.pi)
+        s, c = sin_cos(angle)  # the project's own sin and cos: the same last bit on every machine
         ax, ay, az = joint_axis[j, 0], joint_axis[j, 1], joint_axis[j, 2]
         # Rodrigues on the vector: v = p cos + (a × p) sin + a (a·p)(1 − cos).
         k = (ax * px + ay * py + az * pz) * (1.0 - c)

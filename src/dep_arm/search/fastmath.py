@@ -58,6 +58,8 @@ forward kinematics, and nowhere in the DEP arithmetic, which keeps the reference
 
 from __future__ import annotations
 
+import math
+
 from llvmlite import ir
 from numba import types
 from numba.extending import intrinsic
@@ -339,3 +341,66 @@ def reference_tanh(x):
     again in every process, 0.7 s before the first DEP step of every command.
     """
     return fast_tanh(x)
+
+
+# --------------------------------------------------------------------------- acos
+
+# acos by the method of fdlibm's e_acos.c (Sun Microsystems, 1993; freely redistributable): a
+# rational approximation R(z) of asin on |x| <= 0.5 and the half-angle identities above, with
+# fdlibm's coefficients. Only +, −, ×, ÷ and sqrt (no fused multiply-adds: LLVM does not contract
+# without fast-math), so it rounds the same in Python-called compiled code, in every kernel and on
+# every machine, unlike libm's acos (glibc picks an FMA variant at run time). < 1 ulp from the
+# correctly rounded value (fdlibm's bound; tests/test_fastmath.py measures it against libm).
+_ACOS_PIO2_HI = float.fromhex("0x1.921fb54442d18p+0")
+_ACOS_PIO2_LO = float.fromhex("0x1.1a62633145c07p-54")
+_ACOS_PI = float.fromhex("0x1.921fb54442d18p+1")
+_PS0 = float.fromhex("0x1.5555555555555p-3")
+_PS1 = float.fromhex("-0x1.4d61203eb6f7dp-2")
+_PS2 = float.fromhex("0x1.9c1550e884455p-3")
+_PS3 = float.fromhex("-0x1.48228b5688f3bp-5")
+_PS4 = float.fromhex("0x1.9efe07501b288p-11")
+_PS5 = float.fromhex("0x1.23de10dfdf709p-15")
+_QS1 = float.fromhex("-0x1.33a271c8a2d4bp+1")
+_QS2 = float.fromhex("0x1.02ae59c598ac8p+1")
+_QS3 = float.fromhex("-0x1.6066c1b8d0159p-1")
+_QS4 = float.fromhex("0x1.3b8c5b12e9282p-4")
+_HIGH_WORD = -0x100000000  # 0xFFFFFFFF00000000 as an int64: keeps a double's upper 32 bits
+
+
+@jit(forceinline=True, cache=False)
+def _asin_ratio(z):
+    """R(z) = p(z)/q(z), asin(x) ≈ x + x R(x²) (fdlibm's coefficients)."""
+    p = z * (_PS0 + z * (_PS1 + z * (_PS2 + z * (_PS3 + z * (_PS4 + z * _PS5)))))
+    q = 1.0 + z * (_QS1 + z * (_QS2 + z * (_QS3 + z * _QS4)))
+    return p / q
+
+
+@jit(forceinline=True, cache=False)
+def fixed_acos(x):
+    """arccos x [rad] for x in [−1, 1]; NaN outside (and for NaN). Inline-only, like fast_tanh."""
+    ax = abs(x)
+    if not ax <= 1.0:
+        return math.nan
+    if ax == 1.0:
+        return 0.0 if x > 0.0 else _ACOS_PI + 2.0 * _ACOS_PIO2_LO
+    if ax < 0.5:
+        if ax <= 2.0**-57:
+            return _ACOS_PIO2_HI + _ACOS_PIO2_LO
+        return _ACOS_PIO2_HI - (x - (_ACOS_PIO2_LO - x * _asin_ratio(x * x)))
+    if x < 0.0:
+        z = (1.0 + x) * 0.5
+        s = math.sqrt(z)
+        w = _asin_ratio(z) * s - _ACOS_PIO2_LO
+        return _ACOS_PI - 2.0 * (s + w)
+    z = (1.0 - x) * 0.5
+    s = math.sqrt(z)
+    df = from_bits(as_bits(s) & _HIGH_WORD)
+    c = (z - df * df) / (s + df)
+    w = _asin_ratio(z) * s + c
+    return 2.0 * (df + w)
+
+
+@jit
+def reference_acos(x):
+    """:func:`fixed_acos`, compiled once and cached: the circle driver's arccos (eq 12)."""
+    return fixed_acos(x)

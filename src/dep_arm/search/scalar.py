@@ -1,8 +1,8 @@
-"""Straightforward compiled search kernels: one candidate per thread, libm sin/cos/tanh.
+"""Straightforward compiled search kernels: one candidate per thread, every step simulated.
 
 These are the batched search rollouts written as close to the reference (``dep.dep_step``,
 ``drivers``, ``tasks``) as compiled code allows — the same operations in the same order and the
-same tanh, so the DEP trajectories are bit-identical to the reference's; the SIMD engine
+same tanh and arccos (sin and cos of the forward kinematics: :mod:`dep_arm.search.fastmath`), so the DEP trajectories are bit-identical to the reference's; the SIMD engine
 (the ``simd`` package) is the fast one.
 Both take the same arguments and are tested equal to the reference.
 """
@@ -16,7 +16,7 @@ import numpy as np
 from dep_arm._jit import jit, parallel_jit, prange
 from dep_arm.drivers import DEGENERATE_SPEED
 from dep_arm.kinematics.chain import chain_position
-from dep_arm.search.fastmath import fast_tanh
+from dep_arm.search.fastmath import fast_tanh, fixed_acos
 
 
 @jit
@@ -28,7 +28,7 @@ def _dep_step(x_prev, x, x_next, C, C_hat, y, tau, kappa, rho, h):
         for j in range(n):
             C[i, j] = C[i, j] + ((x_next[i] - x[i]) * (x[j] - x_prev[j]) - C[i, j]) / tau
             norm2 += C[i, j] * C[i, j]
-    scale = norm2**0.5 + rho
+    scale = math.sqrt(norm2) + rho
     for i in range(n):
         for j in range(n):
             C_hat[i, j] = kappa * C[i, j] / scale
@@ -54,7 +54,7 @@ def _elbow_angle(x_prev, x, x_next, previous):
     b, c = math.sqrt(b2), math.sqrt(c2)
     if b < DEGENERATE_SPEED or c < DEGENERATE_SPEED:
         return previous
-    return math.acos(min(1.0, max(-1.0, (b2 + c2 - a2) / (2.0 * b * c))))
+    return fixed_acos(min(1.0, max(-1.0, (b2 + c2 - a2) / (2.0 * b * c))))
 
 
 @parallel_jit
@@ -112,8 +112,11 @@ def circle_search(C0s, x0, tau, kappa, rho, h, c_reset, steps, q_start, omega,
             r0, r1, r2 = d0 - along * axis_dir[0], d1 - along * axis_dir[1], d2 - along * axis_dir[2]
             window[t % T] = (math.sqrt(r0 * r0 + r1 * r1 + r2 * r2) - radius) ** 2
             if t >= T:
-                # A fresh sum every step, not a running one: no rounding drift over 20,000 steps.
-                mse = np.mean(window)
+                # A fresh sum every step, oldest first as tasks.CircleTask: no drift, no numpy order.
+                total = 0.0
+                for i in range(1, T + 1):
+                    total += window[(t + i) % T]
+                mse = total / T
                 if mse < best[k]:
                     best[k] = mse
                 if mse < tol:

@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from dep_arm.errors import OutOfReachError, ParameterError
+from dep_arm.fixed_order import row_dots, row_norms
 from dep_arm.params import DepParams
 from dep_arm.rollout import Rollout, simulate
 from dep_arm.search.grid import Grid
@@ -197,7 +198,7 @@ def circle_radius_range(arm: Arm, q_start: np.ndarray, axis_origin, axis_dir) ->
     sweep = np.tile(np.asarray(q_start, dtype=float), (721, 1))
     sweep[:, 1] = np.linspace(0.0, math.pi, 721)
     d = arm.fk_many(sweep) - axis_origin
-    radial = np.linalg.norm(d - np.outer(d @ axis_dir, axis_dir), axis=1)
+    radial = row_norms(d - np.outer(row_dots(d, axis_dir), axis_dir))
     return float(radial.min()), float(radial.max())
 
 

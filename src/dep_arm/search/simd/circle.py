@@ -8,6 +8,8 @@ import numpy as np
 
 from dep_arm._jit import jit, parallel_jit, prange
 from dep_arm.errors import ParameterError
+from dep_arm.fixed_order import norm
+from dep_arm.search.fastmath import sin_cos
 from dep_arm.search.simd.inputs import _array, _common
 from dep_arm.search.simd.kinematics import _chain_in_axis_frames, _forward_kinematics
 from dep_arm.search.simd.lanes import (
@@ -44,7 +46,7 @@ def _circle_queue(shape_n, C0s, lo, hi, x0, tau, kappa, rho, h, c_reset, steps, 
     ring = np.zeros((T, LANES))  # e_t of the last T steps; e_t in row (t - 1) % T of every lane
     next_k = _start_queue(S, n, 2, C0s, lo, hi, x0)
     for k in range(1, n):  # θ_1 starts at q_start_1 (held while degenerate); θ_k>=2 stay there
-        co, si = math.cos(q_start[k]), math.sin(q_start[k])
+        si, co = sin_cos(q_start[k])
         for lane in range(LANES):
             S[cos_row + k, lane] = co
             S[sin_row + k, lane] = si
@@ -92,8 +94,9 @@ def _circle_queue(shape_n, C0s, lo, hi, x0, tau, kappa, rho, h, c_reset, steps, 
                     if S[lane_t, lane] == 0.0:  # just loaded: an empty window, the start pose
                         for r in range(T):
                             ring[r, lane] = 0.0
-                        S[cos_row + 1, lane] = math.cos(q_start[1])
-                        S[sin_row + 1, lane] = math.sin(q_start[1])
+                        si, co = sin_cos(q_start[1])
+                        S[cos_row + 1, lane] = co
+                        S[sin_row + 1, lane] = si
 
 
 @parallel_jit
@@ -152,7 +155,7 @@ def circle_search(C0s, x0, tau, kappa, rho, h, c_reset, steps, q_start, omega,
     axis_dir = _array(axis_dir).reshape(3)
     first_axis = G[0][:, 2]  # the first joint's axis in the base frame; its origin is B[0]
     if not (np.allclose(axis_dir, first_axis, rtol=0, atol=1e-12)
-            and np.linalg.norm(np.cross(axis_origin - B[0], first_axis)) <= 1e-12):
+            and norm(np.cross(axis_origin - B[0], first_axis)) <= 1e-12):
         raise ParameterError("axis", (axis_origin.tolist(), axis_dir.tolist()),
                              f"must be the first joint's axis (through {B[0].tolist()} along "
                              f"{first_axis.tolist()}): the circle is traced about it")

@@ -6,6 +6,7 @@ import numpy as np
 
 from dep_arm._jit import jit
 from dep_arm.errors import ParameterError
+from dep_arm.fixed_order import dot, matmul, matvec, norm
 from dep_arm.search.fastmath import fma
 from dep_arm.search.simd.inputs import _array
 from dep_arm.search.simd.lanes import LANES
@@ -72,23 +73,24 @@ def _chain_in_axis_frames(joint_origin, joint_rot, joint_axis, joint_index, ee_o
     if not (joint_origin.shape[0] == joint_rot.shape[0] == joint_axis.shape[0] == m):
         raise ParameterError("chain arrays", (joint_origin.shape, joint_rot.shape, joint_axis.shape, joint_index.shape),
                              "must describe the same number of joints m: (m, 3), (m, 3, 3), (m, 3), (m,)")
+    # Every product and norm in a fixed order (dep_arm.fixed_order): these constants are the FK.
     Q = np.empty((m, 3, 3))
     for j in range(m):
-        a = joint_axis[j] / np.linalg.norm(joint_axis[j])
+        a = joint_axis[j] / norm(joint_axis[j])
         helper = np.array([1.0, 0.0, 0.0]) if abs(a[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-        e0 = helper - (helper @ a) * a
-        e0 /= np.linalg.norm(e0)
+        e0 = helper - dot(helper, a) * a
+        e0 /= norm(e0)
         Q[j] = np.column_stack([e0, np.cross(a, e0), a])
     G = np.empty((m, 3, 3))
     B = np.empty((m, 3))
     for j in range(m):
         if j == 0:
-            G[j] = joint_rot[0] @ Q[0]
+            G[j] = matmul(joint_rot[0], Q[0])
             B[j] = joint_origin[0]
         else:
-            G[j] = Q[j - 1].T @ joint_rot[j] @ Q[j]
-            B[j] = Q[j - 1].T @ joint_origin[j]
-    w_tip = Q[m - 1].T @ ee_offset if m else ee_offset.copy()
+            G[j] = matmul(matmul(Q[j - 1].T, joint_rot[j]), Q[j])
+            B[j] = matvec(Q[j - 1].T, joint_origin[j])
+    w_tip = matvec(Q[m - 1].T, ee_offset) if m else ee_offset.copy()
     # turn_only[j]: G_j = I, the joint only turns the vector about its axis before B_j is added
     # (every joint of a planar arm after the first; the first too when it is the base's z).
     turn_only = np.array([np.array_equal(g, np.eye(3)) for g in G], dtype=np.bool_)
