@@ -79,7 +79,7 @@ PROBLEMS = [
     _reach("reach late hit d-A", _S["d"], _T["A"]),
     _reach("reach late hit d-B", _S["d"], _T["B"]),
     _reach("reach late hit e-B", _S["e"], _T["B"]),
-    _reach("reach late hit f-C", _S["f"], _T["C"]),
+    _reach("reach f-C, start near the base", _S["f"], _T["C"]),
     _reach("reach early hit g-D", _S["g"], _T["D"]),
     _reach("reach tolerance 0.005", [0.6, 0.3, 0.0], [-0.5, 0.5, 0.0], tolerance=0.005),
     _reach("reach kappa 3 tau 50", _S["c"], _T["B"], dep=dict(PAPER_DEP, kappa=3.0, tau=50.0)),

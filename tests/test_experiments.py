@@ -239,7 +239,14 @@ def test_reach_on_a_reduced_protocol_writes_consistent_tables_figures_and_record
     assert trial["protocol"]["start_index"] == 0 and trial["recording"].endswith("reach-s0-t0.rrd")
     if trial["found"]:
         assert np.linalg.norm(np.subtract(trial["ee_at_hit"], trial["target"])) <= 0.05
-    assert json.loads((tmp_path / "reach.json").read_text())["successes"] == out["successes"]
+    written = json.loads((tmp_path / "reach.json").read_text())
+    assert written["successes"] == out["successes"]
+    # Results name no machine: recordings and files relative to the results folder, the URDF by its name.
+    assert written["trials"][0]["recording"] == "recordings/reach-s0-t0.rrd"
+    assert written["trials"][0]["urdf"] == "urdf/planar_2dof/planar_2dof.urdf"
+    assert str(tmp_path) not in (tmp_path / "reach.json").read_text()
+    assert str(tmp_path) not in (tmp_path / "reach.csv").read_text()
+    assert all((tmp_path / f).is_file() for f in written["files"])
     assert_figure(tmp_path / "fig5-reach-examples.png", 1200, 800)
     assert_figure(tmp_path / "reach-overview.png", 1200, 300)
 
@@ -386,3 +393,14 @@ def test_coverage_study_tabulates_fraction_per_start_and_tolerance(tmp_path):
     assert _json.loads((tmp_path / "coverage.json").read_text())["total"] == 4
     for png in ("coverage-vs-tolerance.png", "coverage-map.png"):
         assert (tmp_path / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and (tmp_path / png).stat().st_size > 10_000
+
+
+def test_portable_paths_keep_strings_and_foreign_paths_and_relativise_the_rest(tmp_path):
+    from dep_arm.experiments.study import portable_paths
+    from dep_arm.kinematics.arm import default_urdf_path
+
+    value = {"files": [str(tmp_path / "a.csv"), tmp_path / "recordings" / "r.rrd"], "note": "/ is a slash",
+             "urdf": str(default_urdf_path()), "other": "/elsewhere/arm.urdf", "n": 3}
+    assert portable_paths(value, tmp_path) == {
+        "files": ["a.csv", "recordings/r.rrd"], "note": "/ is a slash",
+        "urdf": "urdf/planar_2dof/planar_2dof.urdf", "other": "/elsewhere/arm.urdf", "n": 3}

@@ -11,14 +11,17 @@ modules is written here, as elementwise operations in a stated order, and
 ``tests/test_arithmetic_contract.py`` fails on any ``@``, ``np.dot``, ``linalg``, ``sum``, ``mean``,
 ``hypot`` or libm/numpy transcendental call in those modules.
 
-What stays outside the contract, stated once: Pinocchio's forward kinematics and inverse kinematics
-(``kinematics.Arm``: Eigen products and libm sin/cos, built into its wheel). The reference rollout's
-end-effector positions can therefore differ from the kernels' by ~1e-16 m, which decides a reach or
-circle test only when a distance is within ~1e-16 of the tolerance (the kernel's claim is then
-refused by the reference and the search goes on; this has not been observed), and the start pose
-found by IK could in principle differ in its last bit on another libm, which would move x0 and
-every chaotic trajectory. ``tests/golden_answers.json`` stores x0 bit for bit, so such a change is
-reported as what it is.
+What stays outside the contract, stated once: Pinocchio (``kinematics.Arm``: Eigen products and
+libm sin/cos, built into its wheel), which gives the reference rollout's end-effector positions, and
+the damped-least-squares search of the inverse kinematics (LAPACK, BLAS, Pinocchio). The reference
+rollout's end-effector positions can therefore differ from the kernels' by ~1e-16 m, which decides
+a reach or circle test only when a distance is within ~1e-16 of the tolerance (the kernel's claim is
+then refused by the reference and the search goes on; not observed). The IK's answer becomes x0, so
+it is made machine-independent: the search's answer (whose last bits did differ between an Intel
+Xeon and an AMD Zen 2) is rounded to a 2^-30 rad grid and polished with this module's arithmetic on
+the kernels' forward kinematics (``Arm._polish``); two machines can then disagree only when their
+searches straddle a grid point (~1e-6 of starts). ``tests/golden_answers.json`` stores x0 bit for
+bit, so such a difference is reported as what it is.
 
 All functions take float64 arrays whose reduced axis is short (2-3 entries, or a circle window).
 """
@@ -93,3 +96,25 @@ def window_means(values, window: int) -> np.ndarray:
     for j in range(1, window):
         total = total + values[j : j + count]
     return total / window
+
+
+def solve3(A, b) -> np.ndarray:
+    """x with A x = b for a 3×3 A, by Cramer's rule with every product in a fixed order (no LAPACK).
+
+    For the small, well-conditioned damped systems of the IK polish; not a general solver.
+    """
+    A = np.asarray(A, dtype=np.float64)
+    b = np.asarray(b, dtype=np.float64)
+
+    def det(m):
+        return ((m[0, 0] * (m[1, 1] * m[2, 2] - m[1, 2] * m[2, 1])
+                 - m[0, 1] * (m[1, 0] * m[2, 2] - m[1, 2] * m[2, 0]))
+                + m[0, 2] * (m[1, 0] * m[2, 1] - m[1, 1] * m[2, 0]))
+
+    d = det(A)
+    x = np.empty(3)
+    for i in range(3):
+        M = A.copy()
+        M[:, i] = b
+        x[i] = det(M) / d
+    return x

@@ -245,19 +245,42 @@ def outcome(r: SearchResult) -> str:
     return f"not found in {r.candidates_tried} candidates (best error {r.rollout.best:.3g}), {r.elapsed_s:.2f} s"
 
 
+def portable_paths(value, base: Path):
+    """``value`` with every absolute path in it made portable, so that results name no machine:
+    paths inside ``base`` (the results folder: recordings, figures) relative to it, and the bundled
+    URDFs by their name in the repository (``urdf/planar_2dof/planar_2dof.urdf``). Other strings,
+    and paths elsewhere (a user's own URDF), are left as they are."""
+    if isinstance(value, dict):
+        return {k: portable_paths(v, base) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [portable_paths(v, base) for v in value]
+    if isinstance(value, Path):
+        value = str(value)
+    if not (isinstance(value, str) and os.path.isabs(value)):
+        return value
+    from dep_arm.kinematics.arm import bundled_urdf_dir
+
+    path = Path(value).resolve()
+    for root, prefix in ((Path(base).resolve(), ""), (bundled_urdf_dir(), "urdf/")):
+        if path.is_relative_to(root):
+            return prefix + path.relative_to(root).as_posix()
+    return value
+
+
 def write_csv(path: Path, rows: Sequence[dict]) -> Path:
-    """Rows of dicts with the same keys → CSV (header from the first row)."""
+    """Rows of dicts with the same keys → CSV (header from the first row); paths as :func:`portable_paths`."""
     with open(path, "w", newline="") as f:
         if rows:
             writer = csv.DictWriter(f, fieldnames=list(rows[0]))
             writer.writeheader()
-            writer.writerows(rows)
+            writer.writerows(portable_paths(list(rows), path.parent))
     return path
 
 
 def write_json(path: Path, obj: dict) -> Path:
+    """``obj`` as JSON at ``path``, its paths as :func:`portable_paths` (relative to the folder)."""
     with open(path, "w") as f:
-        json.dump(obj, f, indent=1, default=_jsonable)
+        json.dump(portable_paths(json.loads(json.dumps(obj, default=_jsonable)), path.parent), f, indent=1)
         f.write("\n")
     return path
 

@@ -31,13 +31,23 @@ SUPPORTED = "a fixed-base serial chain of revolute and continuous joints (fixed 
 #: Seed of every sampled quantity (IK seeds, workspace samples): results are reproducible.
 SAMPLE_SEED = 0
 WORKSPACE_SAMPLES = 4096
+#: The IK polish (Arm._polish): at most this many Gauss-Newton steps, a central-difference step
+#: of this size [rad] for the Jacobian, and this damping [m²] (it only matters near singularities).
+POLISH_ITERATIONS = 12
+POLISH_FD_STEP = 1e-6
+POLISH_DAMPING = 1e-12
 #: Positions within this distance [m] of the estimated workspace count as reachable.
 REACH_SLACK = 1e-6
 
 
+def bundled_urdf_dir() -> Path:
+    """The folder of the URDFs that come with dep_arm, ``<repo>/urdf`` (src layout)."""
+    return Path(__file__).resolve().parents[3] / "urdf"
+
+
 def default_urdf_path() -> Path:
     """The paper's arm, ``<repo>/urdf/planar_2dof/planar_2dof.urdf`` (src layout)."""
-    path = Path(__file__).resolve().parents[3] / "urdf" / "planar_2dof" / "planar_2dof.urdf"
+    path = bundled_urdf_dir() / "planar_2dof" / "planar_2dof.urdf"
     if not path.is_file():
         raise UrdfError(
             f"default URDF not found at {path}: dep_arm looks for it in the source tree "
@@ -374,7 +384,39 @@ class Arm:
             raise OutOfReachError(
                 self._reach_message(target, f"inverse kinematics did not converge (closest {closest:.3g} m)")
             )
-        return best
+        return self._polish(best, target)
+
+    def _polish(self, theta: np.ndarray, target: np.ndarray) -> np.ndarray:
+        """θ refined to full precision with arithmetic that is the same on every machine.
+
+        Why: the start pose's θ becomes x0, the initial DEP state, and DEP is chaotic. The DLS above
+        uses LAPACK, BLAS and Pinocchio (libm), whose last bits differ between CPUs (measured: an
+        Intel Xeon and an AMD Zen 2 gave x0 several ulps apart for the same start), and stops within
+        ``tol``. So its answer is first rounded to a grid of 2^-30 rad (~1e-9; two machines then
+        disagree only if their DLS answers straddle a grid point, ~1e-6 of the time), then refined
+        by damped Gauss-Newton steps on the kernels' forward kinematics (own sin and cos) with
+        every sum in a fixed order (:mod:`dep_arm.fixed_order`), while the error shrinks.
+        """
+        from dep_arm.fixed_order import matmul, matvec, norm, solve3
+
+        chain = self.chain
+        theta = self._clamp(np.round(np.asarray(theta, dtype=float) * 2.0**30) / 2.0**30)
+        error = norm(target - chain.position(theta))
+        h = POLISH_FD_STEP
+        for _ in range(POLISH_ITERATIONS):
+            if error == 0.0:
+                break
+            probes = np.concatenate([theta + h * np.eye(self.n_joints), theta - h * np.eye(self.n_joints)])
+            ee = chain.positions(probes)
+            jac = ((ee[: self.n_joints] - ee[self.n_joints :]) / (2.0 * h)).T  # (3, n), central differences
+            residual = target - chain.position(theta)
+            system = matmul(jac, jac.T) + POLISH_DAMPING * np.eye(3)
+            candidate = self._clamp(theta + matvec(jac.T, solve3(system, residual)))
+            candidate_error = norm(target - chain.position(candidate))
+            if not candidate_error < error:
+                break
+            theta, error = candidate, candidate_error
+        return theta
 
     def _position(self, position) -> np.ndarray:
         position = np.asarray(position, dtype=float)
