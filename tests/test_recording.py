@@ -16,6 +16,7 @@ from dep_arm.dep import dep_step, initial_state, normalise  # noqa: E402
 from dep_arm.drivers import CircleDriver, JointRange  # noqa: E402
 from dep_arm.errors import RecordingError  # noqa: E402
 from dep_arm.params import DepParams  # noqa: E402
+from dep_arm.errors import RecordingWriteError  # noqa: E402
 from dep_arm.recording import CandidatePath, check_recording, read_summary, record_search  # noqa: E402
 from dep_arm.rollout import Rollout  # noqa: E402
 from dep_arm.search.grid import Grid  # noqa: E402
@@ -265,7 +266,7 @@ def test_a_failure_mid_write_leaves_neither_the_file_nor_a_temporary(urdf, tmp_p
         raise RuntimeError("disk on fire")
 
     monkeypatch.setattr(recording, "_log_series", boom)
-    with pytest.raises(RuntimeError, match="disk on fire"):
+    with pytest.raises(RecordingWriteError, match="disk on fire"):  # rerun reports a dead writer so
         record_search(make_result(urdf), target, JOINTS)
     assert list(target.parent.iterdir()) == []
 
@@ -286,7 +287,7 @@ def test_a_failed_rewrite_keeps_the_previous_recording(urdf, tmp_path, monkeypat
     record_search(make_result(urdf), target, JOINTS)
     before = target.read_bytes()
     monkeypatch.setattr(recording, "_log_search", lambda *a, **k: (_ for _ in ()).throw(OSError(28, "No space left")))
-    with pytest.raises(RecordingError, match="No space left"):
+    with pytest.raises(RecordingWriteError, match="no space left on device"):
         record_search(make_result(urdf, "circle"), target, JOINTS)
     assert target.read_bytes() == before
     assert sorted(p.name for p in tmp_path.iterdir() if p.suffix == ".rrd" or p.name.startswith(".")) == ["r.rrd"]
@@ -310,9 +311,11 @@ def test_prepare_path_refuses_other_suffixes_and_folders(tmp_path):
         recording.prepare_path(tmp_path / "d.rrd")
 
 
-def test_prepare_path_creates_missing_folders_and_leaves_no_probe(tmp_path):
+def test_prepare_path_creates_nothing_and_the_recording_creates_its_folders(urdf, tmp_path):
     path = recording.prepare_path(tmp_path / "a" / "b" / "r.rrd")
-    assert path.parent.is_dir() and list(path.parent.iterdir()) == []
+    assert list(tmp_path.iterdir()) == []  # a request refused after the check leaves no folder
+    record_search(make_result(urdf), path, JOINTS)
+    assert [p.name for p in path.parent.iterdir()] == ["r.rrd"]
 
 
 def test_default_path_is_task_and_utc_time_and_never_collides(tmp_path):
@@ -320,7 +323,8 @@ def test_default_path_is_task_and_utc_time_and_never_collides(tmp_path):
 
     now = datetime(2026, 12, 13, 22, 45, 1, tzinfo=timezone.utc)
     first = recording.default_recording_path("reach", tmp_path / "recordings", now=now)
-    assert first.name == "reach-20261213T224501Z.rrd"
+    assert first.name == "reach-20261213T224501Z.rrd" and not first.parent.exists()
+    first.parent.mkdir()
     first.write_bytes(b"")
     second = recording.default_recording_path("reach", tmp_path / "recordings", now=now)
     assert second.name == "reach-20261213T224501Z-1.rrd"

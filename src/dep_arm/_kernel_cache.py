@@ -88,6 +88,8 @@ def drop_stale_caches(package: Path, sources=KERNEL_SOURCES, cache_dir: str = ""
                 if module in modules and cached.suffix in (".nbi", ".nbc"):
                     cached.unlink()
                     removed += 1
+                elif cached.name.startswith("dep_arm-compiled-"):  # search.note_compiled's joint counts
+                    cached.unlink()
             stamp.write_text(current + "\n")
         except OSError:
             continue

@@ -22,6 +22,8 @@ from dep_arm.search.fastmath import reference_acos as acos
 #: Below this speed [DEP units/step] a velocity has no usable direction: the circle driver's
 #: triangle (eq 12) is degenerate and θ2 holds its previous value instead of becoming NaN.
 DEGENERATE_SPEED = 1e-12
+#: Longest rotation [steps] the circle driver accepts: the search's longest rollout (search.MAX_STEPS).
+MAX_ROTATION_STEPS = 10**9
 
 
 @dataclass(frozen=True)
@@ -74,6 +76,13 @@ class CircleDriver:
     def __post_init__(self) -> None:
         if isinstance(self.omega, bool) or not isinstance(self.omega, numbers.Real) or not math.isfinite(self.omega) or self.omega <= 0:
             raise ParameterError("omega", self.omega, "must be a finite angular speed > 0 [rad/step]")
+        if 2 * math.pi / self.omega > MAX_ROTATION_STEPS:
+            raise ParameterError("omega", self.omega, f"must be ≥ 2π/{MAX_ROTATION_STEPS:g} = "
+                                 f"{2 * math.pi / MAX_ROTATION_STEPS:.3g} rad/step: one rotation would take more "
+                                 f"than {MAX_ROTATION_STEPS:,} steps, the longest rollout a search runs")
+        if self.omega > math.pi:
+            raise ParameterError("omega", self.omega, f"must be ≤ π = {math.pi:.6f} rad/step: a faster joint 1 turns "
+                                 "more than half a rotation per step, fewer than 2 steps per circle")
         object.__setattr__(self, "omega", float(self.omega))
 
     @property

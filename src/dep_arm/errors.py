@@ -6,6 +6,8 @@ message and a non-zero exit code, never a traceback.
 
 from __future__ import annotations
 
+import os
+
 
 class DepArmError(Exception):
     """Root of every error dep_arm raises on purpose."""
@@ -16,7 +18,8 @@ class ParameterError(DepArmError, ValueError):
 
     def __init__(self, name: str, value: object, valid: str):
         self.name, self.value, self.valid = name, value, valid
-        super().__init__(f"{name} = {value!r} is invalid: {valid}")
+        shown = repr(os.fspath(value)) if isinstance(value, os.PathLike) else repr(value)
+        super().__init__(f"{name} = {shown} is invalid: {valid}")
 
 
 class UrdfError(DepArmError):
@@ -39,3 +42,29 @@ class OutOfReachError(DepArmError):
 
 class RecordingError(DepArmError):
     """A recording cannot be written, read or viewed."""
+
+
+class OutputError(DepArmError):
+    """The environment failed while writing an output that was checked writable: a full disk, a
+    write error, a folder removed meanwhile. Not the user's input: the CLI exits 74 (EX_IOERR)."""
+
+
+class RecordingWriteError(RecordingError, OutputError):
+    """Writing a recording failed after its path was checked; nothing was left at the path."""
+
+
+def describe_os_error(error: BaseException, folder=None) -> str:
+    """A short reason for a failed write: "no space left on device" when that is why (also when a
+    library reports it only as a dead writer thread), else the OS's own words."""
+    import errno
+    import shutil
+
+    if isinstance(error, OSError) and error.errno == errno.ENOSPC:
+        return "no space left on device"
+    if folder is not None:
+        try:
+            if shutil.disk_usage(folder).free < 1 << 20:
+                return "no space left on device"
+        except OSError:
+            pass
+    return (error.strerror if isinstance(error, OSError) and error.strerror else str(error)) or type(error).__name__

@@ -9,6 +9,11 @@ from dataclasses import asdict, dataclass
 from dep_arm.errors import ParameterError
 
 
+#: Largest gain κ and bias |h| accepted (see DepParams.__post_init__).
+MAX_KAPPA = 1e6
+MAX_BIAS = 1e6
+
+
 @dataclass(frozen=True)
 class DepParams:
     """Parameters of short-circuit DEP.
@@ -37,6 +42,15 @@ class DepParams:
             value = getattr(self, name)
             if not _is_real(value) or not math.isfinite(value) or value <= 0:
                 raise ParameterError(name, value, "must be a finite number > 0")
+        if self.tau < 1:
+            # C ← C + (ẋẋᵀ − C)/τ overshoots its target for τ < 1 and diverges for τ < 1/2 (inf, then NaN).
+            raise ParameterError("tau", self.tau, "must be ≥ 1 [steps]: eq 8's Euler step overshoots below one "
+                                 "step and diverges below 1/2")
+        if self.kappa > MAX_KAPPA:
+            raise ParameterError("kappa", self.kappa, f"must be ≤ {MAX_KAPPA:g}: ‖Ĉ‖ = κ, and beyond that tanh(Ĉx) is "
+                                 "a sign function for any x the arm can tell apart (κC would also overflow)")
+        if abs(self.h) > MAX_BIAS:
+            raise ParameterError("h", self.h, f"must be within ±{MAX_BIAS:g}: tanh(z + h) is ±1 for every reachable z beyond")
         if not _is_real(self.h) or not math.isfinite(self.h):
             raise ParameterError("h", self.h, "must be a finite number")
         if not isinstance(self.c_reset, bool):

@@ -28,6 +28,7 @@ grid position of a candidate)::
     search/found               the solution's best error at its `search_step`, when found
     search/tolerance           ε over `search_step`
     search/candidates/dep/<k>  with candidates: candidate k's DEP path (static)
+    meta/complete              logged last (static): the file is complete
     search/candidates/ee/<k>   with candidates: candidate k's end-effector path (static)
     description                Markdown: every parameter of the search and the versions
 
@@ -42,7 +43,7 @@ import math
 import os
 import uuid
 from collections.abc import Sequence
-from contextlib import contextmanager
+from contextlib import contextmanager, suppress
 from dataclasses import dataclass
 from datetime import datetime, timezone
 from pathlib import Path
@@ -50,7 +51,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from dep_arm.errors import ParameterError, RecordingError
+from dep_arm.errors import ParameterError, RecordingError, RecordingWriteError, describe_os_error
 
 if TYPE_CHECKING:
     import rerun.blueprint as rrb
@@ -61,6 +62,13 @@ APPLICATION_ID = "dep_arm"
 STEP = "step"
 SEARCH_STEP = "search_step"
 SUFFIX = ".rrd"
+#: Logged last into every recording (static); a file without it is truncated or still being written,
+#: and :func:`read_summary` (so ``dep-arm view``) refuses it.
+COMPLETE_ENTITY = "/meta/complete"
+COMPLETE_TEXT = "This recording was written completely by dep_arm."
+#: Longest wait for rerun to write out a recording [s] (its flush never returns after its writer died).
+FLUSH_TIMEOUT_S = 120.0
+FLUSH_SLICE_S = 0.5
 
 # Colours (sRGB). Rerun ignores alpha on lines, so "faint" is a darker colour on the dark background.
 _PATH = (60, 190, 150)
@@ -115,8 +123,9 @@ class CandidatePath:
 def prepare_path(path: Path | str) -> Path:
     """Check, before any work, that a recording can be written at ``path``; return it absolute.
 
-    Creates missing parent folders and proves the folder writable by creating (and removing) a
-    file in it. An existing file at ``path`` will be replaced when the recording is complete.
+    Creates nothing: the nearest existing folder on the way must be a folder that can be written
+    (missing folders are created when the recording is written). An existing file at ``path`` will
+    be replaced when the recording is complete.
 
     Raises:
         RecordingError: the name does not end in ``.rrd``, names a folder, or its folder cannot be
@@ -130,24 +139,15 @@ def prepare_path(path: Path | str) -> Path:
         raise RecordingError(f"cannot record to {str(path)!r}: it is a folder; give a file name "
                              f"such as {str(path / ('recording' + SUFFIX))!r}")
     path = path.absolute()
-    folder = path.parent
-    try:
-        folder.mkdir(parents=True, exist_ok=True)
-    except (FileExistsError, NotADirectoryError):
-        raise RecordingError(f"cannot record to {str(path)!r}: {_first_non_folder(folder)!r} is a "
-                             "file, not a folder; choose another path") from None
-    except OSError as e:
-        raise RecordingError(f"cannot record to {str(path)!r}: cannot create the folder {str(folder)!r} "
-                             f"({e.strerror or e}); choose a writable location") from None
-    probe = _temporary_name(path)
-    try:
-        with open(probe, "xb"):
-            pass
-    except OSError as e:
-        raise RecordingError(f"cannot record to {str(path)!r}: the folder {str(folder)!r} is not "
-                             f"writable ({e.strerror or e}); choose a writable location") from None
-    finally:
-        probe.unlink(missing_ok=True)
+    existing = path.parent
+    while not existing.exists() and existing != existing.parent:
+        existing = existing.parent
+    if not existing.is_dir():
+        raise RecordingError(f"cannot record to {str(path)!r}: {str(_first_non_folder(path.parent))!r} is a "
+                             "file, not a folder; choose another path")
+    if not os.access(existing, os.W_OK | os.X_OK):
+        raise RecordingError(f"cannot record to {str(path)!r}: the folder {str(existing)!r} is not "
+                             "writable; choose a writable location")
     return path
 
 
@@ -219,26 +219,40 @@ def record_search(
 
 
 def write_recording(path: Path, blueprint, log) -> Path:
-    """Stream ``log(rec)`` into a temporary file beside ``path``; rename it into place only once
-    it is complete and reads back, so a failure never leaves a half-written file at ``path``."""
+    """Stream ``log(rec)`` into a temporary file beside ``path``, end it with the completion marker,
+    and rename it into place only once it is complete and reads back, so a failure (a full disk, a
+    signal) never leaves a half-written file at ``path`` nor the temporary one.
+
+    Raises:
+        RecordingWriteError: the environment failed while writing (e.g. no space left on device).
+        RecordingError: what ``log`` raises for bad input (e.g. a URDF rerun cannot read).
+    """
     import rerun as rr
 
     path = prepare_path(path)
     tmp = _temporary_name(path)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise RecordingWriteError(f"cannot create the folder {str(path.parent)!r} for the recording "
+                                  f"({describe_os_error(e)})") from None
     rec = rr.RecordingStream(application_id=APPLICATION_ID, recording_id=str(uuid.uuid4()))
     try:
         rec.save(tmp, default_blueprint=blueprint)
         log(rec)
-        rec.flush()
+        rec.log(COMPLETE_ENTITY, rr.TextDocument(COMPLETE_TEXT), static=True)  # last: a truncated file lacks it
+        _flush(rec, path.parent)
         rec.disconnect()
         _check_readable(tmp)
         os.replace(tmp, path)
     except BaseException as e:
-        rec.disconnect()
-        tmp.unlink(missing_ok=True)
-        if isinstance(e, OSError):
-            raise RecordingError(f"writing the recording {str(path)!r} failed ({e.strerror or e}); "
-                                 "that path was left as it was") from e
+        with suppress(Exception):
+            rec.disconnect()
+        with suppress(OSError):
+            tmp.unlink(missing_ok=True)
+        if isinstance(e, (OSError, RuntimeError, _Unreadable)):
+            raise RecordingWriteError(f"writing the recording {str(path)!r} failed "
+                                      f"({describe_os_error(e, path.parent)}); nothing was written there") from None
         raise
     return path
 
@@ -629,6 +643,29 @@ def build_blueprint(result: SearchResult, joint_names: Sequence[str],
 # --- reading back ---------------------------------------------------------------------------
 
 
+def _flush(rec, folder: Path) -> None:
+    """``rec.flush()``, in slices: rerun's flush never returns once its file writer has died (a full
+    disk), so between slices a full disk ends the wait at once, and FLUSH_TIMEOUT_S ends it anyway."""
+    import errno
+    import shutil
+    import time
+
+    deadline = time.monotonic() + FLUSH_TIMEOUT_S
+    while True:
+        try:
+            rec.flush(timeout_sec=FLUSH_SLICE_S)
+            return
+        except Exception as error:  # rerun raises on a timed-out wait
+            if shutil.disk_usage(folder).free < 1 << 16:
+                raise OSError(errno.ENOSPC, "no space left on device") from None
+            if time.monotonic() > deadline:
+                raise RuntimeError(f"rerun did not finish writing within {FLUSH_TIMEOUT_S:g} s ({error})") from None
+
+
+class _Unreadable(RecordingError):
+    """A file just written does not read back (the writer failed under it)."""
+
+
 def _check_readable(path: Path) -> None:
     """Cheap integrity check of a freshly written file: its footer (manifest) must read back."""
     from rerun.chunk import RrdReader
@@ -636,7 +673,7 @@ def _check_readable(path: Path) -> None:
     try:
         RrdReader(path).store()
     except Exception as e:
-        raise RecordingError(f"the recording written to {str(path)!r} does not read back: {e}") from e
+        raise _Unreadable(f"the recording written to {str(path)!r} does not read back: {e}") from e
 
 
 def read_summary(path: Path | str) -> dict[str, int]:
@@ -663,6 +700,10 @@ def read_summary(path: Path | str) -> dict[str, int]:
         raise RecordingError(f"not a valid rerun recording: {str(path)!r} ({e}); it may be truncated, "
                              f"or written by a rerun version other than {rr.__version__}, the one "
                              "dep_arm pins") from None
+    if COMPLETE_ENTITY not in counts:
+        raise RecordingError(f"the recording {str(path)!r} is incomplete: it lacks the marker dep_arm logs "
+                             "last, so it is truncated or still being written (or was made by an older "
+                             "dep_arm); record it again")
     return counts
 
 

@@ -13,7 +13,7 @@ from dep_arm.drivers import ReachDriver
 from dep_arm.errors import ParameterError
 from dep_arm.fixed_order import dot, norm
 from dep_arm.params import DepParams
-from dep_arm.search.grid import Grid
+from dep_arm.search.grid import Grid, check_searchable
 
 if TYPE_CHECKING:
     from dep_arm.kinematics import Arm
@@ -89,6 +89,26 @@ class CoverageMap:
         }
 
 
+#: Candidates per coverage kernel call.
+CHUNK = 1024
+#: Memory the per-thread cell maps may take [bytes]: 4 int64 maps of (2N+1)² cells per thread.
+MAX_MAP_BYTES = 2**29
+
+
+def check_cells(r_min: float, r_max: float, resolution: float, threads: int) -> int:
+    """N, the map's half width in cells, or ParameterError when the map would be empty or too large."""
+    if resolution > r_max:
+        raise ParameterError("resolution", resolution, f"is larger than the arm's reach ({r_max:.3g} m): no cell "
+                             f"centre but the base's; use a resolution below {r_max / 2:.3g} m")
+    N = math.ceil(r_max / resolution)
+    cells = (2 * N + 1) ** 2
+    if cells * threads * 32 > MAX_MAP_BYTES:
+        finest = 2 * r_max / (math.isqrt(MAX_MAP_BYTES // (threads * 32)) - 1)
+        raise ParameterError("resolution", resolution, f"would need {cells:.3g} cells ({2 * N + 1}² over the "
+                             f"reach of {r_max:.3g} m), more than fit in memory; use a resolution ≥ {finest:.2g} m")
+    return N
+
+
 def _plane_axes(normal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """In-plane axes (e_u, e_v) with e_u × e_v = normal; world x, y for the x-y plane."""
     normal = normal / norm(normal)
@@ -106,7 +126,7 @@ def coverage_map(
     resolution: float = 0.02,
     tolerance: float | None = None,
     steps: int = 20_000,
-    grid: Grid | None = None,
+    grid=None,
     engine: str = "simd",
 ) -> CoverageMap:
     """Roll out every candidate from ``start`` and mark the cells each one reaches.
@@ -119,9 +139,12 @@ def coverage_map(
         engine: "simd" (:mod:`dep_arm.coverage.simd_kernel`, candidates in SIMD lanes, fast) or
             "scalar" (:mod:`dep_arm.coverage.kernel`, one candidate at a time); same results.
     """
-    from dep_arm.search.search import start_pose
-    from dep_arm.tasks import as_point
     import numba
+
+    from dep_arm._interrupt import interruptible
+    from dep_arm.search.samplers import make_sampler
+    from dep_arm.search.search import MAX_STEPS, check_moving_start, start_pose
+    from dep_arm.tasks import as_point
 
     if engine == "simd":
         from dep_arm.coverage.simd_kernel import NEVER, coverage_kernel
@@ -134,28 +157,45 @@ def coverage_map(
         if not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
             raise ParameterError(name, value, "must be a finite length > 0 [m]")
     tolerance = resolution / 2 if tolerance is None else float(tolerance)
+    if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or not 1 <= steps <= MAX_STEPS:
+        raise ParameterError("steps", steps, f"must be a whole number of DEP steps from 1 to {MAX_STEPS:,}")
     if arm.plane is None:
         raise ParameterError("coverage", arm.urdf_path.name,
                              "maps need a planar arm (all joint axes parallel); this arm moves in 3D")
-    grid = grid or Grid(arm.n_joints)
+    if grid is None:
+        grid = make_sampler(None, arm.n_joints)  # as the reach search: the paper's grid to 2 joints, Sobol beyond
+    if grid.n != arm.n_joints:
+        raise ParameterError("grid.n", grid.n, f"must equal the arm's {arm.n_joints} actuated joints")
+    check_searchable(grid)
+    r_min, r_max = arm.reach_range
+    N = check_cells(r_min, r_max, float(resolution), numba.get_num_threads())
     start = as_point(start, "start")
     q_start = start_pose(arm, start)
     jr = arm.joint_range
     x0 = ReachDriver().initial_input(q_start, jr)
+    check_moving_start(x0, params, start)
     origin = arm.base_axis[0]
     e_u, e_v = _plane_axes(arm.plane[1])
-    r_min, r_max = arm.reach_range
-    N = math.ceil(r_max / resolution)
 
     def run(C0s, rollout_steps):
-        return coverage_kernel(
-            np.ascontiguousarray(C0s), x0, params.tau, params.kappa, params.rho, params.h, params.c_reset,
-            int(rollout_steps), jr.centre, jr.half_range, *arm.chain.arrays, origin, e_u, e_v,
+        return interruptible(
+            coverage_kernel, np.ascontiguousarray(C0s), x0, params.tau, params.kappa, params.rho, params.h,
+            params.c_reset, int(rollout_steps), jr.centre, jr.half_range, *arm.chain.arrays, origin, e_u, e_v,
             float(resolution), N, tolerance, numba.get_num_threads())
 
     run(grid.candidates(0, 1), 1)  # compile or load the kernel before the clock starts
     t0 = time.perf_counter()
-    first_c, first_s, fast_c, fast_s = run(grid.candidates(0, len(grid)), steps)
+    side = 2 * N + 1
+    first_c, fast_c = np.full((side, side), -1, dtype=np.int64), np.full((side, side), -1, dtype=np.int64)
+    first_s, fast_s = np.full((side, side), NEVER, dtype=np.int64), np.full((side, side), NEVER, dtype=np.int64)
+    # Candidates stream through in chunks (memory stays bounded, a signal is seen between chunks); chunks
+    # come in grid order, so an earlier chunk keeps a cell's first candidate and wins ties on steps.
+    for lo in range(0, len(grid), CHUNK):
+        fc, fs, qc, qs = run(grid.candidates(lo, lo + CHUNK), steps)
+        new = (first_c < 0) & (fc >= 0)
+        first_c[new], first_s[new] = fc[new] + lo, fs[new]
+        faster = qs < fast_s
+        fast_c[faster], fast_s[faster] = qc[faster] + lo, qs[faster]
     elapsed = time.perf_counter() - t0
 
     offsets = (np.arange(2 * N + 1) - N) * resolution

@@ -220,6 +220,10 @@ def dep_tails(x0s, C0s, params: DepParams, steps: int, keep: int = DEFAULT_KEEP,
                                 params.h, params.c_reset, steps, keep, window))
 
 
+#: Largest attractor map side (runs = side²): their tails are kept in memory.
+MAX_MAP_RESOLUTION = 1000
+
+
 def _whole(name: str, value, low: int) -> int:
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
         raise ParameterError(name, value, f"must be a whole number ≥ {low}")
@@ -362,6 +366,10 @@ def attractor_map(C0=DEFAULT_MAP_C0, params: DepParams | None = None, *, resolut
     [low, high]² (paper: [−1, 1]²), C0 fixed."""
     params = params or DepParams()
     resolution = _whole("resolution", resolution, 2)
+    if resolution > MAX_MAP_RESOLUTION:
+        raise ParameterError("resolution", resolution, f"would run {resolution ** 2:.3g} DEP rollouts of {steps} steps "
+                             f"and hold {resolution ** 2 * DEFAULT_KEEP * 64:.2g} bytes of their tails; at most "
+                             f"{MAX_MAP_RESOLUTION} per side ({MAX_MAP_RESOLUTION ** 2:,} runs)")
     C0 = np.asarray(C0, dtype=float)
     values = np.linspace(low, high, resolution)
     X1, X2 = np.meshgrid(values, values)
@@ -439,7 +447,7 @@ def run_attractors(
     from dataclasses import replace
 
     from dep_arm.experiments.protocols import check_seed
-    from dep_arm.experiments.study import prepare_out, quiet, write_csv, write_json
+    from dep_arm.experiments.study import ensure_out, prepare_out, quiet, write_csv, write_json
 
     seed = check_seed(seed)
     base = params or DepParams()
@@ -459,6 +467,7 @@ def run_attractors(
     if out is not None:
         from dep_arm.experiments import figures
 
+        ensure_out(out)
         files = [write_csv(out / "attractors.csv", study.rows()),
                  figures.attractor_figure(maps[:2], out / "fig2b-attractor-map.png")]
         if contrast:

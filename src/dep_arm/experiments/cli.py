@@ -49,15 +49,19 @@ def _guarded(fn):
         try:
             return fn(*args, **kwargs)
         except DepArmError as error:
+            from dep_arm.cli.guard import exit_code_for
+
             typer.echo(f"error: {error}", err=True)
-            raise typer.Exit(EXIT_USAGE) from None
+            raise typer.Exit(exit_code_for(error)) from None
 
     return wrapper
 
 
 def _finish(study, as_json: bool) -> None:
     if as_json:
-        typer.echo(json.dumps(study.to_json(), default=_jsonable))
+        from dep_arm.strict_json import strict_json
+
+        typer.echo(strict_json(json.loads(json.dumps(study.to_json(), default=_jsonable, allow_nan=True))))
     else:
         typer.echo(f"{study.experiment}: {study.successes}/{study.total} succeeded ({study.elapsed_s:.1f} s)")
         for line in _summary_lines(study):
@@ -250,7 +254,9 @@ def coverage(seed: Seed = 0, out: Out = Path("results"), no_record: NoRecordDep 
     study = run_coverage(_arm(), seed=seed, n_starts=_reduced(starts, 5), resolution=resolution, steps=steps,
                          params=_params(tau, kappa), grid=_grid(grid_size), out=out)
     if as_json:
-        typer.echo(json.dumps(study.to_json()))
+        from dep_arm.strict_json import strict_json
+
+        typer.echo(strict_json(study.to_json()))
     else:
         for row in study.rows:
             typer.echo(f"start {row['start_index']} ε = {row['tolerance']} m: {100 * row['coverage']:.2f} % of "

@@ -18,7 +18,7 @@ import numpy as np
 
 from dep_arm.coverage import coverage_map
 from dep_arm.experiments import protocols
-from dep_arm.experiments.study import Progress, prepare_out, to_stderr
+from dep_arm.experiments.study import Progress, ensure_out, prepare_out, to_stderr
 from dep_arm.params import DepParams
 from dep_arm.search.grid import Grid
 
@@ -58,7 +58,7 @@ def run_coverage(arm, *, seed: int = 0, n_starts: int = 5, tolerances=TOLERANCES
         for tol in tolerances:
             cov = coverage_map(arm, start, params, resolution=resolution, tolerance=tol, steps=steps, grid=grid)
             row = {"start_index": s, "start": start.tolist(), "tolerance": tol, "coverage": cov.fraction,
-                   "cells_reachable": int(cov.reachable.sum()), "cells_covered": int(cov.covered.sum()),
+                   "cells_reachable": int(np.count_nonzero(cov.reachable)), "cells_covered": int(np.count_nonzero(cov.covered)),
                    "median_fastest_step": float(np.median(cov.fastest_step[cov.covered])) if cov.covered.any() else None,
                    "elapsed_s": cov.elapsed_s}
             study.rows.append(row)
@@ -75,6 +75,7 @@ def run_coverage(arm, *, seed: int = 0, n_starts: int = 5, tolerances=TOLERANCES
 def write_coverage_outputs(study: CoverageStudy, first_maps, out: Path) -> None:
     from dep_arm.coverage.figures import plot_coverage
 
+    ensure_out(out)
     with open(out / "coverage.csv", "w", newline="") as f:
         columns = ["start_index", "start_x", "start_y", "start_z", "tolerance", "coverage", "cells_reachable",
                    "cells_covered", "median_fastest_step", "elapsed_s"]

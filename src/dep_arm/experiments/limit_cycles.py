@@ -160,7 +160,7 @@ def run_limit_cycles(
     Writes ``limit-cycles.csv``, ``limit-cycles.json`` and ``fig2a-limit-cycles.png`` into ``out``.
     """
     from dep_arm.experiments.protocols import check_seed
-    from dep_arm.experiments.study import prepare_out, quiet, write_csv, write_json
+    from dep_arm.experiments.study import ensure_out, prepare_out, quiet, write_csv, write_json
 
     seed = check_seed(seed)
     progress = progress or quiet
@@ -174,6 +174,7 @@ def run_limit_cycles(
     if out is not None:
         from dep_arm.experiments import figures
 
+        ensure_out(out)
         files = [write_csv(out / "limit-cycles.csv", study.rows()),
                  figures.limit_cycle_figure(examples, out / "fig2a-limit-cycles.png")]
         study.files = [str(f) for f in [*files, out / "limit-cycles.json"]]

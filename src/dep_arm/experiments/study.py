@@ -49,7 +49,10 @@ def quiet(line: str) -> None:
 
 
 def prepare_out(out: Path | str) -> Path:
-    """Create ``out`` (and parents) and prove it writable; return it absolute.
+    """Check, before any work, that results can be written to folder ``out``; return it absolute.
+
+    Creates nothing (:func:`ensure_out` does, when the first result is written), so a request
+    refused later leaves no folder behind.
 
     Raises:
         OutputFolderError: ``out`` is a file, or cannot be created or written.
@@ -57,14 +60,23 @@ def prepare_out(out: Path | str) -> Path:
     out = Path(out).expanduser().absolute()
     if out.exists() and not out.is_dir():
         raise OutputFolderError(f"--out {str(out)!r} is a file, not a folder: give a folder for the results")
+    existing = out
+    while not existing.exists() and existing != existing.parent:
+        existing = existing.parent
+    if not existing.is_dir() or not os.access(existing, os.W_OK | os.X_OK):
+        raise OutputFolderError(f"cannot write results to {str(out)!r} ({str(existing)!r} is not a writable "
+                                "folder); choose a folder you can write with --out")
+    return out
+
+
+def ensure_out(out: Path) -> Path:
+    """Create the results folder checked by :func:`prepare_out` (OutputError if that fails now)."""
+    from dep_arm.errors import OutputError, describe_os_error
+
     try:
         out.mkdir(parents=True, exist_ok=True)
-        fd, probe = tempfile.mkstemp(prefix=".write-test-", dir=out)
-        os.close(fd)
-        os.unlink(probe)
     except OSError as error:
-        raise OutputFolderError(f"cannot write results to {str(out)!r} ({error.strerror or error}); "
-                                "choose a folder you can write with --out") from None
+        raise OutputError(f"cannot create the results folder {str(out)!r} ({describe_os_error(error)})") from None
     return out
 
 
@@ -280,7 +292,11 @@ def write_csv(path: Path, rows: Sequence[dict]) -> Path:
 def write_json(path: Path, obj: dict) -> Path:
     """``obj`` as JSON at ``path``, its paths as :func:`portable_paths` (relative to the folder)."""
     with open(path, "w") as f:
-        json.dump(portable_paths(json.loads(json.dumps(obj, default=_jsonable)), path.parent), f, indent=1)
+        from dep_arm.strict_json import strict_json
+
+        # Strict JSON (no NaN/Infinity tokens), re-indented for people reading the results.
+        clean = json.loads(strict_json(portable_paths(json.loads(json.dumps(obj, default=_jsonable)), path.parent)))
+        json.dump(clean, f, indent=1)
         f.write("\n")
     return path
 
@@ -299,6 +315,7 @@ def write_outputs(study: SearchStudy, out: Path, figures: Sequence[Callable[[], 
                   extra_tables: Sequence[tuple[str, Sequence[dict]]] = ()) -> None:
     """``<experiment>.csv`` (one row per trial), extra CSV tables, the figures, then
     ``<experiment>.json`` listing every file written (recordings included)."""
+    ensure_out(out)
     files = [write_csv(out / f"{study.experiment}.csv", study.rows())]
     files += [write_csv(out / name, rows) for name, rows in extra_tables]
     files += [make() for make in figures]

@@ -201,7 +201,16 @@ class Arm:
         self._q1, self._qc = idx_q[self._t1], idx_q[self._tc]
         self.lower = np.where(self.continuous, -math.pi, model.lowerPositionLimit[idx_q])
         self.upper = np.where(self.continuous, math.pi, model.upperPositionLimit[idx_q])
+        for name, low, high in zip(self.joint_names, self.lower, self.upper):
+            if not (math.isfinite(low) and math.isfinite(high) and low < high):
+                raise UrdfError(f"URDF {urdf_path}: joint {name!r} has limits lower = {low:g}, upper = {high:g} rad; "
+                                "a revolute joint needs finite limits with lower < upper (its DEP readout maps "
+                                "y in (-1, 1) onto that range)")
         self.axes = np.array([_joint_axis(model, j) for j in joints])
+        for name, axis in zip(self.joint_names, self.axes):
+            if not (np.all(np.isfinite(axis)) and abs(float(np.sqrt(np.sum(axis * axis))) - 1.0) < 1e-9):
+                raise UrdfError(f"URDF {urdf_path}: joint {name!r} has the rotation axis {axis.tolist()}; "
+                                "an axis must be a non-zero vector, e.g. <axis xyz=\"0 0 1\"/>")
 
     @classmethod
     def from_urdf(cls, path: str | os.PathLike, ee_frame: str | None = None, package_dirs=None,

@@ -71,6 +71,10 @@ _NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_.-]*\Z")
 _FK_CHECK = 1e-9
 
 
+#: Segment lengths [m] a generated arm may have.
+MIN_LINK, MAX_LINK = 1e-6, 1e3
+
+
 def check_links(links) -> tuple[float, ...]:
     """Segment lengths as floats [m]; ParameterError unless ≥ 1 finite lengths > 0."""
     example = "a list of segment lengths > 0 [m], e.g. [0.4, 0.35, 0.25]"
@@ -82,8 +86,9 @@ def check_links(links) -> tuple[float, ...]:
     for i, length in enumerate(links):
         if isinstance(length, bool) or not isinstance(length, numbers.Real):
             raise ParameterError(f"links[{i}]", length, "must be a number: a segment length > 0 [m]")
-        if not math.isfinite(length) or length <= 0:
-            raise ParameterError(f"links[{i}]", length, "must be a finite segment length > 0 [m]")
+        if not math.isfinite(length) or not MIN_LINK <= length <= MAX_LINK:
+            raise ParameterError(f"links[{i}]", length, f"must be a segment length from {MIN_LINK:g} to {MAX_LINK:g} m "
+                                 "(beyond, workspace sums and squared distances lose their precision or overflow)")
     return tuple(float(length) for length in links)
 
 
@@ -294,14 +299,22 @@ def write_planar_arm(
     try:
         try:
             path.parent.mkdir(parents=True, exist_ok=True)
-            tree.write(str(tmp), xml_declaration=True, pretty_print=True, encoding="utf-8")
+            # Written by Python, not lxml: lxml reports a full disk as an empty document, not an error.
+            data = etree.tostring(tree, xml_declaration=True, pretty_print=True, encoding="utf-8")
+            with open(tmp, "wb") as f:
+                f.write(data)
+                f.flush()
+                os.fsync(f.fileno())
             _validate(tmp, links, plane, offset)
             os.replace(tmp, path)
         finally:
             with contextlib.suppress(OSError):
                 tmp.unlink(missing_ok=True)
     except OSError as e:
-        raise UrdfError(f"cannot write the URDF to {path}: {e.strerror or e}") from None
+        from dep_arm.errors import OutputError, describe_os_error
+
+        raise OutputError(f"cannot write the URDF to {path}: {describe_os_error(e, path.parent)}; "
+                          "nothing was written there") from None
     return path
 
 

@@ -17,6 +17,39 @@ import numpy as np
 from dep_arm.errors import ParameterError
 
 
+#: Most C0 entries' magnitude: Ĉ depends only on C's direction (eq 6), and beyond this ‖C‖² and the
+#: entries' spacing risk overflow, which would put inf/NaN into the DEP state.
+MAX_ENTRY = 1e6
+#: Most candidates one search may take: each keeps its best error and hit step (16 bytes), and the
+#: random and Sobol samplers hold all of them (n² doubles each), so this bounds memory (~0.3-1 GB).
+MAX_CANDIDATES = 2**24
+
+
+def check_entry_range(low, high) -> None:
+    """ParameterError unless low ≤ high, both finite and within ±MAX_ENTRY."""
+    for name, value in (("grid low", low), ("grid high", high)):
+        if not math.isfinite(value) or abs(value) > MAX_ENTRY:
+            raise ParameterError(name, value, f"must be a finite number within ±{MAX_ENTRY:g} (Ĉ = κC/‖C‖ "
+                                 "depends only on C's direction, so larger entries only risk overflow)")
+    if low > high:
+        raise ParameterError("grid range", (low, high), "needs low ≤ high")
+
+
+def check_candidate_count(count: int, what: str, instead: str) -> None:
+    """ParameterError when ``count`` candidates exceed :data:`MAX_CANDIDATES`."""
+    if count > MAX_CANDIDATES:
+        raise ParameterError("candidates", count, f"{what} is more than a search can hold (at most "
+                             f"{MAX_CANDIDATES:,}); {instead}")
+
+
+def check_searchable(candidates) -> None:
+    """ParameterError unless a search or map can take every candidate of ``candidates``."""
+    if isinstance(candidates, Grid):
+        check_candidate_count(candidates.count, f"a grid of {candidates.size} values per entry for {candidates.n} "
+                              f"joints ({candidates.size}^{candidates.n * candidates.n} candidates)",
+                              "use fewer values per entry (--grid-size), or --sampler sobol --candidates K")
+
+
 @dataclass(frozen=True)
 class Grid:
     """The C0 grid for an n-neuron network.
@@ -37,18 +70,19 @@ class Grid:
             raise ParameterError("n", self.n, "must be a positive number of neurons")
         if not isinstance(self.size, int) or self.size < 1:
             raise ParameterError("grid size", self.size, "must be an integer ≥ 1")
-        for name in ("low", "high"):
-            if not math.isfinite(getattr(self, name)):
-                raise ParameterError(f"grid {name}", getattr(self, name), "must be finite")
-        if self.low > self.high:
-            raise ParameterError("grid range", (self.low, self.high), "needs low ≤ high")
+        check_entry_range(self.low, self.high)
 
     @property
     def values(self) -> np.ndarray:
         return np.linspace(self.low, self.high, self.size)
 
-    def __len__(self) -> int:
+    @property
+    def count(self) -> int:
+        """Candidates in the grid, size^(n²) (``len`` cannot report more than sys.maxsize)."""
         return self.size ** (self.n * self.n)
+
+    def __len__(self) -> int:
+        return self.count
 
     def candidates(self, start: int, stop: int) -> np.ndarray:
         """Candidates start … stop−1 (0-based), shape (stop − start, n, n)."""

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from dep_arm.errors import ParameterError
-from dep_arm.search.grid import Grid
+from dep_arm.search.grid import Grid, check_candidate_count
 
 SAMPLERS = ("grid", "random", "sobol")
 #: Default candidate budget of the random and Sobol samplers [candidates].
@@ -35,6 +35,7 @@ class _Sampled:
         Grid(self.n, 1, self.low, self.high)  # the same checks of n and the range
         if isinstance(self.count, bool) or not isinstance(self.count, (int, np.integer)) or self.count < 1:
             raise ParameterError("candidates", self.count, "must be a whole number ≥ 1")
+        check_candidate_count(int(self.count), f"--candidates {self.count}", "give a smaller budget")
         if isinstance(self.seed, bool) or not isinstance(self.seed, (int, np.integer)) or self.seed < 0:
             raise ParameterError("seed", self.seed, "must be a whole number ≥ 0")
 

@@ -20,7 +20,7 @@ from dep_arm.errors import OutOfReachError, ParameterError
 from dep_arm.fixed_order import row_dots, row_norms
 from dep_arm.params import DepParams
 from dep_arm.rollout import Rollout, simulate
-from dep_arm.search.grid import Grid
+from dep_arm.search.grid import Grid, check_searchable
 from dep_arm.tasks import CircleTask, ReachTask
 
 if TYPE_CHECKING:
@@ -33,6 +33,11 @@ if TYPE_CHECKING:
 #: 1024, 2.30 s in one call of 4096 (it simulates the whole grid even for an early success).
 DEFAULT_CHUNK = 1024
 DEFAULT_STEPS = 20_000
+#: Longest rollout a search accepts [steps]: step counts stay exact in the kernels' float64 lane
+#: rows far beyond this, and a search this long already takes hours.
+MAX_STEPS = 10**9
+#: Prefix of the file beside the cached kernels listing the joint counts they were compiled for.
+COMPILED_STAMP_PREFIX = "dep_arm-compiled-"
 ENGINES = ("simd", "scalar")
 OBJECTIVES = ("first", "fastest")
 
@@ -131,8 +136,8 @@ class SearchResult:
         return out
 
 
-def kernels_cached(name: str) -> bool:
-    """Whether engine ``name``'s compiled kernels are in numba's cache (no import, no compile)."""
+def _engine_cache_dir(name: str):
+    """Where numba caches engine ``name``'s kernels (no import, no compile), or None if unknown."""
     import importlib.util
     import os
     from pathlib import Path
@@ -141,9 +146,54 @@ def kernels_cached(name: str) -> bool:
 
     spec = importlib.util.find_spec(f"dep_arm.search.{name}")
     if spec is None or spec.origin is None:
-        return False
+        return None, None
     pattern = "*.nbi" if spec.submodule_search_locations else f"{name}.*.nbi"  # a package: any module
-    return any(numba_cache_dir(Path(spec.origin), os.environ.get("NUMBA_CACHE_DIR", "")).glob(pattern))
+    return numba_cache_dir(Path(spec.origin), os.environ.get("NUMBA_CACHE_DIR", "")), pattern
+
+
+def _compiled_stamp(name: str):
+    folder, _ = _engine_cache_dir(name)
+    return None if folder is None else folder / f"{COMPILED_STAMP_PREFIX}{name}.json"
+
+
+def kernels_cached(name: str, n_joints: int | None = None) -> bool:
+    """Whether engine ``name``'s compiled kernels are in numba's cache (no import, no compile); with
+    ``n_joints``, also for that joint count (each count compiles its own specialisation, 10-40 s),
+    as recorded by :func:`note_compiled`."""
+    import json
+
+    folder, pattern = _engine_cache_dir(name)
+    if folder is None or not any(folder.glob(pattern)):
+        return False
+    if n_joints is None:
+        return True
+    try:
+        return int(n_joints) in json.loads(_compiled_stamp(name).read_text())
+    except (OSError, ValueError, TypeError):
+        return False
+
+
+def note_compiled(name: str, n_joints: int) -> None:
+    """Record that engine ``name`` has compiled (and cached) its kernels for ``n_joints`` joints."""
+    import json
+    import os
+
+    stamp = _compiled_stamp(name)
+    if stamp is None or kernels_cached(name, n_joints):
+        return
+    try:
+        known = set(json.loads(stamp.read_text())) if stamp.is_file() else set()
+        tmp = stamp.with_name(f".{stamp.name}.{os.getpid()}.tmp")
+        tmp.write_text(json.dumps(sorted(known | {int(n_joints)})))
+        os.replace(tmp, stamp)
+    except (OSError, ValueError, TypeError):
+        pass  # only the compiling notice depends on it
+
+
+def check_engine(name: str) -> None:
+    """ParameterError unless ``name`` is an engine (imports nothing)."""
+    if name not in ENGINES:
+        raise ParameterError("engine", name, f"must be one of {', '.join(ENGINES)}")
 
 
 def _engine(name: str):
@@ -180,16 +230,18 @@ def candidate_paths(arm: Arm, task, result: SearchResult, every: int):
 
 def run_kernel(engine_name, task, arm, params, C0s, x0, q_start, steps):
     """One kernel call on candidates ``C0s`` (K, n, n) → (hit_step (K,), best (K,))."""
+    from dep_arm._interrupt import interruptible
+
     engine = _engine(engine_name)
     fk = arm.chain.arrays
     dep = (float(params.tau), float(params.kappa), float(params.rho), float(params.h), bool(params.c_reset))
     C0s = np.ascontiguousarray(C0s, dtype=np.float64)
     if isinstance(task, ReachTask):
         jr = arm.joint_range
-        return engine.reach_search(C0s, x0, *dep, int(steps), jr.centre, jr.half_range, *fk,
-                                   task.target, task.tolerance)
-    hit, best, _ = engine.circle_search(C0s, x0, *dep, int(steps), q_start, task.omega, *fk,
-                                        task.axis_origin, task.axis_dir, task.radius, task.tolerance)
+        return interruptible(engine.reach_search, C0s, x0, *dep, int(steps), jr.centre, jr.half_range, *fk,
+                             task.target, task.tolerance)
+    hit, best, _ = interruptible(engine.circle_search, C0s, x0, *dep, int(steps), q_start, task.omega, *fk,
+                                 task.axis_origin, task.axis_dir, task.radius, task.tolerance)
     return hit, best
 
 
@@ -200,6 +252,16 @@ def circle_radius_range(arm: Arm, q_start: np.ndarray, axis_origin, axis_dir) ->
     d = arm.fk_many(sweep) - axis_origin
     radial = row_norms(d - np.outer(row_dots(d, axis_dir), axis_dir))
     return float(radial.min()), float(radial.max())
+
+
+def check_moving_start(x0: np.ndarray, params: DepParams, start) -> None:
+    """ParameterError when x0 = 0 and h = 0: DEP's fixed point (y = tanh(Ĉ·0) = 0 at every step), from
+    which no C0 moves; it is the start pose at the centre of every joint's range."""
+    if params.h == 0.0 and not np.any(x0):
+        raise ParameterError("start", [float(v) for v in start],
+                             "is the pose at the centre of every joint's range, so x0 = 0: a fixed point of DEP "
+                             "with h = 0 (y = tanh(Ĉ·0) = 0 at every step), from which no C0 moves the arm; choose "
+                             "another start, or a bias --h ≠ 0")
 
 
 def start_pose(arm: Arm, start) -> np.ndarray:
@@ -234,6 +296,39 @@ def make_circle_task(arm: Arm, q_start, radius, omega, tolerance) -> CircleTask:
     return task
 
 
+def check_search(arm: Arm, task, start, params: DepParams | None = None, *, steps: int = DEFAULT_STEPS,
+                 grid=None, chunk_size: int = DEFAULT_CHUNK, engine: str = "simd", objective: str = "first"):
+    """Every check :func:`search` makes before it runs a kernel (ParameterError, OutOfReachError), so
+    that a caller can refuse bad input before it creates files; returns (params, grid, start, q_start, x0)."""
+    from dep_arm.tasks import as_point
+
+    params = params or DepParams()
+    if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or not 1 <= steps <= MAX_STEPS:
+        raise ParameterError("steps", steps, f"must be a whole number of DEP steps from 1 to {MAX_STEPS:,}")
+    if isinstance(chunk_size, bool) or not isinstance(chunk_size, (int, np.integer)) or chunk_size < 1:
+        raise ParameterError("chunk_size", chunk_size, "must be a whole number ≥ 1")
+    check_engine(engine)
+    if objective not in OBJECTIVES:
+        raise ParameterError("objective", objective, f"must be one of {', '.join(OBJECTIVES)}")
+    if grid is None:
+        from dep_arm.search.samplers import make_sampler
+
+        grid = make_sampler(None, arm.n_joints)  # the paper's grid up to 2 joints, Sobol beyond
+    if grid.n != arm.n_joints:
+        raise ParameterError("grid.n", grid.n, f"must equal the arm's {arm.n_joints} actuated joints")
+    check_searchable(grid)
+    if isinstance(task, CircleTask) and steps < task.rotation_steps:
+        raise ParameterError("steps", steps, f"is shorter than one rotation of the circle (T = {task.rotation_steps} "
+                             f"steps at omega = {task.omega:g} rad/step), so no window can be scored; give at "
+                             f"least {task.rotation_steps} steps or a larger omega")
+    start = as_point(start, "start")
+    q_start = start_pose(arm, start)
+    x0 = task.driver.initial_input(q_start, arm.joint_range)
+    check_moving_start(x0, params, start)
+
+    return params, grid, start, q_start, x0
+
+
 def search(
     arm: Arm,
     task: ReachTask | CircleTask,
@@ -264,22 +359,8 @@ def search(
             (so ``candidate_best`` of later candidates covers shorter rollouts).
         progress: called as progress(candidates_tried, total) after each chunk.
     """
-    from dep_arm.tasks import as_point
-
-    params = params or DepParams()
-    if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or steps < 1:
-        raise ParameterError("steps", steps, "must be a whole number of DEP steps ≥ 1")
-    if isinstance(chunk_size, bool) or not isinstance(chunk_size, (int, np.integer)) or chunk_size < 1:
-        raise ParameterError("chunk_size", chunk_size, "must be a whole number ≥ 1")
-    _engine(engine)
-    if objective not in OBJECTIVES:
-        raise ParameterError("objective", objective, f"must be one of {', '.join(OBJECTIVES)}")
-    grid = grid or Grid(arm.n_joints)
-    if grid.n != arm.n_joints:
-        raise ParameterError("grid.n", grid.n, f"must equal the arm's {arm.n_joints} actuated joints")
-    start = as_point(start, "start")
-    q_start = start_pose(arm, start)
-    x0 = task.driver.initial_input(q_start, arm.joint_range)
+    params, grid, start, q_start, x0 = check_search(arm, task, start, params, steps=steps, grid=grid,
+                                                    chunk_size=chunk_size, engine=engine, objective=objective)
 
     # Compile (first run) or load the cached kernel before the clock starts, so that elapsed_s
     # is the search: one candidate, and for the circle one window (fewer steps skip the kernel).

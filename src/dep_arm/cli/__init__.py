@@ -1,8 +1,8 @@
 """The ``dep-arm`` command: thin commands that parse, call one library function and print.
 
 Heavy libraries (Pinocchio, numba, rerun) are imported inside the commands, so ``dep-arm
---help`` stays fast. Every :class:`~dep_arm.errors.DepArmError` becomes a one-line message and
-exit code 2; "no solution found" is not an error of the program: exit code 1.
+--help`` stays fast. What happens on bad input, faults and signals (one-line errors, exit codes,
+strict JSON) is :mod:`dep_arm.cli.guard`'s.
 """
 
 from __future__ import annotations
@@ -17,32 +17,38 @@ from typing import Annotated, Optional
 
 import typer
 
-from dep_arm.errors import DepArmError
+from dep_arm.cli.guard import (EXIT_NOT_FOUND, EXIT_OUTPUT, EXIT_USAGE, GuardedGroup, exit_code_for, fail,
+                               strict_json)
+from dep_arm.errors import DepArmError, OutputError, ParameterError
 
 app = typer.Typer(
     name="dep-arm",
+    cls=GuardedGroup,
     help="Short-circuit DEP control of robot arms: search C0 for reach and circle tasks "
-    "(Birrell, Abdulali & Iida 2022), record every search to rerun.",
+    "(Birrell, Abdulali & Iida 2022), record every search to rerun.\n\n"
+    "Exit codes: 0 found, 1 searched and found nothing, 2 bad input, 70 internal error, "
+    "74 an output could not be written (the result is still printed), 130/143 interrupted. "
+    "--debug (anywhere) shows tracebacks and library warnings.",
     no_args_is_help=True,
     add_completion=False,
     pretty_exceptions_enable=False,
+    # Help texts carry units in brackets ([m], [rad/step]) and extras ('dep_arm[robots]'), which
+    # rich markup would swallow.
+    rich_markup_mode=None,
 )
 
 from dep_arm.experiments.cli import experiment_app  # noqa: E402  (imports only typer)
 
 app.add_typer(experiment_app, name="experiment")
 
-EXIT_NOT_FOUND = 1
-EXIT_USAGE = 2
 
-
-def _point(text: str) -> tuple[float, ...]:
+def _point(text: str, option: str = "--start") -> tuple[float, ...]:
     try:
         values = tuple(float(v) for v in text.split(","))
     except ValueError:
         values = ()
     if len(values) not in (2, 3) or not all(math.isfinite(v) for v in values):
-        raise typer.BadParameter(f"{text!r} is not a position: give X,Y or X,Y,Z in metres, e.g. 0.6,0.3")
+        raise ParameterError(option, text, "is not a position: give X,Y or X,Y,Z in metres, e.g. 0.6,0.3")
     return values
 
 
@@ -83,9 +89,7 @@ Seed = Annotated[int, typer.Option("--seed", help="Seed of the random and sobol 
 Engine = Annotated[str, typer.Option(help="Search kernel: simd (fast, SIMD lanes) or scalar (one candidate per thread); both bit-identical to the reference.")]
 
 
-def _fail(message: str, code: int = EXIT_USAGE) -> typer.Exit:
-    typer.echo(f"error: {message}", err=True)
-    return typer.Exit(code)
+_fail = fail
 
 
 def _progress_bar(json_mode: bool):
@@ -119,22 +123,25 @@ def _load_arm(urdf, ee_frame, robot):
 def _run(task_name: str, *, start, urdf, ee_frame, robot, steps, params, grid_args, record, no_record,
          record_candidates, as_json, engine, make_task, objective="first"):
     from dep_arm.search.samplers import make_sampler
-    from dep_arm.search.search import search
+    from dep_arm.search.search import check_engine, check_search, kernels_cached, note_compiled, search
 
+    # Every input is checked before anything is created on disk or compiled.
+    _check_record_options(record, no_record, record_candidates)
+    check_engine(engine)
+    start_point = _point(start)
     arm = _load_arm(urdf, ee_frame, robot)
+    size, low, high, sampler, candidates, seed = grid_args
+    grid = make_sampler(sampler, arm.n_joints, candidates=candidates, seed=seed, grid_size=size, low=low, high=high)
+    task = make_task(arm, start_point)
+    check_search(arm, task, start_point, params, steps=steps, grid=grid, engine=engine, objective=objective)
     record_path = None
     if not no_record:
         from dep_arm import recording
 
         record_path = recording.prepare_path(record) if record else recording.default_recording_path(task_name)
-    size, low, high, sampler, candidates, seed = grid_args
-    grid = make_sampler(sampler, arm.n_joints, candidates=candidates, seed=seed, grid_size=size, low=low, high=high)
-    start_point = _point(start)
-    task = make_task(arm, start_point)
-    from dep_arm.search.search import kernels_cached
-
-    if not kernels_cached(engine):
-        typer.echo(f"compiling the {engine} search kernels (first run only, about 10-20 s)...", err=True)
+    if not kernels_cached(engine, arm.n_joints):
+        typer.echo(f"compiling the {engine} search kernels for {arm.n_joints} joints "
+                   "(once per joint count, about 10-40 s)...", err=True)
     bar = _progress_bar(as_json)
     if bar is None:
         result = search(arm, task, start_point, params, steps=steps, grid=grid, engine=engine,
@@ -144,24 +151,42 @@ def _run(task_name: str, *, start, urdf, ee_frame, robot, steps, params, grid_ar
             job = bar.add_task("search", total=len(grid))
             result = search(arm, task, start_point, params, steps=steps, grid=grid, engine=engine,
                             objective=objective, progress=lambda done, total: bar.update(job, completed=done))
+    note_compiled(engine, arm.n_joints)
+    recording_error = None
     if record_path is not None:
         from dep_arm import recording
 
-        candidates = None
-        if record_candidates:
-            from dep_arm.search.search import candidate_paths
+        try:
+            candidates = None
+            if record_candidates:
+                from dep_arm.search.search import candidate_paths
 
-            candidates = candidate_paths(arm, task, result, every=record_candidates)
-        result.recording = str(recording.record_search(result, record_path, arm.joint_names, candidates,
-                                                       package_dirs=arm.package_dirs))
-    _report(result, as_json)
+                candidates = candidate_paths(arm, task, result, every=record_candidates)
+            result.recording = str(recording.record_search(result, record_path, arm.joint_names, candidates,
+                                                           package_dirs=arm.package_dirs))
+        except OutputError as error:  # a fault never costs the result: report it, then say why
+            recording_error = str(error)
+    _report(result, as_json, recording_error)
+    if recording_error:
+        raise _fail(recording_error, EXIT_OUTPUT)
     if not result.found:
         raise typer.Exit(EXIT_NOT_FOUND)
 
 
-def _report(result, as_json: bool) -> None:
+def _check_record_options(record, no_record: bool, record_candidates: int = 0) -> None:
+    if record is not None and no_record:
+        raise ParameterError("--record", record, "cannot be combined with --no-record; give one of them")
+    if record_candidates and no_record:
+        raise ParameterError("--record-candidates", record_candidates,
+                             "adds to the recording, which --no-record turns off; give one of them")
+
+
+def _report(result, as_json: bool, recording_error: str | None = None) -> None:
     if as_json:
-        typer.echo(json.dumps(result.to_json()))
+        out = result.to_json()
+        if recording_error:
+            out["recording"], out["recording_error"] = None, recording_error
+        typer.echo(strict_json(out))
         return
     if result.found:
         typer.echo(f"{result.task}: found C0 at search step {result.search_steps} of {len(result.grid)}, "
@@ -174,6 +199,8 @@ def _report(result, as_json: bool) -> None:
                    f"with error {result.rollout.best:.4g} ({result.elapsed_s:.2f} s)")
     if result.recording:
         typer.echo(f"  recording: {result.recording}  (open it: dep-arm view {result.recording})")
+    elif recording_error:
+        typer.echo("  recording: none written (see the error below)")
 
 
 def _guarded(fn):
@@ -185,7 +212,7 @@ def _guarded(fn):
         try:
             return fn(*args, **kwargs)
         except DepArmError as error:
-            raise _fail(str(error)) from None
+            raise _fail(str(error), exit_code_for(error)) from None
 
     return wrapper
 
@@ -306,34 +333,39 @@ def coverage(
     grid_size: GridSize = 8,
     grid_low: GridLow = -1.0,
     grid_high: GridHigh = 1.0,
+    sampler: Sampler = None,
+    candidates: Candidates = None,
+    seed: Seed = 0,
     out: Annotated[Path, typer.Option(help="Folder for coverage.json, coverage.png and coverage.rrd.")] = Path("recordings"),
     no_record: NoRecord = False,
     as_json: Json = False,
 ) -> None:
     """Map which targets of a planar arm's workspace some C0 reaches from START, and how fast."""
     from dep_arm.coverage import coverage_map
-    from dep_arm.coverage.figures import plot_coverage
+    from dep_arm.coverage.outputs import write_coverage_files
+    from dep_arm.experiments.study import prepare_out
     from dep_arm.kinematics import Arm, default_urdf_path
-    from dep_arm.recording import prepare_path
-    from dep_arm.search.grid import Grid
+    from dep_arm.search.samplers import make_sampler
 
+    params = _params(tau, kappa, rho, h, c_reset)
+    start_point = _point(start)
     arm = Arm.from_urdf(urdf or default_urdf_path(), ee_frame=ee_frame)
-    rrd = prepare_path(out / "coverage.rrd")  # fail on an unwritable folder before the work
-    cov = coverage_map(arm, _point(start), _params(tau, kappa, rho, h, c_reset), resolution=resolution,
-                       tolerance=tolerance, steps=steps, grid=Grid(arm.n_joints, grid_size, grid_low, grid_high))
-    summary = cov.to_json()
-    summary["figure"] = str(plot_coverage(cov, out / "coverage.png"))
-    summary["recording"] = None
-    if not no_record:
-        from dep_arm.coverage.record import record_coverage
-
-        summary["recording"] = str(record_coverage(cov, str(arm.urdf_path), rrd))
-    (out / "coverage.json").write_text(json.dumps(summary))
+    grid = make_sampler(sampler, arm.n_joints, candidates=candidates, seed=seed, grid_size=grid_size,
+                        low=grid_low, high=grid_high)
+    out = prepare_out(out)  # checked writable, created only when the first file is written
+    cov = coverage_map(arm, start_point, params, resolution=resolution, tolerance=tolerance, steps=steps, grid=grid)
+    summary, errors = write_coverage_files(cov, out, str(arm.urdf_path), record=not no_record)
     if as_json:
-        typer.echo(json.dumps(summary))
+        typer.echo(strict_json(summary))
     else:
         typer.echo(f"coverage from {cov.start.tolist()}: {100 * cov.fraction:.2f} % of {summary['cells_reachable']} "
-                   f"reachable cells ({cov.elapsed_s:.2f} s); map: {summary['figure']}")
+                   f"reachable cells ({cov.elapsed_s:.2f} s)")
+        for name in ("json", "figure", "recording"):
+            if summary.get(name):
+                typer.echo(f"  {name}: {summary[name]}" + ("  (open it: dep-arm view " + summary[name] + ")"
+                                                           if name == "recording" else ""))
+    if errors:
+        raise _fail("; ".join(errors), EXIT_OUTPUT)
 
 
 @app.command()
@@ -347,7 +379,7 @@ def arm(
     """Show an arm's joints, limits, frames and workspace extent."""
     info = _load_arm(urdf, ee_frame, robot).describe()
     if as_json:
-        typer.echo(json.dumps(info))
+        typer.echo(strict_json(info))
         return
     typer.echo(f"URDF: {info['urdf']}")
     typer.echo(f"end-effector frame: {info['ee_frame']}")

@@ -1,0 +1,168 @@
+"""What the ``dep-arm`` command promises whatever happens: one-line errors, documented exit codes,
+strict JSON, prompt exits on signals.
+
+Exit codes (also in README "Failure behaviour" and ``dep-arm --help``):
+
+====  =======================================================================================
+0     found (or the command did what it was asked)
+1     searched and found nothing; the best candidate is still reported
+2     bad input: a one-line message says which option, which value and what is valid
+70    an unexpected error inside dep_arm (a bug): one line; ``--debug`` shows the traceback
+74    the environment failed while writing an output (full disk, write error): the result is
+      still printed, and no partial file is left
+130   interrupted by SIGINT (Ctrl-C); 143: terminated by SIGTERM. Partial files are removed.
+====  =======================================================================================
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import sys
+import traceback
+import warnings
+
+import typer
+from typer.core import TyperGroup
+
+try:  # typer >= 0.2x carries its own copy of click; earlier releases use click itself
+    from typer._click import exceptions as _click
+except ImportError:  # pragma: no cover - depends on the installed typer
+    from click import exceptions as _click
+
+from dep_arm.errors import DepArmError, OutputError, describe_os_error
+from dep_arm.strict_json import strict_json  # noqa: F401  (the CLI's JSON)
+
+EXIT_FOUND = 0
+EXIT_NOT_FOUND = 1
+EXIT_USAGE = 2
+EXIT_SOFTWARE = 70
+EXIT_OUTPUT = 74
+EXIT_SIGINT = 130
+EXIT_SIGTERM = 143
+
+
+class Terminated(BaseException):
+    """SIGTERM, raised in the main thread like KeyboardInterrupt so that cleanups run."""
+
+
+def _on_sigterm(signum, frame):
+    raise Terminated()
+
+
+def fail(message: str, code: int = EXIT_USAGE) -> typer.Exit:
+    """Print ``error: message`` on stderr; return the Exit to raise."""
+    typer.echo(f"error: {message}", err=True)
+    return typer.Exit(code)
+
+
+def exit_code_for(error: DepArmError) -> int:
+    return EXIT_OUTPUT if isinstance(error, OutputError) else EXIT_USAGE
+
+
+def _silence_stdout() -> None:
+    """After stdout failed (e.g. /dev/full), point it at /dev/null so the exit flush cannot fail again."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError, AttributeError):
+        pass
+
+
+def _from_echo(error: BaseException) -> bool:
+    """Whether ``error`` was raised while echoing the command's output."""
+    tb = error.__traceback__
+    while tb is not None:
+        if tb.tb_frame.f_code.co_name == "echo":
+            return True
+        tb = tb.tb_next
+    return False
+
+
+def _flush_stdout() -> None:
+    try:
+        sys.stdout.flush()
+    except (OSError, ValueError) as error:
+        _silence_stdout()
+        raise OutputError(f"cannot write to standard output: {describe_os_error(error)}") from None
+
+
+class GuardedGroup(TyperGroup):
+    """The root command group: runs a command and turns whatever happens into an exit code."""
+
+    def main(self, args=None, prog_name=None, complete_var=None, standalone_mode=True, **extra):
+        args = list(sys.argv[1:] if args is None else args)
+        debug = "--debug" in args
+        args = [a for a in args if a != "--debug"]
+        if not debug:  # rerun's Rust log lines (e.g. its file writer on a full disk) are not the interface
+            os.environ.setdefault("RUST_LOG", "off")
+        code = self._run(args, prog_name, complete_var, debug, extra)
+        if not standalone_mode:
+            return code
+        if code in (EXIT_SIGINT, EXIT_SIGTERM):
+            from dep_arm._interrupt import workers_running
+
+            if workers_running():  # a kernel still computes in its worker: do not wait for it
+                sys.stderr.flush()
+                os._exit(code)
+        sys.exit(code)
+
+    def _run(self, args, prog_name, complete_var, debug, extra) -> int:
+        previous = None
+        try:
+            previous = signal.signal(signal.SIGTERM, _on_sigterm)
+        except ValueError:  # not the main thread (e.g. a test runner's worker): no handler
+            pass
+        try:
+            with warnings.catch_warnings():
+                if not debug:  # library warnings are not the interface; --debug shows them
+                    warnings.simplefilter("ignore")
+                rv = super().main(args=args, prog_name=prog_name, complete_var=complete_var,
+                                  standalone_mode=False, **extra)
+            _flush_stdout()
+            return rv if isinstance(rv, int) else EXIT_FOUND
+        except typer.Exit as e:
+            try:
+                _flush_stdout()
+            except OutputError as error:
+                typer.echo(f"error: {error}", err=True)
+                return EXIT_OUTPUT
+            return e.exit_code
+        except typer.Abort:  # click's form of KeyboardInterrupt
+            typer.echo("interrupted", err=True)
+            return EXIT_SIGINT
+        except KeyboardInterrupt:
+            typer.echo("interrupted", err=True)
+            return EXIT_SIGINT
+        except Terminated:
+            typer.echo("terminated", err=True)
+            return EXIT_SIGTERM
+        except _click.ClickException as e:
+            if not e.format_message():  # no_args_is_help: the help was the answer
+                return EXIT_USAGE
+            hint = ""
+            if isinstance(e, _click.UsageError) and e.ctx is not None:
+                hint = f" (see {e.ctx.command_path} --help)"
+            typer.echo(f"error: {e.format_message()}{hint}", err=True)
+            return EXIT_USAGE
+        except DepArmError as e:
+            typer.echo(f"error: {e}", err=True)
+            return exit_code_for(e)
+        except OSError as e:
+            where = "cannot write to standard output: " if _from_echo(e) else ""
+            if where:
+                _silence_stdout()
+            if debug:
+                traceback.print_exc()
+            typer.echo(f"error: {where}{describe_os_error(e)}"
+                       + ("" if debug or where else " (re-run with --debug for the traceback)"), err=True)
+            return EXIT_OUTPUT
+        except Exception as e:  # a bug: one line, the traceback on request
+            if debug:
+                traceback.print_exc()
+            typer.echo(f"error: unexpected {type(e).__name__}: {e}"
+                       + ("" if debug else " (re-run with --debug for the traceback)"), err=True)
+            return EXIT_SOFTWARE
+        finally:
+            if previous is not None:
+                signal.signal(signal.SIGTERM, previous)

@@ -1,0 +1,69 @@
+"""Writing a coverage map's files (JSON, PNG, recording), each whole or not at all.
+
+A fault while writing one (a full disk) costs neither the map nor the other files: each is written
+under a hidden temporary name beside its target and renamed into place only when complete, and the
+summary says which could not be written and why.
+"""
+
+from __future__ import annotations
+
+import os
+import uuid
+from pathlib import Path
+
+from dep_arm.coverage.map import CoverageMap
+from dep_arm.errors import OutputError, describe_os_error
+from dep_arm.strict_json import strict_json
+
+
+def _atomic(path: Path, write) -> Path:
+    """``write(tmp)`` to a temporary file beside ``path``, then rename it onto ``path``."""
+    tmp = path.with_name(f".{path.stem}.{uuid.uuid4().hex[:12]}.partial{path.suffix}")
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        write(tmp)
+        os.replace(tmp, path)
+    except BaseException as error:
+        try:
+            tmp.unlink(missing_ok=True)
+        except OSError:
+            pass
+        if isinstance(error, (OSError, RuntimeError, ValueError)):
+            raise OutputError(f"writing {str(path)!r} failed ({describe_os_error(error, path.parent)}); "
+                              "nothing was written there") from None
+        raise
+    return path
+
+
+def write_coverage_files(cov: CoverageMap, out: Path, urdf: str, record: bool) -> tuple[dict, list[str]]:
+    """coverage.png, coverage.rrd (with ``record``) and coverage.json in ``out``.
+
+    Returns the summary (``cov.to_json()`` plus the paths written, null where a file could not be
+    written) and the reasons for the files that could not be.
+    """
+    from dep_arm.coverage.figures import plot_coverage
+
+    summary = cov.to_json()
+    errors: list[str] = []
+    try:
+        summary["figure"] = str(_atomic(out / "coverage.png", lambda tmp: plot_coverage(cov, tmp)))
+    except OutputError as error:
+        summary["figure"], summary["figure_error"] = None, str(error)
+        errors.append(str(error))
+    summary["recording"] = None
+    if record:
+        from dep_arm.coverage.record import record_coverage
+
+        try:
+            summary["recording"] = str(record_coverage(cov, urdf, out / "coverage.rrd"))
+        except OutputError as error:
+            summary["recording_error"] = str(error)
+            errors.append(str(error))
+    try:
+        text = strict_json(summary)
+        _atomic(out / "coverage.json", lambda tmp: tmp.write_text(text))
+        summary["json"] = str(out / "coverage.json")
+    except OutputError as error:
+        summary["json"], summary["json_error"] = None, str(error)
+        errors.append(str(error))
+    return summary, errors

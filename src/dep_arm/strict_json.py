@@ -1,0 +1,29 @@
+"""JSON that every strict parser reads: what ``--json`` prints and the results files hold."""
+
+from __future__ import annotations
+
+import json
+import math
+
+
+def strict_json(obj) -> str:
+    """JSON that every strict parser reads: a non-finite number becomes null, and the object gains
+    ``"undefined": {path: reason}`` saying which values had no finite value and why."""
+    undefined: dict[str, str] = {}
+
+    def clean(value, path):
+        if isinstance(value, float) and not math.isfinite(value):
+            undefined[path] = "infinite: no candidate was scored" if math.isinf(value) else "not a number"
+            return None
+        if isinstance(value, dict):
+            return {k: clean(v, f"{path}.{k}" if path else str(k)) for k, v in value.items()}
+        if isinstance(value, (list, tuple)):
+            return [clean(v, f"{path}[{i}]") for i, v in enumerate(value)]
+        if hasattr(value, "tolist"):  # numpy scalars and arrays
+            return clean(value.tolist(), path)
+        return value
+
+    out = clean(obj, "")
+    if undefined and isinstance(out, dict):
+        out["undefined"] = {**out.get("undefined", {}), **undefined}
+    return json.dumps(out, allow_nan=False)
