@@ -7,7 +7,6 @@ strict JSON) is :mod:`dep_arm.cli.guard`'s.
 
 from __future__ import annotations
 
-import json
 import math
 import os
 import subprocess
@@ -17,9 +16,8 @@ from typing import Annotated, Optional
 
 import typer
 
-from dep_arm.cli.guard import (EXIT_NOT_FOUND, EXIT_OUTPUT, EXIT_USAGE, GuardedGroup, exit_code_for, fail,
-                               strict_json)
-from dep_arm.errors import DepArmError, OutputError, ParameterError
+from dep_arm.cli.guard import EXIT_NOT_FOUND, EXIT_OUTPUT, GuardedGroup, fail, guarded, strict_json
+from dep_arm.errors import OutputError, ParameterError
 
 app = typer.Typer(
     name="dep-arm",
@@ -203,18 +201,7 @@ def _report(result, as_json: bool, recording_error: str | None = None) -> None:
         typer.echo("  recording: none written (see the error below)")
 
 
-def _guarded(fn):
-    """Turn user errors into a message and exit code instead of a traceback."""
-    import functools
-
-    @functools.wraps(fn)
-    def wrapper(*args, **kwargs):
-        try:
-            return fn(*args, **kwargs)
-        except DepArmError as error:
-            raise _fail(str(error), exit_code_for(error)) from None
-
-    return wrapper
+_guarded = guarded
 
 
 def _params(tau, kappa, rho, h, c_reset):
@@ -254,7 +241,7 @@ def reach(
     """Search C0 so that the end effector reaches TARGET from START (paper §2.4, eq 11)."""
     from dep_arm.tasks import ReachTask
 
-    target_point = _point(target)
+    target_point = _point(target, "--target")
 
     def make_task(arm, start_point):
         from dep_arm.errors import OutOfReachError
@@ -452,7 +439,29 @@ def view(
                         f"`dep-arm view {file} --web`, or copy the file to a machine with a display and "
                         f"run `rerun {file}` (rerun-sdk {_rerun_version()}).")
         command.append(str(file))
-    raise typer.Exit(subprocess.call(command))
+    # Its own process group, so that stopping dep-arm stops the viewer and its web server with it.
+    viewer = subprocess.Popen(command, start_new_session=True)
+    try:
+        code = viewer.wait()
+    except BaseException:  # Ctrl-C, SIGTERM: take the viewer down too, then report the signal
+        _stop_process_group(viewer)
+        raise
+    raise typer.Exit(code)
+
+
+def _stop_process_group(process: subprocess.Popen, grace_s: float = 3.0) -> None:
+    import signal
+
+    for sig in (signal.SIGTERM, signal.SIGKILL):
+        try:
+            os.killpg(process.pid, sig)
+        except (ProcessLookupError, PermissionError):
+            return
+        try:
+            process.wait(grace_s)
+            return
+        except subprocess.TimeoutExpired:
+            continue
 
 
 def _rerun_version() -> str:

@@ -60,6 +60,21 @@ def exit_code_for(error: DepArmError) -> int:
     return EXIT_OUTPUT if isinstance(error, OutputError) else EXIT_USAGE
 
 
+def guarded(fn):
+    """A command whose DepArmErrors become one line on stderr and their exit code (2, or 74 for
+    output faults), never a traceback."""
+    import functools
+
+    @functools.wraps(fn)
+    def wrapper(*args, **kwargs):
+        try:
+            return fn(*args, **kwargs)
+        except DepArmError as error:
+            raise fail(str(error), exit_code_for(error)) from None
+
+    return wrapper
+
+
 def _silence_stdout() -> None:
     """After stdout failed (e.g. /dev/full), point it at /dev/null so the exit flush cannot fail again."""
     try:

@@ -100,13 +100,12 @@ def check_cells(r_min: float, r_max: float, resolution: float, threads: int) -> 
     if resolution > r_max:
         raise ParameterError("resolution", resolution, f"is larger than the arm's reach ({r_max:.3g} m): no cell "
                              f"centre but the base's; use a resolution below {r_max / 2:.3g} m")
-    N = math.ceil(r_max / resolution)
-    cells = (2 * N + 1) ** 2
-    if cells * threads * 32 > MAX_MAP_BYTES:
+    side = 2 * r_max / resolution + 1  # a float: the side of 1e-300 m cells does not fit an int's float
+    if side * side * threads * 32 > MAX_MAP_BYTES:
         finest = 2 * r_max / (math.isqrt(MAX_MAP_BYTES // (threads * 32)) - 1)
-        raise ParameterError("resolution", resolution, f"would need {cells:.3g} cells ({2 * N + 1}² over the "
+        raise ParameterError("resolution", resolution, f"would need {side * side:.3g} cells ({side:.3g}² over the "
                              f"reach of {r_max:.3g} m), more than fit in memory; use a resolution ≥ {finest:.2g} m")
-    return N
+    return math.ceil(r_max / resolution)
 
 
 def _plane_axes(normal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -14,7 +14,6 @@ from typing import Annotated, Optional
 
 import typer
 
-from dep_arm.errors import DepArmError
 
 experiment_app = typer.Typer(
     name="experiment",
@@ -25,7 +24,6 @@ experiment_app = typer.Typer(
 )
 
 EXIT_SOME_FAILED = 1
-EXIT_USAGE = 2
 
 Seed = Annotated[int, typer.Option(help="Seed of the random starts, targets and radii (a whole number ≥ 0).")]
 Out = Annotated[Path, typer.Option("--out", help="Folder for the tables, figures and recordings.")]
@@ -40,21 +38,9 @@ Targets = Annotated[Optional[int], typer.Option(help="Random targets (default: t
 Tau = Annotated[float, typer.Option(help="DEP time constant τ [steps].")]
 Kappa = Annotated[float, typer.Option(help="DEP normalisation gain κ.")]
 
+from dep_arm.cli.guard import guarded as _guarded  # noqa: E402  (one line per error, its exit code)
 
-def _guarded(fn):
-    """User errors → one line on stderr and exit code 2, never a traceback."""
 
-    @functools.wraps(fn)
-    def wrapper(*args, **kwargs):
-        try:
-            return fn(*args, **kwargs)
-        except DepArmError as error:
-            from dep_arm.cli.guard import exit_code_for
-
-            typer.echo(f"error: {error}", err=True)
-            raise typer.Exit(exit_code_for(error)) from None
-
-    return wrapper
 
 
 def _finish(study, as_json: bool) -> None:

@@ -300,7 +300,7 @@ def write_planar_arm(
         try:
             path.parent.mkdir(parents=True, exist_ok=True)
             # Written by Python, not lxml: lxml reports a full disk as an empty document, not an error.
-            data = etree.tostring(tree, xml_declaration=True, pretty_print=True, encoding="utf-8")
+            data = etree.tostring(tree, xml_declaration=True, pretty_print=True, encoding="UTF-8")
             with open(tmp, "wb") as f:
                 f.write(data)
                 f.flush()
@@ -311,10 +311,14 @@ def write_planar_arm(
             with contextlib.suppress(OSError):
                 tmp.unlink(missing_ok=True)
     except OSError as e:
+        import errno
+
         from dep_arm.errors import OutputError, describe_os_error
 
-        raise OutputError(f"cannot write the URDF to {path}: {describe_os_error(e, path.parent)}; "
-                          "nothing was written there") from None
+        reason = describe_os_error(e, path.parent)
+        if e.errno in (errno.EACCES, errno.EPERM, errno.EROFS) and reason != "no space left on device":
+            raise UrdfError(f"cannot write the URDF to {path}: {reason}") from None  # the path chosen
+        raise OutputError(f"cannot write the URDF to {path}: {reason}; nothing was written there") from None
     return path
 
 
