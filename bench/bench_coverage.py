@@ -21,6 +21,7 @@ import numba
 import numpy as np
 
 from dep_arm.coverage import coverage_map
+from dep_arm.coverage.map import CHUNK
 from dep_arm.kinematics import Arm, default_urdf_path
 from dep_arm.params import DepParams
 from dep_arm.search.grid import Grid
@@ -29,9 +30,10 @@ START = (0.6, 0.3)  # [m]
 RESOLUTION = 0.02  # [m]; tolerance: resolution / 2
 
 
-def run(arm, engine, steps, grid):
+def run(arm, engine, steps, grid, chunk_size=None):
     t0 = time.perf_counter()
-    cov = coverage_map(arm, START, resolution=RESOLUTION, steps=steps, grid=grid, engine=engine)
+    extra = {} if chunk_size is None else {"chunk_size": chunk_size}
+    cov = coverage_map(arm, START, resolution=RESOLUTION, steps=steps, grid=grid, engine=engine, **extra)
     return time.perf_counter() - t0, cov
 
 
@@ -83,6 +85,12 @@ def main() -> None:
     print(f"simd:   {kernel:7.3f} s kernel ({wall:.3f} s with setup), {1e9 * kernel / candidate_steps:.2f} ns "
           f"per candidate-step; all runs: {', '.join(f'{k:.3f}' for _, k in simd_times)} s; "
           f"covered {simd.fraction:.6f} ({int(simd.covered.sum())} of {int(simd.reachable.sum())} cells)")
+    one_call = min((run(arm, "simd", args.steps, grid, chunk_size=len(grid)) for _ in range(args.repeat)),
+                   key=lambda r: r[1].elapsed_s)[1]
+    same_map = all(np.array_equal(getattr(simd, a), getattr(one_call, a))
+                   for a in ("first_candidate", "first_step", "fastest_candidate", "fastest_step"))
+    print(f"one call: {one_call.elapsed_s:7.3f} s for all {len(grid)} candidates in one kernel call (the default "
+          f"streams chunks of {CHUNK}: {kernel / one_call.elapsed_s:.2f}x its time); maps identical: {same_map}")
     floor = reach_floor(arm, grid, args.steps)
     print(f"floor:  {floor:7.3f} s for the SIMD reach search alone (same rollouts, a target nothing reaches): "
           f"the cells cost {kernel - floor:.3f} s")

@@ -89,8 +89,10 @@ class CoverageMap:
         }
 
 
-#: Candidates per coverage kernel call.
-CHUNK = 1024
+#: Candidates per coverage kernel call: the candidates are never all materialised (8^9 for a 3-joint
+#: grid), but a call lasts as long as its slowest lane, so calls are large (bench/bench_coverage.py:
+#: chunks of 1024 took 2.46x the time of one call on the default map; this many take one call there).
+CHUNK = 65536
 #: Memory the per-thread cell maps may take [bytes]: 4 int64 maps of (2N+1)² cells per thread.
 MAX_MAP_BYTES = 2**29
 
@@ -127,6 +129,7 @@ def coverage_map(
     steps: int = 20_000,
     grid=None,
     engine: str = "simd",
+    chunk_size: int = CHUNK,
 ) -> CoverageMap:
     """Roll out every candidate from ``start`` and mark the cells each one reaches.
 
@@ -137,6 +140,8 @@ def coverage_map(
         steps: rollout length [steps].
         engine: "simd" (:mod:`dep_arm.coverage.simd_kernel`, candidates in SIMD lanes, fast) or
             "scalar" (:mod:`dep_arm.coverage.kernel`, one candidate at a time); same results.
+        chunk_size: candidates per kernel call (the same map for any size; bench/bench_coverage.py
+            times it against one call).
     """
     import numba
 
@@ -189,8 +194,10 @@ def coverage_map(
     first_s, fast_s = np.full((side, side), NEVER, dtype=np.int64), np.full((side, side), NEVER, dtype=np.int64)
     # Candidates stream through in chunks (memory stays bounded, a signal is seen between chunks); chunks
     # come in grid order, so an earlier chunk keeps a cell's first candidate and wins ties on steps.
-    for lo in range(0, len(grid), CHUNK):
-        fc, fs, qc, qs = run(grid.candidates(lo, lo + CHUNK), steps)
+    if isinstance(chunk_size, bool) or not isinstance(chunk_size, (int, np.integer)) or chunk_size < 1:
+        raise ParameterError("chunk_size", chunk_size, "must be a whole number ≥ 1")
+    for lo in range(0, len(grid), chunk_size):
+        fc, fs, qc, qs = run(grid.candidates(lo, lo + chunk_size), steps)
         new = (first_c < 0) & (fc >= 0)
         first_c[new], first_s[new] = fc[new] + lo, fs[new]
         faster = qs < fast_s

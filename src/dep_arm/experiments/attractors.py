@@ -216,7 +216,9 @@ def dep_tails(x0s, C0s, params: DepParams, steps: int, keep: int = DEFAULT_KEEP,
         raise ParameterError("keep", keep, f"must be at most steps + 1 = {steps + 1}")
     if 2 * window > steps:
         raise ParameterError("window", window, f"must be at most steps // 2 = {steps // 2}")
-    return Tails(*_tails_kernel(x0s, np.ascontiguousarray(C0s), params.tau, params.kappa, params.rho,
+    from dep_arm._interrupt import interruptible
+
+    return Tails(*interruptible(_tails_kernel, x0s, np.ascontiguousarray(C0s), params.tau, params.kappa, params.rho,
                                 params.h, params.c_reset, steps, keep, window))
 
 

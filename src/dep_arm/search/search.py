@@ -221,7 +221,9 @@ def candidate_paths(arm: Arm, task, result: SearchResult, every: int):
     C0s = np.ascontiguousarray(result.grid.candidates(0, result.candidates_tried))
     jr = arm.joint_range
     omega = task.omega if isinstance(task, CircleTask) else 0.0
-    xs, ees = trace_candidates(isinstance(task, CircleTask), C0s, result.x0, params.tau, params.kappa,
+    from dep_arm._interrupt import interruptible
+
+    xs, ees = interruptible(trace_candidates, isinstance(task, CircleTask), C0s, result.x0, params.tau, params.kappa,
                                params.rho, params.h, params.c_reset, result.rollout_steps, int(every),
                                jr.centre, jr.half_range, result.q_start, omega, *arm.chain.arrays)
     return [CandidatePath(index=k + 1, x=xs[k], ee=ees[k], hit=bool(result.candidate_hit[k] >= 0))
