@@ -45,10 +45,10 @@ def _reach(name, start, target, *, arm=PAPER_ARM, dep=PAPER_DEP, grid=PAPER_GRID
 
 
 def _circle(name, start, radius, *, arm=PAPER_ARM, dep=PAPER_DEP, grid=PAPER_GRID, tolerance=0.01,
-            omega=OMEGA, steps=20_000, engine="simd"):
+            omega=OMEGA, steps=20_000, engine="simd", degenerate="miss"):
     return {"name": name, "kind": "circle", "arm": arm, "start": start, "radius": radius, "omega": omega,
-            "tolerance": tolerance, "dep": dep, "grid": grid, "steps": steps, "objective": "first",
-            "engine": engine}
+            "degenerate": degenerate, "tolerance": tolerance, "dep": dep, "grid": grid, "steps": steps,
+            "objective": "first", "engine": engine}
 
 
 # Starts, targets and radii of the seed-0 reach and circle protocols (docs/results), exactly.
@@ -103,6 +103,10 @@ PROBLEMS = [
     _circle("circle scalar engine", _S["q"], 0.16465923133854998, engine="scalar"),
     _circle("circle 3-joint sobol", [0.6, 0.3, 0.0], 0.5, arm=ARM_3DOF, grid=SOBOL_3),
     _circle("circle x-z plane", [0.6, 0.0, 0.3], 0.5, arm=ARM_XZ),
+    _circle("circle hold rule, nilpotent C0", [-0.37810392680406546, -0.19319240572503538, 0.0],
+            0.16465923133854998, degenerate="hold"),
+    _circle("circle hold rule, scalar engine", [-0.37810392680406546, -0.19319240572503538, 0.0],
+            0.16465923133854998, degenerate="hold", engine="scalar"),
 ]
 
 #: One coverage map; the answers are the first and fastest candidate and step of these cells
@@ -163,7 +167,8 @@ def solve(problem: dict, workdir: Path) -> dict:
         task = ReachTask(target=problem["target"], tolerance=problem["tolerance"])
     else:
         q_start = start_pose(arm, problem["start"])
-        task = make_circle_task(arm, q_start, problem["radius"], problem["omega"], problem["tolerance"])
+        task = make_circle_task(arm, q_start, problem["radius"], problem["omega"], problem["tolerance"],
+                                problem["degenerate"])
     result = search(arm, task, problem["start"], params, steps=problem["steps"], grid=grid,
                     engine=problem["engine"], objective=problem["objective"])
     return {

@@ -48,6 +48,34 @@ def test_a_degenerate_circle_triangle_holds_the_previous_elbow_angle_instead_of_
     assert np.all(np.isfinite(q)) and q[:, 1].tolist() == [-0.7, -0.7]
 
 
+def test_the_miss_rule_is_the_papers_arithmetic_and_hold_the_earlier_threshold():
+    slow = state([0, 0], [1e-13, 0], [1e-13, 1e-13])  # b = c = 1e-13: a right angle, below 1e-12
+    assert CircleDriver().elbow_angle(slow) == pytest.approx(math.pi / 2)  # "miss": only exact zeros
+    assert CircleDriver(degenerate="hold").elbow_angle(slow) is None
+    at_rest = state([0.3, 0.1], [0.3, 0.1], [0.3, 0.1])
+    for rule in ("miss", "hold"):
+        assert CircleDriver(degenerate=rule).elbow_angle(at_rest) is None
+    states = [at_rest, slow, state([0, 0], [1, 0], [1, 1])]
+    assert CircleDriver().degenerate_steps(states).tolist() == [True, False, False]
+    assert CircleDriver(degenerate="hold").degenerate_steps(states).tolist() == [False, False, False]
+    with pytest.raises(ParameterError, match="degenerate"):
+        CircleDriver(degenerate="ignore")
+
+
+def test_a_degenerate_step_is_an_infinite_error_for_every_window_holding_it():
+    from dep_arm.tasks import CircleTask
+
+    task = CircleTask(radius=0.5, axis_origin=[0, 0, 0], axis_dir=[0, 0, 1], driver=CircleDriver(omega=math.pi / 2))
+    T = task.rotation_steps  # 4
+    ee = np.array([[0.5, 0.0, 0.0]] * 12)  # exactly on the circle at every step
+    uncounted = np.zeros(12, dtype=bool)
+    uncounted[6] = True
+    outcome = task.evaluate(ee, uncounted)
+    assert np.isinf(outcome.error[6:6 + T]).all() and outcome.error[T] == 0.0 and outcome.hit_step == T
+    outcome = task.evaluate(ee, np.arange(12) % 3 == 0)  # one in every window
+    assert outcome.hit_step is None and math.isinf(outcome.best)
+
+
 def test_circle_driver_turns_joint_one_at_omega_and_holds_later_joints():
     driver = CircleDriver(omega=0.1)
     states = [DepState(np.zeros(3), np.zeros(3), np.zeros(3), np.zeros((3, 3)), t) for t in range(4)]

@@ -257,10 +257,11 @@ def test_circle_on_a_reduced_protocol(tmp_path):
     study = run_circle(n_starts=2, n_radii=2, steps=3000, grid=Grid(2, size=4), out=tmp_path, progress=quiet)
     out = json.loads((tmp_path / "circle.json").read_text())
     rows = check_search_outputs(tmp_path, out, "circle", 4)
-    assert study.successes == out["successes"] == 4
+    assert study.successes == out["successes"] and 1 <= out["successes"] <= 4
+    assert out["protocol"]["degenerate"] == "miss" and all(t["degenerate"] == "miss" for t in out["trials"])
     radii = sorted({float(r["radius"]) for r in rows})
     assert len(radii) == 2 and all(0.1 <= r <= 0.9 for r in radii)
-    assert all(t["mse_at_hit"] < 0.01 for t in out["trials"])
+    assert all(t["mse_at_hit"] < 0.01 for t in out["trials"] if t["found"])
     for row, trial in zip(rows, out["trials"]):
         held = float(row["elbow_held_fraction"])
         assert 0.0 <= held <= 1.0 and trial["analysis"]["elbow_held_fraction"] == held

@@ -50,6 +50,9 @@ def test_the_golden_file_covers_what_the_contract_promises():
     assert {p["engine"] for p in problems} == {"simd", "scalar"}
     for p in problems:  # every parameter stated, so that a change of a default leaves them valid
         assert set(p["dep"]) == {"tau", "kappa", "rho", "h", "c_reset"} and "steps" in p and "tolerance" in p
+        if p["kind"] == "circle":
+            assert {"omega", "degenerate", "radius"} <= set(p)
+    assert {p["degenerate"] for p in problems if p["kind"] == "circle"} == {"miss", "hold"}
 
 
 @pytest.mark.parametrize("name", list(ENTRIES))

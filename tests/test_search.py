@@ -190,3 +190,49 @@ def test_the_compiling_notice_knows_when_the_engines_kernels_are_cached(tmp_path
     (where / "reach._reach_kernel-1.py311.nbi").write_bytes(b"")
     assert kernels_cached("simd") and not kernels_cached("scalar")
     assert not kernels_cached("no_such_engine")
+
+
+# --------------------------------------------------------------------------- eq 12's degenerate steps
+
+NILPOTENT = np.array([[-1.0, 1.0], [-1.0, 1.0]])  # C0² = 0: DEP is at x = 0 after two steps
+NILPOTENT_START, NILPOTENT_RADIUS = [-0.37810392680406546, -0.19319240572503538], 0.16465923133854998
+
+
+def test_the_nilpotent_c0_traces_a_circle_only_with_a_frozen_elbow(arm):
+    """It solved 6 of the 25 seed-0 circle trials under the "hold" rule, with DEP at rest; under the
+    default "miss" rule (the paper's arithmetic) a DEP at rest traces nothing."""
+    q_start = start_pose(arm, NILPOTENT_START)
+    x0 = (q_start - arm.joint_range.centre) / arm.joint_range.half_range
+    for rule, solves in (("hold", True), ("miss", False)):
+        task = make_circle_task(arm, q_start, NILPOTENT_RADIUS, 2 * math.pi / 100, 0.01, degenerate=rule)
+        rollout = simulate(arm, task, DepParams(), NILPOTENT, x0, q_start, 400, stop_at_hit=False)
+        assert (rollout.hit_step is not None) == solves
+        assert np.all(rollout.x[3:] == 0.0)  # at rest from step 3 on
+        for engine in ("simd", "scalar"):
+            hit, _ = run_kernel(engine, task, arm, DepParams(), NILPOTENT[None], x0, q_start, 400)
+            assert (hit[0] >= 0) == solves, (rule, engine)
+
+
+@pytest.mark.parametrize("engine", ["simd", "scalar"])
+def test_the_default_circle_search_never_reports_a_window_with_a_degenerate_step(arm, engine):
+    q_start = start_pose(arm, NILPOTENT_START)
+    task = make_circle_task(arm, q_start, NILPOTENT_RADIUS, 2 * math.pi / 100, 0.01)
+    assert task.degenerate == "miss"
+    result = search(arm, task, NILPOTENT_START, steps=2000, engine=engine)
+    assert result.found and not np.array_equal(result.C0, NILPOTENT)
+    states = rollout_states(result)
+    window = task.driver.degenerate_steps(states)[result.hit_step - task.rotation_steps + 1: result.hit_step + 1]
+    assert not window.any()
+    hold = search(arm, make_circle_task(arm, q_start, NILPOTENT_RADIUS, 2 * math.pi / 100, 0.01, "hold"),
+                  NILPOTENT_START, steps=2000, engine=engine)
+    assert hold.found and np.array_equal(hold.C0, NILPOTENT) and hold.to_json()["degenerate"] == "hold"
+    assert result.to_json()["degenerate"] == "miss"
+
+
+def rollout_states(result):
+    from dep_arm.dep import dep_step, initial_state
+
+    states = [initial_state(result.x0, result.C0)]
+    for _ in range(result.hit_step):
+        states.append(dep_step(states[-1], result.params))
+    return states

@@ -93,20 +93,26 @@ def reach_oracle(C0, x0, c_reset, steps, centre, half, arm, target, tol):
     return -1, best
 
 
-def circle_oracle(C0, x0, c_reset, steps, q_start, arm, axis_origin, axis_dir, radius, tol):
+def circle_oracle(C0, x0, c_reset, steps, q_start, arm, axis_origin, axis_dir, radius, tol, miss=True):
     T = math.ceil(2 * math.pi / OMEGA)
     theta = np.array(q_start, dtype=float)
     errors, best = [], math.inf
     for t, xp, x, xn, _ in dep_rollout(C0, x0, c_reset, steps, **PARAMS):
         new, old, far = np.subtract(xn, x), np.subtract(x, xp), np.subtract(xn, xp)
-        b2, c2, a2 = float(new @ new), float(old @ old), float(far @ far)
+        b2, c2, a2 = sum(v * v for v in new), sum(v * v for v in old), sum(v * v for v in far)
         b, c = math.sqrt(b2), math.sqrt(c2)
-        if b >= 1e-12 and c >= 1e-12:  # drivers.DEGENERATE_SPEED: else θ2 holds
-            theta[1] = math.acos(min(1.0, max(-1.0, (b2 + c2 - a2) / (2.0 * b * c))))
+        with np.errstate(all="ignore"):
+            cos = (b2 + c2 - a2) / (2.0 * b * c) if b * c > 0 else math.nan
+        if miss:  # the paper's arithmetic: no angle at b = 0, c = 0 or a non-finite cosine; θ2 shows its last
+            degenerate = b2 == 0.0 or c2 == 0.0 or not math.isfinite(cos)
+        else:  # "hold": drivers.DEGENERATE_SPEED, and the step counts
+            degenerate = False
+        if (not degenerate) if miss else (b >= 1e-12 and c >= 1e-12):
+            theta[1] = math.acos(min(1.0, max(-1.0, cos)))
         theta[0] = q_start[0] + OMEGA * t
         d = forward_kinematics(theta, arm) - axis_origin
         radial = d - (d @ axis_dir) * axis_dir
-        errors.append((float(np.linalg.norm(radial)) - radius) ** 2)
+        errors.append(math.inf if degenerate else (float(np.linalg.norm(radial)) - radius) ** 2)
         if t >= T:
             mse = float(np.mean(errors[-T:]))
             best = min(best, mse)
@@ -226,16 +232,19 @@ def test_the_start_pose_is_hit_at_step_one_exactly_when_the_first_move_is_within
 
 @pytest.mark.parametrize("n", [2, 3])
 @pytest.mark.parametrize("c_reset", [False, True])
-def test_circle_hit_steps_and_mean_square_errors_equal_the_oracle(n, c_reset):
+@pytest.mark.parametrize("miss", [True, False])
+def test_circle_hit_steps_and_mean_square_errors_equal_the_oracle(n, c_reset, miss):
     C0s, x0 = case(n, seed=70 + n + 2 * c_reset)
     arm = ARMS[n]
     q_start = np.random.default_rng(80 + n).uniform(-1, 1, n)
     axis_origin, axis_dir = arm[0][0], arm[1][0] @ arm[2][0]
     radius, steps = 0.6, 1000
-    loose = [circle_oracle(C0, x0, c_reset, steps, q_start, arm, axis_origin, axis_dir, radius, -1.0)[1] for C0 in C0s]
+    loose = [circle_oracle(C0, x0, c_reset, steps, q_start, arm, axis_origin, axis_dir, radius, -1.0, miss)[1]
+             for C0 in C0s]
     tol = between_sorted(loose, 5)
-    expected = [circle_oracle(C0, x0, c_reset, steps, q_start, arm, axis_origin, axis_dir, radius, tol) for C0 in C0s]
-    hit, best, mse = run_circle(C0s, x0, c_reset, steps, q_start, arm, axis_origin, axis_dir, radius, tol)
+    expected = [circle_oracle(C0, x0, c_reset, steps, q_start, arm, axis_origin, axis_dir, radius, tol, miss)
+                for C0 in C0s]
+    hit, best, mse = run_circle(C0s, x0, c_reset, steps, q_start, arm, axis_origin, axis_dir, radius, tol, miss=miss)
     assert list(hit) == [e[0] for e in expected]
     assert 0 < np.sum(hit >= 0) < len(C0s)
     np.testing.assert_allclose(best, [e[1] for e in expected], rtol=1e-9, atol=1e-15)
@@ -243,18 +252,24 @@ def test_circle_hit_steps_and_mean_square_errors_equal_the_oracle(n, c_reset):
     assert np.all(np.isinf(mse[hit < 0]))
 
 
-def test_a_resting_arm_traces_its_start_radius_with_the_elbow_held():
-    """b = c = 0 at rest: θ2 keeps its start value and the tip circles at a fixed radius."""
+def test_a_resting_arm_traces_its_start_radius_with_the_elbow_held_only_under_the_hold_rule():
+    """b = c = 0 at rest: under "hold" θ2 keeps its start value and the tip circles at a fixed radius;
+    under "miss" (the default) no step of a DEP at rest counts, so it never succeeds."""
     q_start = np.array([0.2, 1.1])
     r0 = float(np.linalg.norm(forward_kinematics(q_start, PLANAR_2)[:2]))
-    hit, best, mse = run_circle(np.zeros((2, 2, 2)), np.zeros(2), False, 400, q_start, PLANAR_2,
-                                np.zeros(3), np.array([0.0, 0.0, 1.0]), 0.5, 1.0)
+    axis = (np.zeros(3), np.array([0.0, 0.0, 1.0]))
+    hit, best, mse = run_circle(np.zeros((2, 2, 2)), np.zeros(2), False, 400, q_start, PLANAR_2, *axis, 0.5, 1.0,
+                                miss=False)
     assert list(hit) == [100, 100]  # the first t >= T
     np.testing.assert_allclose(mse, (r0 - 0.5) ** 2, rtol=1e-12)
-    _, best, mse = run_circle(np.zeros((2, 2, 2)), np.zeros(2), False, 400, q_start, PLANAR_2,
-                              np.zeros(3), np.array([0.0, 0.0, 1.0]), 0.5, (r0 - 0.5) ** 2 * 0.5)
+    _, best, mse = run_circle(np.zeros((2, 2, 2)), np.zeros(2), False, 400, q_start, PLANAR_2, *axis, 0.5,
+                              (r0 - 0.5) ** 2 * 0.5, miss=False)
     np.testing.assert_allclose(best, (r0 - 0.5) ** 2, rtol=1e-12)
     assert np.all(np.isinf(mse))
+    for cycles in (True, False):
+        hit, best, mse = run_circle(np.zeros((2, 2, 2)), np.zeros(2), False, 400, q_start, PLANAR_2, *axis, 0.5,
+                                    1e9, cycles=cycles)
+        assert list(hit) == [-1, -1] and np.all(np.isinf(best)) and np.all(np.isinf(mse))
 
 
 def test_circle_without_a_full_rotation_has_no_score():

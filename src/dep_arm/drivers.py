@@ -19,8 +19,8 @@ from dep_arm.fixed_order import dot
 #: Eq 12's arccos, shared by every engine: fdlibm's method, the same last bit on every machine.
 from dep_arm.search.fastmath import reference_acos as acos
 
-#: Below this speed [DEP units/step] a velocity has no usable direction: the circle driver's
-#: triangle (eq 12) is degenerate and θ2 holds its previous value instead of becoming NaN.
+#: The "hold" rule (CircleDriver.degenerate): below this speed [DEP units/step] a velocity has no
+#: usable direction, eq 12's triangle counts as degenerate and θ2 holds its previous value.
 DEGENERATE_SPEED = 1e-12
 #: Longest rotation [steps] the circle driver accepts: the search's longest rollout (search.MAX_STEPS).
 MAX_ROTATION_STEPS = 10**9
@@ -57,25 +57,41 @@ class ReachDriver:
         return np.array([self.joint_angles(s, joints) for s in states])
 
 
+#: What the circle driver does where eq 12's triangle is degenerate (DESIGN.md §2).
+DEGENERATE_RULES = ("miss", "hold")
+
+
 @dataclass(frozen=True)
 class CircleDriver:
     """Eq 12: θ1 = θ1(0) + ω t; θ2 = arccos((b² + c² − a²) / (2bc)) on the triangle
     x^{t+1}, x^t, x^{t-1}; joints after the second hold their start values.
 
-    b = |x^{t+1} − x^t|, c = |x^t − x^{t-1}|, a = |x^{t+1} − x^{t-1}|. When b or c is below
-    :data:`DEGENERATE_SPEED` (a fixed point, and the zero initial velocities at t = 0) θ2 keeps
-    its previous value, starting from the start pose's θ2.
+    b = |x^{t+1} − x^t|, c = |x^t − x^{t-1}|, a = |x^{t+1} − x^{t-1}|. Where the triangle is
+    degenerate eq 12 has no angle; ``degenerate`` says what then happens:
+
+    * ``"miss"`` (default, DESIGN.md §2, the paper's arithmetic): degenerate where b = 0 or c = 0
+      exactly or the cosine is not finite (numpy's arccos gives NaN there, and a NaN error never
+      passes ``< ε``). The step has an infinite squared radius error, so no window containing it
+      succeeds: the circle must be traced by a moving DEP. θ2 holds its previous value for display.
+    * ``"hold"`` (the earlier convention, kept to reproduce it): degenerate where b or c is below
+      :data:`DEGENERATE_SPEED`; θ2 holds its previous value and the step counts like any other, so
+      a DEP at rest plus θ1 = ω t traces a circle with a frozen elbow.
+
+    In both, θ2 starts from the start pose's θ2 (t = 0 has zero velocities).
 
     Attributes:
         omega: angular speed of joint 1 [rad/step], > 0.
+        degenerate: "miss" or "hold".
     """
 
     omega: float = 2 * math.pi / 100
+    degenerate: str = "miss"
     name = "circle"
 
     def __post_init__(self) -> None:
         if isinstance(self.omega, bool) or not isinstance(self.omega, numbers.Real) or not math.isfinite(self.omega) or self.omega <= 0:
             raise ParameterError("omega", self.omega, "must be a finite angular speed > 0 [rad/step]")
+        object.__setattr__(self, "omega", float(self.omega))
         if 2 * math.pi / self.omega > MAX_ROTATION_STEPS:
             raise ParameterError("omega", self.omega, f"must be ≥ 2π/{MAX_ROTATION_STEPS:g} = "
                                  f"{2 * math.pi / MAX_ROTATION_STEPS:.3g} rad/step: one rotation would take more "
@@ -83,7 +99,9 @@ class CircleDriver:
         if self.omega > math.pi:
             raise ParameterError("omega", self.omega, f"must be ≤ π = {math.pi:.6f} rad/step: a faster joint 1 turns "
                                  "more than half a rotation per step, fewer than 2 steps per circle")
-        object.__setattr__(self, "omega", float(self.omega))
+        if self.degenerate not in DEGENERATE_RULES:
+            raise ParameterError("degenerate", self.degenerate, f"must be one of {', '.join(DEGENERATE_RULES)} "
+                                 "(what eq 12 does where its triangle is degenerate)")
 
     @property
     def rotation_steps(self) -> int:
@@ -91,7 +109,7 @@ class CircleDriver:
         return math.ceil(2 * math.pi / self.omega)
 
     def elbow_angle(self, state: DepState) -> float | None:
-        """θ2 from the law of cosines, or None when the triangle is degenerate."""
+        """θ2 from the law of cosines, or None when the triangle is degenerate (under this rule)."""
         new = state.x_next - state.x
         old = state.x - state.x_prev
         far = state.x_next - state.x_prev
@@ -99,9 +117,16 @@ class CircleDriver:
         # same last bit on every CPU (a BLAS ``new @ new`` is not; see dep_arm.fixed_order).
         b2, c2, a2 = dot(new, new), dot(old, old), dot(far, far)
         b, c = math.sqrt(b2), math.sqrt(c2)
-        if b < DEGENERATE_SPEED or c < DEGENERATE_SPEED:
-            return None
-        cos_angle = (b2 + c2 - a2) / (2.0 * b * c)
+        if self.degenerate == "hold":
+            if b < DEGENERATE_SPEED or c < DEGENERATE_SPEED:
+                return None
+            cos_angle = (b2 + c2 - a2) / (2.0 * b * c)
+        else:
+            if b2 == 0.0 or c2 == 0.0:
+                return None
+            cos_angle = (b2 + c2 - a2) / (2.0 * b * c)
+            if not math.isfinite(cos_angle):
+                return None
         # Rounding can push |cos| a hair past 1 on straight-line motion.
         return acos(min(1.0, max(-1.0, cos_angle)))
 
@@ -109,10 +134,20 @@ class CircleDriver:
         """The reach driver's inverse: the start pose read as DEP input."""
         return ReachDriver().initial_input(q_start, joints)
 
+    def degenerate_steps(self, states: list[DepState]) -> np.ndarray:
+        """Per state s^0 … s^T: whether the task must not count its step (bool, shape (T + 1,)).
+
+        Under "miss", the steps whose triangle is degenerate; under "hold", none.
+        """
+        if self.degenerate == "hold":
+            return np.zeros(len(states), dtype=bool)
+        return np.array([self.elbow_angle(s) is None for s in states], dtype=bool)
+
     def joint_trajectory(
         self, states: list[DepState], q_start: np.ndarray, joints: JointRange
     ) -> np.ndarray:
-        """Joint angles for s^0 ... s^T, shape (T + 1, n) [rad]; ``joints`` is unused."""
+        """Joint angles for s^0 ... s^T, shape (T + 1, n) [rad]; ``joints`` is unused. A degenerate
+        step shows the previous θ2 (for display: under "miss" the task does not count it)."""
         q_start = np.asarray(q_start, dtype=float)
         q = np.tile(q_start, (len(states), 1))
         elbow = q_start[1]
@@ -123,4 +158,3 @@ class CircleDriver:
             row[0] = q_start[0] + self.omega * state.t
             row[1] = elbow
         return q
-

@@ -70,7 +70,10 @@ def simulate(
         states.append(dep_step(states[-1], params))
     joints = task.driver.joint_trajectory(states, q_start, arm.joint_range)
     ee = arm.fk_many(joints)
-    outcome = task.evaluate(ee)
+    if hasattr(task.driver, "degenerate_steps"):  # the circle: eq 12's degenerate steps may not count
+        outcome = task.evaluate(ee, task.driver.degenerate_steps(states))
+    else:
+        outcome = task.evaluate(ee)
     end = outcome.hit_step + 1 if (stop_at_hit and outcome.hit_step is not None) else len(states)
     C = np.array([s.C for s in states[:end]])
     return Rollout(

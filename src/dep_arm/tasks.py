@@ -81,7 +81,9 @@ class ReachTask:
 @dataclass(frozen=True)
 class CircleTask:
     """Circle (paper §2.4): success at the first t ≥ T, T = ceil(2π/ω) steps, where the mean of
-    (radial distance − r)² over steps t − T + 1 … t is below the tolerance.
+    (radial distance − r)² over steps t − T + 1 … t is below the tolerance. Under the driver's
+    default "miss" rule a degenerate step of eq 12 has an infinite error, so no window holding one
+    succeeds (DESIGN.md §2).
 
     Radial distance is measured from the first joint's axis (``axis_origin``, ``axis_dir``).
 
@@ -114,13 +116,21 @@ class CircleTask:
     def rotation_steps(self) -> int:
         return self.driver.rotation_steps
 
+    @property
+    def degenerate(self) -> str:
+        return self.driver.degenerate
+
     def radial_distance(self, ee: np.ndarray) -> np.ndarray:
         """Distance of each position (N, 3) from the first joint's axis [m]."""
         d = np.asarray(ee, dtype=float) - self.axis_origin
         return row_norms(d - np.outer(row_dots(d, self.axis_dir), self.axis_dir))
 
-    def evaluate(self, ee: np.ndarray) -> TaskOutcome:
+    def evaluate(self, ee: np.ndarray, uncounted: np.ndarray | None = None) -> TaskOutcome:
+        """``ee``: positions for steps 0 … T (T + 1, 3) [m]; ``uncounted``: steps whose squared radius
+        error is infinite (the driver's degenerate steps under the "miss" rule), bool (T + 1,)."""
         squared = (self.radial_distance(ee) - self.radius) ** 2
+        if uncounted is not None:
+            squared = np.where(uncounted, math.inf, squared)
         T = self.rotation_steps
         mse = np.full(len(ee), math.inf)
         # mse_t for t >= T: the window t − T + 1 … t summed oldest first (not np.mean's pairwise

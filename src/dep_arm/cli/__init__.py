@@ -265,6 +265,7 @@ def circle(
     start: Start,
     radius: Annotated[float, typer.Option(help="Circle radius about the first joint's axis [m].", callback=_finite("radius"), show_default=False)],
     omega: Annotated[float, typer.Option(help="Joint 1 speed ω [rad/step] (eq 12).", callback=_finite("omega"))] = 2 * math.pi / 100,
+    degenerate: Annotated[str, typer.Option(help="Where eq 12's triangle is degenerate (DEP at rest): miss, the step counts as an infinite error so no window holding it succeeds (the paper's arithmetic, DESIGN.md §2); hold, θ2 keeps its last value and the step counts (the earlier convention).")] = "miss",
     tolerance: Tolerance = 0.01,
     steps: Steps = 20_000,
     urdf: Urdf = None,
@@ -295,7 +296,7 @@ def circle(
         from dep_arm.tasks import as_point
 
         q_start = start_pose(arm, as_point(start_point, "start"))
-        return make_circle_task(arm, q_start, radius, omega, tolerance)
+        return make_circle_task(arm, q_start, radius, omega, tolerance, degenerate)
 
     _run("circle", start=start, urdf=urdf, ee_frame=ee_frame, robot=robot, steps=steps,
          params=_params(tau, kappa, rho, h, c_reset), grid_args=(grid_size, grid_low, grid_high, sampler, candidates, seed),

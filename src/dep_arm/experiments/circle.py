@@ -24,16 +24,17 @@ DEFAULT_TOLERANCE = 0.01
 DEFAULT_OMEGA = 2 * math.pi / 100
 
 
-def circle_specs(arm: Arm, protocol: protocols.CircleProtocol, omega: float, tolerance: float) -> list[TrialSpec]:
+def circle_specs(arm: Arm, protocol: protocols.CircleProtocol, omega: float, tolerance: float,
+                 degenerate: str = "miss") -> list[TrialSpec]:
     """One circle trial per (start, radius) of ``protocol``, start-major."""
     from dep_arm.search.search import make_circle_task
 
     width = len(str(max(len(protocol.starts), len(protocol.radii)) - 1))
     specs = []
     for i, j, start, radius in protocol.pairs():
-        task = make_circle_task(arm, protocol.q_starts[i], radius, omega, tolerance)
+        task = make_circle_task(arm, protocol.q_starts[i], radius, omega, tolerance, degenerate)
         label = {"trial": len(specs), "start_index": i, "radius_index": j, "radius": radius,
-                 "omega": omega, "tolerance": tolerance, **point_columns("start", start)}
+                 "omega": omega, "tolerance": tolerance, "degenerate": degenerate, **point_columns("start", start)}
         specs.append(TrialSpec(f"circle-s{i:0{width}d}-r{j:0{width}d}", task, start, label))
     return specs
 
@@ -41,16 +42,18 @@ def circle_specs(arm: Arm, protocol: protocols.CircleProtocol, omega: float, tol
 def elbow_analysis(r) -> dict:
     """How a circle solution traced its circle, over the last rotation before the hit.
 
-    ``elbow_held_fraction``: share of those steps at which eq 12's triangle was degenerate
-    (b or c below DEGENERATE_SPEED), so the driver held θ2 (DESIGN.md §2); 1.0 means DEP had
-    decayed to a fixed point and the circle comes from a frozen elbow, not from a DEP limit
-    cycle. ``dep_amplitude_at_hit``: max |x_i| at the hit (0 after a decay).
+    ``elbow_held_fraction``: share of those steps at which eq 12's triangle was degenerate under
+    the "hold" rule (b or c below DEGENERATE_SPEED), so that rule holds θ2 (DESIGN.md §2); 1.0
+    means DEP had decayed to a fixed point and the circle comes from a frozen elbow, not from a
+    DEP limit cycle (under the default "miss" rule such a window cannot succeed, so it is 0 or
+    near it there). ``dep_amplitude_at_hit``: max |x_i| at the hit (0 after a decay).
     """
     from dep_arm.drivers import DEGENERATE_SPEED
+    from dep_arm.fixed_order import row_norms
 
     x = r.rollout.x
     T = math.ceil(2 * math.pi / r.omega)
-    speed = np.linalg.norm(np.diff(x, axis=0), axis=1)  # speed[t-1] = |x^{t+1} − x^t| of state t
+    speed = row_norms(np.diff(x, axis=0)) if len(x) > 1 else np.zeros(0)  # speed[t-1] = |x^{t+1} − x^t|
     held = (speed[1:] < DEGENERATE_SPEED) | (speed[:-1] < DEGENERATE_SPEED)
     window = held[-T:] if len(held) else held
     return {"elbow_held_fraction": float(window.mean()) if window.size else 0.0,
@@ -65,6 +68,7 @@ def run_circle(
     n_radii: int = 5,
     omega: float = DEFAULT_OMEGA,
     tolerance: float = DEFAULT_TOLERANCE,
+    degenerate: str = "miss",
     params: DepParams | None = None,
     steps: int = STEPS,
     grid: Grid | None = None,
@@ -78,6 +82,7 @@ def run_circle(
     Args:
         omega: joint 1 speed ω [rad/step].
         tolerance: ε on the mean squared radius error over one rotation [m²].
+        degenerate: eq 12's degenerate steps: "miss" (the paper's arithmetic) or "hold".
         out: folder for ``circle.csv``, ``circle.json``, the figures and (with ``record``)
             one recording per trial under ``recordings/``; None writes nothing.
     """
@@ -86,13 +91,14 @@ def run_circle(
     seed = protocols.check_seed(seed)
     out = prepare_out(out) if out is not None else None
     protocol = protocols.circle_protocol(arm, seed, n_starts, n_radii)
-    specs = circle_specs(arm, protocol, omega, tolerance)
+    specs = circle_specs(arm, protocol, omega, tolerance, degenerate)
     record_dir = out / "recordings" if (out is not None and record) else None
     results, elapsed = run_trials(arm, specs, "circle", params=params, steps=steps, grid=grid, engine=engine,
                                   record_dir=record_dir, progress=progress)
     study = SearchStudy("circle", seed, results, [s.label for s in specs], elapsed, info={
         "protocol": {"starts": protocol.starts.tolist(), "radii": protocol.radii.tolist(),
                      "radius_range": list(protocol.radius_range), "omega": omega, "tolerance": tolerance,
+                     "degenerate": degenerate,
                      "steps": steps, "engine": engine,
                      "sampling": "starts: joint angles uniform within the limits, then FK "
                                  "(default_rng([seed, 3])); radii uniform in radius_range (default_rng([seed, 2]))"},

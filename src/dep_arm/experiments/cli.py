@@ -135,14 +135,16 @@ def circle(seed: Seed = 0, out: Out = Path("results"), no_record: NoRecord = Fal
            starts: Starts = None, radii: Annotated[Optional[int], typer.Option(help="Random radii (default 5).", min=1, show_default=False)] = None,
            tolerance: Annotated[float, typer.Option(help="ε on the mean squared radius error [m²].")] = 0.01,
            steps: Steps = 20_000, grid_size: GridSize = 8, tau: Tau = 10.0, kappa: Kappa = 2.0,
-           engine: Engine = "simd") -> None:
+           engine: Engine = "simd",
+           degenerate: Annotated[str, typer.Option(help="Eq 12's degenerate steps: miss (the paper's arithmetic) or hold (the earlier convention).")] = "miss") -> None:
     """Circle: 5 random starts × 5 random radii (paper Fig. 6: 25/25)."""
     from dep_arm.experiments.circle import run_circle
     from dep_arm.experiments.study import to_stderr
 
     _finish(run_circle(_arm(), seed=seed, n_starts=_reduced(starts, 5), n_radii=_reduced(radii, 5),
-                       tolerance=tolerance, params=_params(tau, kappa), steps=steps, grid=_grid(grid_size),
-                       engine=engine, out=out, record=not no_record, progress=to_stderr), as_json)
+                       tolerance=tolerance, degenerate=degenerate, params=_params(tau, kappa), steps=steps,
+                       grid=_grid(grid_size), engine=engine, out=out, record=not no_record, progress=to_stderr),
+            as_json)
 
 
 @experiment_app.command()

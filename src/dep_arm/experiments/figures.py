@@ -317,8 +317,11 @@ def circle_examples(study: SearchStudy, arm: Arm, path: Path, count: int = 3) ->
         how = ""
         if study.analysis:
             a = study.analysis[k]
+            amplitude = a["dep_amplitude_at_hit"]
             how = (f"\nDEP decayed to 0: elbow held {100 * a['elbow_held_fraction']:.0f} % of the last turn"
-                   if a["dep_amplitude_at_hit"] < 1e-6 else "\nDEP on a limit cycle at the hit")
+                   if amplitude < 1e-6 else
+                   f"\nDEP decaying, near rest at the hit (|x| ≤ {amplitude:.0e})" if amplitude < 1e-2
+                   else "\nDEP moving at the hit (max |x| = %.2f)" % amplitude)
         b.set_title(f"(B) DEP space, {_steps_text(steps)}" + (" to the hit" if r.found else "") + how, fontsize=9)
         _workspace(c, arm)
         ring = np.linspace(0, 2 * math.pi, 256)

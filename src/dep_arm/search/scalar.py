@@ -44,17 +44,27 @@ def _dep_step(x_prev, x, x_next, C, C_hat, y, tau, kappa, rho, h):
 
 
 @jit
-def _elbow_angle(x_prev, x, x_next, previous):
-    """Eq 12's θ2 = arccos((b² + c² − a²)/(2bc)), or ``previous`` on a degenerate triangle."""
+def _elbow_angle(x_prev, x, x_next, previous, miss):
+    """Eq 12's θ2 = arccos((b² + c² − a²)/(2bc)) and whether the triangle is degenerate, as
+    ``drivers.CircleDriver.elbow_angle`` under the "miss" (``miss``) or "hold" rule; a degenerate
+    triangle gives ``previous``."""
     b2, c2, a2 = 0.0, 0.0, 0.0
     for i in range(x.shape[0]):
         b2 += (x_next[i] - x[i]) ** 2
         c2 += (x[i] - x_prev[i]) ** 2
         a2 += (x_next[i] - x_prev[i]) ** 2
     b, c = math.sqrt(b2), math.sqrt(c2)
-    if b < DEGENERATE_SPEED or c < DEGENERATE_SPEED:
-        return previous
-    return fixed_acos(min(1.0, max(-1.0, (b2 + c2 - a2) / (2.0 * b * c))))
+    if miss:
+        if b2 == 0.0 or c2 == 0.0:
+            return previous, True
+        cos_angle = (b2 + c2 - a2) / (2.0 * b * c)
+        if not math.isfinite(cos_angle):
+            return previous, True
+    else:
+        if b < DEGENERATE_SPEED or c < DEGENERATE_SPEED:
+            return previous, True
+        cos_angle = (b2 + c2 - a2) / (2.0 * b * c)
+    return fixed_acos(min(1.0, max(-1.0, cos_angle))), False
 
 
 @parallel_jit
@@ -87,7 +97,7 @@ def reach_search(C0s, x0, tau, kappa, rho, h, c_reset, steps, centre, half,
 @parallel_jit
 def circle_search(C0s, x0, tau, kappa, rho, h, c_reset, steps, q_start, omega,
                   joint_origin, joint_rot, joint_axis, joint_index, ee_offset,
-                  axis_origin, axis_dir, radius, tol):
+                  axis_origin, axis_dir, radius, tol, miss=True):
     K, n = C0s.shape[0], x0.shape[0]
     T = math.ceil(2 * math.pi / omega)
     hit_step = np.full(K, -1, dtype=np.int64)
@@ -105,12 +115,14 @@ def circle_search(C0s, x0, tau, kappa, rho, h, c_reset, steps, q_start, omega,
                 C[:, :] = 0.0
             _dep_step(x_prev, x, x_next, C, C_hat, y, tau, kappa, rho, h)
             theta[0] = q_start[0] + omega * t
-            theta[1] = _elbow_angle(x_prev, x, x_next, theta[1])
+            theta[1], degenerate = _elbow_angle(x_prev, x, x_next, theta[1], miss)
             chain_position(theta, joint_origin, joint_rot, joint_axis, joint_index, ee_offset, p)
             d0, d1, d2 = p[0] - axis_origin[0], p[1] - axis_origin[1], p[2] - axis_origin[2]
             along = d0 * axis_dir[0] + d1 * axis_dir[1] + d2 * axis_dir[2]
             r0, r1, r2 = d0 - along * axis_dir[0], d1 - along * axis_dir[1], d2 - along * axis_dir[2]
             window[t % T] = (math.sqrt(r0 * r0 + r1 * r1 + r2 * r2) - radius) ** 2
+            if miss and degenerate:  # "miss": a degenerate step's error is infinite (tasks.CircleTask)
+                window[t % T] = math.inf
             if t >= T:
                 # A fresh sum every step, oldest first as tasks.CircleTask: no drift, no numpy order.
                 total = 0.0
@@ -128,7 +140,7 @@ def circle_search(C0s, x0, tau, kappa, rho, h, c_reset, steps, q_start, omega,
 
 @parallel_jit
 def trace_candidates(circle, C0s, x0, tau, kappa, rho, h, c_reset, steps, every, centre, half,
-                     q_start, omega, joint_origin, joint_rot, joint_axis, joint_index, ee_offset):
+                     q_start, omega, joint_origin, joint_rot, joint_axis, joint_index, ee_offset, miss=True):
     """DEP-space and end-effector paths of every candidate at steps 0, every, 2·every, …
 
     Returns x (K, m, n) and ee (K, m, 3) with m = steps // every + 1. ``circle`` selects the
@@ -149,9 +161,9 @@ def trace_candidates(circle, C0s, x0, tau, kappa, rho, h, c_reset, steps, every,
                 if c_reset and t == 3:
                     C[:, :] = 0.0
                 _dep_step(x_prev, x, x_next, C, C_hat, y, tau, kappa, rho, h)
-            if circle:  # every step: a degenerate triangle holds the previous θ2
+            if circle:  # every step: a degenerate triangle holds the previous θ2 (for display)
                 theta[0] = q_start[0] + omega * t
-                theta[1] = _elbow_angle(x_prev, x, x_next, theta[1])
+                theta[1] = _elbow_angle(x_prev, x, x_next, theta[1], miss)[0]
             if t % every:
                 continue
             if not circle:

@@ -92,6 +92,7 @@ class SearchResult:
     objective: str = "first"
     radius: float | None = None
     omega: float | None = None
+    degenerate: str | None = None
     axis: np.ndarray | None = None
     recording: str | None = None
     extra: dict = field(default_factory=dict)
@@ -131,7 +132,7 @@ class SearchResult:
         if self.task == "circle":
             out.update(radius=self.radius, omega=self.omega, axis=self.axis.tolist(),
                        rotation_steps=math.ceil(2 * math.pi / self.omega),
-                       mse_at_hit=self.error_at_hit)
+                       mse_at_hit=self.error_at_hit, degenerate=self.degenerate)
         out.update(self.extra)
         return out
 
@@ -225,7 +226,8 @@ def candidate_paths(arm: Arm, task, result: SearchResult, every: int):
 
     xs, ees = interruptible(trace_candidates, isinstance(task, CircleTask), C0s, result.x0, params.tau, params.kappa,
                                params.rho, params.h, params.c_reset, result.rollout_steps, int(every),
-                               jr.centre, jr.half_range, result.q_start, omega, *arm.chain.arrays)
+                               jr.centre, jr.half_range, result.q_start, omega, *arm.chain.arrays,
+                               getattr(task, "degenerate", "miss") == "miss")
     return [CandidatePath(index=k + 1, x=xs[k], ee=ees[k], hit=bool(result.candidate_hit[k] >= 0))
             for k in range(result.candidates_tried)]
 
@@ -243,7 +245,8 @@ def run_kernel(engine_name, task, arm, params, C0s, x0, q_start, steps):
         return interruptible(engine.reach_search, C0s, x0, *dep, int(steps), jr.centre, jr.half_range, *fk,
                              task.target, task.tolerance)
     hit, best, _ = interruptible(engine.circle_search, C0s, x0, *dep, int(steps), q_start, task.omega, *fk,
-                                 task.axis_origin, task.axis_dir, task.radius, task.tolerance)
+                                 task.axis_origin, task.axis_dir, task.radius, task.tolerance,
+                                 task.degenerate == "miss")
     return hit, best
 
 
@@ -276,7 +279,7 @@ def start_pose(arm: Arm, start) -> np.ndarray:
         raise OutOfReachError(f"start {error}") from None
 
 
-def make_circle_task(arm: Arm, q_start, radius, omega, tolerance) -> CircleTask:
+def make_circle_task(arm: Arm, q_start, radius, omega, tolerance, degenerate: str = "miss") -> CircleTask:
     """A circle task about the arm's first joint axis, refusing radii it cannot trace."""
     from dep_arm.drivers import CircleDriver
 
@@ -285,7 +288,7 @@ def make_circle_task(arm: Arm, q_start, radius, omega, tolerance) -> CircleTask:
                              "needs an arm with at least two actuated joints (eq 12 drives joints 1 and 2)")
     origin, direction = arm.base_axis
     task = CircleTask(radius=radius, axis_origin=origin, axis_dir=direction, tolerance=tolerance,
-                      driver=CircleDriver(omega))
+                      driver=CircleDriver(omega, degenerate))
     low, high = circle_radius_range(arm, q_start, task.axis_origin, task.axis_dir)
     if high - low < 1e-9:
         raise ParameterError("circle", arm.urdf_path.name,
@@ -438,5 +441,6 @@ def search(
         objective=objective,
         radius=task.radius if circle else None,
         omega=task.omega if circle else None,
+        degenerate=task.degenerate if circle else None,
         axis=task.axis_dir if circle else None,
     )

@@ -36,7 +36,7 @@ def _note_circle_repeats(S, n, snapshot):
 
 @jit
 def _circle_queue(shape_n, C0s, lo, hi, x0, tau, kappa, rho, h, c_reset, steps, q_start,
-                  arm_chain, radius, T, sum_hit, hit_out, best_out, mse_out, steps_out, cycle_window):
+                  arm_chain, radius, T, sum_hit, hit_out, best_out, mse_out, steps_out, cycle_window, miss):
     # shape_n: see _reach_queue. arm_chain is the chain after the first joint: its FK gives the
     # tip in the first joint's axis frame, whose distance from the axis is independent of θ_0.
     n = len(shape_n)
@@ -44,6 +44,9 @@ def _circle_queue(shape_n, C0s, lo, hi, x0, tau, kappa, rho, h, c_reset, steps, 
     _, _, lane_t, _, cycled, _, rows = _queue_layout(n, 2)
     S = np.empty((rows, LANES))
     ring = np.zeros((T, LANES))  # e_t of the last T steps; e_t in row (t - 1) % T of every lane
+    # "miss": the lane's last step that must not count (degenerate); a window holding it never succeeds.
+    # 0 is before every window (the first is steps 1 … T).
+    last_uncounted = np.zeros(LANES)
     next_k = _start_queue(S, n, 2, C0s, lo, hi, x0)
     for k in range(1, n):  # θ_1 starts at q_start_1 (held while degenerate); θ_k>=2 stay there
         si, co = sin_cos(q_start[k])
@@ -55,7 +58,7 @@ def _circle_queue(shape_n, C0s, lo, hi, x0, tau, kappa, rho, h, c_reset, steps, 
         if c_reset:
             _reset_lanes_at_c_reset_step(S, n, 2)
         _dep_step(S, n, tau, kappa, rho, h)
-        _elbow(S, n, cos_row + 1, sin_row + 1, tmp)
+        _elbow(S, n, cos_row + 1, sin_row + 1, tmp, miss)
         _forward_kinematics(S, cos_row, sin_row, fk, arm_chain)
         block_t += 1
         slot = (block_t - 1) % T  # lanes start at multiples of T, so this is (t - 1) % T for each
@@ -66,6 +69,7 @@ def _circle_queue(shape_n, C0s, lo, hi, x0, tau, kappa, rho, h, c_reset, steps, 
             S[window, lane] = max((S[window, lane] - ring[slot, lane]) + e, 0.0)
             ring[slot, lane] = e
             S[lane_t, lane] = S[lane_t, lane] + 1.0
+            last_uncounted[lane] = S[lane_t, lane] if S[tmp + 3, lane] > 0.0 else last_uncounted[lane]
         if slot == T - 1:  # the window is rows 0 … T-1, oldest first: re-sum it exactly
             for lane in range(LANES):
                 S[window, lane] = ring[0, lane]
@@ -75,7 +79,7 @@ def _circle_queue(shape_n, C0s, lo, hi, x0, tau, kappa, rho, h, c_reset, steps, 
         for lane in range(LANES):
             step = S[lane_t, lane]
             s = S[window, lane]
-            active = S[hit, lane] < 0.0 and step >= T and step <= steps
+            active = S[hit, lane] < 0.0 and step >= T and step <= steps and step - last_uncounted[lane] >= T
             b = S[best, lane]
             S[best, lane] = min(b, s) if active else b
             now = active and s < sum_hit
@@ -94,6 +98,7 @@ def _circle_queue(shape_n, C0s, lo, hi, x0, tau, kappa, rho, h, c_reset, steps, 
                     if S[lane_t, lane] == 0.0:  # just loaded: an empty window, the start pose
                         for r in range(T):
                             ring[r, lane] = 0.0
+                        last_uncounted[lane] = 0.0
                         si, co = sin_cos(q_start[1])
                         S[cos_row + 1, lane] = co
                         S[sin_row + 1, lane] = si
@@ -101,12 +106,12 @@ def _circle_queue(shape_n, C0s, lo, hi, x0, tau, kappa, rho, h, c_reset, steps, 
 
 @parallel_jit
 def _circle_kernel(shape_n, C0s, x0, tau, kappa, rho, h, c_reset, steps, q_start,
-                   arm_chain, radius, T, sum_hit, hit_out, best_out, mse_out, steps_out, queues, cycle_window):
+                   arm_chain, radius, T, sum_hit, hit_out, best_out, mse_out, steps_out, queues, cycle_window, miss):
     K = C0s.shape[0]
     for q in prange(queues):
         _circle_queue(shape_n, C0s, q * K // queues, (q + 1) * K // queues, x0, tau, kappa, rho, h, c_reset,
                       steps, q_start, arm_chain, radius, T, sum_hit, hit_out, best_out, mse_out, steps_out,
-                      cycle_window)
+                      cycle_window, miss)
 
 
 def _smallest_sum_reaching(tol: float, T: int) -> float:
@@ -125,7 +130,7 @@ def _smallest_sum_reaching(tol: float, T: int) -> float:
 
 def circle_search(C0s, x0, tau, kappa, rho, h, c_reset, steps, q_start, omega,
                   joint_origin, joint_rot, joint_axis, joint_index, ee_offset,
-                  axis_origin, axis_dir, radius, tol, *, cycles=True, steps_out=None):
+                  axis_origin, axis_dir, radius, tol, miss=True, *, cycles=True, steps_out=None):
     """Roll out every candidate under the circle driver (eq 12) and test the windowed MSE.
 
     Args:
@@ -133,6 +138,7 @@ def circle_search(C0s, x0, tau, kappa, rho, h, c_reset, steps, q_start, omega,
         q_start: (n,) [rad] start pose; omega: [rad/step] > 0; T = ceil(2π/omega) [steps].
         joint_origin … ee_offset: the kinematic chain.
         axis_origin, axis_dir: (3,) [m], (3,) unit: the first joint's axis; radius [m]; tol [m²].
+        miss: eq 12's degenerate steps do not count (the driver's "miss" rule), else "hold".
         cycles, steps_out: as :func:`reach_search`.
 
     Returns:
@@ -168,5 +174,5 @@ def circle_search(C0s, x0, tau, kappa, rho, h, c_reset, steps, q_start, omega,
     if K and steps >= T:  # fewer steps than one rotation: no window, no score
         _circle_kernel((0,) * n, C0s, x0, tau, kappa, rho, h, bool(c_reset), steps, q_start,
                        arm_chain, float(radius), T, _smallest_sum_reaching(float(tol), T),
-                       hit, best, mse, steps_out, _queues(K), CYCLE_WINDOW if cycles else 0)
+                       hit, best, mse, steps_out, _queues(K), CYCLE_WINDOW if cycles else 0, bool(miss))
     return hit, best, mse

@@ -140,10 +140,14 @@ def _dep_step(S, n, tau, kappa, rho, h):
 
 
 @jit(forceinline=True, cache=False)
-def _elbow(S, n, cos1, sin1, tmp):
-    """cos θ_1, sin θ_1 of the circle driver (eq 12) into rows cos1, sin1; held if degenerate."""
+def _elbow(S, n, cos1, sin1, tmp, miss):
+    """cos θ_1, sin θ_1 of the circle driver (eq 12) into rows cos1, sin1, held where the triangle is
+    degenerate; row tmp + 3 gets 1.0 where the step must not count (the "miss" rule), else 0.0.
+
+    "miss": degenerate where b² or c² is exactly 0 or the cosine is not finite; "hold": where b or c
+    is below DEGENERATE_SPEED, and the step counts (drivers.CircleDriver)."""
     xp, x, xn = _layout(n)[:3]
-    b2, c2, a2 = tmp, tmp + 1, tmp + 2
+    b2, c2, a2, uncounted = tmp, tmp + 1, tmp + 2, tmp + 3
     for lane in range(LANES):
         new = S[xn, lane] - S[x, lane]
         old = S[x, lane] - S[xp, lane]
@@ -163,7 +167,10 @@ def _elbow(S, n, cos1, sin1, tmp):
         bb, cc = S[b2, lane], S[c2, lane]
         b = math.sqrt(bb)
         c = math.sqrt(cc)
-        u = min(1.0, max(-1.0, (bb + cc - S[a2, lane]) / (2.0 * b * c)))
-        moving = b >= DEGENERATE_SPEED and c >= DEGENERATE_SPEED
+        raw = (bb + cc - S[a2, lane]) / (2.0 * b * c)
+        u = min(1.0, max(-1.0, raw))
+        degenerate = bb == 0.0 or cc == 0.0 or not abs(raw) <= math.inf
+        moving = not degenerate if miss else (b >= DEGENERATE_SPEED and c >= DEGENERATE_SPEED)
         S[cos1, lane] = u if moving else S[cos1, lane]
         S[sin1, lane] = math.sqrt((1.0 - u) * (1.0 + u)) if moving else S[sin1, lane]
+        S[uncounted, lane] = 1.0 if miss and degenerate else 0.0
