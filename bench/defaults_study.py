@@ -1,6 +1,6 @@
 """Defaults chosen on evidence: κ × τ on the paper's reach and circle protocols, seeds 0, 1 and 2.
 
-    PYTHONPATH=src python bench/defaults_study.py --out docs/results          # ~45 min on 2 cores
+    PYTHONPATH=src python bench/defaults_study.py --out docs/results          # ~25 min on 2 cores
     PYTHONPATH=src python bench/defaults_study.py --confirm 3 --kappa 3 --tau 20 --out docs/results
 
 For every κ ∈ {1.5, 2, 2.5, 3, 4} and τ ∈ {5, 10, 20, 50, 100}: the reach protocol (10 starts × 10
@@ -24,8 +24,6 @@ from pathlib import Path
 
 import numpy as np
 
-from dep_arm.experiments.circle import run_circle
-from dep_arm.experiments.reach import run_reach
 from dep_arm.params import DepParams
 
 KAPPAS = (1.5, 2.0, 2.5, 3.0, 4.0)
@@ -33,15 +31,54 @@ TAUS = (5.0, 10.0, 20.0, 50.0, 100.0)
 SEEDS = (0, 1, 2)
 
 
+def _trials(seed: int):
+    """(task name, list of (task, start)) of the seed's reach and circle protocols, cached per seed."""
+    from dep_arm.experiments import protocols
+    from dep_arm.experiments.reach import default_arm
+    from dep_arm.search.search import make_circle_task
+    from dep_arm.tasks import ReachTask
+
+    if seed not in _CACHE:
+        arm = default_arm()
+        reach = protocols.reach_protocol(arm, seed)
+        circle = protocols.circle_protocol(arm, seed)
+        _CACHE[seed] = (arm, [
+            ("reach", [(ReachTask(target=g, tolerance=0.01), s) for _, _, s, g in reach.pairs()]),
+            ("circle", [(make_circle_task(arm, circle.q_starts[i], r, 2 * np.pi / 100, 0.01), s)
+                        for i, _, s, r in circle.pairs()]),
+        ])
+    return _CACHE[seed]
+
+
+_CACHE: dict = {}
+CHUNK = 1024
+
+
 def run_setting(kappa: float, tau: float, seed: int) -> list[dict]:
+    """One setting on one seed's protocols. Each trial is one engine call on the whole grid, the search
+    step the first candidate the kernel claims (the search verifies claims with the reference rollout,
+    which only refuses one within ~1e-16 of ε; the chosen setting is re-run in full by the experiments)."""
+    from dep_arm.search.grid import Grid
+    from dep_arm.search.search import check_search, run_kernel
+
     params = DepParams(kappa=kappa, tau=tau)
+    arm, tasks = _trials(seed)
+    grid = Grid(2)
+    C0s = grid.candidates(0, len(grid))
     rows = []
-    for task, run in (("reach", run_reach), ("circle", run_circle)):
+    for name, trials in tasks:
         t0 = time.perf_counter()
-        study = run(seed=seed, params=params, record=False, progress=None)
-        steps = [r.search_steps for r in study.trials if r.found]
-        rows.append({"kappa": kappa, "tau": tau, "seed": seed, "task": task, "trials": study.total,
-                     "successes": study.successes, "median_search_steps": float(np.median(steps)) if steps else "",
+        steps = []
+        for task, start in trials:
+            _, _, _, q_start, x0 = check_search(arm, task, start, params, grid=grid)
+            for lo in range(0, len(C0s), CHUNK):  # in grid order, stopping at the first claim
+                hit, _ = run_kernel("simd", task, arm, params, C0s[lo:lo + CHUNK], x0, q_start, 20_000)
+                claims = np.flatnonzero(hit >= 0)
+                if claims.size:
+                    steps.append(lo + int(claims[0]) + 1)
+                    break
+        rows.append({"kappa": kappa, "tau": tau, "seed": seed, "task": name, "trials": len(trials),
+                     "successes": len(steps), "median_search_steps": float(np.median(steps)) if steps else "",
                      "search_steps": " ".join(map(str, steps)), "elapsed_s": round(time.perf_counter() - t0, 1)})
     return rows
 

@@ -325,7 +325,7 @@ def test_all_writes_every_experiment_and_a_summary(tmp_path):
     assert summary["summary"]["reach"]["trials"] == 2 and summary["successes"] == suite.successes
     md = (tmp_path / "summary.md").read_text()
     assert "| reach, ε = 0.01 m | 100/100" in md and "0.01 → 0.025 m" in md
-    for name in ("reach.csv", "circle.csv", "tolerance-summary.csv", "attractors.csv", "limit-cycles.csv",
+    for name in ("reach.csv", "circle.csv", "tolerance-summary.csv", "attractors.csv", "limit-cycles.csv", "traceable-radii.png",
                  "fig2a-limit-cycles.png", "fig2b-attractor-map.png", "fig5-reach-examples.png",
                  "fig6-circle-examples.png", "fig7-tolerance.png"):
         assert (tmp_path / name).is_file(), name

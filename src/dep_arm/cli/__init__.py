@@ -7,6 +7,7 @@ strict JSON) is :mod:`dep_arm.cli.guard`'s.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 import subprocess
@@ -18,6 +19,7 @@ import typer
 
 from dep_arm.cli.guard import EXIT_NOT_FOUND, EXIT_OUTPUT, GuardedGroup, fail, guarded, strict_json
 from dep_arm.errors import OutputError, ParameterError
+from dep_arm.params import DepParams  # light: the defaults the options show
 
 app = typer.Typer(
     name="dep-arm",
@@ -68,10 +70,12 @@ Steps = Annotated[int, typer.Option(help="Rollout length per candidate [DEP step
 Urdf = Annotated[Optional[Path], typer.Option(help="Arm URDF (default: the paper's 2-DOF planar arm).", show_default=False)]
 EeFrame = Annotated[Optional[str], typer.Option("--ee-frame", help="End-effector frame (default: the tip of the chain).", show_default=False)]
 Robot = Annotated[Optional[str], typer.Option("--robot", help="A real arm instead of --urdf: panda, ur3, ur5, ur10, so101, xarm7 or kinova (needs pip install 'dep_arm[robots]').", show_default=False)]
-Tau = Annotated[float, typer.Option(help="DEP time constant τ [steps] (eq 8).", callback=_finite("tau"))]
-Kappa = Annotated[float, typer.Option(help="DEP normalisation gain κ (eq 6).", callback=_finite("kappa"))]
-Rho = Annotated[float, typer.Option(help="DEP normalisation regulariser ρ (eq 6).", callback=_finite("rho"))]
-Bias = Annotated[float, typer.Option("--h", help="DEP activation bias h (eq 7).", callback=_finite("h", positive=False))]
+# DEP's defaults live in DepParams alone: the options default to None and say what applies.
+_DEP = {f.name: f.default for f in dataclasses.fields(DepParams)}
+Tau = Annotated[Optional[float], typer.Option(help=f"DEP time constant τ [steps] (eq 8; default {_DEP['tau']:g}).", callback=_finite("tau"), show_default=False)]
+Kappa = Annotated[Optional[float], typer.Option(help=f"DEP normalisation gain κ (eq 6; default {_DEP['kappa']:g}).", callback=_finite("kappa"), show_default=False)]
+Rho = Annotated[Optional[float], typer.Option(help=f"DEP normalisation regulariser ρ (eq 6; default {_DEP['rho']:g}).", callback=_finite("rho"), show_default=False)]
+Bias = Annotated[Optional[float], typer.Option("--h", help=f"DEP activation bias h (eq 7; default {_DEP['h']:g}).", callback=_finite("h", positive=False), show_default=False)]
 CReset = Annotated[bool, typer.Option("--c-reset", help="Zero C at t = 2, as the code of Pinneri & Martius (2018).")]
 Record = Annotated[Optional[Path], typer.Option("--record", help="Recording path (default: recordings/<task>-<UTC time>.rrd).", show_default=False)]
 NoRecord = Annotated[bool, typer.Option("--no-record", help="Do not write a recording.")]
@@ -204,10 +208,10 @@ def _report(result, as_json: bool, recording_error: str | None = None) -> None:
 _guarded = guarded
 
 
-def _params(tau, kappa, rho, h, c_reset):
-    from dep_arm.params import DepParams
-
-    return DepParams(tau=tau, kappa=kappa, rho=rho, h=h, c_reset=c_reset)
+def _params(tau=None, kappa=None, rho=None, h=None, c_reset=False):
+    """DepParams from the options given; the others keep DepParams' defaults (the one place they live)."""
+    given = {k: v for k, v in dict(tau=tau, kappa=kappa, rho=rho, h=h).items() if v is not None}
+    return DepParams(**given, c_reset=c_reset)
 
 
 @app.command()
@@ -220,10 +224,10 @@ def reach(
     urdf: Urdf = None,
     ee_frame: EeFrame = None,
     robot: Robot = None,
-    tau: Tau = 10.0,
-    kappa: Kappa = 2.0,
-    rho: Rho = 1e-6,
-    h: Bias = 0.0,
+    tau: Tau = None,
+    kappa: Kappa = None,
+    rho: Rho = None,
+    h: Bias = None,
     c_reset: CReset = False,
     record: Record = None,
     no_record: NoRecord = False,
@@ -271,10 +275,10 @@ def circle(
     urdf: Urdf = None,
     ee_frame: EeFrame = None,
     robot: Robot = None,
-    tau: Tau = 10.0,
-    kappa: Kappa = 2.0,
-    rho: Rho = 1e-6,
-    h: Bias = 0.0,
+    tau: Tau = None,
+    kappa: Kappa = None,
+    rho: Rho = None,
+    h: Bias = None,
     c_reset: CReset = False,
     record: Record = None,
     no_record: NoRecord = False,
@@ -313,10 +317,10 @@ def coverage(
     steps: Steps = 20_000,
     urdf: Urdf = None,
     ee_frame: EeFrame = None,
-    tau: Tau = 10.0,
-    kappa: Kappa = 2.0,
-    rho: Rho = 1e-6,
-    h: Bias = 0.0,
+    tau: Tau = None,
+    kappa: Kappa = None,
+    rho: Rho = None,
+    h: Bias = None,
     c_reset: CReset = False,
     grid_size: GridSize = 8,
     grid_low: GridLow = -1.0,

@@ -35,8 +35,8 @@ Steps = Annotated[int, typer.Option(help="Rollout length per C0 candidate [DEP s
 GridSize = Annotated[int, typer.Option("--grid-size", help="Values per C0 entry (paper: 8).", min=1)]
 Starts = Annotated[Optional[int], typer.Option(help="Random start positions (default: the paper's count).", min=1, show_default=False)]
 Targets = Annotated[Optional[int], typer.Option(help="Random targets (default: the paper's count).", min=1, show_default=False)]
-Tau = Annotated[float, typer.Option(help="DEP time constant τ [steps].")]
-Kappa = Annotated[float, typer.Option(help="DEP normalisation gain κ.")]
+Tau = Annotated[Optional[float], typer.Option(help="DEP time constant τ [steps] (default: DepParams').", show_default=False)]
+Kappa = Annotated[Optional[float], typer.Option(help="DEP normalisation gain κ (default: DepParams').", show_default=False)]
 
 from dep_arm.cli.guard import guarded as _guarded  # noqa: E402  (one line per error, its exit code)
 
@@ -91,10 +91,11 @@ def _jsonable(value):
     return str(value)
 
 
-def _params(tau: float, kappa: float):
+def _params(tau: float | None, kappa: float | None):
+    """DepParams with the options given; the rest keep DepParams' defaults (the one place they live)."""
     from dep_arm.params import DepParams
 
-    return DepParams(tau=tau, kappa=kappa)
+    return DepParams(**{k: v for k, v in dict(tau=tau, kappa=kappa).items() if v is not None})
 
 
 def _grid(grid_size: int):
@@ -118,7 +119,7 @@ def _reduced(value: Optional[int], default: int) -> int:
 @_guarded
 def reach(seed: Seed = 0, out: Out = Path("results"), no_record: NoRecord = False, as_json: Json = False,
           starts: Starts = None, targets: Targets = None, tolerance: Annotated[float, typer.Option(help="ε [m].")] = 0.01,
-          steps: Steps = 20_000, grid_size: GridSize = 8, tau: Tau = 10.0, kappa: Kappa = 2.0,
+          steps: Steps = 20_000, grid_size: GridSize = 8, tau: Tau = None, kappa: Kappa = None,
           engine: Engine = "simd") -> None:
     """Reach: 10 random starts × 10 random targets, ε = 0.01 m (paper Fig. 5: 100/100)."""
     from dep_arm.experiments.reach import run_reach
@@ -134,7 +135,7 @@ def reach(seed: Seed = 0, out: Out = Path("results"), no_record: NoRecord = Fals
 def circle(seed: Seed = 0, out: Out = Path("results"), no_record: NoRecord = False, as_json: Json = False,
            starts: Starts = None, radii: Annotated[Optional[int], typer.Option(help="Random radii (default 5).", min=1, show_default=False)] = None,
            tolerance: Annotated[float, typer.Option(help="ε on the mean squared radius error [m²].")] = 0.01,
-           steps: Steps = 20_000, grid_size: GridSize = 8, tau: Tau = 10.0, kappa: Kappa = 2.0,
+           steps: Steps = 20_000, grid_size: GridSize = 8, tau: Tau = None, kappa: Kappa = None,
            engine: Engine = "simd",
            degenerate: Annotated[str, typer.Option(help="Eq 12's degenerate steps: miss (the paper's arithmetic) or hold (the earlier convention).")] = "miss") -> None:
     """Circle: 5 random starts × 5 random radii (paper Fig. 6: 25/25)."""
@@ -152,7 +153,7 @@ def circle(seed: Seed = 0, out: Out = Path("results"), no_record: NoRecord = Fal
 def tolerance(seed: Seed = 0, out: Out = Path("results"), no_record: NoRecord = False, as_json: Json = False,
               starts: Starts = None, targets: Targets = None,
               tolerances: Annotated[str, typer.Option(help="ε values [m], comma-separated.")] = "0.005,0.01,0.015,0.02,0.025,0.05",
-              steps: Steps = 20_000, grid_size: GridSize = 8, tau: Tau = 10.0, kappa: Kappa = 2.0,
+              steps: Steps = 20_000, grid_size: GridSize = 8, tau: Tau = None, kappa: Kappa = None,
               engine: Engine = "simd") -> None:
     """Search steps vs reach tolerance ε on the same 25 start/target pairs (paper Fig. 7)."""
     from dep_arm.experiments.study import to_stderr
@@ -186,7 +187,7 @@ def sensitivity(seed: Seed = 0, out: Out = Path("results"), no_record: NoRecord 
 def attractors(seed: Seed = 0, out: Out = Path("results"), no_record: NoRecordDep = False, as_json: Json = False,
                resolution: Annotated[int, typer.Option(help="Initial (x1, x2) per axis (paper map: ≥ 200).", min=2)] = 200,
                steps: Annotated[int, typer.Option(help="DEP steps per run.", min=2)] = 5000,
-               tau: Tau = 10.0, kappa: Kappa = 2.0) -> None:
+               tau: Tau = None, kappa: Kappa = None) -> None:
     """The attractor map over initial (x1, x2) ∈ [−1, 1]², strict and with the C reset (paper Fig. 2B)."""
     from dep_arm.experiments.attractors import run_attractors
     from dep_arm.experiments.study import to_stderr
@@ -199,7 +200,7 @@ def attractors(seed: Seed = 0, out: Out = Path("results"), no_record: NoRecordDe
 @_guarded
 def limit_cycles(seed: Seed = 0, out: Out = Path("results"), no_record: NoRecordDep = False, as_json: Json = False,
                  steps: Annotated[int, typer.Option(help="DEP steps per run.", min=4)] = 2000,
-                 tau: Tau = 10.0, kappa: Kappa = 2.0) -> None:
+                 tau: Tau = None, kappa: Kappa = None) -> None:
     """A gallery of DEP limit cycles: rotations, period-2, decay (paper Fig. 2A)."""
     from dep_arm.experiments.limit_cycles import run_limit_cycles
     from dep_arm.experiments.study import to_stderr
@@ -235,7 +236,7 @@ def _floats(name: str, text: str) -> tuple[float, ...]:
 def coverage(seed: Seed = 0, out: Out = Path("results"), no_record: NoRecordDep = False, as_json: Json = False,
              starts: Starts = None, steps: Steps = 20_000, grid_size: GridSize = 8,
              resolution: Annotated[float, typer.Option(help="Cell size [m].", min=1e-4)] = 0.02,
-             tau: Tau = 10.0, kappa: Kappa = 2.0) -> None:
+             tau: Tau = None, kappa: Kappa = None) -> None:
     """Reach-space coverage over random starts and tolerances ε ∈ {0.005, 0.01, 0.02} m."""
     from dep_arm.experiments.coverage import run_coverage
 

@@ -289,15 +289,15 @@ def circle_examples(study: SearchStudy, arm: Arm, path: Path, count: int = 3) ->
     solution in robot space with the requested circle."""
     picks = []
     found = sorted((k for k, r in enumerate(study.trials) if r.found), key=lambda k: (study.trials[k].search_steps, k))
-    for why, k in (("fewest search steps", found[0] if found else None),
-                   ("most search steps", found[-1] if found else None),
-                   ("median search steps", found[len(found) // 2] if found else None)):
+    # The rows are chosen among the solutions where DEP is still moving at the hit (the paper's
+    # limit cycles), when there are any: a decaying DEP traces its circle with a nearly frozen elbow.
+    moving = [k for k in found if study.analysis and study.analysis[k]["dep_amplitude_at_hit"] > 0.01]
+    pool = moving or found
+    for why, k in (("fewest search steps", pool[0] if pool else None),
+                   ("most search steps", pool[-1] if pool else None),
+                   ("median search steps", pool[len(pool) // 2] if pool else None)):
         if k is not None and k not in [p[1] for p in picks]:
             picks.append((why, k))
-    moving = [k for k in found if study.analysis and study.analysis[k]["dep_amplitude_at_hit"] > 0.01]
-    if moving and not any(k in moving for _, k in picks):
-        # Most circle solutions come from a decay that freezes the elbow; show a limit cycle too.
-        picks = picks[: count - 1] + [("fewest search steps among limit-cycle solutions", moving[0])]
     if not picks:
         picks = [("best candidate (not found)", 0)]
     picks = picks[:count]
@@ -333,8 +333,10 @@ def circle_examples(study: SearchStudy, arm: Arm, path: Path, count: int = 3) ->
         _time_colorbar(fig, c, lines, steps)
         mse = "" if r.error_at_hit is None else f", MSE {r.error_at_hit:.2g} m²"
         c.set_title(f"(C) robot space{mse}", fontsize=9)
+    among = (f"; rows chosen among the {len(moving)} solutions where DEP still moves at the hit (max |x| > 0.01)"
+             if moving else "")
     fig.suptitle(f"Circle examples (cf. paper Fig. 6): {study.successes}/{study.total} trials found a C0, "
-                 f"ε = {study.trials[0].tolerance:g} m²", fontsize=11)
+                 f"ε = {study.trials[0].tolerance:g} m²{among}", fontsize=11)
     return _save(fig, path)
 
 
@@ -501,7 +503,7 @@ def sensitivity_figure(study: SensitivityStudy, path: Path) -> Path:
     fig = _figure(11, 1.4 + 1.1 * len(kappas))
     a, b = fig.subplots(1, 2)
     for ax, values, title, cmap, fmt in ((a, rate, "success rate", "Greens", "{:.0%}"),
-                                         (b, median, "median search steps", "viridis_r", "{:.0f}")):
+                                         (b, median, "median search steps", "viridis", "{:.0f}")):
         image = ax.imshow(values, cmap=cmap, aspect="auto")
         for (i, j), v in np.ndenumerate(values):
             ax.text(j, i, "–" if np.isnan(v) else fmt.format(v), ha="center", va="center", fontsize=9,
@@ -515,4 +517,48 @@ def sensitivity_figure(study: SensitivityStudy, path: Path) -> Path:
     trials = rows[0]["trials"] if rows else 0
     fig.suptitle(f"Reach sensitivity to κ and τ: {trials} trials per setting, "
                  f"ε = {study.info['protocol']['tolerance']:g} m", fontsize=11)
+    return _save(fig, path)
+
+
+def traceable_radii_figure(attractor_study, circle_study: SearchStudy, arm: Arm, path: Path) -> Path:
+    """What DEP can trace: the radius eq 12 gives for a rotation of φ per step (θ2 = π − φ), the
+    rotations DEP's limit cycles take (the attractor census, marker area ∝ basin share), and the
+    radii of the circle protocol, solved or not."""
+    q_start = np.zeros(arm.n_joints)
+    theta2 = np.linspace(0.0, math.pi, 361)
+    sweep = np.tile(q_start, (len(theta2), 1))
+    sweep[:, 1] = theta2
+    origin, axis = arm.base_axis
+    d = arm.fk_many(sweep) - origin
+    radius = np.linalg.norm(d - np.outer(d @ axis, axis), axis=1)
+    phi = math.pi - theta2
+    fig = _figure(11, 5)
+    ax = fig.subplots()
+    ax.plot(phi, radius, color=ARM, linewidth=1.5, label="radius traced on a rotation of φ per step (θ2 = π − φ)")
+    seen = {}
+    for m in attractor_study.maps:
+        for a in m.attractors():
+            if a["label"] == "rotation":
+                key = round(abs(a["angle"]), 2)
+                seen[key] = max(seen.get(key, 0.0), a["fraction"])
+            elif a["label"] == "period-2":
+                seen[round(math.pi, 2)] = max(seen.get(round(math.pi, 2), 0.0), a["fraction"])
+    for k, (angle, share) in enumerate(sorted(seen.items())):
+        r = float(np.interp(angle, phi[::-1], radius[::-1]))
+        ax.axhspan(r - 0.1, r + 0.1, color="#1f77b4", alpha=0.08)
+        ax.scatter([angle], [r], s=40 + 600 * share, color="#1f77b4", zorder=3,
+                   label="limit cycles of the attractor census (area: largest basin share)" if k == 0 else None)
+        ax.annotate(f"φ = {angle:.2f} rad → r = {r:.2f} m", (angle, r), textcoords="offset points", xytext=(8, -14),
+                    fontsize=8)
+    for k, r in enumerate(circle_study.trials):
+        ax.plot([-0.08], [r.radius], marker="<", color=START if r.found else TARGET, markersize=7,
+                label=("circle trial solved" if r.found else "circle trial not solved") if k in (
+                    next((i for i, t in enumerate(circle_study.trials) if t.found), -1),
+                    next((i for i, t in enumerate(circle_study.trials) if not t.found), -1)) else None)
+    ax.set_xlim(-0.15, math.pi + 0.1)
+    ax.set_xlabel("rotation of x per DEP step φ [rad]")
+    ax.set_ylabel("radius about the first joint [m]")
+    ax.set_title("What DEP can trace: eq 12 on DEP's limit cycles; the shaded bands are ±0.1 m "
+                 "(RMS of ε = 0.01 m²)", fontsize=10)
+    ax.legend(loc="upper left", fontsize=8)
     return _save(fig, path)

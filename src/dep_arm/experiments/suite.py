@@ -117,6 +117,10 @@ def run_all(
     if sensitivity:
         n, m = z.get("sensitivity", (5, 5))
         studies.append(run_sensitivity(arm, n_starts=n, n_targets=m, **common))
+    from dep_arm.experiments import figures
+
+    radii_figure = figures.traceable_radii_figure(studies[3], studies[1], arm, out / "traceable-radii.png")
+    studies[3].files.append(str(radii_figure))
     suite = Suite(seed, studies, time.perf_counter() - t0)
     summary_md = out / "summary.md"
     summary_md.write_text(summary_markdown(suite))
@@ -161,7 +165,8 @@ def summary_markdown(suite: Suite) -> str:
                      f"{'–' if reduction is None else f'{-100 * reduction:+.0f} %'} |")
     if "attractors" in s:
         for m in s["attractors"]["maps"]:
-            kinds = ", ".join(f"{_attractor_name(a)} {100 * a['fraction']:.1f} %" for a in m["attractors"][:6])
+            # Every kind, however rare (a cut-off once dropped +π/4 and zero from the C-reset row).
+            kinds = ", ".join(f"{_attractor_name(a)} {100 * a['fraction']:.1f} %" for a in m["attractors"])
             C0 = [[round(v, 3) for v in row] for row in m["C0"]]
             lines.append(f"| attractor map, {m['variant']}, C0 = {C0} | reset variant has basins, strict "
                          f"does not; same attractors | {kinds} |")

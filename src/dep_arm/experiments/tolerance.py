@@ -126,3 +126,35 @@ def run_tolerance(
         write_outputs(study, out, [lambda: figures.tolerance_figure(study, out / "fig7-tolerance.png")],
                       extra_tables=[("tolerance-summary.csv", study.summary_rows())])
     return study
+
+
+def paired_change(studies, low: float = BASELINE, high: float = RELAXED, resamples: int = 10_000,
+                  seed: int = 0) -> dict:
+    """The change of search steps from ε = ``low`` to ``high`` on the pairs that succeed at both.
+
+    Comparing medians over the successes of each ε (:meth:`ToleranceStudy.reduction`) mixes
+    different pairs when the successes differ between the two ε. Here each start/target pair that
+    succeeds at both gives its own change, steps(high)/steps(low) − 1, pooled over ``studies``
+    (e.g. seeds 0-3); reported as the median and the mean of the per-pair changes, each with a
+    percentile bootstrap 95 % interval (pairs resampled with replacement, ``resamples`` times).
+    """
+    import numpy as np
+
+    changes = []
+    for study in studies:
+        by_pair: dict = {}
+        for result, label in zip(study.trials, study.labels):
+            by_pair.setdefault((label["start_index"], label["target_index"]), {})[label["tolerance"]] = result
+        for results in by_pair.values():
+            a, b = results.get(low), results.get(high)
+            if a is not None and b is not None and a.found and b.found:
+                changes.append(b.search_steps / a.search_steps - 1.0)
+    changes = np.array(changes, dtype=float)
+    out = {"low": low, "high": high, "studies": len(studies), "pairs": int(changes.size),
+           "median_change": None, "median_ci95": None, "mean_change": None, "mean_ci95": None}
+    if changes.size:
+        boot = changes[np.random.default_rng(seed).integers(0, changes.size, (resamples, changes.size))]
+        out.update(median_change=float(np.median(changes)), mean_change=float(changes.mean()),
+                   median_ci95=[float(v) for v in np.percentile(np.median(boot, axis=1), [2.5, 97.5])],
+                   mean_ci95=[float(v) for v in np.percentile(boot.mean(axis=1), [2.5, 97.5])])
+    return out
