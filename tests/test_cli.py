@@ -11,7 +11,7 @@ from typer.testing import CliRunner
 from dep_arm.cli import app
 
 runner = CliRunner()
-FAST = ["--grid-size", "3", "--steps", "400"]  # a small, quick search that succeeds
+FAST = ["--grid-size", "3", "--steps", "400", "--kappa", "2", "--tau", "10"]  # small, quick, succeeds (its own DEP params)
 REACH = ["reach", "--start", "0.6,0.3", "--target", "-0.6,-0.3", "--tolerance", "0.02", *FAST]
 
 

@@ -152,7 +152,7 @@ def test_a_run_creeping_to_a_fixed_point_is_not_a_settled_rotation():
 
 
 def test_the_classifier_agrees_with_real_runs_of_each_kind():
-    params = DepParams()
+    params = DepParams(kappa=2.0, tau=10.0)  # the parameters these runs were classified by hand with
     x0s = np.array([[1.0, -1.0], [-1.0, -1.0]])
     C0s = np.array([-np.ones((2, 2)), np.eye(2)])
     c = classify(dep_tails(x0s, C0s, params, 500), params)
@@ -254,7 +254,8 @@ def test_reach_on_a_reduced_protocol_writes_consistent_tables_figures_and_record
 def test_circle_on_a_reduced_protocol(tmp_path):
     from dep_arm.experiments.circle import run_circle
 
-    study = run_circle(n_starts=2, n_radii=2, steps=3000, grid=Grid(2, size=4), out=tmp_path, progress=quiet)
+    study = run_circle(n_starts=2, n_radii=2, steps=3000, grid=Grid(2, size=4), out=tmp_path, progress=quiet,
+                       params=DepParams(kappa=2.0, tau=10.0))
     out = json.loads((tmp_path / "circle.json").read_text())
     rows = check_search_outputs(tmp_path, out, "circle", 4)
     assert study.successes == out["successes"] and 1 <= out["successes"] <= 4

@@ -28,7 +28,8 @@ from dep_arm.cli import app
 runner = CliRunner()
 REPO = Path(__file__).resolve().parents[1]
 START = ["--start", "0.6,0.3"]
-REACH = ["reach", *START, "--target", "-0.6,-0.3", "--tolerance", "0.02", "--grid-size", "3", "--steps", "400"]
+REACH = ["reach", *START, "--target", "-0.6,-0.3", "--tolerance", "0.02", "--grid-size", "3", "--steps", "400",
+         "--kappa", "2", "--tau", "10"]
 CIRCLE = ["circle", *START, "--radius", "0.5", "--grid-size", "3", "--steps", "400"]
 
 

@@ -209,7 +209,8 @@ def test_description_lists_parameters_and_versions(urdf, tmp_path):
 
     result = make_result(urdf, "circle")
     text = description(record_search(result, tmp_path / "c.rrd", JOINTS))
-    for needle in ["circle", "| params.kappa | 2 |", "| params.tau | 10 |", "| tolerance |", "search_steps",
+    kappa, tau = (f"{v:g}" for v in (result.params.kappa, result.params.tau))
+    for needle in ["circle", f"| params.kappa | {kappa} |", f"| params.tau | {tau} |", "| tolerance |", "search_steps",
                    "hit_step", "C0", "| radius |", "| omega |", str(urdf), "joint1", f"| version: dep_arm | {dep_arm.__version__} |",
                    f"| version: rerun-sdk | {rr.__version__} |", "0.4285714285714286"]:
         assert needle in text, needle

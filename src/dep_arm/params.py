@@ -27,12 +27,15 @@ class DepParams:
         c_reset: reproduce the earlier code base of Pinneri & Martius (2018), which set C to
             the zero matrix at t = 2 (paper Fig. 2B bottom). Never the default.
 
-    Defaults: ``kappa = 2``, ``tau = 10``, ``rho = 1e-6``, ``h = 0`` -- the starting points of
-    DESIGN.md §1 (kappa = 2 gave 25/25 random reach trials, 1.5 fewer); see README "Parameters".
+    Defaults: ``kappa = 2.5``, ``tau = 100``, ``rho = 1e-6``, ``h = 0``, chosen on evidence
+    (``bench/defaults_study.py``, README "Parameters"): of κ ∈ {1.5, 2, 2.5, 3, 4} × τ ∈ {5, 10, 20,
+    50, 100} on the paper's reach and circle protocols at seeds 0-2, κ = 2.5 / τ = 100 solved the
+    most (366 of 375 trials; the earlier κ = 2 / τ = 10 of DESIGN.md §1: 342), and on seed 3, which
+    played no part in the choice, 121/125 (κ = 2 / τ = 10: 118/125).
     """
 
-    tau: float = 10.0
-    kappa: float = 2.0
+    tau: float = 100.0
+    kappa: float = 2.5
     rho: float = 1e-6
     h: float = 0.0
     c_reset: bool = False
