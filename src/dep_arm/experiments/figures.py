@@ -543,19 +543,22 @@ def traceable_radii_figure(attractor_study, circle_study: SearchStudy, arm: Arm,
                 seen[key] = max(seen.get(key, 0.0), a["fraction"])
             elif a["label"] == "period-2":
                 seen[round(math.pi, 2)] = max(seen.get(round(math.pi, 2), 0.0), a["fraction"])
-    for k, (angle, share) in enumerate(sorted(seen.items())):
+    major = {a: f for a, f in seen.items() if f >= 0.01}  # basins of at least 1 % of a map's cells
+    rare = [a for a, f in seen.items() if f < 0.01]
+    rare_r = np.interp(rare, phi[::-1], radius[::-1]) if rare else []
+    ax.scatter(rare, rare_r, s=8, color="#999999", zorder=2, label=f"rarer rotations ({len(rare)}, < 1 % each)")
+    for k, (angle, share) in enumerate(sorted(major.items())):
         r = float(np.interp(angle, phi[::-1], radius[::-1]))
         ax.axhspan(r - 0.1, r + 0.1, color="#1f77b4", alpha=0.08)
         ax.scatter([angle], [r], s=40 + 600 * share, color="#1f77b4", zorder=3,
-                   label="limit cycles of the attractor census (area: largest basin share)" if k == 0 else None)
+                   label="limit cycles with a basin ≥ 1 % (area: largest basin share)" if k == 0 else None)
         ax.annotate(f"φ = {angle:.2f} rad → r = {r:.2f} m", (angle, r), textcoords="offset points", xytext=(8, -14),
                     fontsize=8)
-    for k, r in enumerate(circle_study.trials):
-        ax.plot([-0.08], [r.radius], marker="<", color=START if r.found else TARGET, markersize=7,
-                label=("circle trial solved" if r.found else "circle trial not solved") if k in (
-                    next((i for i, t in enumerate(circle_study.trials) if t.found), -1),
-                    next((i for i, t in enumerate(circle_study.trials) if not t.found), -1)) else None)
-    ax.set_xlim(-0.15, math.pi + 0.1)
+    for found, x, label in ((True, -0.05, "circle trial solved"), (False, -0.11, "circle trial not solved")):
+        radii = [r.radius for r in circle_study.trials if r.found == found]
+        ax.plot([x] * len(radii), radii, "<", color=START if found else TARGET, markersize=7, linestyle="none",
+                label=f"{label} ({len(radii)})")
+    ax.set_xlim(-0.18, math.pi + 0.1)
     ax.set_xlabel("rotation of x per DEP step φ [rad]")
     ax.set_ylabel("radius about the first joint [m]")
     ax.set_title("What DEP can trace: eq 12 on DEP's limit cycles; the shaded bands are ±0.1 m "

@@ -165,8 +165,13 @@ def summary_markdown(suite: Suite) -> str:
                      f"{'–' if reduction is None else f'{-100 * reduction:+.0f} %'} |")
     if "attractors" in s:
         for m in s["attractors"]["maps"]:
-            # Every kind, however rare (a cut-off once dropped +π/4 and zero from the C-reset row).
-            kinds = ", ".join(f"{_attractor_name(a)} {100 * a['fraction']:.1f} %" for a in m["attractors"])
+            # Every kind above 0.1 % of the cells (a cut-off after six kinds once dropped +π/4 and zero),
+            # and how much the rarer ones hold together.
+            shown = [a for a in m["attractors"] if a["fraction"] >= 0.001]
+            rest = [a for a in m["attractors"] if a["fraction"] < 0.001]
+            kinds = ", ".join(f"{_attractor_name(a)} {100 * a['fraction']:.1f} %" for a in shown)
+            if rest:
+                kinds += f", and {len(rest)} rarer rotations ({100 * sum(a['fraction'] for a in rest):.1f} % together)"
             C0 = [[round(v, 3) for v in row] for row in m["C0"]]
             lines.append(f"| attractor map, {m['variant']}, C0 = {C0} | reset variant has basins, strict "
                          f"does not; same attractors | {kinds} |")
