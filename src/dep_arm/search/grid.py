@@ -38,7 +38,8 @@ def check_entry_range(low, high) -> None:
 def check_candidate_count(count: int, what: str, instead: str) -> None:
     """ParameterError when ``count`` candidates exceed :data:`MAX_CANDIDATES`."""
     if count > MAX_CANDIDATES:
-        raise ParameterError("candidates", count, f"{what} is more than a search can hold (at most "
+        shown = count if count < 10**12 else float(count)  # 8^144 has 131 digits
+        raise ParameterError("candidates", shown, f"{what} is more than a search can hold (at most "
                              f"{MAX_CANDIDATES:,}); {instead}")
 
 
