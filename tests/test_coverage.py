@@ -120,3 +120,27 @@ def test_finishing_candidates_whose_state_repeats_leaves_the_map_as_it_is(arm, t
     for a, b in zip(early, full):
         np.testing.assert_array_equal(a, b)
     assert (early[0] >= 0).sum() > 100
+
+
+def test_the_coverage_recording_draws_the_arm_at_its_start_pose(arm, tmp_path):
+    import math
+
+    from rerun.chunk import RrdReader
+    from typer.testing import CliRunner
+
+    from dep_arm.cli import app
+    from dep_arm.search.search import start_pose
+
+    result = CliRunner().invoke(app, ["coverage", "--start", "0.6,0.3", "--resolution", "0.1", "--steps", "30",
+                                      "--out", str(tmp_path)])
+    assert result.exit_code == 0, result.output
+    q_start = start_pose(arm, [0.6, 0.3])
+    for name, angle in zip(arm.joint_names, q_start):
+        chunks = list(RrdReader(tmp_path / "coverage.rrd").stream().filter(
+            content=f"/world/tf/{name}", components="Transform3D:quaternion"))
+        (quaternion,) = [row for chunk in chunks
+                         for row in chunk.to_record_batch().column("Transform3D:quaternion").to_pylist()]
+        x, y, z, w = quaternion[0]
+        # A revolute joint about z at θ: (0, 0, sin θ/2, cos θ/2), up to sign.
+        assert math.isclose(abs(2 * math.atan2(z, w)), abs(angle), abs_tol=1e-6)
+    assert "coverage.rrd" in result.stdout  # the command says where the recording is

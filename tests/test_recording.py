@@ -129,6 +129,18 @@ def description(path: Path) -> str:
 # --- contents -------------------------------------------------------------------------------
 
 
+def test_every_line_series_is_aggregated_min_max_so_zoomed_out_plots_do_not_flatten(urdf, tmp_path):
+    out = record_search(make_result(urdf), tmp_path / "r.rrd", JOINTS)
+    policies = {}
+    for chunk in RrdReader(out).stream().filter(components="SeriesLines:aggregation_policy"):
+        column = chunk.to_record_batch().column("SeriesLines:aggregation_policy")
+        policies[chunk.entity_path] = {int(v) for row in column.to_pylist() for v in row}
+    series = {chunk.entity_path for chunk in RrdReader(out).stream().filter(components="SeriesLines:names")}
+    assert series and set(policies) == series
+    min_max = int(rr.components.AggregationPolicy.MinMax.value)
+    assert all(p == {min_max} for p in policies.values()), policies
+
+
 @pytest.mark.parametrize("task", ["reach", "circle"])
 def test_recording_holds_the_arm_rollout_dep_space_and_search(urdf, tmp_path, task):
     result = make_result(urdf, task)

@@ -69,6 +69,8 @@ COMPLETE_TEXT = "This recording was written completely by dep_arm."
 #: Longest wait for rerun to write out a recording [s] (its flush never returns after its writer died).
 FLUSH_TIMEOUT_S = 120.0
 FLUSH_SLICE_S = 0.5
+#: How every line series is aggregated when zoomed out (see _scalar_series).
+SERIES_AGGREGATION = "MinMax"
 
 # Colours (sRGB). Rerun ignores alpha on lines, so "faint" is a darker colour on the dark background.
 _PATH = (60, 190, 150)
@@ -410,8 +412,10 @@ def _scalar_series(rec, entity: str, values: np.ndarray, steps: np.ndarray, *, n
     import rerun as rr
 
     keep = np.isfinite(values)
+    # MinMax: when a plot shows more steps than pixels, rerun's default (Average) draws a rollout that
+    # swings ±2.7 rad every step as a flat line near 0; MinMax draws the band it really covers.
     style = (rr.SeriesPoints(names=[name], colors=[color], marker_sizes=[size]) if points
-             else rr.SeriesLines(names=[name], colors=[color], widths=[1.5]))
+             else rr.SeriesLines(names=[name], colors=[color], widths=[1.5], aggregation_policy=SERIES_AGGREGATION))
     rec.log(entity, style, static=True)
     if keep.any():
         rec.send_columns(entity, indexes=[rr.TimeColumn(timeline, sequence=steps[keep].astype(np.int64))],

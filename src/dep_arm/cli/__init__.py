@@ -346,7 +346,7 @@ def coverage(
                         low=grid_low, high=grid_high)
     out = prepare_out(out)  # checked writable, created only when the first file is written
     cov = coverage_map(arm, start_point, params, resolution=resolution, tolerance=tolerance, steps=steps, grid=grid)
-    summary, errors = write_coverage_files(cov, out, str(arm.urdf_path), record=not no_record)
+    summary, errors = write_coverage_files(cov, out, arm, record=not no_record)
     if as_json:
         typer.echo(strict_json(summary))
     else:

@@ -35,7 +35,7 @@ def _atomic(path: Path, write) -> Path:
     return path
 
 
-def write_coverage_files(cov: CoverageMap, out: Path, urdf: str, record: bool) -> tuple[dict, list[str]]:
+def write_coverage_files(cov: CoverageMap, out: Path, arm, record: bool) -> tuple[dict, list[str]]:
     """coverage.png, coverage.rrd (with ``record``) and coverage.json in ``out``.
 
     Returns the summary (``cov.to_json()`` plus the paths written, null where a file could not be
@@ -55,7 +55,9 @@ def write_coverage_files(cov: CoverageMap, out: Path, urdf: str, record: bool) -
         from dep_arm.coverage.record import record_coverage
 
         try:
-            summary["recording"] = str(record_coverage(cov, urdf, out / "coverage.rrd"))
+            q_start = arm.joint_range.centre + arm.joint_range.half_range * cov.x0  # the reach driver, eq 11
+            summary["recording"] = str(record_coverage(cov, str(arm.urdf_path), out / "coverage.rrd",
+                                                       arm.joint_names, q_start))
         except OutputError as error:
             summary["recording_error"] = str(error)
             errors.append(str(error))

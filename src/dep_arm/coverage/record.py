@@ -10,8 +10,9 @@ from dep_arm.coverage.map import CoverageMap
 from dep_arm.recording import write_recording
 
 
-def record_coverage(cov: CoverageMap, urdf: str, path: Path | str) -> Path:
-    """Covered cells coloured by the fewest steps to reach them; uncovered ones in red."""
+def record_coverage(cov: CoverageMap, urdf: str, path: Path | str, joint_names=(), q_start=None) -> Path:
+    """Covered cells coloured by the fewest steps to reach them; uncovered ones in red; the arm at
+    its start pose ``q_start`` (joints ``joint_names``, the arm's actuated joints in order) [rad]."""
     import matplotlib
 
     import rerun as rr
@@ -33,6 +34,10 @@ def record_coverage(cov: CoverageMap, urdf: str, path: Path | str) -> Path:
         tree.log_urdf_to_recording(rec)
         rec.log("world/tf/root", rr.Transform3D(parent_frame="tf#/world", child_frame=tree.root_link().name),
                 static=True)
+        # Without its joint transforms rerun draws the arm at the zero pose, not where the map starts.
+        for name, angle in zip(joint_names, [] if q_start is None else q_start):
+            rec.log(f"world/tf/{name}", tree.get_joint_by_name(name).compute_transform(float(angle), clamp=False),
+                    static=True)
         rec.log("world/coverage", rr.Points3D(centres, colors=colours, radii=cov.resolution * 0.4, labels=labels,
                                               show_labels=False), static=True)
         rec.log("world/start", rr.Points3D([cov.start], colors=[(255, 255, 255)], radii=0.02, labels=["start"]),
