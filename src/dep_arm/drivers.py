@@ -117,16 +117,13 @@ class CircleDriver:
         # same last bit on every CPU (a BLAS ``new @ new`` is not; see dep_arm.fixed_order).
         b2, c2, a2 = dot(new, new), dot(old, old), dot(far, far)
         b, c = math.sqrt(b2), math.sqrt(c2)
-        if self.degenerate == "hold":
-            if b < DEGENERATE_SPEED or c < DEGENERATE_SPEED:
-                return None
-            cos_angle = (b2 + c2 - a2) / (2.0 * b * c)
-        else:
-            if b2 == 0.0 or c2 == 0.0:
-                return None
-            cos_angle = (b2 + c2 - a2) / (2.0 * b * c)
-            if not math.isfinite(cos_angle):
-                return None
+        if self.degenerate == "hold" and (b < DEGENERATE_SPEED or c < DEGENERATE_SPEED):
+            return None
+        if b2 == 0.0 or c2 == 0.0:
+            return None
+        cos_angle = (b2 + c2 - a2) / (2.0 * b * c)
+        if not math.isfinite(cos_angle):  # b² or c² underflowed to a subnormal: 0/0 or x/0
+            return None
         # Rounding can push |cos| a hair past 1 on straight-line motion.
         return acos(min(1.0, max(-1.0, cos_angle)))
 
@@ -134,27 +131,30 @@ class CircleDriver:
         """The reach driver's inverse: the start pose read as DEP input."""
         return ReachDriver().initial_input(q_start, joints)
 
-    def degenerate_steps(self, states: list[DepState]) -> np.ndarray:
-        """Per state s^0 … s^T: whether the task must not count its step (bool, shape (T + 1,)).
+    def readout(self, states: list[DepState], q_start: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Joint angles for s^0 … s^T, shape (T + 1, n) [rad], and per state whether the task must not
+        count its step (bool, (T + 1,): under "miss" the degenerate ones, under "hold" none), in one
+        pass. A degenerate step shows the previous θ2 (for display)."""
+        q_start = np.asarray(q_start, dtype=float)
+        q = np.tile(q_start, (len(states), 1))
+        uncounted = np.zeros(len(states), dtype=bool)
+        elbow = q_start[1]
+        for k, (row, state) in enumerate(zip(q, states)):
+            angle = self.elbow_angle(state)
+            if angle is not None:
+                elbow = angle
+            else:
+                uncounted[k] = self.degenerate == "miss"
+            row[0] = q_start[0] + self.omega * state.t
+            row[1] = elbow
+        return q, uncounted
 
-        Under "miss", the steps whose triangle is degenerate; under "hold", none.
-        """
-        if self.degenerate == "hold":
-            return np.zeros(len(states), dtype=bool)
-        return np.array([self.elbow_angle(s) is None for s in states], dtype=bool)
+    def degenerate_steps(self, states: list[DepState]) -> np.ndarray:
+        """Per state s^0 … s^T: whether the task must not count its step (see :meth:`readout`)."""
+        return np.array([self.degenerate == "miss" and self.elbow_angle(s) is None for s in states], dtype=bool)
 
     def joint_trajectory(
         self, states: list[DepState], q_start: np.ndarray, joints: JointRange
     ) -> np.ndarray:
-        """Joint angles for s^0 ... s^T, shape (T + 1, n) [rad]; ``joints`` is unused. A degenerate
-        step shows the previous θ2 (for display: under "miss" the task does not count it)."""
-        q_start = np.asarray(q_start, dtype=float)
-        q = np.tile(q_start, (len(states), 1))
-        elbow = q_start[1]
-        for row, state in zip(q, states):
-            angle = self.elbow_angle(state)
-            if angle is not None:
-                elbow = angle
-            row[0] = q_start[0] + self.omega * state.t
-            row[1] = elbow
-        return q
+        """Joint angles for s^0 ... s^T, shape (T + 1, n) [rad]; ``joints`` is unused (see :meth:`readout`)."""
+        return self.readout(states, q_start)[0]

@@ -12,6 +12,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from dep_arm.dep import dep_step, initial_state, normalise
+from dep_arm.drivers import CircleDriver
 from dep_arm.params import DepParams
 
 if TYPE_CHECKING:
@@ -68,11 +69,13 @@ def simulate(
     states = [initial_state(x0, C0)]
     for _ in range(steps):
         states.append(dep_step(states[-1], params))
-    joints = task.driver.joint_trajectory(states, q_start, arm.joint_range)
-    ee = arm.fk_many(joints)
-    if hasattr(task.driver, "degenerate_steps"):  # the circle: eq 12's degenerate steps may not count
-        outcome = task.evaluate(ee, task.driver.degenerate_steps(states))
+    if isinstance(task.driver, CircleDriver):  # eq 12's degenerate steps may not count
+        joints, uncounted = task.driver.readout(states, q_start)
+        ee = arm.fk_many(joints)
+        outcome = task.evaluate(ee, uncounted)
     else:
+        joints = task.driver.joint_trajectory(states, q_start, arm.joint_range)
+        ee = arm.fk_many(joints)
         outcome = task.evaluate(ee)
     end = outcome.hit_step + 1 if (stop_at_hit and outcome.hit_step is not None) else len(states)
     C = np.array([s.C for s in states[:end]])

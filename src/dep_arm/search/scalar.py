@@ -54,16 +54,13 @@ def _elbow_angle(x_prev, x, x_next, previous, miss):
         c2 += (x[i] - x_prev[i]) ** 2
         a2 += (x_next[i] - x_prev[i]) ** 2
     b, c = math.sqrt(b2), math.sqrt(c2)
-    if miss:
-        if b2 == 0.0 or c2 == 0.0:
-            return previous, True
-        cos_angle = (b2 + c2 - a2) / (2.0 * b * c)
-        if not math.isfinite(cos_angle):
-            return previous, True
-    else:
-        if b < DEGENERATE_SPEED or c < DEGENERATE_SPEED:
-            return previous, True
-        cos_angle = (b2 + c2 - a2) / (2.0 * b * c)
+    if not miss and (b < DEGENERATE_SPEED or c < DEGENERATE_SPEED):
+        return previous, True
+    if b2 == 0.0 or c2 == 0.0:
+        return previous, True
+    cos_angle = (b2 + c2 - a2) / (2.0 * b * c)
+    if not math.isfinite(cos_angle):
+        return previous, True
     return fixed_acos(min(1.0, max(-1.0, cos_angle))), False
 
 
