@@ -17,7 +17,7 @@ from typing import Annotated, Optional
 
 import typer
 
-from dep_arm.cli.guard import EXIT_NOT_FOUND, EXIT_OUTPUT, GuardedGroup, fail, guarded, strict_json
+from dep_arm.cli.guard import EXIT_NOT_FOUND, EXIT_OUTPUT, GuardedGroup, fail, strict_json
 from dep_arm.errors import OutputError, ParameterError
 from dep_arm.params import DepParams  # light: the defaults the options show
 
@@ -37,7 +37,7 @@ app = typer.Typer(
     rich_markup_mode=None,
 )
 
-from dep_arm.experiments.cli import experiment_app  # noqa: E402  (imports only typer)
+from dep_arm.cli.experiment import experiment_app  # noqa: E402  (imports only typer)
 
 app.add_typer(experiment_app, name="experiment")
 
@@ -90,8 +90,6 @@ Candidates = Annotated[Optional[int], typer.Option("--candidates", help="Candida
 Seed = Annotated[int, typer.Option("--seed", help="Seed of the random and sobol samplers.", min=0)]
 Engine = Annotated[str, typer.Option(help="Search kernel: simd (fast, SIMD lanes) or scalar (one candidate per thread); both bit-identical to the reference.")]
 
-
-_fail = fail
 
 
 def _progress_bar(json_mode: bool):
@@ -170,7 +168,7 @@ def _run(task_name: str, *, start, urdf, ee_frame, robot, steps, params, grid_ar
             recording_error = str(error)
     _report(result, as_json, recording_error)
     if recording_error:
-        raise _fail(recording_error, EXIT_OUTPUT)
+        raise fail(recording_error, EXIT_OUTPUT)
     if not result.found:
         raise typer.Exit(EXIT_NOT_FOUND)
 
@@ -205,8 +203,6 @@ def _report(result, as_json: bool, recording_error: str | None = None) -> None:
         typer.echo("  recording: none written (see the error below)")
 
 
-_guarded = guarded
-
 
 def _params(tau=None, kappa=None, rho=None, h=None, c_reset=False):
     """DepParams from the options given; the others keep DepParams' defaults (the one place they live)."""
@@ -215,7 +211,6 @@ def _params(tau=None, kappa=None, rho=None, h=None, c_reset=False):
 
 
 @app.command()
-@_guarded
 def reach(
     start: Start,
     target: Annotated[str, typer.Option(help="End-effector target X,Y[,Z] [m].", show_default=False)],
@@ -264,7 +259,6 @@ def reach(
 
 
 @app.command()
-@_guarded
 def circle(
     start: Start,
     radius: Annotated[float, typer.Option(help="Circle radius about the first joint's axis [m].", callback=_finite("radius"), show_default=False)],
@@ -309,7 +303,6 @@ def circle(
 
 
 @app.command()
-@_guarded
 def coverage(
     start: Start,
     resolution: Annotated[float, typer.Option(help="Cell size of the map [m].", callback=_finite("resolution"))] = 0.02,
@@ -357,11 +350,10 @@ def coverage(
                 typer.echo(f"  {name}: {summary[name]}" + ("  (open it: dep-arm view " + summary[name] + ")"
                                                            if name == "recording" else ""))
     if errors:
-        raise _fail("; ".join(errors), EXIT_OUTPUT)
+        raise fail("; ".join(errors), EXIT_OUTPUT)
 
 
 @app.command()
-@_guarded
 def arm(
     urdf: Urdf = None,
     ee_frame: EeFrame = None,
@@ -388,7 +380,7 @@ def arm(
     typer.echo(f"frames: {', '.join(info['frames'])}")
 
 
-urdf_app = typer.Typer(help="Write arm URDF files.", no_args_is_help=True)
+urdf_app = typer.Typer(help="Write arm URDF files.", no_args_is_help=True, cls=GuardedGroup)
 app.add_typer(urdf_app, name="urdf")
 
 
@@ -404,7 +396,6 @@ def _floats(option: str, text: str, count: int | None = None) -> tuple[float, ..
 
 
 @urdf_app.command("planar")
-@_guarded
 def urdf_planar(
     links: Annotated[str, typer.Option("--links", help="Segment lengths L1,L2,...,Ln [m], each > 0.", show_default=False)],
     out: Annotated[Path, typer.Option("--out", help="URDF file to write (folders are created; an existing file is replaced).", show_default=False)],
@@ -426,7 +417,6 @@ def urdf_planar(
 
 
 @app.command()
-@_guarded
 def view(
     file: Annotated[Path, typer.Argument(help="A .rrd recording.", show_default=False)],
     web: Annotated[bool, typer.Option("--web", help="Serve the browser viewer on 127.0.0.1 instead of opening a window.")] = False,
@@ -440,7 +430,7 @@ def view(
         command += ["--web-viewer", "--bind", "127.0.0.1", str(file)]
     else:
         if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")) and sys.platform.startswith("linux"):
-            raise _fail(f"no display to open a viewer window on. Serve it to a browser with "
+            raise fail(f"no display to open a viewer window on. Serve it to a browser with "
                         f"`dep-arm view {file} --web`, or copy the file to a machine with a display and "
                         f"run `rerun {file}` (rerun-sdk {_rerun_version()}).")
         command.append(str(file))

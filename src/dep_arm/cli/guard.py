@@ -60,21 +60,6 @@ def exit_code_for(error: DepArmError) -> int:
     return EXIT_OUTPUT if isinstance(error, OutputError) else EXIT_USAGE
 
 
-def guarded(fn):
-    """A command whose DepArmErrors become one line on stderr and their exit code (2, or 74 for
-    output faults), never a traceback."""
-    import functools
-
-    @functools.wraps(fn)
-    def wrapper(*args, **kwargs):
-        try:
-            return fn(*args, **kwargs)
-        except DepArmError as error:
-            raise fail(str(error), exit_code_for(error)) from None
-
-    return wrapper
-
-
 def _silence_stdout() -> None:
     """After stdout failed (e.g. /dev/full), point it at /dev/null so the exit flush cannot fail again."""
     try:
@@ -143,10 +128,7 @@ class GuardedGroup(TyperGroup):
                 typer.echo(f"error: {error}", err=True)
                 return EXIT_OUTPUT
             return e.exit_code
-        except typer.Abort:  # click's form of KeyboardInterrupt
-            typer.echo("interrupted", err=True)
-            return EXIT_SIGINT
-        except KeyboardInterrupt:
+        except (typer.Abort, KeyboardInterrupt):  # typer.Abort: click's form of KeyboardInterrupt
             typer.echo("interrupted", err=True)
             return EXIT_SIGINT
         except Terminated:

@@ -2,7 +2,8 @@
 
 Each command parses, calls one library function, prints (``--json``: one object on stdout;
 progress: one line per trial on stderr). Exit codes: 0 when every trial succeeded, 1 when
-some did not, 2 on bad input (a one-line message, no traceback).
+some did not, 2 on bad input (a one-line message, no traceback), and the other codes of
+:mod:`dep_arm.cli.guard`.
 """
 
 from __future__ import annotations
@@ -14,9 +15,12 @@ from typing import Annotated, Optional
 
 import typer
 
+from dep_arm.cli.guard import GuardedGroup
 
+# GuardedGroup: one-line errors and exit codes also when this group is invoked on its own (tests).
 experiment_app = typer.Typer(
     name="experiment",
+    cls=GuardedGroup,
     help="Reproduce the paper's experiments: tables (CSV, JSON), figures (PNG) and one recording per trial.",
     no_args_is_help=True,
     add_completion=False,
@@ -37,8 +41,6 @@ Starts = Annotated[Optional[int], typer.Option(help="Random start positions (def
 Targets = Annotated[Optional[int], typer.Option(help="Random targets (default: the paper's count).", min=1, show_default=False)]
 Tau = Annotated[Optional[float], typer.Option(help="DEP time constant τ [steps] (default: DepParams').", show_default=False)]
 Kappa = Annotated[Optional[float], typer.Option(help="DEP normalisation gain κ (default: DepParams').", show_default=False)]
-
-from dep_arm.cli.guard import guarded as _guarded  # noqa: E402  (one line per error, its exit code)
 
 
 
@@ -116,7 +118,6 @@ def _reduced(value: Optional[int], default: int) -> int:
 
 
 @experiment_app.command()
-@_guarded
 def reach(seed: Seed = 0, out: Out = Path("results"), no_record: NoRecord = False, as_json: Json = False,
           starts: Starts = None, targets: Targets = None, tolerance: Annotated[float, typer.Option(help="ε [m].")] = 0.01,
           steps: Steps = 20_000, grid_size: GridSize = 8, tau: Tau = None, kappa: Kappa = None,
@@ -131,7 +132,6 @@ def reach(seed: Seed = 0, out: Out = Path("results"), no_record: NoRecord = Fals
 
 
 @experiment_app.command()
-@_guarded
 def circle(seed: Seed = 0, out: Out = Path("results"), no_record: NoRecord = False, as_json: Json = False,
            starts: Starts = None, radii: Annotated[Optional[int], typer.Option(help="Random radii (default 5).", min=1, show_default=False)] = None,
            tolerance: Annotated[float, typer.Option(help="ε on the mean squared radius error [m²].")] = 0.01,
@@ -149,7 +149,6 @@ def circle(seed: Seed = 0, out: Out = Path("results"), no_record: NoRecord = Fal
 
 
 @experiment_app.command()
-@_guarded
 def tolerance(seed: Seed = 0, out: Out = Path("results"), no_record: NoRecord = False, as_json: Json = False,
               starts: Starts = None, targets: Targets = None,
               tolerances: Annotated[str, typer.Option(help="ε values [m], comma-separated.")] = "0.005,0.01,0.015,0.02,0.025,0.05",
@@ -166,7 +165,6 @@ def tolerance(seed: Seed = 0, out: Out = Path("results"), no_record: NoRecord = 
 
 
 @experiment_app.command()
-@_guarded
 def sensitivity(seed: Seed = 0, out: Out = Path("results"), no_record: NoRecord = False, as_json: Json = False,
                 starts: Starts = None, targets: Targets = None,
                 kappas: Annotated[str, typer.Option(help="κ values, comma-separated.")] = "1.5,2,3",
@@ -183,7 +181,6 @@ def sensitivity(seed: Seed = 0, out: Out = Path("results"), no_record: NoRecord 
 
 
 @experiment_app.command()
-@_guarded
 def attractors(seed: Seed = 0, out: Out = Path("results"), no_record: NoRecordDep = False, as_json: Json = False,
                resolution: Annotated[int, typer.Option(help="Initial (x1, x2) per axis (paper map: ≥ 200).", min=2)] = 200,
                steps: Annotated[int, typer.Option(help="DEP steps per run.", min=2)] = 5000,
@@ -197,7 +194,6 @@ def attractors(seed: Seed = 0, out: Out = Path("results"), no_record: NoRecordDe
 
 
 @experiment_app.command("limit-cycles")
-@_guarded
 def limit_cycles(seed: Seed = 0, out: Out = Path("results"), no_record: NoRecordDep = False, as_json: Json = False,
                  steps: Annotated[int, typer.Option(help="DEP steps per run.", min=4)] = 2000,
                  tau: Tau = None, kappa: Kappa = None) -> None:
@@ -210,7 +206,6 @@ def limit_cycles(seed: Seed = 0, out: Out = Path("results"), no_record: NoRecord
 
 
 @experiment_app.command("all")
-@_guarded
 def all_experiments(seed: Seed = 0, out: Out = Path("results"), no_record: NoRecord = False, as_json: Json = False,
                     engine: Engine = "simd",
                     with_sensitivity: Annotated[bool, typer.Option("--with-sensitivity", help="Also run the κ × τ study (300 more searches).")] = False) -> None:
@@ -232,7 +227,6 @@ def _floats(name: str, text: str) -> tuple[float, ...]:
 
 
 @experiment_app.command("coverage")
-@_guarded
 def coverage(seed: Seed = 0, out: Out = Path("results"), no_record: NoRecordDep = False, as_json: Json = False,
              starts: Starts = None, steps: Steps = 20_000, grid_size: GridSize = 8,
              resolution: Annotated[float, typer.Option(help="Cell size [m].", min=1e-4)] = 0.02,
