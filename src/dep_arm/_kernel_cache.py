@@ -36,6 +36,8 @@ KERNEL_SOURCES = (
 )
 #: Written next to the cached kernels: the digest of the sources they were compiled from.
 STAMP_NAME = "dep_arm-kernel-sources.sha256"
+#: Also there: the joint counts an engine has compiled for (search.note_compiled), dropped with them.
+COMPILED_STAMP_PREFIX = "dep_arm-compiled-"
 
 
 def kernel_sources_digest(package: Path, sources=KERNEL_SOURCES) -> str:
@@ -88,7 +90,7 @@ def drop_stale_caches(package: Path, sources=KERNEL_SOURCES, cache_dir: str = ""
                 if module in modules and cached.suffix in (".nbi", ".nbc"):
                     cached.unlink()
                     removed += 1
-                elif cached.name.startswith("dep_arm-compiled-"):  # search.note_compiled's joint counts
+                elif cached.name.startswith(COMPILED_STAMP_PREFIX):  # search.note_compiled's joint counts
                     cached.unlink()
             stamp.write_text(current + "\n")
         except OSError:

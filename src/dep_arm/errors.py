@@ -57,14 +57,11 @@ def describe_os_error(error: BaseException, folder=None) -> str:
     """A short reason for a failed write: "no space left on device" when that is why (also when a
     library reports it only as a dead writer thread), else the OS's own words."""
     import errno
-    import shutil
+
+    from dep_arm._files import disk_nearly_full
 
     if isinstance(error, OSError) and error.errno == errno.ENOSPC:
         return "no space left on device"
-    if folder is not None:
-        try:
-            if shutil.disk_usage(folder).free < 1 << 20:
-                return "no space left on device"
-        except OSError:
-            pass
+    if folder is not None and disk_nearly_full(folder, below=1 << 20):
+        return "no space left on device"
     return (error.strerror if isinstance(error, OSError) and error.strerror else str(error)) or type(error).__name__

@@ -51,6 +51,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from dep_arm._files import disk_nearly_full, nearest_existing, temporary_beside, writable_folder
 from dep_arm.errors import ParameterError, RecordingError, RecordingWriteError, describe_os_error
 
 if TYPE_CHECKING:
@@ -141,13 +142,11 @@ def prepare_path(path: Path | str) -> Path:
         raise RecordingError(f"cannot record to {str(path)!r}: it is a folder; give a file name "
                              f"such as {str(path / ('recording' + SUFFIX))!r}")
     path = path.absolute()
-    existing = path.parent
-    while not existing.exists() and existing != existing.parent:
-        existing = existing.parent
+    existing = nearest_existing(path.parent)
     if not existing.is_dir():
         raise RecordingError(f"cannot record to {str(path)!r}: {str(_first_non_folder(path.parent))!r} is a "
                              "file, not a folder; choose another path")
-    if not os.access(existing, os.W_OK | os.X_OK):
+    if not writable_folder(path.parent):
         raise RecordingError(f"cannot record to {str(path)!r}: the folder {str(existing)!r} is not "
                              "writable; choose a writable location")
     return path
@@ -166,11 +165,6 @@ def default_recording_path(task: str, folder: Path | str = "recordings", now: da
         count += 1
         candidate = folder / f"{task}-{stamp}-{count}{SUFFIX}"
     return prepare_path(candidate)
-
-
-def _temporary_name(path: Path) -> Path:
-    # Same folder as the target, so the final rename is atomic; hidden, and unique per writer.
-    return path.with_name(f".{path.stem}.{uuid.uuid4().hex[:12]}.partial{SUFFIX}")
 
 
 def _first_non_folder(folder: Path) -> Path:
@@ -232,7 +226,7 @@ def write_recording(path: Path, blueprint, log) -> Path:
     import rerun as rr
 
     path = prepare_path(path)
-    tmp = _temporary_name(path)
+    tmp = temporary_beside(path)
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
     except OSError as e:
@@ -651,7 +645,6 @@ def _flush(rec, folder: Path) -> None:
     """``rec.flush()``, in slices: rerun's flush never returns once its file writer has died (a full
     disk), so between slices a full disk ends the wait at once, and FLUSH_TIMEOUT_S ends it anyway."""
     import errno
-    import shutil
     import time
 
     deadline = time.monotonic() + FLUSH_TIMEOUT_S
@@ -660,7 +653,7 @@ def _flush(rec, folder: Path) -> None:
             rec.flush(timeout_sec=FLUSH_SLICE_S)
             return
         except Exception as error:  # rerun raises on a timed-out wait
-            if shutil.disk_usage(folder).free < 1 << 16:
+            if disk_nearly_full(folder, below=1 << 16):
                 raise OSError(errno.ENOSPC, "no space left on device") from None
             if time.monotonic() > deadline:
                 raise RuntimeError(f"rerun did not finish writing within {FLUSH_TIMEOUT_S:g} s ({error})") from None

@@ -147,7 +147,7 @@ def coverage_map(
 
     from dep_arm._interrupt import interruptible
     from dep_arm.search.samplers import make_sampler
-    from dep_arm.search.search import MAX_STEPS, check_moving_start, start_pose
+    from dep_arm.search.search import check_chunk_size, check_moving_start, check_steps, start_pose
     from dep_arm.tasks import as_point
 
     if engine == "simd":
@@ -161,8 +161,8 @@ def coverage_map(
         if not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
             raise ParameterError(name, value, "must be a finite length > 0 [m]")
     tolerance = resolution / 2 if tolerance is None else float(tolerance)
-    if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or not 1 <= steps <= MAX_STEPS:
-        raise ParameterError("steps", steps, f"must be a whole number of DEP steps from 1 to {MAX_STEPS:,}")
+    check_steps(steps)
+    check_chunk_size(chunk_size)
     if arm.plane is None:
         raise ParameterError("coverage", arm.urdf_path.name,
                              "maps need a planar arm (all joint axes parallel); this arm moves in 3D")
@@ -194,8 +194,6 @@ def coverage_map(
     first_s, fast_s = np.full((side, side), NEVER, dtype=np.int64), np.full((side, side), NEVER, dtype=np.int64)
     # Candidates stream through in chunks (memory stays bounded, a signal is seen between chunks); chunks
     # come in grid order, so an earlier chunk keeps a cell's first candidate and wins ties on steps.
-    if isinstance(chunk_size, bool) or not isinstance(chunk_size, (int, np.integer)) or chunk_size < 1:
-        raise ParameterError("chunk_size", chunk_size, "must be a whole number ≥ 1")
     for lo in range(0, len(grid), chunk_size):
         fc, fs, qc, qs = run(grid.candidates(lo, lo + chunk_size), steps)
         new = (first_c < 0) & (fc >= 0)

@@ -7,32 +7,12 @@ summary says which could not be written and why.
 
 from __future__ import annotations
 
-import os
-import uuid
 from pathlib import Path
 
+from dep_arm._files import atomic_write
 from dep_arm.coverage.map import CoverageMap
-from dep_arm.errors import OutputError, describe_os_error
+from dep_arm.errors import OutputError
 from dep_arm.strict_json import strict_json
-
-
-def _atomic(path: Path, write) -> Path:
-    """``write(tmp)`` to a temporary file beside ``path``, then rename it onto ``path``."""
-    tmp = path.with_name(f".{path.stem}.{uuid.uuid4().hex[:12]}.partial{path.suffix}")
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        write(tmp)
-        os.replace(tmp, path)
-    except BaseException as error:
-        try:
-            tmp.unlink(missing_ok=True)
-        except OSError:
-            pass
-        if isinstance(error, (OSError, RuntimeError, ValueError)):
-            raise OutputError(f"writing {str(path)!r} failed ({describe_os_error(error, path.parent)}); "
-                              "nothing was written there") from None
-        raise
-    return path
 
 
 def write_coverage_files(cov: CoverageMap, out: Path, arm, record: bool) -> tuple[dict, list[str]]:
@@ -46,7 +26,7 @@ def write_coverage_files(cov: CoverageMap, out: Path, arm, record: bool) -> tupl
     summary = cov.to_json()
     errors: list[str] = []
     try:
-        summary["figure"] = str(_atomic(out / "coverage.png", lambda tmp: plot_coverage(cov, tmp)))
+        summary["figure"] = str(atomic_write(out / "coverage.png", lambda tmp: plot_coverage(cov, tmp)))
     except OutputError as error:
         summary["figure"], summary["figure_error"] = None, str(error)
         errors.append(str(error))
@@ -63,7 +43,7 @@ def write_coverage_files(cov: CoverageMap, out: Path, arm, record: bool) -> tupl
             errors.append(str(error))
     try:
         text = strict_json(summary)
-        _atomic(out / "coverage.json", lambda tmp: tmp.write_text(text))
+        atomic_write(out / "coverage.json", lambda tmp: tmp.write_text(text))
         summary["json"] = str(out / "coverage.json")
     except OutputError as error:
         summary["json"], summary["json_error"] = None, str(error)

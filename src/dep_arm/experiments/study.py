@@ -59,12 +59,11 @@ def prepare_out(out: Path | str) -> Path:
     out = Path(out).expanduser().absolute()
     if out.exists() and not out.is_dir():
         raise OutputFolderError(f"--out {str(out)!r} is a file, not a folder: give a folder for the results")
-    existing = out
-    while not existing.exists() and existing != existing.parent:
-        existing = existing.parent
-    if not existing.is_dir() or not os.access(existing, os.W_OK | os.X_OK):
-        raise OutputFolderError(f"cannot write results to {str(out)!r} ({str(existing)!r} is not a writable "
-                                "folder); choose a folder you can write with --out")
+    from dep_arm._files import nearest_existing, writable_folder
+
+    if not writable_folder(out):
+        raise OutputFolderError(f"cannot write results to {str(out)!r} ({str(nearest_existing(out))!r} is not a "
+                                "writable folder); choose a folder you can write with --out")
     return out
 
 

@@ -36,8 +36,6 @@ DEFAULT_STEPS = 20_000
 #: Longest rollout a search accepts [steps]: step counts stay exact in the kernels' float64 lane
 #: rows far beyond this, and a search this long already takes hours.
 MAX_STEPS = 10**9
-#: Prefix of the file beside the cached kernels listing the joint counts they were compiled for.
-COMPILED_STAMP_PREFIX = "dep_arm-compiled-"
 ENGINES = ("simd", "scalar")
 OBJECTIVES = ("first", "fastest")
 
@@ -154,6 +152,8 @@ def _engine_cache_dir(name: str):
 
 def _compiled_stamp(name: str):
     folder, _ = _engine_cache_dir(name)
+    from dep_arm._kernel_cache import COMPILED_STAMP_PREFIX
+
     return None if folder is None else folder / f"{COMPILED_STAMP_PREFIX}{name}.json"
 
 
@@ -189,6 +189,18 @@ def note_compiled(name: str, n_joints: int) -> None:
         os.replace(tmp, stamp)
     except (OSError, ValueError, TypeError):
         pass  # only the compiling notice depends on it
+
+
+def check_steps(steps) -> None:
+    """ParameterError unless ``steps`` is a whole number of DEP steps from 1 to MAX_STEPS."""
+    if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or not 1 <= steps <= MAX_STEPS:
+        raise ParameterError("steps", steps, f"must be a whole number of DEP steps from 1 to {MAX_STEPS:,}")
+
+
+def check_chunk_size(chunk_size) -> None:
+    """ParameterError unless ``chunk_size`` (candidates per kernel call) is a whole number ≥ 1."""
+    if isinstance(chunk_size, bool) or not isinstance(chunk_size, (int, np.integer)) or chunk_size < 1:
+        raise ParameterError("chunk_size", chunk_size, "must be a whole number ≥ 1")
 
 
 def check_engine(name: str) -> None:
@@ -308,10 +320,8 @@ def check_search(arm: Arm, task, start, params: DepParams | None = None, *, step
     from dep_arm.tasks import as_point
 
     params = params or DepParams()
-    if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or not 1 <= steps <= MAX_STEPS:
-        raise ParameterError("steps", steps, f"must be a whole number of DEP steps from 1 to {MAX_STEPS:,}")
-    if isinstance(chunk_size, bool) or not isinstance(chunk_size, (int, np.integer)) or chunk_size < 1:
-        raise ParameterError("chunk_size", chunk_size, "must be a whole number ≥ 1")
+    check_steps(steps)
+    check_chunk_size(chunk_size)
     check_engine(engine)
     if objective not in OBJECTIVES:
         raise ParameterError("objective", objective, f"must be one of {', '.join(OBJECTIVES)}")
