@@ -4,11 +4,13 @@ from __future__ import annotations
 
 import json
 import math
+import os
 
 
-def strict_json(obj) -> str:
+def strict_json(obj, indent: int | None = None) -> str:
     """JSON that every strict parser reads: a non-finite number becomes null, and the object gains
-    ``"undefined": {path: reason}`` saying which values had no finite value and why."""
+    ``"undefined": {path: reason}`` saying which values had no finite value and why. numpy values
+    become lists and numbers, paths strings."""
     undefined: dict[str, str] = {}
 
     def clean(value, path):
@@ -21,9 +23,11 @@ def strict_json(obj) -> str:
             return [clean(v, f"{path}[{i}]") for i, v in enumerate(value)]
         if hasattr(value, "tolist"):  # numpy scalars and arrays
             return clean(value.tolist(), path)
+        if isinstance(value, os.PathLike):
+            return os.fspath(value)
         return value
 
     out = clean(obj, "")
     if undefined and isinstance(out, dict):
         out["undefined"] = {**out.get("undefined", {}), **undefined}
-    return json.dumps(out, allow_nan=False)
+    return json.dumps(out, allow_nan=False, indent=indent)

@@ -9,7 +9,6 @@ some did not, 2 on bad input (a one-line message, no traceback), and the other c
 from __future__ import annotations
 
 import functools
-import json
 from pathlib import Path
 from typing import Annotated, Optional
 
@@ -49,7 +48,7 @@ def _finish(study, as_json: bool) -> None:
     if as_json:
         from dep_arm.strict_json import strict_json
 
-        typer.echo(strict_json(json.loads(json.dumps(study.to_json(), default=_jsonable, allow_nan=True))))
+        typer.echo(strict_json(study.to_json()))
     else:
         typer.echo(f"{study.experiment}: {study.successes}/{study.total} succeeded ({study.elapsed_s:.1f} s)")
         for line in _summary_lines(study):
@@ -81,16 +80,6 @@ def _summary_lines(study) -> list[str]:
             median = "–" if row["median_search_steps"] is None else f"{row['median_search_steps']:.0f}"
             lines.append(f"{key}: {row['successes']}/{row['trials']}, median search steps {median}")
     return lines
-
-
-def _jsonable(value):
-    import numpy as np
-
-    if isinstance(value, np.generic):
-        return value.item()
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    return str(value)
 
 
 def _params(tau: float | None, kappa: float | None):

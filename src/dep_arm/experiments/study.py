@@ -8,7 +8,6 @@ and one JSON object per trial; the experiments add their own summary rows and fi
 from __future__ import annotations
 
 import csv
-import json
 import os
 import sys
 import time
@@ -292,21 +291,9 @@ def write_json(path: Path, obj: dict) -> Path:
     with open(path, "w") as f:
         from dep_arm.strict_json import strict_json
 
-        # Strict JSON (no NaN/Infinity tokens), re-indented for people reading the results.
-        clean = json.loads(strict_json(portable_paths(json.loads(json.dumps(obj, default=_jsonable)), path.parent)))
-        json.dump(clean, f, indent=1)
+        f.write(strict_json(portable_paths(obj, path.parent), indent=1))  # strict: no NaN/Infinity tokens
         f.write("\n")
     return path
-
-
-def _jsonable(value):
-    if isinstance(value, np.generic):
-        return value.item()
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    if isinstance(value, Path):
-        return str(value)
-    raise TypeError(f"{type(value).__name__} is not JSON-serialisable")
 
 
 def write_outputs(study: SearchStudy, out: Path, figures: Sequence[Callable[[], Path]],
