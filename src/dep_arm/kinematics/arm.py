@@ -410,7 +410,8 @@ class Arm:
 
         chain = self.chain
         theta = self._clamp(np.round(np.asarray(theta, dtype=float) * 2.0**30) / 2.0**30)
-        error = norm(target - chain.position(theta))
+        residual = target - chain.position(theta)
+        error = norm(residual)
         h = POLISH_FD_STEP
         for _ in range(POLISH_ITERATIONS):
             if error == 0.0:
@@ -418,13 +419,13 @@ class Arm:
             probes = np.concatenate([theta + h * np.eye(self.n_joints), theta - h * np.eye(self.n_joints)])
             ee = chain.positions(probes)
             jac = ((ee[: self.n_joints] - ee[self.n_joints :]) / (2.0 * h)).T  # (3, n), central differences
-            residual = target - chain.position(theta)
             system = matmul(jac, jac.T) + POLISH_DAMPING * np.eye(3)
             candidate = self._clamp(theta + matvec(jac.T, solve3(system, residual)))
-            candidate_error = norm(target - chain.position(candidate))
+            candidate_residual = target - chain.position(candidate)
+            candidate_error = norm(candidate_residual)
             if not candidate_error < error:
                 break
-            theta, error = candidate, candidate_error
+            theta, residual, error = candidate, candidate_residual, candidate_error
         return theta
 
     def _position(self, position) -> np.ndarray:
