@@ -119,8 +119,10 @@ def run_all(
         studies.append(run_sensitivity(arm, n_starts=n, n_targets=m, **common))
     from dep_arm.experiments import figures
 
-    radii_figure = figures.traceable_radii_figure(studies[3], studies[1], arm, out / "traceable-radii.png")
-    studies[3].files.append(str(radii_figure))
+    by_name = {s.experiment: s for s in studies}
+    radii_figure = figures.traceable_radii_figure(by_name["attractors"], by_name["circle"], arm,
+                                                  out / "traceable-radii.png")
+    by_name["attractors"].files.append(str(radii_figure))
     suite = Suite(seed, studies, time.perf_counter() - t0)
     summary_md = out / "summary.md"
     summary_md.write_text(summary_markdown(suite))
