@@ -39,7 +39,7 @@ def run(arm, engine, steps, grid, chunk_size=None):
 
 def reach_floor(arm, grid, steps):
     """Best of 2 of the SIMD engine's reach kernel on the same rollouts, nothing hit."""
-    from dep_arm.search import simd
+    from dep_arm.engine import simd
     from dep_arm.search.search import start_pose
 
     jr = arm.joint_range

@@ -2,7 +2,7 @@
 
 Times, for the reach and the circle task on the default 2-link arm:
 
-1. the SIMD engine (``dep_arm.search.simd``), after a warm-up call so compilation is excluded,
+1. the SIMD engine (``dep_arm.engine.simd``), after a warm-up call so compilation is excluded,
    once on the whole grid and once in chunks as the search loop calls it (``search.DEFAULT_CHUNK``);
    for reach also with ``cycles=False``, which simulates every step of every candidate instead
    of finishing those whose DEP state repeats exactly (same results: the raw throughput);
@@ -30,8 +30,8 @@ import numpy as np
 
 with warnings.catch_warnings():
     warnings.filterwarnings("ignore", message="nopython is set for njit", category=RuntimeWarning)
-    from dep_arm._jit import parallel_jit, prange
-    from dep_arm.search import simd
+    from dep_arm.numerics.jit import parallel_jit, prange
+    from dep_arm.engine import simd
     from dep_arm.search.search import DEFAULT_CHUNK
 
 L1 = L2 = 0.5  # [m], paper §2.3

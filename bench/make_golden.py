@@ -9,7 +9,7 @@ when the system itself changed on purpose: a new rule or convention of the paper
 problem, a changed kernel whose new answers you have explained (say which answers moved, and why, in
 the commit message). Never regenerate to make a failing golden test pass on a new machine: that
 failure is the bug this file exists to catch (a BLAS product, a libm call, an operation order that
-depends on the CPU; see dep_arm.fixed_order).
+depends on the CPU; see dep_arm.numerics.fixed_order).
 
 The file records the machine it was made on (CPU, its vector extensions, Python, numpy, numba), which
 the test prints beside the current machine's on a mismatch.

@@ -1,5 +1,5 @@
 """The arithmetic contract holds on every machine: no CPU-, BLAS- or libm-dependent operation feeds
-a DEP state, a driver output, a task error or a success decision (see :mod:`dep_arm.fixed_order`).
+a DEP state, a driver output, a task error or a success decision (see :mod:`dep_arm.numerics.fixed_order`).
 
 The scan reads the contract's modules (AST, not imports) and fails, with file and line, on:
 
@@ -27,20 +27,20 @@ CONTRACT_MODULES = (
     "drivers.py",
     "tasks.py",
     "rollout.py",
-    "fixed_order.py",
+    "numerics/fixed_order.py",
     "search/search.py",
-    "search/scalar.py",
+    "engine/scalar.py",
     "search/samplers.py",
     "search/grid.py",
-    "search/simd/circle.py",
-    "search/simd/inputs.py",
-    "search/simd/kinematics.py",
-    "search/simd/lanes.py",
-    "search/simd/reach.py",
-    "search/simd/stages.py",
+    "engine/simd/circle.py",
+    "engine/simd/inputs.py",
+    "engine/simd/kinematics.py",
+    "engine/simd/lanes.py",
+    "engine/simd/reach.py",
+    "engine/simd/stages.py",
     "kinematics/chain.py",
-    "coverage/kernel.py",
-    "coverage/simd_kernel.py",
+    "engine/scalar_coverage.py",
+    "engine/simd/coverage.py",
     "coverage/map.py",
 )
 
@@ -68,7 +68,7 @@ def forbidden_operations(source: str, filename: str = "<source>", skip_functions
     """``"file:line: what"`` for every operation outside the arithmetic contract in ``source``."""
     tree = ast.parse(source, filename)
     # The project's own functions (defined here or imported from dep_arm) may share a name with a
-    # forbidden one: dep_arm.fixed_order.dot, fastmath's tanh imported as ``tanh``.
+    # forbidden one: dep_arm.numerics.fixed_order.dot, fastmath's tanh imported as ``tanh``.
     own = {node.name for node in tree.body if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef))}
     for node in ast.walk(tree):
         if isinstance(node, ast.ImportFrom) and (node.module or "").startswith("dep_arm"):
@@ -97,9 +97,9 @@ def forbidden_operations(source: str, filename: str = "<source>", skip_functions
             if isinstance(func, ast.Name) and name in own or owner in own:
                 continue
             if name in REDUCTIONS:
-                report(node, f"{name}() (an order numpy/BLAS choose; use dep_arm.fixed_order)")
+                report(node, f"{name}() (an order numpy/BLAS choose; use dep_arm.numerics.fixed_order)")
             elif name in TRANSCENDENTAL and (owner in MATH_MODULES or isinstance(func, ast.Name)):
-                report(node, f"{owner + '.' if owner else ''}{name}() (libm/numpy: use dep_arm.search.fastmath)")
+                report(node, f"{owner + '.' if owner else ''}{name}() (libm/numpy: use dep_arm.numerics.fastmath)")
         elif isinstance(node, ast.ImportFrom) and node.module in MATH_MODULES | {"numpy.linalg"}:
             for alias in node.names:
                 if alias.name in REDUCTIONS | TRANSCENDENTAL:
@@ -116,12 +116,12 @@ def test_contract_modules_use_only_fixed_order_arithmetic(module):
 
 
 def test_every_module_that_defines_kernels_is_scanned():
-    from dep_arm._kernel_cache import KERNEL_SOURCES
+    from dep_arm.numerics.kernel_cache import KERNEL_SOURCES
 
     unscanned = set(KERNEL_SOURCES) - set(CONTRACT_MODULES) - {
-        "_jit.py",  # numba options
-        "search/fastmath.py",  # the project's own sin, cos, tanh, acos: tested against the truth
-        "search/simd/__init__.py",  # docstring and exports
+        "numerics/jit.py",  # numba options
+        "numerics/fastmath.py",  # the project's own sin, cos, tanh, acos: tested against the truth
+        "engine/simd/__init__.py",  # docstring and exports
         "experiments/attractors.py",  # classifies attractors for a figure; decides no search result
     }
     assert not unscanned
@@ -145,8 +145,8 @@ def test_the_scan_reports_a_planted_operation_with_its_line(planted, what):
 
 
 def test_the_scan_allows_elementwise_arithmetic_sqrt_and_the_projects_own_functions():
-    source = ("import math\nimport numpy as np\nfrom dep_arm.fixed_order import dot\n"
-              "from dep_arm.search.fastmath import reference_tanh as tanh\n\n\ndef f(a, b, x):\n"
+    source = ("import math\nimport numpy as np\nfrom dep_arm.numerics.fixed_order import dot\n"
+              "from dep_arm.numerics.fastmath import reference_tanh as tanh\n\n\ndef f(a, b, x):\n"
               "    c = a * b + x / 2 - a ** 2 + dot(a, b) + tanh(x)\n    d = math.sqrt(c) + np.sqrt(a)\n"
               "    return np.outer(a, b), d, math.fmod(x, 1.0)\n")
     assert forbidden_operations(source) == []

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from dep_arm.coverage import coverage_map
-from dep_arm.coverage import kernel as scalar_kernel
-from dep_arm.coverage import simd_kernel
+from dep_arm.engine import scalar_coverage as scalar_kernel
+from dep_arm.engine.simd import coverage as simd_kernel
 from dep_arm.errors import ParameterError
 from dep_arm.search.grid import Grid
 from dep_arm.search.search import search

@@ -2,7 +2,7 @@
 
 "Truth" is x86's 80-bit ``long double`` evaluation (numpy's ``np.sin``/``np.tanh`` on
 ``np.longdouble``: 11 more bits than float64, so the ulp errors below are exact to ~1/1000 ulp).
-The bounds asserted here are the ones stated in ``dep_arm.search.fastmath``'s docstring.
+The bounds asserted here are the ones stated in ``dep_arm.numerics.fastmath``'s docstring.
 """
 
 from __future__ import annotations
@@ -18,8 +18,8 @@ import pytest
 
 with warnings.catch_warnings():
     warnings.filterwarnings("ignore", message="nopython is set for njit", category=RuntimeWarning)
-    from dep_arm.search import fastmath
-    from dep_arm.search.fastmath import SIN_COS_MAX_ARGUMENT, fast_cos, fast_sin, fast_tanh, sin_cos
+    from dep_arm.numerics import fastmath
+    from dep_arm.numerics.fastmath import SIN_COS_MAX_ARGUMENT, fast_cos, fast_sin, fast_tanh, sin_cos
 
 HAVE_LONG_DOUBLE = np.finfo(np.longdouble).nmant >= 63
 needs_long_double = pytest.mark.skipif(not HAVE_LONG_DOUBLE, reason="needs x86 80-bit long double as the truth")

@@ -1,11 +1,11 @@
-"""numba's cache is keyed on each kernel's own file: dep_arm._kernel_cache drops kernels whose sources changed."""
+"""numba's cache is keyed on each kernel's own file: dep_arm.numerics.kernel_cache drops kernels whose sources changed."""
 
 from __future__ import annotations
 
 import hashlib
 from pathlib import Path
 
-from dep_arm import _jit, _kernel_cache
+from dep_arm.numerics import kernel_cache as _kernel_cache
 
 SOURCES = ("maths.py", "kernels/engine.py")
 
@@ -62,10 +62,10 @@ def test_numba_locates_the_package_caches_where_they_are_checked():
     """Ties the check to numba's own locator: if numba moves its cache, this fails."""
     from numba.core.caching import InTreeCacheLocator, UserProvidedCacheLocator
 
-    from dep_arm.search import fastmath
+    from dep_arm.numerics import fastmath
 
     py_file = fastmath.__file__
-    package = Path(_jit.__file__).parent
+    package = _kernel_cache.PACKAGE
     in_tree = InTreeCacheLocator(fastmath.fast_tanh.py_func, py_file).get_cache_path()
     assert Path(in_tree) in _kernel_cache.cache_directories(package)
     subpath = UserProvidedCacheLocator.get_suitable_cache_subpath(py_file)
@@ -73,5 +73,5 @@ def test_numba_locates_the_package_caches_where_they_are_checked():
 
 
 def test_the_kernel_sources_exist():
-    package = Path(_jit.__file__).parent
+    package = _kernel_cache.PACKAGE
     assert all((package / name).is_file() for name in _kernel_cache.KERNEL_SOURCES)

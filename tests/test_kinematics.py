@@ -15,7 +15,7 @@ from dep_arm.errors import FrameError, OutOfReachError, UrdfError
 from dep_arm.kinematics import DEFAULT_URDF, Arm
 
 with warnings.catch_warnings():
-    # dep_arm._jit passes nopython=True to numba.njit, which warns that it is redundant.
+    # dep_arm.numerics.jit passes nopython=True to numba.njit, which warns that it is redundant.
     warnings.filterwarnings("ignore", message="nopython is set for njit", category=RuntimeWarning)
     from dep_arm.kinematics.chain import KinematicChain, chain_position_reference
 

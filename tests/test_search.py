@@ -162,7 +162,7 @@ def test_an_unknown_objective_is_refused(arm):
 
 @pytest.mark.parametrize("circle", [False, True])
 def test_compiled_dep_trajectories_are_bit_identical_to_the_reference_stepper(arm, rng, circle):
-    from dep_arm.search.scalar import trace_candidates
+    from dep_arm.engine.scalar import trace_candidates
 
     params = DepParams(c_reset=circle)
     q_start = start_pose(arm, [0.6, 0.3])
@@ -179,7 +179,7 @@ def test_compiled_dep_trajectories_are_bit_identical_to_the_reference_stepper(ar
 
 
 def test_the_compiling_notice_knows_when_the_engines_kernels_are_cached(tmp_path, monkeypatch):
-    from dep_arm.search import simd  # noqa: F401  (compiles or loads nothing by itself)
+    from dep_arm.engine import simd  # noqa: F401  (compiles or loads nothing by itself)
     from dep_arm.search.search import kernels_cached
 
     monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))

@@ -21,8 +21,8 @@ from hypothesis import strategies as st
 from dep_arm.dep import dep_step, initial_state
 from dep_arm.params import DepParams
 
-from dep_arm.search import simd
-from dep_arm.search.simd import circle, kinematics, lanes, reach, stages
+from dep_arm.engine import simd
+from dep_arm.engine.simd import circle, kinematics, lanes, reach, stages
 
 GRID = np.linspace(-1.0, 1.0, 8)
 PARAMS = dict(tau=10.0, kappa=2.0, rho=1e-6, h=0.0)

@@ -14,10 +14,10 @@ import numpy as np
 
 from dep_arm.dep import DepState
 from dep_arm.errors import ParameterError
-from dep_arm.fixed_order import dot
+from dep_arm.numerics.fixed_order import dot
 
 #: Eq 12's arccos, shared by every engine: fdlibm's method, the same last bit on every machine.
-from dep_arm.search.fastmath import reference_acos as acos
+from dep_arm.numerics.fastmath import reference_acos as acos
 
 #: The "hold" rule (CircleDriver.degenerate): below this speed [DEP units/step] a velocity has no
 #: usable direction, eq 12's triangle counts as degenerate and θ2 holds its previous value.
@@ -114,7 +114,7 @@ class CircleDriver:
         old = state.x - state.x_prev
         far = state.x_next - state.x_prev
         # Squares summed left to right and the project's own arccos: the kernels' order, and the
-        # same last bit on every CPU (a BLAS ``new @ new`` is not; see dep_arm.fixed_order).
+        # same last bit on every CPU (a BLAS ``new @ new`` is not; see dep_arm.numerics.fixed_order).
         b2, c2, a2 = dot(new, new), dot(old, old), dot(far, far)
         b, c = math.sqrt(b2), math.sqrt(c2)
         if self.degenerate == "hold" and (b < DEGENERATE_SPEED or c < DEGENERATE_SPEED):

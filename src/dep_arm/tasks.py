@@ -13,7 +13,7 @@ import numpy as np
 
 from dep_arm.drivers import CircleDriver, ReachDriver
 from dep_arm.errors import ParameterError
-from dep_arm.fixed_order import norm, row_dots, row_norms, window_means
+from dep_arm.numerics.fixed_order import norm, row_dots, row_norms, window_means
 
 
 class TaskOutcome(NamedTuple):

@@ -11,7 +11,7 @@ import numpy as np
 
 from dep_arm.drivers import ReachDriver
 from dep_arm.errors import ParameterError
-from dep_arm.fixed_order import dot, norm
+from dep_arm.numerics.fixed_order import dot, norm
 from dep_arm.params import DepParams
 from dep_arm.search.grid import Grid, check_searchable
 
@@ -138,8 +138,8 @@ def coverage_map(
         tolerance: a cell is reached when the ee is within this of its centre [m]; default
             ``resolution / 2``, the largest disc inside a cell (0.01 m at 0.02 m: the paper's ε).
         steps: rollout length [steps].
-        engine: "simd" (:mod:`dep_arm.coverage.simd_kernel`, candidates in SIMD lanes, fast) or
-            "scalar" (:mod:`dep_arm.coverage.kernel`, one candidate at a time); same results.
+        engine: "simd" (:mod:`dep_arm.engine.simd.coverage`, candidates in SIMD lanes, fast) or
+            "scalar" (:mod:`dep_arm.engine.scalar_coverage`, one candidate at a time); same results.
         chunk_size: candidates per kernel call (the same map for any size; bench/bench_coverage.py
             times it against one call).
     """
@@ -151,9 +151,9 @@ def coverage_map(
     from dep_arm.tasks import as_point
 
     if engine == "simd":
-        from dep_arm.coverage.simd_kernel import NEVER, coverage_kernel
+        from dep_arm.engine.simd.coverage import NEVER, coverage_kernel
     elif engine == "scalar":
-        from dep_arm.coverage.kernel import NEVER, coverage_kernel
+        from dep_arm.engine.scalar_coverage import NEVER, coverage_kernel
     else:
         raise ParameterError("engine", engine, "must be one of simd, scalar")
     params = params or DepParams()

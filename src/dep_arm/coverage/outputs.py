@@ -32,7 +32,7 @@ def write_coverage_files(cov: CoverageMap, out: Path, arm, record: bool) -> tupl
         errors.append(str(error))
     summary["recording"] = None
     if record:
-        from dep_arm.coverage.record import record_coverage
+        from dep_arm.recording.coverage import record_coverage
 
         try:
             q_start = arm.joint_range.centre + arm.joint_range.half_range * cov.x0  # the reach driver, eq 11

@@ -8,9 +8,9 @@ same order (C update as ``C + (outer(xdot_new, xdot_old) − C)/tau``, ‖C‖²
 ``Ĉ = (kappa C)/(‖C‖ + rho)``, each row of Ĉ x summed left to right from 0.0, the reference's ``tanh``),
 so it reproduces the reference stepper bit for bit (tested). It is written for the paper's two
 neurons, with :data:`LANES` runs side by side per thread in structure-of-arrays form, so that
-LLVM vectorises the step (``tanh`` is :func:`dep_arm.search.fastmath.fast_tanh`, branch-free):
+LLVM vectorises the step (``tanh`` is :func:`dep_arm.numerics.fastmath.fast_tanh`, branch-free):
 a 200 × 200 map of 5,000 steps takes 1.6 s on 2 cores, against 24 s for the same runs one at a
-time through ``dep_arm.search.scalar._dep_step`` (which handles any n; same results bit for bit).
+time through ``dep_arm.engine.scalar._dep_step`` (which handles any n; same results bit for bit).
 
 Classification of a run (thresholds are in :class:`Thresholds`, documented there):
 
@@ -31,7 +31,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from dep_arm._jit import jit, parallel_jit, prange
+from dep_arm.numerics.jit import jit, parallel_jit, prange
 # The reference's own tanh (dep.tanh), so the kernel follows it if it ever changes.
 from dep_arm.dep import C_RESET_STEP, tanh
 from dep_arm.errors import ParameterError

@@ -49,7 +49,7 @@ def elbow_analysis(r) -> dict:
     near it there). ``dep_amplitude_at_hit``: max |x_i| at the hit (0 after a decay).
     """
     from dep_arm.drivers import DEGENERATE_SPEED
-    from dep_arm.fixed_order import row_norms
+    from dep_arm.numerics.fixed_order import row_norms
 
     x = r.rollout.x
     T = math.ceil(2 * math.pi / r.omega)

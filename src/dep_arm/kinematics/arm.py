@@ -319,7 +319,7 @@ class Arm:
     @property
     def base_axis(self) -> tuple[np.ndarray, np.ndarray]:
         """Origin (3,) [m] and unit direction (3,) of the first joint's axis in the world frame."""
-        from dep_arm.fixed_order import matvec  # the circle task's axis: a fixed order (fixed_order)
+        from dep_arm.numerics.fixed_order import matvec  # the circle task's axis: a fixed order (fixed_order)
 
         placement = self.model.jointPlacements[1]
         return placement.translation.copy(), matvec(np.asarray(placement.rotation), self.axes[0])
@@ -404,9 +404,9 @@ class Arm:
         ``tol``. So its answer is first rounded to a grid of 2^-30 rad (~1e-9; two machines then
         disagree only if their DLS answers straddle a grid point, ~1e-6 of the time), then refined
         by damped Gauss-Newton steps on the kernels' forward kinematics (own sin and cos) with
-        every sum in a fixed order (:mod:`dep_arm.fixed_order`), while the error shrinks.
+        every sum in a fixed order (:mod:`dep_arm.numerics.fixed_order`), while the error shrinks.
         """
-        from dep_arm.fixed_order import matmul, matvec, norm, solve3
+        from dep_arm.numerics.fixed_order import matmul, matvec, norm, solve3
 
         chain = self.chain
         theta = self._clamp(np.round(np.asarray(theta, dtype=float) * 2.0**30) / 2.0**30)

@@ -20,10 +20,10 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from dep_arm._jit import jit
+from dep_arm.numerics.jit import jit
 from dep_arm.errors import ParameterError
-from dep_arm.fixed_order import matvec, row_norms
-from dep_arm.search.fastmath import SIN_COS_MAX_ARGUMENT, sin_cos
+from dep_arm.numerics.fixed_order import matvec, row_norms
+from dep_arm.numerics.fastmath import SIN_COS_MAX_ARGUMENT, sin_cos
 
 
 @dataclass(frozen=True, eq=False)

@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from dep_arm.errors import OutOfReachError, ParameterError
-from dep_arm.fixed_order import row_dots, row_norms
+from dep_arm.numerics.fixed_order import row_dots, row_norms
 from dep_arm.params import DepParams
 from dep_arm.rollout import Rollout, simulate
 from dep_arm.search.grid import Grid, check_searchable
@@ -141,9 +141,9 @@ def _engine_cache_dir(name: str):
     import os
     from pathlib import Path
 
-    from dep_arm._kernel_cache import numba_cache_dir
+    from dep_arm.numerics.kernel_cache import numba_cache_dir
 
-    spec = importlib.util.find_spec(f"dep_arm.search.{name}")
+    spec = importlib.util.find_spec(f"dep_arm.engine.{name}")
     if spec is None or spec.origin is None:
         return None, None
     pattern = "*.nbi" if spec.submodule_search_locations else f"{name}.*.nbi"  # a package: any module
@@ -152,7 +152,7 @@ def _engine_cache_dir(name: str):
 
 def _compiled_stamp(name: str):
     folder, _ = _engine_cache_dir(name)
-    from dep_arm._kernel_cache import COMPILED_STAMP_PREFIX
+    from dep_arm.numerics.kernel_cache import COMPILED_STAMP_PREFIX
 
     return None if folder is None else folder / f"{COMPILED_STAMP_PREFIX}{name}.json"
 
@@ -212,11 +212,11 @@ def check_engine(name: str) -> None:
 def _engine(name: str):
     if name == "simd":
         try:
-            from dep_arm.search import simd as engine
+            from dep_arm.engine import simd as engine
         except ImportError:
             raise ParameterError("engine", name, "is not available in this version; use scalar") from None
     elif name == "scalar":
-        from dep_arm.search import scalar as engine
+        from dep_arm.engine import scalar as engine
     else:
         raise ParameterError("engine", name, f"must be one of {', '.join(ENGINES)}")
     return engine
@@ -226,7 +226,7 @@ def candidate_paths(arm: Arm, task, result: SearchResult, every: int):
     """Every tried candidate's DEP-space and end-effector paths at every ``every``-th step,
     as :class:`dep_arm.recording.CandidatePath` (for ``--record-candidates``)."""
     from dep_arm.recording import CandidatePath
-    from dep_arm.search.scalar import trace_candidates
+    from dep_arm.engine.scalar import trace_candidates
 
     if isinstance(every, bool) or not isinstance(every, (int, np.integer)) or every < 1:
         raise ParameterError("every", every, "must be a whole number of steps ≥ 1")

@@ -5,7 +5,7 @@ loops), :mod:`.kinematics` (forward kinematics), :mod:`.reach` and :mod:`.circle
 and their wrappers), :mod:`.inputs`.
 
 :func:`reach_search` and :func:`circle_search` take the same arguments and return the same
-results as the straightforward kernels of :mod:`dep_arm.search.scalar`; the maths is the
+results as the straightforward kernels of :mod:`dep_arm.engine.scalar`; the maths is the
 contract of DESIGN.md §1-4 (``dep.dep_step``, ``drivers``), computed as below.
 
 How it vectorises. Candidates go in blocks of :data:`LANES`; a block's state is one float64
@@ -92,12 +92,12 @@ Tasks, evaluated exactly as the drivers define them:
   pairwise; the two agree to that bound. Hit at the first t >= T with mse_t < tol, tested as
   "sum < the smallest double s with s/T >= tol" (the same test); best = (min sum)/T.
 
-numba's cache does not track what a kernel inlines from other modules; :mod:`dep_arm._kernel_cache`
+numba's cache does not track what a kernel inlines from other modules; :mod:`dep_arm.numerics.kernel_cache`
 drops the cached kernels when any of their sources (this file, :mod:`fastmath`, …) changes.
 """
 
-from dep_arm.search.simd.circle import circle_search
-from dep_arm.search.simd.lanes import LANES
-from dep_arm.search.simd.reach import reach_search
+from dep_arm.engine.simd.circle import circle_search
+from dep_arm.engine.simd.lanes import LANES
+from dep_arm.engine.simd.reach import reach_search
 
 __all__ = ["LANES", "circle_search", "reach_search"]

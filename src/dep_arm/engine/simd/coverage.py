@@ -1,12 +1,12 @@
 """The fast coverage kernel: the SIMD engine's reach rollouts, cells marked lane by lane.
 
-Same arguments and results as :func:`dep_arm.coverage.kernel.coverage_kernel` (the scalar
+Same arguments and results as :func:`dep_arm.engine.scalar_coverage.coverage_kernel` (the scalar
 kernel), and the same contract: cell (i, j) (i, j = −N … N) is reached at step t ≥ 1 when
 |ee_t − centre(i, j)| ≤ tol; per cell, the first candidate (lowest index) to reach it and its
 first step, and the fastest (fewest steps, ties to the lower index). The centre is computed
 with the float operations of :meth:`CoverageMap.centre`, ``(o + (i·res)·e_u) + (j·res)·e_v``
 per coordinate, and the test as the reach kernels do it (|d|² against the largest square whose
-root is <= tol, as :func:`dep_arm.search.simd.reach_search`).
+root is <= tol, as :func:`dep_arm.engine.simd.reach_search`).
 
 How. Candidates go through lane queues as in the SIMD search engine's reach kernel, stepped by
 its own helpers (``_start_queue``, ``_dep_step``, ``_reach_angles``, ``_forward_kinematics``), and
@@ -58,12 +58,12 @@ from llvmlite import ir
 from numba import types
 from numba.extending import intrinsic
 
-from dep_arm._jit import jit, parallel_jit, prange
+from dep_arm.numerics.jit import jit, parallel_jit, prange
 from dep_arm.errors import ParameterError
-from dep_arm.search.fastmath import fma
-from dep_arm.search.simd.inputs import _array
-from dep_arm.search.simd.kinematics import _chain_in_axis_frames
-from dep_arm.search.simd.lanes import (
+from dep_arm.numerics.fastmath import fma
+from dep_arm.engine.simd.inputs import _array
+from dep_arm.engine.simd.kinematics import _chain_in_axis_frames
+from dep_arm.engine.simd.lanes import (
     CYCLE_WINDOW,
     LANES,
     REFILL_CHECK,
@@ -73,7 +73,7 @@ from dep_arm.search.simd.lanes import (
     _queue_layout,
     _start_queue,
 )
-from dep_arm.search.simd.reach import _largest_square_at_most, _step_to_pose
+from dep_arm.engine.simd.reach import _largest_square_at_most, _step_to_pose
 
 NEVER = np.iinfo(np.int64).max
 #: Margin [cells] of the stencil's cell selection against rounding in u, v and the centres
@@ -328,7 +328,7 @@ def _coverage_kernel(shape_n, C0s, order, x0, tau, kappa, rho, h, c_reset, steps
 def coverage_kernel(C0s, x0, tau, kappa, rho, h, c_reset, steps, centre, half,
                     joint_origin, joint_rot, joint_axis, joint_index, ee_offset,
                     origin, e_u, e_v, resolution, half_cells, tol, workers, *, cycles=True):
-    """As :func:`dep_arm.coverage.kernel.coverage_kernel`: per cell of the (2N+1)² map
+    """As :func:`dep_arm.engine.scalar_coverage.coverage_kernel`: per cell of the (2N+1)² map
     (N = ``half_cells``), first_candidate, first_step, fastest_candidate, fastest_step
     (0-based candidates; -1 / NEVER where nothing reaches the cell). ``cycles=False``
     simulates every step of every candidate (the same maps; for tests and benchmarks)."""

@@ -49,7 +49,7 @@ assert these bounds with a hair of margin: change a coefficient and they say so.
 Both functions are also exposed as their *stages* (``reduce_pio2`` → ``sin_cos_reduced``;
 ``tanh_reduce`` → ``tanh_expm1``, ``tanh_small`` → ``tanh_finish``). Composing the stages is
 the function, bit for bit; the engine runs each stage as its own lane loop, which is faster
-than one long loop body (see :mod:`dep_arm.search.simd`).
+than one long loop body (see :mod:`dep_arm.engine.simd`).
 
 Fused multiply-adds (``llvm.fma``: one rounding, the same result on every machine, one
 instruction on any x86-64 with FMA) are used inside these approximations and in the engine's
@@ -64,7 +64,7 @@ from llvmlite import ir
 from numba import types
 from numba.extending import intrinsic
 
-from dep_arm._jit import jit
+from dep_arm.numerics.jit import jit
 
 # --------------------------------------------------------------------------- intrinsics
 

@@ -9,9 +9,9 @@ from __future__ import annotations
 
 import math
 
-from dep_arm._jit import jit
+from dep_arm.numerics.jit import jit
 from dep_arm.drivers import DEGENERATE_SPEED
-from dep_arm.search.fastmath import (
+from dep_arm.numerics.fastmath import (
     reduce_pio2,
     sin_cos_reduced,
     tanh_expm1,
@@ -19,7 +19,7 @@ from dep_arm.search.fastmath import (
     tanh_reduce,
     tanh_small,
 )
-from dep_arm.search.simd.lanes import LANES, _layout
+from dep_arm.engine.simd.lanes import LANES, _layout
 
 
 @jit(forceinline=True, cache=False)

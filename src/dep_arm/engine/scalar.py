@@ -2,7 +2,7 @@
 
 These are the batched search rollouts written as close to the reference (``dep.dep_step``,
 ``drivers``, ``tasks``) as compiled code allows — the same operations in the same order and the
-same tanh and arccos (sin and cos of the forward kinematics: :mod:`dep_arm.search.fastmath`), so the DEP trajectories are bit-identical to the reference's; the SIMD engine
+same tanh and arccos (sin and cos of the forward kinematics: :mod:`dep_arm.numerics.fastmath`), so the DEP trajectories are bit-identical to the reference's; the SIMD engine
 (the ``simd`` package) is the fast one.
 Both take the same arguments and are tested equal to the reference.
 """
@@ -13,10 +13,10 @@ import math
 
 import numpy as np
 
-from dep_arm._jit import jit, parallel_jit, prange
+from dep_arm.numerics.jit import jit, parallel_jit, prange
 from dep_arm.drivers import DEGENERATE_SPEED
 from dep_arm.kinematics.chain import chain_position
-from dep_arm.search.fastmath import fast_tanh, fixed_acos
+from dep_arm.numerics.fastmath import fast_tanh, fixed_acos
 
 
 @jit

@@ -3,7 +3,7 @@
 numba keys a cached kernel on the timestamp of the file that defines it, not on the helpers it
 inlines from other modules (``fastmath``'s sin, cos and tanh into the SIMD kernels) nor on the
 module constants it freezes (``drivers.DEGENERATE_SPEED``): after an edit to one of those, the
-old machine code kept running, and once gave wrong coverage maps. So :mod:`dep_arm._jit` hashes
+old machine code kept running, and once gave wrong coverage maps. So :mod:`dep_arm.numerics.jit` hashes
 the kernels' sources together at import and deletes cached kernels compiled from other sources
 before any is loaded. :func:`numba_cache_dir` is also what the CLI's "compiling" notice checks,
 which must not import numba.
@@ -17,23 +17,25 @@ from pathlib import Path
 #: The package's files that the compiled kernels depend on (relative to the package): the
 #: ones that define kernels, and the ones whose constants kernels freeze at compile time.
 KERNEL_SOURCES = (
-    "_jit.py",
+    "numerics/jit.py",
     "dep.py",
     "drivers.py",
-    "search/fastmath.py",
-    "search/scalar.py",
-    "search/simd/__init__.py",
-    "search/simd/circle.py",
-    "search/simd/inputs.py",
-    "search/simd/kinematics.py",
-    "search/simd/lanes.py",
-    "search/simd/reach.py",
-    "search/simd/stages.py",
+    "numerics/fastmath.py",
+    "engine/scalar.py",
+    "engine/simd/__init__.py",
+    "engine/simd/circle.py",
+    "engine/simd/inputs.py",
+    "engine/simd/kinematics.py",
+    "engine/simd/lanes.py",
+    "engine/simd/reach.py",
+    "engine/simd/stages.py",
     "kinematics/chain.py",
-    "coverage/kernel.py",
-    "coverage/simd_kernel.py",
+    "engine/scalar_coverage.py",
+    "engine/simd/coverage.py",
     "experiments/attractors.py",
 )
+#: The dep_arm package folder, which KERNEL_SOURCES are relative to.
+PACKAGE = Path(__file__).resolve().parent.parent
 #: Written next to the cached kernels: the digest of the sources they were compiled from.
 STAMP_NAME = "dep_arm-kernel-sources.sha256"
 #: Also there: the joint counts an engine has compiled for (search.note_compiled), dropped with them.

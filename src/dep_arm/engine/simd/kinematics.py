@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from dep_arm._jit import jit
+from dep_arm.numerics.jit import jit
 from dep_arm.errors import ParameterError
-from dep_arm.fixed_order import dot, matmul, matvec, norm
-from dep_arm.search.fastmath import fma
-from dep_arm.search.simd.inputs import _array
-from dep_arm.search.simd.lanes import LANES
+from dep_arm.numerics.fixed_order import dot, matmul, matvec, norm
+from dep_arm.numerics.fastmath import fma
+from dep_arm.engine.simd.inputs import _array
+from dep_arm.engine.simd.lanes import LANES
 
 
 @jit(forceinline=True, cache=False)
@@ -73,7 +73,7 @@ def _chain_in_axis_frames(joint_origin, joint_rot, joint_axis, joint_index, ee_o
     if not (joint_origin.shape[0] == joint_rot.shape[0] == joint_axis.shape[0] == m):
         raise ParameterError("chain arrays", (joint_origin.shape, joint_rot.shape, joint_axis.shape, joint_index.shape),
                              "must describe the same number of joints m: (m, 3), (m, 3, 3), (m, 3), (m,)")
-    # Every product and norm in a fixed order (dep_arm.fixed_order): these constants are the FK.
+    # Every product and norm in a fixed order (dep_arm.numerics.fixed_order): these constants are the FK.
     Q = np.empty((m, 3, 3))
     for j in range(m):
         a = joint_axis[j] / norm(joint_axis[j])

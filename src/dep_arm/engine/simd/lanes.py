@@ -13,7 +13,7 @@ import math
 import numba
 import numpy as np
 
-from dep_arm._jit import jit
+from dep_arm.numerics.jit import jit
 from dep_arm.dep import C_RESET_STEP
 from dep_arm.errors import ParameterError
 

@@ -6,13 +6,13 @@ import math
 
 import numpy as np
 
-from dep_arm._jit import jit, parallel_jit, prange
+from dep_arm.numerics.jit import jit, parallel_jit, prange
 from dep_arm.errors import ParameterError
-from dep_arm.fixed_order import norm
-from dep_arm.search.fastmath import sin_cos
-from dep_arm.search.simd.inputs import _array, _common
-from dep_arm.search.simd.kinematics import _chain_in_axis_frames, _forward_kinematics
-from dep_arm.search.simd.lanes import (
+from dep_arm.numerics.fixed_order import norm
+from dep_arm.numerics.fastmath import sin_cos
+from dep_arm.engine.simd.inputs import _array, _common
+from dep_arm.engine.simd.kinematics import _chain_in_axis_frames, _forward_kinematics
+from dep_arm.engine.simd.lanes import (
     CYCLE_WINDOW,
     LANES,
     _layout,
@@ -24,7 +24,7 @@ from dep_arm.search.simd.lanes import (
     _start_queue,
     _steps_out,
 )
-from dep_arm.search.simd.stages import _dep_step, _elbow
+from dep_arm.engine.simd.stages import _dep_step, _elbow
 
 
 @jit(forceinline=True, cache=False)

@@ -12,9 +12,9 @@ import math
 
 import numpy as np
 
-from dep_arm._jit import parallel_jit, prange
+from dep_arm.numerics.jit import parallel_jit, prange
 from dep_arm.kinematics.chain import chain_position
-from dep_arm.search.scalar import _dep_step
+from dep_arm.engine.scalar import _dep_step
 
 NEVER = np.iinfo(np.int64).max
 
