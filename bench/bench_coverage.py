@@ -22,6 +22,7 @@ import numpy as np
 
 from dep_arm.coverage import coverage_map
 from dep_arm.coverage.map import CHUNK
+from dep_arm.drivers import JointRange
 from dep_arm.kinematics import Arm, default_urdf_path
 from dep_arm.params import DepParams
 from dep_arm.search.grid import Grid
@@ -42,7 +43,7 @@ def reach_floor(arm, grid, steps):
     from dep_arm.engine import simd
     from dep_arm.search.search import start_pose
 
-    jr = arm.joint_range
+    jr = JointRange.of(arm)
     x0 = (start_pose(arm, START) - jr.centre) / jr.half_range
     C0s = np.ascontiguousarray(grid.candidates(0, len(grid)))
     p = DepParams()

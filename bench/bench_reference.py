@@ -26,7 +26,7 @@ STEPS = 20_000
 def main() -> None:
     arm = Arm.from_urdf(default_urdf_path())
     q = start_pose(arm, [0.6, 0.3])
-    x0 = (q - arm.joint_range.centre) / arm.joint_range.half_range
+    x0 = (q - arm.joint_centre) / arm.joint_half_range
     C0 = np.array([[1 / 7, -1.0], [5 / 7, 5 / 7]])
     params = DepParams(kappa=2.0, tau=10.0)
     for name, task in (("reach", ReachTask(target=[-0.2, 0.7], tolerance=1e-9)),

@@ -59,7 +59,8 @@ def run_setting(kappa: float, tau: float, seed: int) -> list[dict]:
     step the first candidate the kernel claims (the search verifies claims with the reference rollout,
     which only refuses one within ~1e-16 of ε; the chosen setting is re-run in full by the experiments)."""
     from dep_arm.search.grid import Grid
-    from dep_arm.search.search import check_search, run_kernel
+    from dep_arm.search.search import check_search
+    from dep_arm.search.engines import run_kernel
 
     params = DepParams(kappa=kappa, tau=tau)
     arm, tasks = _trials(seed)

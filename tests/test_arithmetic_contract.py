@@ -28,6 +28,7 @@ CONTRACT_MODULES = (
     "tasks.py",
     "rollout.py",
     "numerics/fixed_order.py",
+    "numerics/scalar_math.py",
     "search/search.py",
     "engine/scalar.py",
     "search/samplers.py",

@@ -107,10 +107,10 @@ def test_an_unknown_engine_is_refused(arm):
 @pytest.mark.parametrize("tolerance, c_reset", [(0.01, False), (0.01, True), (0.05, False)])  # R = 0, R = 1
 def test_finishing_candidates_whose_state_repeats_leaves_the_map_as_it_is(arm, tolerance, c_reset):
     """A lane whose DEP state repeats can only revisit cells it has recorded."""
-    from dep_arm.drivers import ReachDriver
+    from dep_arm.drivers import JointRange, ReachDriver
     from dep_arm.search.search import start_pose
 
-    jr = arm.joint_range
+    jr = JointRange.of(arm)
     x0 = ReachDriver().initial_input(start_pose(arm, [0.6, 0.3]), jr)
     C0s = Grid(2).candidates(0, 4096)[::5]
     args = (C0s, x0, 10.0, 2.0, 1e-6, 0.0, c_reset, 2500, jr.centre, jr.half_range, *arm.chain.arrays,

@@ -59,9 +59,9 @@ def _full_disk(*args, **kwargs):
 
 
 def test_a_recording_that_cannot_be_written_keeps_the_result_and_leaves_nothing(tmp_path, monkeypatch):
-    from dep_arm import recording
+    from dep_arm.recording import search as recording_search
 
-    monkeypatch.setattr(recording, "_log_search", _full_disk)
+    monkeypatch.setattr(recording_search, "_log_search", _full_disk)
     result = run(*REACH, "--json", "--record", tmp_path / "r.rrd")
     assert result.exit_code == 74
     out = strict(result.stdout)
@@ -77,7 +77,7 @@ def test_a_dead_rerun_writer_on_a_full_disk_ends_the_write_at_once(tmp_path, mon
 
     import rerun as rr
 
-    from dep_arm import recording
+    from dep_arm.recording import files as recording_files
 
     def never_done(self, *, timeout_sec=1e38):
         time.sleep(min(timeout_sec, 0.05))
@@ -91,7 +91,7 @@ def test_a_dead_rerun_writer_on_a_full_disk_ends_the_write_at_once(tmp_path, mon
     assert result.exit_code == 74 and time.perf_counter() - t0 < 30
     assert "found C0" in result.stdout and "no space left on device" in one_line_error(result)
     assert list(tmp_path.iterdir()) == []
-    assert recording.FLUSH_TIMEOUT_S < 1e30  # the wait is bounded even when the disk is not full
+    assert recording_files.FLUSH_TIMEOUT_S < 1e30  # the wait is bounded even when the disk is not full
 
 
 def test_coverage_prints_its_map_when_a_file_cannot_be_written(tmp_path, monkeypatch):
@@ -207,12 +207,12 @@ def test_stopping_view_web_stops_its_server_too(tmp_path):
 
 
 def test_an_interrupted_recording_leaves_no_partial_file(tmp_path, monkeypatch):
-    from dep_arm import recording
+    from dep_arm.recording import search as recording_search
 
     def interrupted(*args, **kwargs):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(recording, "_log_series", interrupted)
+    monkeypatch.setattr(recording_search, "_log_series", interrupted)
     result = run(*REACH, "--record", tmp_path / "r.rrd")
     assert result.exit_code == 130 and list(tmp_path.iterdir()) == []
 
@@ -330,7 +330,7 @@ def test_library_warnings_do_not_reach_stderr(monkeypatch):
 
 
 def test_the_compiling_notice_knows_each_joint_count(tmp_path, monkeypatch):
-    from dep_arm.search import search as search_module
+    from dep_arm.search import engines as search_module
 
     monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
     folder, _ = search_module._engine_cache_dir("scalar")

@@ -101,8 +101,8 @@ def test_default_arm_has_two_joints_limited_to_plus_minus_pi_ending_at_ee_link(a
     assert arm.n_joints == 2 and arm.ee_frame == "ee_link"
     np.testing.assert_array_equal(arm.lower, [-math.pi, -math.pi])
     np.testing.assert_array_equal(arm.upper, [math.pi, math.pi])
-    np.testing.assert_array_equal(arm.joint_range.centre, [0, 0])
-    np.testing.assert_array_equal(arm.joint_range.half_range, [math.pi, math.pi])
+    np.testing.assert_array_equal(arm.joint_centre, [0, 0])
+    np.testing.assert_array_equal(arm.joint_half_range, [math.pi, math.pi])
 
 
 @pytest.mark.parametrize(
@@ -236,7 +236,7 @@ def test_ik_round_trips_random_reachable_positions_on_the_default_arm(arm):
 @pytest.mark.parametrize("name", ["offset_3dof", "continuous", "fixed_between"])
 def test_ik_round_trips_positions_the_arm_was_put_at(name, tmp_path):
     arm = load(name, tmp_path)
-    centre, half = arm.joint_range.centre, arm.joint_range.half_range
+    centre, half = arm.joint_centre, arm.joint_half_range
     for theta in centre + 0.6 * half * np.random.default_rng(3).uniform(-1, 1, (5, arm.n_joints)):
         target = arm.fk(theta)
         np.testing.assert_allclose(arm.fk(arm.ik(target)), target, rtol=0, atol=1e-6)
@@ -250,7 +250,7 @@ def test_ik_chooses_the_elbow_nearest_the_joint_range_centre(arm):
     for t2 in (elbow, -elbow):
         t1 = math.atan2(target[1], target[0]) - math.atan2(L2 * math.sin(t2), L1 + L2 * math.cos(t2))
         solutions.append(np.array([(t1 + math.pi) % (2 * math.pi) - math.pi, t2]))
-    nearest = min(solutions, key=lambda s: np.linalg.norm(s / arm.joint_range.half_range))
+    nearest = min(solutions, key=lambda s: np.linalg.norm(s / arm.joint_half_range))
     np.testing.assert_allclose(arm.ik(target), nearest, atol=1e-5)
 
 

@@ -12,15 +12,17 @@ rr = pytest.importorskip("rerun")
 from rerun.chunk import RrdReader  # noqa: E402
 
 from dep_arm import recording  # noqa: E402
+from dep_arm.recording import files as recording_files, search as recording_search  # noqa: E402
 from dep_arm.dep import dep_step, initial_state, normalise  # noqa: E402
 from dep_arm.drivers import CircleDriver, JointRange  # noqa: E402
 from dep_arm.errors import RecordingError  # noqa: E402
 from dep_arm.params import DepParams  # noqa: E402
 from dep_arm.errors import RecordingWriteError  # noqa: E402
-from dep_arm.recording import CandidatePath, check_recording, read_summary, record_search  # noqa: E402
+from dep_arm.recording import check_recording, read_summary, record_search  # noqa: E402
+from dep_arm.search.result import CandidatePath  # noqa: E402
 from dep_arm.rollout import Rollout  # noqa: E402
 from dep_arm.search.grid import Grid  # noqa: E402
-from dep_arm.search.search import SearchResult  # noqa: E402
+from dep_arm.search.result import SearchResult  # noqa: E402
 from dep_arm.tasks import CircleTask, ReachTask  # noqa: E402
 
 REPO_URDF = Path(__file__).resolve().parents[1] / "urdf" / "planar_2dof" / "planar_2dof.urdf"
@@ -207,12 +209,12 @@ def test_joint_angle_series_are_wrapped_but_transforms_are_not(urdf, tmp_path):
 def test_search_bars_bin_long_searches_by_their_minimum():
     best = np.arange(25, 0, -1, dtype=float)
     best[3] = np.inf
-    centres, values, widths = recording._bars(best, limit=10)
+    centres, values, widths = recording_search._bars(best, limit=10)
     assert np.all(widths == 3)
     assert centres[0] == 2.0 and values[0] == 23.0  # candidates 1-3
     assert values[1] == 20.0  # candidates 4-6, the inf one ignored
     assert centres[-1] == 25.0 and values[-1] == 1.0  # the last bin holds candidate 25 alone
-    centres, values, widths = recording._bars(np.array([0.5, np.inf, 0.2]))
+    centres, values, widths = recording_search._bars(np.array([0.5, np.inf, 0.2]))
     assert centres.tolist() == [1.0, 3.0] and values.tolist() == [0.5, 0.2] and widths.tolist() == [1.0, 1.0]
 
 
@@ -278,7 +280,7 @@ def test_a_failure_mid_write_leaves_neither_the_file_nor_a_temporary(urdf, tmp_p
     def boom(*args, **kwargs):
         raise RuntimeError("disk on fire")
 
-    monkeypatch.setattr(recording, "_log_series", boom)
+    monkeypatch.setattr(recording_search, "_log_series", boom)
     with pytest.raises(RecordingWriteError, match="disk on fire"):  # rerun reports a dead writer so
         record_search(make_result(urdf), target, JOINTS)
     assert list(target.parent.iterdir()) == []
@@ -289,7 +291,7 @@ def test_a_file_that_does_not_read_back_is_not_renamed_into_place(urdf, tmp_path
         assert path.is_file() and path.name.startswith(".r.")  # the temporary, complete on disk
         raise RecordingError("does not read back")
 
-    monkeypatch.setattr(recording, "_check_readable", unreadable)
+    monkeypatch.setattr(recording_files, "check_readable", unreadable)
     with pytest.raises(RecordingError, match="does not read back"):
         record_search(make_result(urdf), tmp_path / "r.rrd", JOINTS)
     assert [p for p in tmp_path.iterdir() if p.suffix == ".rrd"] == []
@@ -299,7 +301,7 @@ def test_a_failed_rewrite_keeps_the_previous_recording(urdf, tmp_path, monkeypat
     target = tmp_path / "r.rrd"
     record_search(make_result(urdf), target, JOINTS)
     before = target.read_bytes()
-    monkeypatch.setattr(recording, "_log_search", lambda *a, **k: (_ for _ in ()).throw(OSError(28, "No space left")))
+    monkeypatch.setattr(recording_search, "_log_search", lambda *a, **k: (_ for _ in ()).throw(OSError(28, "No space left")))
     with pytest.raises(RecordingWriteError, match="no space left on device"):
         record_search(make_result(urdf, "circle"), target, JOINTS)
     assert target.read_bytes() == before

@@ -8,10 +8,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from dep_arm.drivers import JointRange
 from dep_arm.params import DepParams
 from dep_arm.rollout import simulate
 from dep_arm.search.grid import Grid
-from dep_arm.search.search import make_circle_task, run_kernel, search, start_pose
+from dep_arm.search.search import make_circle_task, search, start_pose
+from dep_arm.search.engines import run_kernel
 from dep_arm.tasks import ReachTask
 
 ENGINES = ["scalar", "simd"]
@@ -31,7 +33,7 @@ def test_reach_kernel_agrees_with_the_reference_rollout(arm, rng, engine, c_rese
     for _ in range(3):
         start, task = random_reach_problem(arm, rng)
         q_start = start_pose(arm, start)
-        x0 = task.driver.initial_input(q_start, arm.joint_range)
+        x0 = task.driver.initial_input(q_start, JointRange.of(arm))
         C0s = values[rng.integers(0, 8, size=(12, 2, 2))]
         hit, best = run_kernel(engine, task, arm, params, C0s, x0, q_start, 1500)
         for k in range(len(C0s)):
@@ -48,7 +50,7 @@ def test_circle_kernel_agrees_with_the_reference_rollout(arm, rng, engine):
         start = arm.fk(rng.uniform(-math.pi, math.pi, size=2))
         q_start = start_pose(arm, start)
         task = make_circle_task(arm, q_start, radius, 2 * math.pi / 100, 0.01)
-        x0 = task.driver.initial_input(q_start, arm.joint_range)
+        x0 = task.driver.initial_input(q_start, JointRange.of(arm))
         C0s = values[rng.integers(0, 8, size=(12, 2, 2))]
         hit, best = run_kernel(engine, task, arm, params, C0s, x0, q_start, 1500)
         for k in range(len(C0s)):
@@ -60,7 +62,7 @@ def test_circle_kernel_agrees_with_the_reference_rollout(arm, rng, engine):
 def brute_force_first(arm, task, start, params, grid, steps):
     """The definition of search_steps: first candidate in grid order that succeeds."""
     q_start = start_pose(arm, start)
-    x0 = task.driver.initial_input(q_start, arm.joint_range)
+    x0 = task.driver.initial_input(q_start, JointRange.of(arm))
     for k in range(len(grid)):
         ref = simulate(arm, task, params, grid.candidate(k), x0, q_start, steps)
         if ref.hit_step is not None:
@@ -141,7 +143,7 @@ def test_fastest_objective_returns_the_fewest_step_candidate_of_an_exhaustive_sc
     start, task = np.array([0.6, 0.3, 0.0]), ReachTask(target=[0.1, 0.4], tolerance=0.05)
     params = DepParams()
     q_start = start_pose(arm, start)
-    x0 = task.driver.initial_input(q_start, arm.joint_range)
+    x0 = task.driver.initial_input(q_start, JointRange.of(arm))
     hits = [simulate(arm, task, params, grid.candidate(k), x0, q_start, 400).hit_step for k in range(len(grid))]
     steps_needed = [h if h is not None else math.inf for h in hits]
     fastest = int(np.argmin(steps_needed))  # argmin keeps the first of equals: ties go to grid order
@@ -166,7 +168,7 @@ def test_compiled_dep_trajectories_are_bit_identical_to_the_reference_stepper(ar
 
     params = DepParams(c_reset=circle)
     q_start = start_pose(arm, [0.6, 0.3])
-    jr = arm.joint_range
+    jr = JointRange.of(arm)
     x0 = (q_start - jr.centre) / jr.half_range
     C0s = Grid(2).values[rng.integers(0, 8, size=(6, 2, 2))]
     xs, ees = trace_candidates(circle, C0s, x0, params.tau, params.kappa, params.rho, params.h, params.c_reset,
@@ -180,7 +182,7 @@ def test_compiled_dep_trajectories_are_bit_identical_to_the_reference_stepper(ar
 
 def test_the_compiling_notice_knows_when_the_engines_kernels_are_cached(tmp_path, monkeypatch):
     from dep_arm.engine import simd  # noqa: F401  (compiles or loads nothing by itself)
-    from dep_arm.search.search import kernels_cached
+    from dep_arm.search.engines import kernels_cached
 
     monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
     assert not kernels_cached("simd") and not kernels_cached("scalar")
@@ -202,7 +204,7 @@ def test_the_nilpotent_c0_traces_a_circle_only_with_a_frozen_elbow(arm):
     """It solved 6 of the 25 seed-0 circle trials under the "hold" rule, with DEP at rest; under the
     default "miss" rule (the paper's arithmetic) a DEP at rest traces nothing."""
     q_start = start_pose(arm, NILPOTENT_START)
-    x0 = (q_start - arm.joint_range.centre) / arm.joint_range.half_range
+    x0 = (q_start - arm.joint_centre) / arm.joint_half_range
     for rule, solves in (("hold", True), ("miss", False)):
         task = make_circle_task(arm, q_start, NILPOTENT_RADIUS, 2 * math.pi / 100, 0.01, degenerate=rule)
         rollout = simulate(arm, task, DepParams(), NILPOTENT, x0, q_start, 400, stop_at_hit=False)

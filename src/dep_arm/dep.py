@@ -34,7 +34,7 @@ from dep_arm.params import DepParams
 
 #: The tanh of eq 7, shared by every engine (see "Rounding" below): branch-free, < 1 ulp from the
 #: correctly rounded value, and the same on every machine, unlike libm's or numpy's.
-from dep_arm.numerics.fastmath import reference_tanh as tanh  # noqa: E402
+from dep_arm.numerics.scalar_math import tanh
 
 #: The step whose C the C-reset variant replaces by zero (paper: "at t = 2").
 C_RESET_STEP = 2

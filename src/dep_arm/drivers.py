@@ -17,13 +17,21 @@ from dep_arm.errors import ParameterError
 from dep_arm.numerics.fixed_order import dot
 
 #: Eq 12's arccos, shared by every engine: fdlibm's method, the same last bit on every machine.
-from dep_arm.numerics.fastmath import reference_acos as acos
+from dep_arm.numerics.scalar_math import acos
 
 #: The "hold" rule (CircleDriver.degenerate): below this speed [DEP units/step] a velocity has no
 #: usable direction, eq 12's triangle counts as degenerate and θ2 holds its previous value.
 DEGENERATE_SPEED = 1e-12
 #: Longest rotation [steps] the circle driver accepts: the search's longest rollout (search.MAX_STEPS).
 MAX_ROTATION_STEPS = 10**9
+#: The paper's joint-1 speed (§2.4: 100 steps per rotation) [rad/step].
+DEFAULT_OMEGA = 2 * math.pi / 100
+
+
+def rotation_steps(omega: float) -> int:
+    """Steps of one full rotation of joint 1 at ω [rad/step], T = ceil(2π/ω) [steps]: the circle
+    task's window and the longest its error is averaged over."""
+    return math.ceil(2 * math.pi / omega)
 
 
 @dataclass(frozen=True)
@@ -35,6 +43,12 @@ class JointRange:
 
     centre: np.ndarray
     half_range: np.ndarray
+
+    @classmethod
+    def of(cls, arm) -> JointRange:
+        """The range of ``arm``'s actuated joints: anything with ``joint_centre`` and
+        ``joint_half_range`` [rad] (a :class:`dep_arm.kinematics.Arm`; the rules never import it)."""
+        return cls(centre=arm.joint_centre, half_range=arm.joint_half_range)
 
 
 @dataclass(frozen=True)
@@ -84,7 +98,7 @@ class CircleDriver:
         degenerate: "miss" or "hold".
     """
 
-    omega: float = 2 * math.pi / 100
+    omega: float = DEFAULT_OMEGA
     degenerate: str = "miss"
     name = "circle"
 
@@ -92,7 +106,7 @@ class CircleDriver:
         if isinstance(self.omega, bool) or not isinstance(self.omega, numbers.Real) or not math.isfinite(self.omega) or self.omega <= 0:
             raise ParameterError("omega", self.omega, "must be a finite angular speed > 0 [rad/step]")
         object.__setattr__(self, "omega", float(self.omega))
-        if 2 * math.pi / self.omega > MAX_ROTATION_STEPS:
+        if 2 * math.pi / self.omega > MAX_ROTATION_STEPS:  # a float: 2π/ω may be inf
             raise ParameterError("omega", self.omega, f"must be ≥ 2π/{MAX_ROTATION_STEPS:g} = "
                                  f"{2 * math.pi / MAX_ROTATION_STEPS:.3g} rad/step: one rotation would take more "
                                  f"than {MAX_ROTATION_STEPS:,} steps, the longest rollout a search runs")
@@ -106,7 +120,7 @@ class CircleDriver:
     @property
     def rotation_steps(self) -> int:
         """Steps of one full rotation of joint 1, T = ceil(2π/ω) [steps]."""
-        return math.ceil(2 * math.pi / self.omega)
+        return rotation_steps(self.omega)
 
     def elbow_angle(self, state: DepState) -> float | None:
         """θ2 from the law of cosines, or None when the triangle is degenerate (under this rule)."""

@@ -9,6 +9,8 @@ from dataclasses import asdict, dataclass
 from dep_arm.errors import ParameterError
 
 
+#: Rollout length per candidate [DEP steps] of every search, map and experiment unless told otherwise.
+DEFAULT_STEPS = 20_000
 #: Largest gain κ and bias |h| accepted (see DepParams.__post_init__).
 MAX_KAPPA = 1e6
 MAX_BIAS = 1e6

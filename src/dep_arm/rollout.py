@@ -12,7 +12,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from dep_arm.dep import dep_step, initial_state, normalise
-from dep_arm.drivers import CircleDriver
+from dep_arm.drivers import CircleDriver, JointRange
 from dep_arm.params import DepParams
 
 if TYPE_CHECKING:
@@ -74,7 +74,7 @@ def simulate(
         ee = arm.fk_many(joints)
         outcome = task.evaluate(ee, uncounted)
     else:
-        joints = task.driver.joint_trajectory(states, q_start, arm.joint_range)
+        joints = task.driver.joint_trajectory(states, q_start, JointRange.of(arm))
         ee = arm.fk_many(joints)
         outcome = task.evaluate(ee)
     end = outcome.hit_step + 1 if (stop_at_hit and outcome.hit_step is not None) else len(states)

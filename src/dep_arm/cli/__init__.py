@@ -7,6 +7,7 @@ strict JSON) is :mod:`dep_arm.cli.guard`'s.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import math
 import os
@@ -18,8 +19,8 @@ from typing import Annotated, Optional
 import typer
 
 from dep_arm.cli.guard import EXIT_NOT_FOUND, EXIT_OUTPUT, GuardedGroup, fail, strict_json
-from dep_arm.errors import OutputError, ParameterError
-from dep_arm.params import DepParams  # light: the defaults the options show
+from dep_arm.errors import ParameterError
+from dep_arm.params import DEFAULT_STEPS, DepParams  # light: the defaults the options show
 
 app = typer.Typer(
     name="dep-arm",
@@ -66,7 +67,7 @@ def _finite(name: str, positive: bool = True):
 
 Start = Annotated[str, typer.Option("--start", help="End-effector start position X,Y[,Z] [m].", show_default=False)]
 Tolerance = Annotated[float, typer.Option(help="Success tolerance ε: [m] for reach, [m²] mean squared radius error for circle.", callback=_finite("tolerance"))]
-Steps = Annotated[int, typer.Option(help="Rollout length per candidate [DEP steps].", min=1)]
+Steps = Annotated[Optional[int], typer.Option(help=f"Rollout length per candidate [DEP steps] (default {DEFAULT_STEPS:,}).", min=1, show_default=False)]
 Urdf = Annotated[Optional[Path], typer.Option(help="Arm URDF (default: the paper's 2-DOF planar arm).", show_default=False)]
 EeFrame = Annotated[Optional[str], typer.Option("--ee-frame", help="End-effector frame (default: the tip of the chain).", show_default=False)]
 Robot = Annotated[Optional[str], typer.Option("--robot", help="A real arm instead of --urdf: panda, ur3, ur5, ur10, so101, xarm7 or kinova (needs pip install 'dep_arm[robots]').", show_default=False)]
@@ -122,63 +123,35 @@ def _load_arm(urdf, ee_frame, robot):
 
 def _run(task_name: str, *, start, urdf, ee_frame, robot, steps, params, grid_args, record, no_record,
          record_candidates, as_json, engine, make_task, objective="first"):
+    from dep_arm.runs import check_record_options, run_search
+    from dep_arm.search.engines import check_engine
     from dep_arm.search.samplers import make_sampler
-    from dep_arm.search.search import check_engine, check_search, kernels_cached, note_compiled, search
 
-    # Every input is checked before anything is created on disk or compiled.
-    _check_record_options(record, no_record, record_candidates)
+    check_record_options(record, no_record, record_candidates)
     check_engine(engine)
     start_point = _point(start)
     arm = _load_arm(urdf, ee_frame, robot)
     size, low, high, sampler, candidates, seed = grid_args
     grid = make_sampler(sampler, arm.n_joints, candidates=candidates, seed=seed, grid_size=size, low=low, high=high)
     task = make_task(arm, start_point)
-    check_search(arm, task, start_point, params, steps=steps, grid=grid, engine=engine, objective=objective)
-    record_path = None
-    if not no_record:
-        from dep_arm import recording
-
-        record_path = recording.prepare_path(record) if record else recording.default_recording_path(task_name)
-    if not kernels_cached(engine, arm.n_joints):
-        typer.echo(f"compiling the {engine} search kernels for {arm.n_joints} joints "
-                   "(once per joint count, about 10-40 s)...", err=True)
+    options = dict(grid=grid, engine=engine, objective=objective, **_given(steps=steps))
     bar = _progress_bar(as_json)
-    if bar is None:
-        result = search(arm, task, start_point, params, steps=steps, grid=grid, engine=engine,
-                        objective=objective)
-    else:
-        with bar:
-            job = bar.add_task("search", total=len(grid))
-            result = search(arm, task, start_point, params, steps=steps, grid=grid, engine=engine,
-                            objective=objective, progress=lambda done, total: bar.update(job, completed=done))
-    note_compiled(engine, arm.n_joints)
-    recording_error = None
-    if record_path is not None:
-        from dep_arm import recording
-
-        try:
-            candidates = None
-            if record_candidates:
-                from dep_arm.search.search import candidate_paths
-
-                candidates = candidate_paths(arm, task, result, every=record_candidates)
-            result.recording = str(recording.record_search(result, record_path, arm.joint_names, candidates,
-                                                           package_dirs=arm.package_dirs))
-        except OutputError as error:  # a fault never costs the result: report it, then say why
-            recording_error = str(error)
-    _report(result, as_json, recording_error)
-    if recording_error:
-        raise fail(recording_error, EXIT_OUTPUT)
-    if not result.found:
+    job = None if bar is None else bar.add_task("search", total=len(grid))
+    with bar or contextlib.nullcontext():
+        run = run_search(arm, task, start_point, params, record=record if record is not None else not no_record,
+                         record_candidates=record_candidates, notice=lambda text: typer.echo(text, err=True),
+                         progress=None if bar is None else lambda done, total: bar.update(job, completed=done),
+                         **options)
+    _report(run.result, as_json, run.recording_error)
+    if run.recording_error:
+        raise fail(run.recording_error, EXIT_OUTPUT)
+    if not run.result.found:
         raise typer.Exit(EXIT_NOT_FOUND)
 
 
-def _check_record_options(record, no_record: bool, record_candidates: int = 0) -> None:
-    if record is not None and no_record:
-        raise ParameterError("--record", record, "cannot be combined with --no-record; give one of them")
-    if record_candidates and no_record:
-        raise ParameterError("--record-candidates", record_candidates,
-                             "adds to the recording, which --no-record turns off; give one of them")
+def _given(**options):
+    """The options the user gave (not None): the others keep the library's defaults, which live there alone."""
+    return {name: value for name, value in options.items() if value is not None}
 
 
 def _report(result, as_json: bool, recording_error: str | None = None) -> None:
@@ -215,7 +188,7 @@ def reach(
     start: Start,
     target: Annotated[str, typer.Option(help="End-effector target X,Y[,Z] [m].", show_default=False)],
     tolerance: Tolerance = 0.01,
-    steps: Steps = 20_000,
+    steps: Steps = None,
     urdf: Urdf = None,
     ee_frame: EeFrame = None,
     robot: Robot = None,
@@ -262,10 +235,10 @@ def reach(
 def circle(
     start: Start,
     radius: Annotated[float, typer.Option(help="Circle radius about the first joint's axis [m].", callback=_finite("radius"), show_default=False)],
-    omega: Annotated[float, typer.Option(help="Joint 1 speed ω [rad/step] (eq 12).", callback=_finite("omega"))] = 2 * math.pi / 100,
+    omega: Annotated[Optional[float], typer.Option(help="Joint 1 speed ω [rad/step] (eq 12; default 2π/100, the paper's).", callback=_finite("omega"), show_default=False)] = None,
     degenerate: Annotated[str, typer.Option(help="Where eq 12's triangle is degenerate (DEP at rest): miss, the step counts as an infinite error so no window holding it succeeds (the paper's arithmetic, DESIGN.md §2); hold, θ2 keeps its last value and the step counts (the earlier convention).")] = "miss",
     tolerance: Tolerance = 0.01,
-    steps: Steps = 20_000,
+    steps: Steps = None,
     urdf: Urdf = None,
     ee_frame: EeFrame = None,
     robot: Robot = None,
@@ -307,7 +280,7 @@ def coverage(
     start: Start,
     resolution: Annotated[float, typer.Option(help="Cell size of the map [m].", callback=_finite("resolution"))] = 0.02,
     tolerance: Annotated[Optional[float], typer.Option(help="A cell counts as reached within this of its centre [m] (default: resolution/2).", callback=_finite("tolerance"), show_default=False)] = None,
-    steps: Steps = 20_000,
+    steps: Steps = None,
     urdf: Urdf = None,
     ee_frame: EeFrame = None,
     tau: Tau = None,
@@ -321,15 +294,13 @@ def coverage(
     sampler: Sampler = None,
     candidates: Candidates = None,
     seed: Seed = 0,
-    out: Annotated[Path, typer.Option(help="Folder for coverage.json, coverage.png and coverage.rrd.")] = Path("recordings"),
+    out: Annotated[Path, typer.Option(help="Folder for coverage.json, coverage.png and coverage.rrd.")] = Path("recordings/coverage"),
     no_record: NoRecord = False,
     as_json: Json = False,
 ) -> None:
     """Map which targets of a planar arm's workspace some C0 reaches from START, and how fast."""
-    from dep_arm.coverage import coverage_map
-    from dep_arm.coverage.outputs import write_coverage_files
-    from dep_arm.experiments.study import prepare_out
     from dep_arm.kinematics import Arm, default_urdf_path
+    from dep_arm.runs import run_coverage
     from dep_arm.search.samplers import make_sampler
 
     params = _params(tau, kappa, rho, h, c_reset)
@@ -337,9 +308,9 @@ def coverage(
     arm = Arm.from_urdf(urdf or default_urdf_path(), ee_frame=ee_frame)
     grid = make_sampler(sampler, arm.n_joints, candidates=candidates, seed=seed, grid_size=grid_size,
                         low=grid_low, high=grid_high)
-    out = prepare_out(out)  # checked writable, created only when the first file is written
-    cov = coverage_map(arm, start_point, params, resolution=resolution, tolerance=tolerance, steps=steps, grid=grid)
-    summary, errors = write_coverage_files(cov, out, arm, record=not no_record)
+    run = run_coverage(arm, start_point, params, out=out, record=not no_record, resolution=resolution,
+                       tolerance=tolerance, grid=grid, **_given(steps=steps))
+    cov, summary = run.coverage, run.summary
     if as_json:
         typer.echo(strict_json(summary))
     else:
@@ -349,8 +320,8 @@ def coverage(
             if summary.get(name):
                 typer.echo(f"  {name}: {summary[name]}" + ("  (open it: dep-arm view " + summary[name] + ")"
                                                            if name == "recording" else ""))
-    if errors:
-        raise fail("; ".join(errors), EXIT_OUTPUT)
+    if run.errors:
+        raise fail("; ".join(run.errors), EXIT_OUTPUT)
 
 
 @app.command()

@@ -9,7 +9,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from dep_arm.drivers import ReachDriver
+from dep_arm.drivers import JointRange, ReachDriver
 from dep_arm.errors import ParameterError
 from dep_arm.numerics.fixed_order import dot, norm
 from dep_arm.params import DepParams
@@ -175,7 +175,7 @@ def coverage_map(
     N = check_cells(r_min, r_max, float(resolution), numba.get_num_threads())
     start = as_point(start, "start")
     q_start = start_pose(arm, start)
-    jr = arm.joint_range
+    jr = JointRange.of(arm)
     x0 = ReachDriver().initial_input(q_start, jr)
     check_moving_start(x0, params, start)
     origin = arm.base_axis[0]

@@ -33,7 +33,8 @@ import numpy as np
 
 from dep_arm.numerics.jit import jit, parallel_jit, prange
 # The reference's own tanh (dep.tanh), so the kernel follows it if it ever changes.
-from dep_arm.dep import C_RESET_STEP, tanh
+from dep_arm.dep import C_RESET_STEP
+from dep_arm.numerics.fastmath import fast_tanh as tanh  # the reference stepper's tanh, inlined
 from dep_arm.errors import ParameterError
 from dep_arm.params import DepParams
 

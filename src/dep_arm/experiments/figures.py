@@ -22,7 +22,7 @@ if TYPE_CHECKING:
     from dep_arm.experiments.study import SearchStudy
     from dep_arm.experiments.tolerance import ToleranceStudy
     from dep_arm.kinematics import Arm
-    from dep_arm.search.search import SearchResult
+    from dep_arm.search.result import SearchResult
 
 DPI = 110
 START = "#2ca02c"

@@ -7,6 +7,7 @@ and one JSON object per trial; the experiments add their own summary rows and fi
 
 from __future__ import annotations
 
+import dataclasses
 import csv
 import os
 import sys
@@ -24,7 +25,7 @@ if TYPE_CHECKING:
     from dep_arm.kinematics import Arm
     from dep_arm.params import DepParams
     from dep_arm.search.grid import Grid
-    from dep_arm.search.search import SearchResult
+    from dep_arm.search.result import SearchResult
 
 Progress = Callable[[str], None]
 
@@ -232,7 +233,8 @@ def run_trials(
         if record_dir is not None:
             from dep_arm.recording import record_search
 
-            result.recording = str(record_search(result, record_dir / f"{spec.name}.rrd", arm.joint_names))
+            written = record_search(result, record_dir / f"{spec.name}.rrd", arm.joint_names)
+            result = dataclasses.replace(result, recording=str(written))
         results.append(result)
         progress(f"{experiment} {k + 1:>{len(str(len(specs)))}}/{len(specs)} {spec.name}: {outcome(result)}")
     return results, time.perf_counter() - t0

@@ -20,7 +20,6 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from dep_arm.drivers import JointRange
 from dep_arm.errors import FrameError, OutOfReachError, ParameterError, UrdfError
 
 #: Pinocchio joint models dep_arm can drive; the unbounded ones are URDF `continuous` (nq = 2).
@@ -263,9 +262,14 @@ class Arm:
         return [f.name for f in self.model.frames]
 
     @property
-    def joint_range(self) -> JointRange:
-        """centre ± half_range [rad] of each joint, as the drivers want it."""
-        return JointRange(centre=(self.lower + self.upper) / 2, half_range=(self.upper - self.lower) / 2)
+    def joint_centre(self) -> np.ndarray:
+        """(lower + upper) / 2 [rad] of each actuated joint (0 for continuous joints)."""
+        return (self.lower + self.upper) / 2
+
+    @property
+    def joint_half_range(self) -> np.ndarray:
+        """(upper − lower) / 2 [rad] of each actuated joint (π for continuous joints)."""
+        return (self.upper - self.lower) / 2
 
     def _theta(self, theta) -> np.ndarray:
         theta = np.asarray(theta, dtype=float)
@@ -334,7 +338,7 @@ class Arm:
                 raise ParameterError("seeds", seeds, "must be a count >= 1 or an array (k, n) of θ [rad]")
             rng = np.random.default_rng(SAMPLE_SEED)
             random = rng.uniform(self.lower, self.upper, size=(8 * int(seeds) - 1, self.n_joints))
-            return np.vstack([self.joint_range.centre, random])
+            return np.vstack([self.joint_centre, random])
         return np.asarray(seeds, dtype=float).reshape(-1, self.n_joints)
 
     def _dls(self, theta: np.ndarray, target: np.ndarray, tol: float, max_iter: int):
@@ -377,7 +381,7 @@ class Arm:
         """
         target = self._position(position)
         self.check_reachable(target, tol)
-        jr = self.joint_range
+        centre, half_range = self.joint_centre, self.joint_half_range
         starts = self._seeds(seeds)
         first = int(seeds) if isinstance(seeds, (int, np.integer)) else len(starts)
         best, best_score, closest = None, math.inf, math.inf
@@ -386,7 +390,7 @@ class Arm:
                 break  # the extra seeds are only for targets the first ones miss
             theta, err = self._dls(self._clamp(seed), target, tol, max_iter)
             closest = min(closest, err)
-            score = float(np.linalg.norm((theta - jr.centre) / jr.half_range))
+            score = float(np.linalg.norm((theta - centre) / half_range))
             if err < tol and score < best_score:
                 best, best_score = theta, score
         if best is None:
@@ -538,7 +542,7 @@ class Arm:
             if np.linalg.norm(np.cross(data.oMi[j].rotation @ self.axes[j - 1], normal)) > 1e-9:
                 return None
         origin = self.base_axis[0]
-        height = float((self.fk(self.joint_range.centre) - origin) @ normal)
+        height = float((self.fk(self.joint_centre) - origin) @ normal)
         return origin + height * normal, normal
 
     def workspace_bounds(self) -> tuple[np.ndarray, np.ndarray]:

@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from dep_arm.coverage.map import CoverageMap
-from dep_arm.recording import write_recording
+from dep_arm.recording.files import write_recording
 
 
 def record_coverage(cov: CoverageMap, urdf: str, path: Path | str, joint_names=(), q_start=None) -> Path:

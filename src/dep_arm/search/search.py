@@ -11,15 +11,17 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import numpy as np
 
+from dep_arm.drivers import JointRange
 from dep_arm.errors import OutOfReachError, ParameterError
 from dep_arm.numerics.fixed_order import row_dots, row_norms
-from dep_arm.params import DepParams
+from dep_arm.params import DEFAULT_STEPS, DepParams
 from dep_arm.rollout import Rollout, simulate
+from dep_arm.search.engines import check_engine, run_kernel
+from dep_arm.search.result import SearchResult
 from dep_arm.search.grid import Grid, check_searchable
 from dep_arm.tasks import CircleTask, ReachTask
 
@@ -32,163 +34,12 @@ if TYPE_CHECKING:
 #: fewer calls are faster: 10 searches took 1.56 s in chunks of 256, 1.34 s in chunks of 512 or
 #: 1024, 2.30 s in one call of 4096 (it simulates the whole grid even for an early success).
 DEFAULT_CHUNK = 1024
-DEFAULT_STEPS = 20_000
 #: Longest rollout a search accepts [steps]: step counts stay exact in the kernels' float64 lane
 #: rows far beyond this, and a search this long already takes hours.
 MAX_STEPS = 10**9
-ENGINES = ("simd", "scalar")
 OBJECTIVES = ("first", "fastest")
 
 Progress = Callable[[int, int], None]
-
-
-@dataclass
-class SearchResult:
-    """What a search found, and everything needed to re-simulate the claim.
-
-    Attributes:
-        task: "reach" or "circle".
-        found: whether a candidate succeeded.
-        search_steps: 1-based grid position of the solution (paper's "search steps"), or None.
-        candidates_tried: candidates simulated, in grid order.
-        hit_step: DEP steps from the initial state to the first success, or None.
-        C0: the solution's initial weights, or the best candidate's when nothing was found, (n, n).
-        best_candidate: 1-based grid position of the candidate with the smallest error.
-        x0: initial DEP input, (n,); the initial state is x_prev = x = x_next = x0, C = C0.
-        q_start: joint angles of the start pose (IK of ``start``), (n,) [rad].
-        start, target: (3,) [m]; for a circle, target is the circle's centre on the first
-            joint's axis.
-        tolerance: ε [m] (reach) or [m²] (circle).
-        elapsed_s: wall time of the search [s]: the kernel calls and the reference
-            verification, not the one-off compilation (or cache load) of the kernel before it.
-        rollout: the verified reference rollout of ``C0``, up to the hit (or whole).
-        candidate_best: per candidate tried, the best error it reached, (candidates_tried,).
-        candidate_hit: per candidate tried, its hit step or -1, (candidates_tried,).
-    """
-
-    task: str
-    found: bool
-    search_steps: int | None
-    candidates_tried: int
-    hit_step: int | None
-    C0: np.ndarray
-    best_candidate: int
-    x0: np.ndarray
-    q_start: np.ndarray
-    start: np.ndarray
-    target: np.ndarray
-    tolerance: float
-    params: DepParams
-    rollout_steps: int
-    grid: Grid
-    urdf: str
-    ee_frame: str
-    elapsed_s: float
-    rollout: Rollout
-    candidate_best: np.ndarray
-    candidate_hit: np.ndarray
-    objective: str = "first"
-    radius: float | None = None
-    omega: float | None = None
-    degenerate: str | None = None
-    axis: np.ndarray | None = None
-    recording: str | None = None
-    extra: dict = field(default_factory=dict)
-
-    @property
-    def error_at_hit(self) -> float | None:
-        return None if self.hit_step is None else float(self.rollout.error[self.hit_step])
-
-    def to_json(self) -> dict:
-        """The ``--json`` object of ``dep-arm reach`` / ``dep-arm circle``."""
-        at_hit = self.hit_step
-        out = {
-            "task": self.task,
-            "found": self.found,
-            "search_steps": self.search_steps,
-            "candidates_tried": self.candidates_tried,
-            "hit_step": self.hit_step,
-            "C0": self.C0.tolist(),
-            "initial_state": {"x_prev": self.x0.tolist(), "x": self.x0.tolist(), "x_next": self.x0.tolist()},
-            "params": self.params.to_dict(),
-            "rollout_steps": self.rollout_steps,
-            "tolerance": self.tolerance,
-            "start": self.start.tolist(),
-            "target": self.target.tolist(),
-            "ee_at_hit": None if at_hit is None else self.rollout.ee[at_hit].tolist(),
-            "joint_angles_at_hit": None if at_hit is None else self.rollout.joint_angles[at_hit].tolist(),
-            "joint_angles_start": self.q_start.tolist(),
-            "best_candidate": self.best_candidate,
-            "best_error": float(self.rollout.best),
-            "grid": self.grid.describe(),
-            "urdf": self.urdf,
-            "ee_frame": self.ee_frame,
-            "recording": self.recording,
-            "objective": self.objective,
-            "elapsed_s": self.elapsed_s,
-        }
-        if self.task == "circle":
-            out.update(radius=self.radius, omega=self.omega, axis=self.axis.tolist(),
-                       rotation_steps=math.ceil(2 * math.pi / self.omega),
-                       mse_at_hit=self.error_at_hit, degenerate=self.degenerate)
-        out.update(self.extra)
-        return out
-
-
-def _engine_cache_dir(name: str):
-    """Where numba caches engine ``name``'s kernels (no import, no compile), or None if unknown."""
-    import importlib.util
-    import os
-    from pathlib import Path
-
-    from dep_arm.numerics.kernel_cache import numba_cache_dir
-
-    spec = importlib.util.find_spec(f"dep_arm.engine.{name}")
-    if spec is None or spec.origin is None:
-        return None, None
-    pattern = "*.nbi" if spec.submodule_search_locations else f"{name}.*.nbi"  # a package: any module
-    return numba_cache_dir(Path(spec.origin), os.environ.get("NUMBA_CACHE_DIR", "")), pattern
-
-
-def _compiled_stamp(name: str):
-    folder, _ = _engine_cache_dir(name)
-    from dep_arm.numerics.kernel_cache import COMPILED_STAMP_PREFIX
-
-    return None if folder is None else folder / f"{COMPILED_STAMP_PREFIX}{name}.json"
-
-
-def kernels_cached(name: str, n_joints: int | None = None) -> bool:
-    """Whether engine ``name``'s compiled kernels are in numba's cache (no import, no compile); with
-    ``n_joints``, also for that joint count (each count compiles its own specialisation, 10-40 s),
-    as recorded by :func:`note_compiled`."""
-    import json
-
-    folder, pattern = _engine_cache_dir(name)
-    if folder is None or not any(folder.glob(pattern)):
-        return False
-    if n_joints is None:
-        return True
-    try:
-        return int(n_joints) in json.loads(_compiled_stamp(name).read_text())
-    except (OSError, ValueError, TypeError):
-        return False
-
-
-def note_compiled(name: str, n_joints: int) -> None:
-    """Record that engine ``name`` has compiled (and cached) its kernels for ``n_joints`` joints."""
-    import json
-    import os
-
-    stamp = _compiled_stamp(name)
-    if stamp is None or kernels_cached(name, n_joints):
-        return
-    try:
-        known = set(json.loads(stamp.read_text())) if stamp.is_file() else set()
-        tmp = stamp.with_name(f".{stamp.name}.{os.getpid()}.tmp")
-        tmp.write_text(json.dumps(sorted(known | {int(n_joints)})))
-        os.replace(tmp, stamp)
-    except (OSError, ValueError, TypeError):
-        pass  # only the compiling notice depends on it
 
 
 def check_steps(steps) -> None:
@@ -201,65 +52,6 @@ def check_chunk_size(chunk_size) -> None:
     """ParameterError unless ``chunk_size`` (candidates per kernel call) is a whole number ≥ 1."""
     if isinstance(chunk_size, bool) or not isinstance(chunk_size, (int, np.integer)) or chunk_size < 1:
         raise ParameterError("chunk_size", chunk_size, "must be a whole number ≥ 1")
-
-
-def check_engine(name: str) -> None:
-    """ParameterError unless ``name`` is an engine (imports nothing)."""
-    if name not in ENGINES:
-        raise ParameterError("engine", name, f"must be one of {', '.join(ENGINES)}")
-
-
-def _engine(name: str):
-    if name == "simd":
-        try:
-            from dep_arm.engine import simd as engine
-        except ImportError:
-            raise ParameterError("engine", name, "is not available in this version; use scalar") from None
-    elif name == "scalar":
-        from dep_arm.engine import scalar as engine
-    else:
-        raise ParameterError("engine", name, f"must be one of {', '.join(ENGINES)}")
-    return engine
-
-
-def candidate_paths(arm: Arm, task, result: SearchResult, every: int):
-    """Every tried candidate's DEP-space and end-effector paths at every ``every``-th step,
-    as :class:`dep_arm.recording.CandidatePath` (for ``--record-candidates``)."""
-    from dep_arm.recording import CandidatePath
-    from dep_arm.engine.scalar import trace_candidates
-
-    if isinstance(every, bool) or not isinstance(every, (int, np.integer)) or every < 1:
-        raise ParameterError("every", every, "must be a whole number of steps ≥ 1")
-    params = result.params
-    C0s = np.ascontiguousarray(result.grid.candidates(0, result.candidates_tried))
-    jr = arm.joint_range
-    omega = task.omega if isinstance(task, CircleTask) else 0.0
-    from dep_arm._interrupt import interruptible
-
-    xs, ees = interruptible(trace_candidates, isinstance(task, CircleTask), C0s, result.x0, params.tau, params.kappa,
-                               params.rho, params.h, params.c_reset, result.rollout_steps, int(every),
-                               jr.centre, jr.half_range, result.q_start, omega, *arm.chain.arrays,
-                               getattr(task, "degenerate", "miss") == "miss")
-    return [CandidatePath(index=k + 1, x=xs[k], ee=ees[k], hit=bool(result.candidate_hit[k] >= 0))
-            for k in range(result.candidates_tried)]
-
-
-def run_kernel(engine_name, task, arm, params, C0s, x0, q_start, steps):
-    """One kernel call on candidates ``C0s`` (K, n, n) → (hit_step (K,), best (K,))."""
-    from dep_arm._interrupt import interruptible
-
-    engine = _engine(engine_name)
-    fk = arm.chain.arrays
-    dep = (float(params.tau), float(params.kappa), float(params.rho), float(params.h), bool(params.c_reset))
-    C0s = np.ascontiguousarray(C0s, dtype=np.float64)
-    if isinstance(task, ReachTask):
-        jr = arm.joint_range
-        return interruptible(engine.reach_search, C0s, x0, *dep, int(steps), jr.centre, jr.half_range, *fk,
-                             task.target, task.tolerance)
-    hit, best, _ = interruptible(engine.circle_search, C0s, x0, *dep, int(steps), q_start, task.omega, *fk,
-                                 task.axis_origin, task.axis_dir, task.radius, task.tolerance,
-                                 task.degenerate == "miss")
-    return hit, best
 
 
 def circle_radius_range(arm: Arm, q_start: np.ndarray, axis_origin, axis_dir) -> tuple[float, float]:
@@ -291,8 +83,9 @@ def start_pose(arm: Arm, start) -> np.ndarray:
         raise OutOfReachError(f"start {error}") from None
 
 
-def make_circle_task(arm: Arm, q_start, radius, omega, tolerance, degenerate: str = "miss") -> CircleTask:
-    """A circle task about the arm's first joint axis, refusing radii it cannot trace."""
+def make_circle_task(arm: Arm, q_start, radius, omega=None, tolerance=0.01, degenerate: str = "miss") -> CircleTask:
+    """A circle task about the arm's first joint axis, refusing radii it cannot trace (omega None:
+    the circle driver's default, the paper's 2π/100 rad/step)."""
     from dep_arm.drivers import CircleDriver
 
     if arm.n_joints < 2:
@@ -300,7 +93,7 @@ def make_circle_task(arm: Arm, q_start, radius, omega, tolerance, degenerate: st
                              "needs an arm with at least two actuated joints (eq 12 drives joints 1 and 2)")
     origin, direction = arm.base_axis
     task = CircleTask(radius=radius, axis_origin=origin, axis_dir=direction, tolerance=tolerance,
-                      driver=CircleDriver(omega, degenerate))
+                      driver=CircleDriver(degenerate=degenerate) if omega is None else CircleDriver(omega, degenerate))
     low, high = circle_radius_range(arm, q_start, task.axis_origin, task.axis_dir)
     if high - low < 1e-9:
         raise ParameterError("circle", arm.urdf_path.name,
@@ -338,7 +131,7 @@ def check_search(arm: Arm, task, start, params: DepParams | None = None, *, step
                              f"least {task.rotation_steps} steps or a larger omega")
     start = as_point(start, "start")
     q_start = start_pose(arm, start)
-    x0 = task.driver.initial_input(q_start, arm.joint_range)
+    x0 = task.driver.initial_input(q_start, JointRange.of(arm))
     check_moving_start(x0, params, start)
 
     return params, grid, start, q_start, x0

@@ -1,0 +1,26 @@
+"""Names and colours every dep_arm recording shares: timelines, series aggregation, palette."""
+
+from __future__ import annotations
+
+STEP = "step"
+SEARCH_STEP = "search_step"
+#: How every line series is aggregated when zoomed out (see _scalar_series).
+SERIES_AGGREGATION = "MinMax"
+
+# Colours (sRGB). Rerun ignores alpha on lines, so "faint" is a darker colour on the dark background.
+_PATH = (60, 190, 150)
+_CURRENT = (255, 205, 40)
+_START = (200, 200, 200)
+_TARGET = (230, 60, 230)
+_BAND = (100, 45, 100)
+_HIT = (90, 230, 90)
+_DEP_PATH = (100, 150, 255)
+_BOUNDS = (90, 90, 90)
+_CANDIDATE = (70, 70, 80)
+_CANDIDATE_HIT = (60, 140, 60)
+_SEARCH = (70, 170, 70)
+_PALETTE = [(31, 119, 180), (255, 127, 14), (44, 160, 44), (214, 39, 40), (148, 103, 189),
+            (140, 86, 75), (227, 119, 194), (127, 127, 127), (188, 189, 34), (23, 190, 207)]
+
+#: Steps of end-effector trail in the arm view of a reach (a circle shows one rotation).
+TRAIL_STEPS = 25

@@ -1,0 +1,181 @@
+"""One library call per job of the command line: compute, then write what the job writes.
+
+Each CLI command parses its options and calls one function here; the function checks every input
+before it creates anything on disk or compiles a kernel, runs the search (or the map), and writes
+its recording and files. A file that cannot be written never costs the result: the run returns it
+with the reason, and the caller reports both.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from dep_arm.errors import OutputError, ParameterError
+
+if TYPE_CHECKING:
+    from dep_arm.coverage import CoverageMap
+    from dep_arm.kinematics import Arm
+    from dep_arm.params import DepParams
+    from dep_arm.search.grid import Grid
+    from dep_arm.search.result import SearchResult
+
+#: Where recordings go unless told otherwise (relative to the working directory).
+DEFAULT_RECORDINGS = Path("recordings")
+#: Where ``dep-arm coverage`` writes coverage.json, coverage.png and coverage.rrd by default.
+DEFAULT_COVERAGE_OUT = DEFAULT_RECORDINGS / "coverage"
+
+
+@dataclass(frozen=True)
+class SearchRun:
+    """A finished search job: the result (its ``recording`` set when one was written) and, when a
+    recording was asked for but could not be written, why."""
+
+    result: SearchResult
+    recording_error: str | None = None
+
+
+@dataclass(frozen=True)
+class CoverageRun:
+    """A finished coverage job: the map, the summary printed as JSON (with the files written, null
+    where one could not be), and the reasons for the files that could not be written."""
+
+    coverage: CoverageMap
+    summary: dict
+    errors: tuple[str, ...] = ()
+
+
+def check_record_options(record, no_record: bool, record_candidates: int = 0) -> None:
+    """ParameterError for recording options that contradict each other."""
+    if record is not None and no_record:
+        raise ParameterError("--record", record, "cannot be combined with --no-record; give one of them")
+    if record_candidates and no_record:
+        raise ParameterError("--record-candidates", record_candidates,
+                             "adds to the recording, which --no-record turns off; give one of them")
+
+
+def run_search(
+    arm: Arm,
+    task,
+    start,
+    params: DepParams | None = None,
+    *,
+    record: Path | str | bool | None = True,
+    record_candidates: int = 0,
+    notice: Callable[[str], None] | None = None,
+    progress=None,
+    **search_options,
+) -> SearchRun:
+    """:func:`dep_arm.search.search.search`, then its recording.
+
+    Args:
+        record: a ``.rrd`` path, True for ``recordings/<task>-<UTC time>.rrd``, or False/None for none.
+        record_candidates: also record every tried candidate's paths every this many steps (0: off).
+        notice: told, before a long compile, what is happening (the CLI prints it).
+        progress, search_options: as :func:`~dep_arm.search.search.search` (steps, grid, engine, objective).
+    """
+    from dep_arm.search.engines import kernels_cached, note_compiled
+    from dep_arm.search.search import check_search, search
+
+    if isinstance(record_candidates, bool) or not isinstance(record_candidates, int) or record_candidates < 0:
+        raise ParameterError("record_candidates", record_candidates, "must be a whole number of steps ≥ 0 (0: off)")
+    if record_candidates and not record:
+        raise ParameterError("record_candidates", record_candidates, "adds to a recording; ask for one")
+    # Every input is checked before anything is created on disk or compiled.
+    check_search(arm, task, start, params, **search_options)
+    record_path = _recording_path(record, task.name)
+    engine = search_options.get("engine", "simd")
+    if notice is not None and not kernels_cached(engine, arm.n_joints):
+        notice(f"compiling the {engine} search kernels for {arm.n_joints} joints (once per joint count, about 10-40 s)...")
+    result = search(arm, task, start, params, progress=progress, **search_options)
+    note_compiled(engine, arm.n_joints)
+    if record_path is None:
+        return SearchRun(result)
+    from dep_arm.recording import record_search
+
+    try:
+        candidates = None
+        if record_candidates:
+            from dep_arm.search.engines import candidate_paths
+
+            candidates = candidate_paths(arm, task, result, every=record_candidates)
+        written = record_search(result, record_path, arm.joint_names, candidates, package_dirs=arm.package_dirs)
+    except OutputError as error:  # a fault never costs the result: report it, then say why
+        return SearchRun(result, str(error))
+    return SearchRun(dataclasses.replace(result, recording=str(written)))
+
+
+def _recording_path(record, task_name: str) -> Path | None:
+    from dep_arm import recording
+
+    if record is None or record is False:
+        return None
+    if record is True:
+        return recording.default_recording_path(task_name, DEFAULT_RECORDINGS)
+    return recording.prepare_path(record)
+
+
+def run_coverage(
+    arm: Arm,
+    start,
+    params: DepParams | None = None,
+    *,
+    out: Path | str = DEFAULT_COVERAGE_OUT,
+    record: bool = True,
+    resolution: float = 0.02,
+    tolerance: float | None = None,
+    grid: Grid | None = None,
+    **map_options,
+) -> CoverageRun:
+    """:func:`dep_arm.coverage.coverage_map`, then coverage.png, coverage.rrd (with ``record``) and
+    coverage.json in folder ``out``, each written whole or not at all."""
+    from dep_arm.coverage import coverage_map
+    from dep_arm.experiments.study import prepare_out
+
+    out = prepare_out(out)  # checked writable, created only when the first file is written
+    cov = coverage_map(arm, start, params, resolution=resolution, tolerance=tolerance, grid=grid, **map_options)
+    summary, errors = write_coverage_files(cov, out, arm, record=record)
+    return CoverageRun(cov, summary, tuple(errors))
+
+
+def write_coverage_files(cov: CoverageMap, out: Path, arm: Arm, record: bool) -> tuple[dict, list[str]]:
+    """coverage.png, coverage.rrd (with ``record``) and coverage.json in ``out``.
+
+    A fault while writing one (a full disk) costs neither the map nor the other files: each is
+    written under a hidden temporary name beside its target and renamed into place only when
+    complete. Returns the summary (``cov.to_json()`` plus the paths written, null where a file
+    could not be written) and the reasons for the files that could not be.
+    """
+    from dep_arm._files import atomic_write
+    from dep_arm.coverage.figures import plot_coverage
+    from dep_arm.strict_json import strict_json
+
+    summary = cov.to_json()
+    errors: list[str] = []
+    try:
+        summary["figure"] = str(atomic_write(out / "coverage.png", lambda tmp: plot_coverage(cov, tmp)))
+    except OutputError as error:
+        summary["figure"], summary["figure_error"] = None, str(error)
+        errors.append(str(error))
+    summary["recording"] = None
+    if record:
+        from dep_arm.recording.coverage import record_coverage
+
+        try:
+            q_start = arm.joint_centre + arm.joint_half_range * cov.x0  # the reach driver, eq 11
+            summary["recording"] = str(record_coverage(cov, str(arm.urdf_path), out / "coverage.rrd",
+                                                       arm.joint_names, q_start))
+        except OutputError as error:
+            summary["recording_error"] = str(error)
+            errors.append(str(error))
+    try:
+        text = strict_json(summary)
+        atomic_write(out / "coverage.json", lambda tmp: tmp.write_text(text))
+        summary["json"] = str(out / "coverage.json")
+    except OutputError as error:
+        summary["json"], summary["json_error"] = None, str(error)
+        errors.append(str(error))
+    return summary, errors
