@@ -14,6 +14,7 @@ from typing import Annotated, Optional
 
 import typer
 
+from dep_arm.cli.common import Engine, GridSize, Json, Kappa, Steps, Tau, dep_params, given, parse_floats
 from dep_arm.cli.guard import GuardedGroup
 
 # GuardedGroup: one-line errors and exit codes also when this group is invoked on its own (tests).
@@ -32,16 +33,8 @@ Seed = Annotated[int, typer.Option(help="Seed of the random starts, targets and 
 Out = Annotated[Path, typer.Option("--out", help="Folder for the tables, figures and recordings.")]
 NoRecord = Annotated[bool, typer.Option("--no-record", help="Write no recordings.")]
 NoRecordDep = Annotated[bool, typer.Option("--no-record", help="Accepted for symmetry: DEP-only experiments write no recordings.")]
-Json = Annotated[bool, typer.Option("--json", help="Print one JSON object on stdout.")]
-Engine = Annotated[str, typer.Option(help="Search kernel: simd (fast) or scalar.")]
-Steps = Annotated[int, typer.Option(help="Rollout length per C0 candidate [DEP steps] (paper: 20,000).", min=1)]
-GridSize = Annotated[int, typer.Option("--grid-size", help="Values per C0 entry (paper: 8).", min=1)]
 Starts = Annotated[Optional[int], typer.Option(help="Random start positions (default: the paper's count).", min=1, show_default=False)]
 Targets = Annotated[Optional[int], typer.Option(help="Random targets (default: the paper's count).", min=1, show_default=False)]
-Tau = Annotated[Optional[float], typer.Option(help="DEP time constant τ [steps] (default: DepParams').", show_default=False)]
-Kappa = Annotated[Optional[float], typer.Option(help="DEP normalisation gain κ (default: DepParams').", show_default=False)]
-
-
 
 
 def _finish(study, as_json: bool) -> None:
@@ -82,13 +75,6 @@ def _summary_lines(study) -> list[str]:
     return lines
 
 
-def _params(tau: float | None, kappa: float | None):
-    """DepParams with the options given; the rest keep DepParams' defaults (the one place they live)."""
-    from dep_arm.params import DepParams
-
-    return DepParams(**{k: v for k, v in dict(tau=tau, kappa=kappa).items() if v is not None})
-
-
 def _grid(grid_size: int):
     from dep_arm.search.grid import Grid
 
@@ -109,14 +95,14 @@ def _reduced(value: Optional[int], default: int) -> int:
 @experiment_app.command()
 def reach(seed: Seed = 0, out: Out = Path("results"), no_record: NoRecord = False, as_json: Json = False,
           starts: Starts = None, targets: Targets = None, tolerance: Annotated[float, typer.Option(help="ε [m].")] = 0.01,
-          steps: Steps = 20_000, grid_size: GridSize = 8, tau: Tau = None, kappa: Kappa = None,
+          steps: Steps = None, grid_size: GridSize = 8, tau: Tau = None, kappa: Kappa = None,
           engine: Engine = "simd") -> None:
     """Reach: 10 random starts × 10 random targets, ε = 0.01 m (paper Fig. 5: 100/100)."""
     from dep_arm.experiments.reach import run_reach
     from dep_arm.experiments.study import to_stderr
 
     _finish(run_reach(_arm(), seed=seed, n_starts=_reduced(starts, 10), n_targets=_reduced(targets, 10),
-                      tolerance=tolerance, params=_params(tau, kappa), steps=steps, grid=_grid(grid_size),
+                      tolerance=tolerance, params=dep_params(tau, kappa), **given(steps=steps), grid=_grid(grid_size),
                       engine=engine, out=out, record=not no_record, progress=to_stderr), as_json)
 
 
@@ -124,7 +110,7 @@ def reach(seed: Seed = 0, out: Out = Path("results"), no_record: NoRecord = Fals
 def circle(seed: Seed = 0, out: Out = Path("results"), no_record: NoRecord = False, as_json: Json = False,
            starts: Starts = None, radii: Annotated[Optional[int], typer.Option(help="Random radii (default 5).", min=1, show_default=False)] = None,
            tolerance: Annotated[float, typer.Option(help="ε on the mean squared radius error [m²].")] = 0.01,
-           steps: Steps = 20_000, grid_size: GridSize = 8, tau: Tau = None, kappa: Kappa = None,
+           steps: Steps = None, grid_size: GridSize = 8, tau: Tau = None, kappa: Kappa = None,
            engine: Engine = "simd",
            degenerate: Annotated[str, typer.Option(help="Eq 12's degenerate steps: miss (the paper's arithmetic) or hold (the earlier convention).")] = "miss") -> None:
     """Circle: 5 random starts × 5 random radii (paper Fig. 6: 25/25)."""
@@ -132,7 +118,7 @@ def circle(seed: Seed = 0, out: Out = Path("results"), no_record: NoRecord = Fal
     from dep_arm.experiments.study import to_stderr
 
     _finish(run_circle(_arm(), seed=seed, n_starts=_reduced(starts, 5), n_radii=_reduced(radii, 5),
-                       tolerance=tolerance, degenerate=degenerate, params=_params(tau, kappa), steps=steps,
+                       tolerance=tolerance, degenerate=degenerate, params=dep_params(tau, kappa), **given(steps=steps),
                        grid=_grid(grid_size), engine=engine, out=out, record=not no_record, progress=to_stderr),
             as_json)
 
@@ -141,14 +127,14 @@ def circle(seed: Seed = 0, out: Out = Path("results"), no_record: NoRecord = Fal
 def tolerance(seed: Seed = 0, out: Out = Path("results"), no_record: NoRecord = False, as_json: Json = False,
               starts: Starts = None, targets: Targets = None,
               tolerances: Annotated[str, typer.Option(help="ε values [m], comma-separated.")] = "0.005,0.01,0.015,0.02,0.025,0.05",
-              steps: Steps = 20_000, grid_size: GridSize = 8, tau: Tau = None, kappa: Kappa = None,
+              steps: Steps = None, grid_size: GridSize = 8, tau: Tau = None, kappa: Kappa = None,
               engine: Engine = "simd") -> None:
     """Search steps vs reach tolerance ε on the same 25 start/target pairs (paper Fig. 7)."""
     from dep_arm.experiments.study import to_stderr
     from dep_arm.experiments.tolerance import run_tolerance
 
     _finish(run_tolerance(_arm(), seed=seed, n_starts=_reduced(starts, 5), n_targets=_reduced(targets, 5),
-                          tolerances=_floats("tolerances", tolerances), params=_params(tau, kappa), steps=steps,
+                          tolerances=parse_floats("--tolerances", tolerances), params=dep_params(tau, kappa), **given(steps=steps),
                           grid=_grid(grid_size), engine=engine, out=out, record=not no_record,
                           progress=to_stderr), as_json)
 
@@ -158,13 +144,13 @@ def sensitivity(seed: Seed = 0, out: Out = Path("results"), no_record: NoRecord 
                 starts: Starts = None, targets: Targets = None,
                 kappas: Annotated[str, typer.Option(help="κ values, comma-separated.")] = "1.5,2,3",
                 taus: Annotated[str, typer.Option(help="τ values [steps], comma-separated.")] = "1,10,50,100",
-                steps: Steps = 20_000, grid_size: GridSize = 8, engine: Engine = "simd") -> None:
+                steps: Steps = None, grid_size: GridSize = 8, engine: Engine = "simd") -> None:
     """Reach success and search steps over a κ × τ grid (25 reach trials per setting)."""
     from dep_arm.experiments.sensitivity import run_sensitivity
     from dep_arm.experiments.study import to_stderr
 
     _finish(run_sensitivity(_arm(), seed=seed, n_starts=_reduced(starts, 5), n_targets=_reduced(targets, 5),
-                            kappas=_floats("kappas", kappas), taus=_floats("taus", taus), steps=steps,
+                            kappas=parse_floats("--kappas", kappas), taus=parse_floats("--taus", taus), **given(steps=steps),
                             grid=_grid(grid_size), engine=engine, out=out, record=not no_record,
                             progress=to_stderr), as_json)
 
@@ -178,7 +164,7 @@ def attractors(seed: Seed = 0, out: Out = Path("results"), no_record: NoRecordDe
     from dep_arm.experiments.attractors import run_attractors
     from dep_arm.experiments.study import to_stderr
 
-    _finish(run_attractors(seed=seed, params=_params(tau, kappa), resolution=resolution, steps=steps,
+    _finish(run_attractors(seed=seed, params=dep_params(tau, kappa), resolution=resolution, steps=steps,
                            window=min(100, steps // 2), out=out, progress=to_stderr), as_json)
 
 
@@ -190,7 +176,7 @@ def limit_cycles(seed: Seed = 0, out: Out = Path("results"), no_record: NoRecord
     from dep_arm.experiments.limit_cycles import run_limit_cycles
     from dep_arm.experiments.study import to_stderr
 
-    _finish(run_limit_cycles(seed=seed, params=_params(tau, kappa), steps=steps, out=out, progress=to_stderr),
+    _finish(run_limit_cycles(seed=seed, params=dep_params(tau, kappa), steps=steps, out=out, progress=to_stderr),
             as_json)
 
 
@@ -206,25 +192,16 @@ def all_experiments(seed: Seed = 0, out: Out = Path("results"), no_record: NoRec
                     progress=to_stderr), as_json)
 
 
-def _floats(name: str, text: str) -> tuple[float, ...]:
-    from dep_arm.errors import ParameterError
-
-    try:
-        return tuple(float(v) for v in text.split(","))
-    except ValueError:
-        raise ParameterError(name, text, "must be comma-separated numbers, e.g. 0.01,0.02") from None
-
-
 @experiment_app.command("coverage")
 def coverage(seed: Seed = 0, out: Out = Path("results"), no_record: NoRecordDep = False, as_json: Json = False,
-             starts: Starts = None, steps: Steps = 20_000, grid_size: GridSize = 8,
+             starts: Starts = None, steps: Steps = None, grid_size: GridSize = 8,
              resolution: Annotated[float, typer.Option(help="Cell size [m].", min=1e-4)] = 0.02,
              tau: Tau = None, kappa: Kappa = None) -> None:
     """Reach-space coverage over random starts and tolerances ε ∈ {0.005, 0.01, 0.02} m."""
     from dep_arm.experiments.coverage import run_coverage
 
-    study = run_coverage(_arm(), seed=seed, n_starts=_reduced(starts, 5), resolution=resolution, steps=steps,
-                         params=_params(tau, kappa), grid=_grid(grid_size), out=out)
+    study = run_coverage(_arm(), seed=seed, n_starts=_reduced(starts, 5), resolution=resolution, **given(steps=steps),
+                         params=dep_params(tau, kappa), grid=_grid(grid_size), out=out)
     if as_json:
         from dep_arm.strict_json import strict_json
 

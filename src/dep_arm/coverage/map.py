@@ -12,7 +12,7 @@ import numpy as np
 from dep_arm.drivers import JointRange, ReachDriver
 from dep_arm.errors import ParameterError
 from dep_arm.numerics.fixed_order import dot, norm
-from dep_arm.params import DepParams
+from dep_arm.params import DEFAULT_STEPS, DepParams
 from dep_arm.search.grid import Grid, check_searchable
 
 if TYPE_CHECKING:
@@ -126,7 +126,7 @@ def coverage_map(
     *,
     resolution: float = 0.02,
     tolerance: float | None = None,
-    steps: int = 20_000,
+    steps: int = DEFAULT_STEPS,
     grid=None,
     engine: str = "simd",
     chunk_size: int = CHUNK,

@@ -9,10 +9,10 @@ import numpy as np
 from typing import TYPE_CHECKING
 
 from dep_arm.experiments import protocols
-from dep_arm.experiments.reach import STEPS, default_arm
+from dep_arm.experiments.reach import default_arm
 from dep_arm.experiments.study import (Progress, SearchStudy, TrialSpec, point_columns, prepare_out,
                                        run_trials, to_stderr, write_outputs)
-from dep_arm.params import DepParams
+from dep_arm.params import DEFAULT_STEPS, DepParams
 
 if TYPE_CHECKING:
     from dep_arm.kinematics import Arm
@@ -48,11 +48,11 @@ def elbow_analysis(r) -> dict:
     DEP limit cycle (under the default "miss" rule such a window cannot succeed, so it is 0 or
     near it there). ``dep_amplitude_at_hit``: max |x_i| at the hit (0 after a decay).
     """
-    from dep_arm.drivers import DEGENERATE_SPEED
+    from dep_arm.drivers import DEGENERATE_SPEED, rotation_steps
     from dep_arm.numerics.fixed_order import row_norms
 
     x = r.rollout.x
-    T = math.ceil(2 * math.pi / r.omega)
+    T = rotation_steps(r.omega)
     speed = row_norms(np.diff(x, axis=0)) if len(x) > 1 else np.zeros(0)  # speed[t-1] = |x^{t+1} − x^t|
     held = (speed[1:] < DEGENERATE_SPEED) | (speed[:-1] < DEGENERATE_SPEED)
     window = held[-T:] if len(held) else held
@@ -70,7 +70,7 @@ def run_circle(
     tolerance: float = DEFAULT_TOLERANCE,
     degenerate: str = "miss",
     params: DepParams | None = None,
-    steps: int = STEPS,
+    steps: int = DEFAULT_STEPS,
     grid: Grid | None = None,
     engine: str = "simd",
     out: Path | str | None = None,

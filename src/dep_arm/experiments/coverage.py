@@ -19,7 +19,7 @@ import numpy as np
 from dep_arm.coverage import coverage_map
 from dep_arm.experiments import protocols
 from dep_arm.experiments.study import Progress, ensure_out, prepare_out, to_stderr
-from dep_arm.params import DepParams
+from dep_arm.params import DEFAULT_STEPS, DepParams
 from dep_arm.search.grid import Grid
 
 #: Stream id of the coverage study's random starts (after protocols' own streams).
@@ -45,7 +45,7 @@ class CoverageStudy:
 
 
 def run_coverage(arm, *, seed: int = 0, n_starts: int = 5, tolerances=TOLERANCES, resolution: float = 0.02,
-                 steps: int = 20_000, params: DepParams | None = None, grid: Grid | None = None,
+                 steps: int = DEFAULT_STEPS, params: DepParams | None = None, grid: Grid | None = None,
                  out: Path | str | None = None, progress: Progress | None = to_stderr) -> CoverageStudy:
     """Coverage maps from ``n_starts`` random starts at each tolerance [m]."""
     params = params or DepParams()

@@ -8,14 +8,13 @@ from typing import TYPE_CHECKING
 from dep_arm.experiments import protocols
 from dep_arm.experiments.study import (Progress, SearchStudy, TrialSpec, point_columns, prepare_out,
                                        run_trials, to_stderr, write_outputs)
-from dep_arm.params import DepParams
+from dep_arm.params import DEFAULT_STEPS, DepParams
 
 if TYPE_CHECKING:
     from dep_arm.kinematics import Arm
     from dep_arm.search.grid import Grid
 
 DEFAULT_TOLERANCE = 0.01
-STEPS = 20_000
 
 
 def default_arm() -> Arm:
@@ -46,7 +45,7 @@ def run_reach(
     n_targets: int = 10,
     tolerance: float = DEFAULT_TOLERANCE,
     params: DepParams | None = None,
-    steps: int = STEPS,
+    steps: int = DEFAULT_STEPS,
     grid: Grid | None = None,
     engine: str = "simd",
     out: Path | str | None = None,

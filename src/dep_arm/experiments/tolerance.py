@@ -13,9 +13,9 @@ from typing import TYPE_CHECKING
 
 
 from dep_arm.experiments import protocols
-from dep_arm.experiments.reach import STEPS, default_arm, reach_specs
+from dep_arm.experiments.reach import default_arm, reach_specs
 from dep_arm.experiments.study import Progress, SearchStudy, prepare_out, run_trials, summary, to_stderr, write_outputs
-from dep_arm.params import DepParams
+from dep_arm.params import DEFAULT_STEPS, DepParams
 
 if TYPE_CHECKING:
     from dep_arm.kinematics import Arm
@@ -83,7 +83,7 @@ def run_tolerance(
     n_targets: int = 5,
     tolerances=DEFAULT_TOLERANCES,
     params: DepParams | None = None,
-    steps: int = STEPS,
+    steps: int = DEFAULT_STEPS,
     grid: Grid | None = None,
     engine: str = "simd",
     out: Path | str | None = None,

@@ -3,12 +3,12 @@
 from __future__ import annotations
 
 import json
-import math
 from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
 import numpy as np
 
+from dep_arm.drivers import rotation_steps
 from dep_arm.recording.style import SEARCH_STEP, STEP, TRAIL_STEPS
 
 if TYPE_CHECKING:
@@ -117,7 +117,7 @@ def build_blueprint(result: SearchResult, joint_names: Sequence[str],
     world_contents = ["+ /world/**", "- /world/ee/trail", "+ /search/candidates/ee/**"]
     # The arm view shows the last steps before the cursor (for a circle: the rotation the task
     # judges); the top-down view the whole path.
-    trail = math.ceil(2 * math.pi / result.omega) if result.task == "circle" else TRAIL_STEPS
+    trail = rotation_steps(result.omega) if result.task == "circle" else TRAIL_STEPS
     dep_contents = ["+ /dep/x/**", "+ /dep/bounds", "+ /search/candidates/dep/**"]
 
     arm = rrb.Spatial3DView(

@@ -1,0 +1,107 @@
+"""What every command parses the same way: options, positions, number lists, DEP parameters, the arm.
+
+The options default to None where the library has a default, and say what applies; :func:`given`
+passes on only what the user gave, so each default lives in the library alone.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from pathlib import Path
+from typing import Annotated, Optional
+
+import typer
+
+from dep_arm.errors import ParameterError
+from dep_arm.params import DEFAULT_STEPS, DepParams  # light: the defaults the options show
+
+
+def parse_point(text: str, option: str = "--start") -> tuple[float, ...]:
+    try:
+        values = tuple(float(v) for v in text.split(","))
+    except ValueError:
+        values = ()
+    if len(values) not in (2, 3) or not all(math.isfinite(v) for v in values):
+        raise ParameterError(option, text, "is not a position: give X,Y or X,Y,Z in metres, e.g. 0.6,0.3")
+    return values
+
+
+def finite(name: str, positive: bool = True):
+    def check(value):
+        if value is None:
+            return value
+        if not math.isfinite(value) or (positive and value <= 0):
+            need = "a finite number > 0" if positive else "a finite number"
+            raise typer.BadParameter(f"{name} = {value} is invalid: must be {need}")
+        return value
+
+    return check
+
+
+def parse_floats(option: str, text: str, count: int | None = None, example: str = "0.01,0.02") -> tuple[float, ...]:
+    """Comma-separated finite numbers (exactly ``count`` of them when given); BadParameter naming the option."""
+    try:
+        values = tuple(float(v) for v in text.split(","))
+    except ValueError:
+        values = ()
+    if not values or (count is not None and len(values) != count) or not all(math.isfinite(v) for v in values):
+        many = "numbers" if count is None else f"{count} numbers"
+        raise typer.BadParameter(f"{text!r} is not a list of numbers: give {many} separated by commas, e.g. {example}",
+                                 param_hint=option)
+    return values
+
+
+def given(**options):
+    """The options the user gave (not None): the others keep the library's defaults, which live there alone."""
+    return {name: value for name, value in options.items() if value is not None}
+
+
+def dep_params(tau=None, kappa=None, rho=None, h=None, c_reset=False):
+    """DepParams from the options given; the others keep DepParams' defaults (the one place they live)."""
+    given = {k: v for k, v in dict(tau=tau, kappa=kappa, rho=rho, h=h).items() if v is not None}
+    return DepParams(**given, c_reset=c_reset)
+
+
+def load_arm(urdf, ee_frame, robot):
+    """The arm of --urdf (default: the paper's) or of --robot."""
+    from dep_arm.kinematics import Arm, default_urdf_path
+
+    if robot is None:
+        return Arm.from_urdf(urdf or default_urdf_path(), ee_frame=ee_frame)
+    from dep_arm.errors import ParameterError
+    from dep_arm.kinematics.robots import resolve_robot
+
+    if urdf is not None:
+        raise ParameterError("--robot", robot, f"cannot be combined with --urdf {urdf}: give one arm")
+    description = resolve_robot(robot)
+    # A gripper's joints do not move the ee frame, and dep_arm cannot drive their prismatic/mimic joints.
+    return Arm.from_urdf(description.urdf_path, ee_frame=ee_frame or description.ee_frame,
+                         package_dirs=list(description.package_dirs), lock_off_chain=True)
+
+
+Start = Annotated[str, typer.Option("--start", help="End-effector start position X,Y[,Z] [m].", show_default=False)]
+Tolerance = Annotated[float, typer.Option(help="Success tolerance ε: [m] for reach, [m²] mean squared radius error for circle.", callback=finite("tolerance"))]
+Steps = Annotated[Optional[int], typer.Option(help=f"Rollout length per candidate [DEP steps] (default {DEFAULT_STEPS:,}).", min=1, show_default=False)]
+Urdf = Annotated[Optional[Path], typer.Option(help="Arm URDF (default: the paper's 2-DOF planar arm).", show_default=False)]
+EeFrame = Annotated[Optional[str], typer.Option("--ee-frame", help="End-effector frame (default: the tip of the chain).", show_default=False)]
+Robot = Annotated[Optional[str], typer.Option("--robot", help="A real arm instead of --urdf: panda, ur3, ur5, ur10, so101, xarm7 or kinova (needs pip install 'dep_arm[robots]').", show_default=False)]
+# DEP's defaults live in DepParams alone: the options default to None and say what applies.
+_DEP = {f.name: f.default for f in dataclasses.fields(DepParams)}
+Tau = Annotated[Optional[float], typer.Option(help=f"DEP time constant τ [steps] (eq 8; default {_DEP['tau']:g}).", callback=finite("tau"), show_default=False)]
+Kappa = Annotated[Optional[float], typer.Option(help=f"DEP normalisation gain κ (eq 6; default {_DEP['kappa']:g}).", callback=finite("kappa"), show_default=False)]
+Rho = Annotated[Optional[float], typer.Option(help=f"DEP normalisation regulariser ρ (eq 6; default {_DEP['rho']:g}).", callback=finite("rho"), show_default=False)]
+Bias = Annotated[Optional[float], typer.Option("--h", help=f"DEP activation bias h (eq 7; default {_DEP['h']:g}).", callback=finite("h", positive=False), show_default=False)]
+CReset = Annotated[bool, typer.Option("--c-reset", help="Zero C at t = 2, as the code of Pinneri & Martius (2018).")]
+Record = Annotated[Optional[Path], typer.Option("--record", help="Recording path (default: recordings/<task>-<UTC time>.rrd).", show_default=False)]
+NoRecord = Annotated[bool, typer.Option("--no-record", help="Do not write a recording.")]
+RecordCandidates = Annotated[int, typer.Option("--record-candidates", help="Also record every tried candidate's paths, every K-th step (0: off).", min=0, metavar="K")]
+Json = Annotated[bool, typer.Option("--json", help="Print one JSON object on stdout.")]
+GridSize = Annotated[int, typer.Option("--grid-size", help="Values per C0 entry (paper: 8).", min=1)]
+GridLow = Annotated[float, typer.Option("--grid-low", help="Lowest C0 entry value.", callback=finite("grid-low", positive=False))]
+GridHigh = Annotated[float, typer.Option("--grid-high", help="Highest C0 entry value.", callback=finite("grid-high", positive=False))]
+Objective = Annotated[str, typer.Option(help="first: the first success in grid order (the paper); fastest: the success in the fewest DEP steps.")]
+Sampler = Annotated[Optional[str], typer.Option(help="C0 candidates: grid (the paper's), random or sobol (default: grid for ≤ 2 joints, sobol beyond).", show_default=False)]
+Candidates = Annotated[Optional[int], typer.Option("--candidates", help="Candidate budget of the random and sobol samplers (default 4096).", min=1, show_default=False)]
+Seed = Annotated[int, typer.Option("--seed", help="Seed of the random and sobol samplers.", min=0)]
+Engine = Annotated[str, typer.Option(help="Search kernel: simd (fast, SIMD lanes) or scalar (one candidate per thread); both bit-identical to the reference.")]
