@@ -40,17 +40,21 @@ REACH_SLACK = 1e-6
 
 
 def bundled_urdf_dir() -> Path:
-    """The folder of the URDFs that come with dep_arm, ``<repo>/urdf`` (src layout)."""
-    return Path(__file__).resolve().parents[3] / "urdf"
+    """The folder of the URDFs that come with dep_arm: the repository's top-level ``urdf/``, which
+    a wheel installs inside the package as ``dep_arm/urdf`` (pyproject's package-dir mapping), and
+    which a checkout or an editable install finds beside ``src/``."""
+    package = Path(__file__).resolve().parents[1]
+    installed = package / "urdf"
+    return installed if installed.is_dir() else package.parents[1] / "urdf"
 
 
 def default_urdf_path() -> Path:
-    """The paper's arm, ``<repo>/urdf/planar_2dof/planar_2dof.urdf`` (src layout)."""
+    """The paper's arm, ``urdf/planar_2dof/planar_2dof.urdf`` (see :func:`bundled_urdf_dir`)."""
     path = bundled_urdf_dir() / "planar_2dof" / "planar_2dof.urdf"
     if not path.is_file():
         raise UrdfError(
-            f"default URDF not found at {path}: dep_arm looks for it in the source tree "
-            "(<repo>/urdf); run from a checkout or pass the URDF path explicitly"
+            f"default URDF not found at {path}: this dep_arm installation lacks its bundled URDFs; "
+            "reinstall it (pip install dep_arm) or pass the URDF path with --urdf"
         )
     return path
 
