@@ -326,7 +326,8 @@ def test_all_writes_every_experiment_and_a_summary(tmp_path):
     assert summary["summary"]["reach"]["trials"] == 2 and summary["successes"] == suite.successes
     md = (tmp_path / "summary.md").read_text()
     assert "| reach, ε = 0.01 m | 100/100" in md and "0.01 → 0.025 m" in md
-    for name in ("reach.csv", "circle.csv", "tolerance-summary.csv", "attractors.csv", "limit-cycles.csv", "traceable-radii.png",
+    for name in ("reach.csv", "circle.csv", "tolerance-summary.csv", "attractors.csv", "limit-cycles.csv",
+                 "traceable-radii.png",
                  "fig2a-limit-cycles.png", "fig2b-attractor-map.png", "fig5-reach-examples.png",
                  "fig6-circle-examples.png", "fig7-tolerance.png"):
         assert (tmp_path / name).is_file(), name
@@ -399,7 +400,7 @@ def test_coverage_study_tabulates_fraction_per_start_and_tolerance(tmp_path):
 
 def test_portable_paths_keep_strings_and_foreign_paths_and_relativise_the_rest(tmp_path):
     from dep_arm.experiments.study import portable_paths
-    from dep_arm.kinematics.arm import default_urdf_path
+    from dep_arm.kinematics.urdf import default_urdf_path
 
     value = {"files": [str(tmp_path / "a.csv"), tmp_path / "recordings" / "r.rrd"], "note": "/ is a slash",
              "urdf": str(default_urdf_path()), "other": "/elsewhere/arm.urdf", "n": 3}

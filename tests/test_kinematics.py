@@ -268,18 +268,21 @@ def test_ik_is_exact_to_the_last_bits_of_the_kernels_forward_kinematics(arm):
 def test_ik_gives_the_same_bits_when_its_search_rounds_differently(arm, monkeypatch):
     # Another CPU's LAPACK/BLAS/libm moves the DLS answer by a few ulps (measured: Xeon vs Zen 2);
     # the polish must take every such answer to the same θ, bit for bit.
+    from dep_arm.kinematics import ik
+
     searched = []
-    polish = arm._polish
-    monkeypatch.setattr(arm, "_polish", lambda theta, target: searched.append(theta) or polish(theta, target))
+    polish = ik.polish
+    monkeypatch.setattr(ik, "polish", lambda arm, theta, target: searched.append(theta) or polish(arm, theta, target))
     rng = np.random.default_rng(6)
     for r, phi in zip(rng.uniform(0.05, 0.95, 20), rng.uniform(-math.pi, math.pi, 20)):
         target = np.array([r * math.cos(phi), r * math.sin(phi), 0.0])
         exact = arm.ik(target)
         for ulps in (-7, -1, 1, 3, 40):
-            np.testing.assert_array_equal(polish(searched[-1] + ulps * np.spacing(searched[-1]), target), exact)
+            np.testing.assert_array_equal(polish(arm, searched[-1] + ulps * np.spacing(searched[-1]), target), exact)
 
 
-@pytest.mark.parametrize("target, why", [((1.5, 0, 0), "outside the reachable range"), ((0, 0, 0.3), "off the arm's plane")])
+@pytest.mark.parametrize("target, why", [((1.5, 0, 0), "outside the reachable range"),
+                                         ((0, 0, 0.3), "off the arm's plane")])
 def test_ik_of_an_unreachable_position_says_what_is_reachable(arm, target, why):
     with pytest.raises(OutOfReachError, match="reachable range is 0.000-1.000 m") as info:
         arm.ik(target)

@@ -269,7 +269,7 @@ def portable_paths(value, base: Path):
         value = str(value)
     if not (isinstance(value, str) and os.path.isabs(value)):
         return value
-    from dep_arm.kinematics.arm import bundled_urdf_dir
+    from dep_arm.kinematics.urdf import bundled_urdf_dir
 
     path = Path(value).resolve()
     for root, prefix in ((Path(base).resolve(), ""), (bundled_urdf_dir(), "urdf/")):

@@ -10,13 +10,13 @@ import importlib
 
 __all__ = ["Arm", "KinematicChain", "DEFAULT_URDF", "default_urdf_path"]
 
-_HOMES = {"Arm": "arm", "default_urdf_path": "arm", "KinematicChain": "chain"}
+_HOMES = {"Arm": "arm", "default_urdf_path": "urdf", "KinematicChain": "chain"}
 
 
 def __getattr__(name: str):
     if name == "DEFAULT_URDF":
         # The path to the paper's arm (urdf/planar_2dof/planar_2dof.urdf); UrdfError if absent.
-        return importlib.import_module(f"{__name__}.arm").default_urdf_path()
+        return importlib.import_module(f"{__name__}.urdf").default_urdf_path()
     if name in _HOMES:
         return getattr(importlib.import_module(f"{__name__}.{_HOMES[name]}"), name)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -19,7 +19,7 @@ a reach or circle test only when a distance is within ~1e-16 of the tolerance (t
 then refused by the reference and the search goes on; not observed). The IK's answer becomes x0, so
 it is made machine-independent: the search's answer (whose last bits did differ between an Intel
 Xeon and an AMD Zen 2) is rounded to a 2^-30 rad grid and polished with this module's arithmetic on
-the kernels' forward kinematics (``Arm._polish``); two machines can then disagree only when their
+the kernels' forward kinematics (``kinematics.ik.polish``); two machines can then disagree only when their
 searches straddle a grid point (~1e-6 of starts). ``tests/golden_answers.json`` stores x0 bit for
 bit, so such a difference is reported as what it is.
 
