@@ -12,9 +12,10 @@ sensitivity            :func:`sensitivity.run_sensitivity`          (not in the 
 all                    :func:`suite.run_all`                        all of the above but sensitivity
 =====================  ===========================================  ==============================
 
-Random starts, targets and radii come from :mod:`protocols` (seeded, reproducible); figures
-from :mod:`figures` (matplotlib, imported lazily); the command line is :mod:`cli`
-(``experiment_app``). Nothing heavy is imported here.
+Random starts, targets and radii come from :mod:`protocols` (seeded, reproducible); each
+experiment module draws its own figures with :mod:`plotting`'s helpers (matplotlib, imported
+lazily); what every search experiment shares (trials, tables, outputs) is :mod:`study`; the
+command line is :mod:`dep_arm.cli.experiment`. Nothing heavy is imported here.
 """
 
 from __future__ import annotations

@@ -31,6 +31,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from dep_arm.experiments.plotting import PERIOD2_RGB, ZERO_RGB, attractor_colours_for_angles, figure, save
 from dep_arm.numerics.jit import jit, parallel_jit, prange
 # The reference's own tanh (dep.tanh), so the kernel follows it if it ever changes.
 from dep_arm.dep import C_RESET_STEP
@@ -468,13 +469,11 @@ def run_attractors(
             maps.append(m)
     study = AttractorStudy(seed, maps, time.perf_counter() - t0)
     if out is not None:
-        from dep_arm.experiments import figures
-
         ensure_out(out)
         files = [write_csv(out / "attractors.csv", study.rows()),
-                 figures.attractor_figure(maps[:2], out / "fig2b-attractor-map.png")]
+                 attractor_figure(maps[:2], out / "fig2b-attractor-map.png")]
         if contrast:
-            files.append(figures.attractor_figure(maps[2:], out / "attractor-map-contrast.png"))
+            files.append(attractor_figure(maps[2:], out / "attractor-map-contrast.png"))
         npz = out / "attractors.npz"
         np.savez_compressed(npz, **{f"{m.variant}_{i // 2}_{key}": value for i, m in enumerate(maps)
                                     for key, value in (("label", m.label), ("angle", m.angle.astype(np.float32)),
@@ -482,3 +481,52 @@ def run_attractors(
         study.files = [str(f) for f in [*files, npz, out / "attractors.json"]]
         write_json(out / "attractors.json", study.to_json())
     return study
+
+
+# --------------------------------------------------------------------------- figures
+
+
+def attractor_colours(m: AttractorMap) -> np.ndarray:
+    """RGB image (R, R, 3): rotation angle as hue (0 → red, π/2 → yellow-green, π → cyan,
+    −π/2 → violet), the zero matrix bright red, period-2 cyan."""
+    from matplotlib.colors import hsv_to_rgb
+
+    hue = np.mod(np.nan_to_num(m.angle) / (2 * math.pi), 1.0)
+    rgb = hsv_to_rgb(np.stack([hue, np.full_like(hue, 0.85), np.full_like(hue, 0.95)], axis=-1))
+    rgb[m.label == ZERO] = ZERO_RGB
+    rgb[m.label == PERIOD2] = PERIOD2_RGB
+    return rgb
+
+
+def attractor_figure(maps: list[AttractorMap], path: Path) -> Path:
+    """Fig. 2B: one map per variant (strict above, C reset below, as in the paper)."""
+    from matplotlib.colors import ListedColormap, Normalize
+    from matplotlib.patches import Patch
+
+    fig = figure(6.3 * len(maps) + 1.2, 6.6)
+    # A colour-bar axis of its own: constrained layout lets a bar shared by several
+    # equal-aspect image axes push their titles into the suptitle.
+    *axes, cax = fig.subplots(1, len(maps) + 1, width_ratios=[1] * len(maps) + [0.045])
+    for ax, m in zip(axes, maps):
+        extent = (m.x1[0], m.x1[-1], m.x2[0], m.x2[-1])
+        ax.imshow(attractor_colours(m), origin="lower", extent=extent, interpolation="nearest")
+        counts = m.counts()
+        total = m.cells
+        ax.set_title(f"{'C reset at t = 2 (Pinneri & Martius 2018)' if m.params.c_reset else 'strict DEP'}\n"
+                     f"zero {100 * counts['zero'] / total:.1f} %, period-2 {100 * counts['period-2'] / total:.1f} %, "
+                     f"rotation {100 * counts['rotation'] / total:.1f} %", fontsize=10)
+        ax.set_xlabel("initial $x_1$")
+        ax.set_ylabel("initial $x_2$")
+    hue = ListedColormap(attractor_colours_for_angles(np.linspace(-math.pi, math.pi, 256)))
+    from matplotlib.cm import ScalarMappable
+
+    bar = fig.colorbar(ScalarMappable(Normalize(-math.pi, math.pi), hue), cax=cax)
+    bar.set_ticks([-math.pi, -math.pi / 2, 0, math.pi / 2, math.pi], labels=["−π", "−π/2", "0", "π/2", "π"])
+    bar.set_label("rotation angle of Ĉ, atan2(Ĉ₁₀ − Ĉ₀₁, Ĉ₀₀ + Ĉ₁₁) [rad]")
+    fig.legend(handles=[Patch(color=ZERO_RGB, label="zero matrix (decay)"),
+                        Patch(color=PERIOD2_RGB, label="period-2 oscillation")],
+               loc="outside lower center", ncol=2, fontsize=9)
+    m = maps[0]
+    fig.suptitle(f"Attractor map (cf. paper Fig. 2B): C0 = {np.round(m.C0, 3).tolist()}, {m.steps} steps, "
+                 f"κ = {m.params.kappa:g}, τ = {m.params.tau:g}, zero initial velocities", fontsize=11)
+    return save(fig, path)

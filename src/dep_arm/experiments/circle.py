@@ -9,6 +9,10 @@ import numpy as np
 from typing import TYPE_CHECKING
 
 from dep_arm.experiments import protocols
+from dep_arm.experiments.plotting import (
+    START, TARGET, dep_axes, figure, project, save, search_progress, steps_matrix, steps_text, time_colorbar,
+    time_path, workspace,
+)
 from dep_arm.experiments.reach import default_arm
 from dep_arm.experiments.study import (Progress, SearchStudy, TrialSpec, point_columns, prepare_out,
                                        run_trials, to_stderr, write_outputs)
@@ -107,8 +111,87 @@ def run_circle(
     })
     study.analysis = [elbow_analysis(r) for r in results]
     if out is not None:
-        from dep_arm.experiments import figures
-
-        write_outputs(study, out, [lambda: figures.circle_examples(study, arm, out / "fig6-circle-examples.png"),
-                                   lambda: figures.circle_overview(study, arm, out / "circle-overview.png")])
+        write_outputs(study, out, [lambda: circle_examples(study, arm, out / "fig6-circle-examples.png"),
+                                   lambda: circle_overview(study, arm, out / "circle-overview.png")])
     return study
+
+
+# --------------------------------------------------------------------------- figures
+
+
+def circle_examples(study: SearchStudy, arm: Arm, path: Path, count: int = 3) -> Path:
+    """Fig. 6: per example (A) search progress, (B) the solution in DEP space, (C) the
+    solution in robot space with the requested circle."""
+    picks = []
+    found = sorted((k for k, r in enumerate(study.trials) if r.found), key=lambda k: (study.trials[k].search_steps, k))
+    # The rows are chosen among the solutions where DEP is still moving at the hit (the paper's
+    # limit cycles), when there are any: a decaying DEP traces its circle with a nearly frozen elbow.
+    moving = [k for k in found if study.analysis and study.analysis[k]["dep_amplitude_at_hit"] > 0.01]
+    pool = moving or found
+    for why, k in (("fewest search steps", pool[0] if pool else None),
+                   ("most search steps", pool[-1] if pool else None),
+                   ("median search steps", pool[len(pool) // 2] if pool else None)):
+        if k is not None and k not in [p[1] for p in picks]:
+            picks.append((why, k))
+    if not picks:
+        picks = [("best candidate (not found)", 0)]
+    picks = picks[:count]
+    fig = figure(14, 4.3 * len(picks))
+    axes = fig.subplots(len(picks), 3, squeeze=False)
+    for row, (why, k) in enumerate(picks):
+        r = study.trials[k]
+        a, b, c = axes[row]
+        search_progress(a, r, "m²")
+        found_text = f"found at search step {r.search_steps}" if r.found else "not found"
+        a.set_title(f"(A) trial {k}, r = {r.radius:.3f} m: {found_text} — {why}", fontsize=9)
+        steps = r.rollout.steps
+        dep_axes(b)
+        lines = time_path(b, r.rollout.x, linewidth=0.8)
+        b.plot(*r.x0, "o", color=START, markersize=7, zorder=4)
+        time_colorbar(fig, b, lines, steps)
+        how = ""
+        if study.analysis:
+            a = study.analysis[k]
+            amplitude = a["dep_amplitude_at_hit"]
+            how = (f"\nDEP decayed to 0: elbow held {100 * a['elbow_held_fraction']:.0f} % of the last turn"
+                   if amplitude < 1e-6 else
+                   f"\nDEP decaying, near rest at the hit (|x| ≤ {amplitude:.0e})" if amplitude < 1e-2
+                   else "\nDEP moving at the hit (max |x| = %.2f)" % amplitude)
+        b.set_title(f"(B) DEP space, {steps_text(steps)}" + (" to the hit" if r.found else "") + how, fontsize=9)
+        workspace(c, arm)
+        ring = np.linspace(0, 2 * math.pi, 256)
+        c.plot(r.radius * np.cos(ring), r.radius * np.sin(ring), "--", color=TARGET, linewidth=1,
+               label=f"r = {r.radius:.3f} m", zorder=1)
+        lines = time_path(c, project(arm, r.rollout.ee), linewidth=0.8)
+        c.plot(*project(arm, r.start)[0], "o", color=START, markersize=8, zorder=4, label="start")
+        c.legend(loc="lower left", fontsize=7)
+        time_colorbar(fig, c, lines, steps)
+        mse = "" if r.error_at_hit is None else f", MSE {r.error_at_hit:.2g} m²"
+        c.set_title(f"(C) robot space{mse}", fontsize=9)
+    among = (f"; rows chosen among the {len(moving)} solutions where DEP still moves at the hit (max |x| > 0.01)"
+             if moving else "")
+    fig.suptitle(f"Circle examples (cf. paper Fig. 6): {study.successes}/{study.total} trials found a C0, "
+                 f"ε = {study.trials[0].tolerance:g} m²{among}", fontsize=11)
+    return save(fig, path)
+
+
+def circle_overview(study: SearchStudy, arm: Arm, path: Path) -> Path:
+    """All circle trials: starts and radii, search steps per (start, radius)."""
+    fig = figure(12, 5)
+    a, b = fig.subplots(1, 2)
+    workspace(a, arm)
+    starts = project(arm, np.array(study.info["protocol"]["starts"]))
+    ring = np.linspace(0, 2 * math.pi, 256)
+    for j, radius in enumerate(study.info["protocol"]["radii"]):
+        a.plot(radius * np.cos(ring), radius * np.sin(ring), "--", color=TARGET, linewidth=0.8)
+        angle = math.pi / 4 - j * 2 * math.pi / max(len(study.info["protocol"]["radii"]), 1)
+        a.annotate(f"r{j} = {radius:.2f}", (radius * math.cos(angle), radius * math.sin(angle)), fontsize=7,
+                   color=TARGET, ha="center", va="center", backgroundcolor=(1, 1, 1, 0.7))
+    a.plot(starts[:, 0], starts[:, 1], "o", color=START, markersize=7)
+    for i, p in enumerate(starts):
+        a.annotate(str(i), p, textcoords="offset points", xytext=(4, 4), fontsize=7, color=START)
+    a.set_title(f"random starts (green) and radii (seed {study.seed})", fontsize=10)
+    steps_matrix(b, fig, study, "start_index", "radius_index", "start", "radius")
+    b.set_title(f"search steps per trial: {study.successes}/{study.total} found", fontsize=10)
+    fig.suptitle(f"Circle: {study.total} trials (paper: 25/25)", fontsize=11)
+    return save(fig, path)

@@ -16,6 +16,7 @@ import numpy as np
 
 from dep_arm.experiments.attractors import (CLASS_NAMES, DEFAULT_KEEP, DEFAULT_MAP_C0, DEFAULT_WINDOW, classify,
                                             dep_tails)
+from dep_arm.experiments.plotting import START, dep_axes, figure, save, time_path
 from dep_arm.params import DepParams
 
 
@@ -172,11 +173,40 @@ def run_limit_cycles(
         progress(f"limit-cycles {e.kind}{angle}: x0 = {np.round(e.x0, 3).tolist()}, C0 = {np.round(e.C0, 3).tolist()}")
     study = LimitCycleStudy(seed, tuple(kinds), examples, time.perf_counter() - t0)
     if out is not None:
-        from dep_arm.experiments import figures
-
         ensure_out(out)
         files = [write_csv(out / "limit-cycles.csv", study.rows()),
-                 figures.limit_cycle_figure(examples, out / "fig2a-limit-cycles.png")]
+                 limit_cycle_figure(examples, out / "fig2a-limit-cycles.png")]
         study.files = [str(f) for f in [*files, out / "limit-cycles.json"]]
         write_json(out / "limit-cycles.json", study.to_json())
     return study
+
+
+# --------------------------------------------------------------------------- figures
+
+
+def limit_cycle_figure(examples: list[CycleExample], path: Path, tail: int = 24) -> Path:
+    """Fig. 2A: each example's DEP-space path (light → dark blue), and x1, x2 over its last
+    ``tail`` steps, where the limit cycle shows."""
+    fig = figure(4.2 * max(len(examples), 1), 7.6)
+    axes = fig.subplots(2, max(len(examples), 1), squeeze=False, height_ratios=[1.35, 1])
+    for col, ex in enumerate(examples):
+        top, bottom = axes[0, col], axes[1, col]
+        dep_axes(top)
+        steps = len(ex.x) - 1
+        time_path(top, ex.x, linewidth=0.9)
+        top.plot(*ex.x0, "o", color=START, markersize=7, zorder=4)
+        angle = "" if ex.angle is None else f", angle {ex.angle:+.3f} rad"
+        top.set_title(f"{ex.kind}{angle}\nx0 = {np.round(ex.x0, 3).tolist()}, "
+                      f"C0 = {np.round(ex.C0, 2).tolist()}", fontsize=8.5)
+        t = np.arange(steps - tail + 1, steps + 1)
+        for i, colour in enumerate(("#08519c", "#e6550d")):
+            bottom.plot(t, ex.x[-tail:, i], "-o", color=colour, markersize=3, linewidth=1, label=f"$x_{i + 1}$")
+        bottom.set_ylim(-1.1, 1.1)
+        bottom.set_xlabel("DEP step")
+        bottom.legend(loc="lower right", fontsize=7)
+        bottom.set_title(f"last {tail} of {steps} steps", fontsize=8.5)
+    if examples:
+        p = examples[0].params
+        fig.suptitle(f"Limit cycles of short-circuit DEP (cf. paper Fig. 2A): κ = {p.kappa:g}, τ = {p.tau:g}, "
+                     f"{'C reset' if p.c_reset else 'strict'}", fontsize=11)
+    return save(fig, path)

@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from dep_arm.experiments import protocols
+from dep_arm.experiments.plotting import figure, save, text_colour
 from dep_arm.experiments.reach import DEFAULT_TOLERANCE, default_arm, reach_specs
 from dep_arm.experiments.study import Progress, SearchStudy, prepare_out, run_trials, summary, to_stderr, write_outputs
 from dep_arm.params import DEFAULT_STEPS, DepParams
@@ -104,8 +105,37 @@ def run_sensitivity(
         "params": base.to_dict(),
     }, kappas=kappas, taus=taus)
     if out is not None:
-        from dep_arm.experiments import figures
-
-        write_outputs(study, out, [lambda: figures.sensitivity_figure(study, out / "sensitivity.png")],
+        write_outputs(study, out, [lambda: sensitivity_figure(study, out / "sensitivity.png")],
                       extra_tables=[("sensitivity-summary.csv", study.summary_rows())])
     return study
+
+
+# --------------------------------------------------------------------------- figures
+
+
+def sensitivity_figure(study: SensitivityStudy, path: Path) -> Path:
+    """Success rate and median search steps over (kappa, tau)."""
+    rows = study.summary_rows()
+    kappas, taus = study.kappas, study.taus
+    rate = np.array([[next(r["success_rate"] for r in rows if r["kappa"] == k and r["tau"] == t) for t in taus]
+                     for k in kappas])
+    median = np.array([[next((r["median_search_steps"] or np.nan) for r in rows if r["kappa"] == k and r["tau"] == t)
+                        for t in taus] for k in kappas], dtype=float)
+    fig = figure(11, 1.4 + 1.1 * len(kappas))
+    a, b = fig.subplots(1, 2)
+    for ax, values, title, cmap, fmt in ((a, rate, "success rate", "Greens", "{:.0%}"),
+                                         (b, median, "median search steps", "viridis", "{:.0f}")):
+        image = ax.imshow(values, cmap=cmap, aspect="auto")
+        for (i, j), v in np.ndenumerate(values):
+            ax.text(j, i, "–" if np.isnan(v) else fmt.format(v), ha="center", va="center", fontsize=9,
+                    color="black" if np.isnan(v) else text_colour(image, v))
+        ax.set_xticks(range(len(taus)), [f"{t:g}" for t in taus])
+        ax.set_yticks(range(len(kappas)), [f"{k:g}" for k in kappas])
+        ax.set_xlabel("τ [steps]")
+        ax.set_ylabel("κ")
+        ax.set_title(title, fontsize=10)
+        fig.colorbar(image, ax=ax, shrink=0.9)
+    trials = rows[0]["trials"] if rows else 0
+    fig.suptitle(f"Reach sensitivity to κ and τ: {trials} trials per setting, "
+                 f"ε = {study.info['protocol']['tolerance']:g} m", fontsize=11)
+    return save(fig, path)

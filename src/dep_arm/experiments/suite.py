@@ -3,14 +3,19 @@ table of the paper's numbers next to ours (``summary.md``, ``summary.json``)."""
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+import numpy as np
+
+from dep_arm.experiments.plotting import ARM, START, TARGET, figure, save
 from dep_arm.experiments.study import Progress, prepare_out, to_stderr, write_json
 
 if TYPE_CHECKING:
+    from dep_arm.experiments.study import SearchStudy
     from dep_arm.kinematics import Arm
     from dep_arm.params import DepParams
 
@@ -117,10 +122,8 @@ def run_all(
     if sensitivity:
         n, m = z.get("sensitivity", (5, 5))
         studies.append(run_sensitivity(arm, n_starts=n, n_targets=m, **common))
-    from dep_arm.experiments import figures
-
     by_name = {s.experiment: s for s in studies}
-    radii_figure = figures.traceable_radii_figure(by_name["attractors"], by_name["circle"], arm,
+    radii_figure = traceable_radii_figure(by_name["attractors"], by_name["circle"], arm,
                                                   out / "traceable-radii.png")
     by_name["attractors"].files.append(str(radii_figure))
     suite = Suite(seed, studies, time.perf_counter() - t0)
@@ -186,3 +189,53 @@ def summary_markdown(suite: Suite) -> str:
                           f"median {_fmt(row['median_search_steps'])}" for row in rows)
         lines.append(f"| sensitivity (reach, 25 pairs) | – | {cells} |")
     return "\n".join(lines) + "\n"
+
+
+# --------------------------------------------------------------------------- figures
+
+
+def traceable_radii_figure(attractor_study, circle_study: SearchStudy, arm: Arm, path: Path) -> Path:
+    """What DEP can trace: the radius eq 12 gives for a rotation of φ per step (θ2 = π − φ), the
+    rotations DEP's limit cycles take (the attractor census, marker area ∝ basin share), and the
+    radii of the circle protocol, solved or not."""
+    q_start = np.zeros(arm.n_joints)
+    theta2 = np.linspace(0.0, math.pi, 361)
+    sweep = np.tile(q_start, (len(theta2), 1))
+    sweep[:, 1] = theta2
+    origin, axis = arm.base_axis
+    d = arm.fk_many(sweep) - origin
+    radius = np.linalg.norm(d - np.outer(d @ axis, axis), axis=1)
+    phi = math.pi - theta2
+    fig = figure(11, 5)
+    ax = fig.subplots()
+    ax.plot(phi, radius, color=ARM, linewidth=1.5, label="radius traced on a rotation of φ per step (θ2 = π − φ)")
+    seen = {}
+    for m in attractor_study.maps:
+        for a in m.attractors():
+            if a["label"] == "rotation":
+                key = round(abs(a["angle"]), 2)
+                seen[key] = max(seen.get(key, 0.0), a["fraction"])
+            elif a["label"] == "period-2":
+                seen[round(math.pi, 2)] = max(seen.get(round(math.pi, 2), 0.0), a["fraction"])
+    major = {a: f for a, f in seen.items() if f >= 0.01}  # basins of at least 1 % of a map's cells
+    rare = [a for a, f in seen.items() if f < 0.01]
+    rare_r = np.interp(rare, phi[::-1], radius[::-1]) if rare else []
+    ax.scatter(rare, rare_r, s=8, color="#999999", zorder=2, label=f"rarer rotations ({len(rare)}, < 1 % each)")
+    for k, (angle, share) in enumerate(sorted(major.items())):
+        r = float(np.interp(angle, phi[::-1], radius[::-1]))
+        ax.axhspan(r - 0.1, r + 0.1, color="#1f77b4", alpha=0.08)
+        ax.scatter([angle], [r], s=40 + 600 * share, color="#1f77b4", zorder=3,
+                   label="limit cycles with a basin ≥ 1 % (area: largest basin share)" if k == 0 else None)
+        ax.annotate(f"φ = {angle:.2f} rad → r = {r:.2f} m", (angle, r), textcoords="offset points", xytext=(8, -14),
+                    fontsize=8)
+    for found, x, label in ((True, -0.05, "circle trial solved"), (False, -0.11, "circle trial not solved")):
+        radii = [r.radius for r in circle_study.trials if r.found == found]
+        ax.plot([x] * len(radii), radii, "<", color=START if found else TARGET, markersize=7, linestyle="none",
+                label=f"{label} ({len(radii)})")
+    ax.set_xlim(-0.18, math.pi + 0.1)
+    ax.set_xlabel("rotation of x per DEP step φ [rad]")
+    ax.set_ylabel("radius about the first joint [m]")
+    ax.set_title("What DEP can trace: eq 12 on DEP's limit cycles; the shaded bands are ±0.1 m "
+                 "(RMS of ε = 0.01 m²)", fontsize=10)
+    ax.legend(loc="upper left", fontsize=8)
+    return save(fig, path)

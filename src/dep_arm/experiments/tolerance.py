@@ -12,7 +12,10 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 
+import numpy as np
+
 from dep_arm.experiments import protocols
+from dep_arm.experiments.plotting import figure, save
 from dep_arm.experiments.reach import default_arm, reach_specs
 from dep_arm.experiments.study import Progress, SearchStudy, prepare_out, run_trials, summary, to_stderr, write_outputs
 from dep_arm.params import DEFAULT_STEPS, DepParams
@@ -121,9 +124,7 @@ def run_tolerance(
         "paper": {"reduction_0.01_to_0.025": 0.75},
     }, tolerances=tolerances)
     if out is not None:
-        from dep_arm.experiments import figures
-
-        write_outputs(study, out, [lambda: figures.tolerance_figure(study, out / "fig7-tolerance.png")],
+        write_outputs(study, out, [lambda: tolerance_figure(study, out / "fig7-tolerance.png")],
                       extra_tables=[("tolerance-summary.csv", study.summary_rows())])
     return study
 
@@ -158,3 +159,44 @@ def paired_change(studies, low: float = BASELINE, high: float = RELAXED, resampl
                    median_ci95=[float(v) for v in np.percentile(np.median(boot, axis=1), [2.5, 97.5])],
                    mean_ci95=[float(v) for v in np.percentile(boot.mean(axis=1), [2.5, 97.5])])
     return out
+
+
+# --------------------------------------------------------------------------- figures
+
+
+def tolerance_figure(study: ToleranceStudy, path: Path) -> Path:
+    """Fig. 7: search steps against ε — box plots of the successes, medians joined, and the
+    number of successes per ε."""
+    rows = study.summary_rows()
+    fig = figure(11, 4.6)
+    a, b = fig.subplots(1, 2, width_ratios=[2.2, 1])
+    data, positions = [], []
+    for tol in study.tolerances:
+        steps = [r.search_steps for r, label in zip(study.trials, study.labels) if label["tolerance"] == tol and r.found]
+        data.append(steps if steps else [np.nan])
+        positions.append(tol)
+    width = 0.35 * min(np.diff(positions)) if len(positions) > 1 else 0.005
+    a.boxplot(data, positions=positions, widths=width, showfliers=True, manage_ticks=False,
+              medianprops={"color": "#08306b"}, flierprops={"markersize": 3})
+    medians = [row["median_search_steps"] for row in rows]
+    a.plot(positions, [np.nan if m is None else m for m in medians], "-o", color="#2171b5", markersize=4, label="median")
+    reduction = study.reduction()
+    if reduction is not None:
+        a.text(0.98, 0.95, f"median 0.01 → 0.025 m: {-100 * reduction:+.0f} % (paper: −75 %)",
+               transform=a.transAxes, ha="right", va="top", fontsize=9)
+    a.set_xticks(positions, [f"{t:g}" for t in positions])
+    a.set_xlim(0, max(positions) * 1.06)
+    a.set_xlabel("tolerance ε [m]")
+    a.set_ylabel("search steps")
+    a.legend(loc="center right", fontsize=8)
+    pairs = rows[0]["trials"]
+    a.set_title(f"search steps vs ε over the same {pairs} start/target pairs", fontsize=10)
+    b.bar(range(len(rows)), [row["successes"] for row in rows], color="#6baed6")
+    b.set_xticks(range(len(rows)), [f"{row['tolerance']:g}" for row in rows])
+    b.axhline(pairs, color="#555555", linestyle=":", linewidth=1)
+    b.set_ylim(0, pairs * 1.12)
+    b.set_xlabel("tolerance ε [m]")
+    b.set_ylabel("trials that found a C0")
+    b.set_title("successes", fontsize=10)
+    fig.suptitle("Search steps vs reach tolerance (cf. paper Fig. 7)", fontsize=11)
+    return save(fig, path)
