@@ -5,7 +5,8 @@ The map of ``dep-arm coverage`` with its defaults: the paper's 2-link arm, start
 Times :func:`dep_arm.coverage.coverage_map` with ``engine="simd"`` (after a warm-up call on a
 small map, so compilation is excluded; best of ``--repeat``) and ``engine="scalar"`` (once),
 prints both times, their ratio and the covered fraction, and checks that the two maps are
-identical; also the SIMD reach search alone on the same rollouts (what the cells add to). Not part of the unit tests: ``python bench/bench_coverage.py`` (``--steps`` for a
+identical; also the SIMD reach search alone on the same rollouts (what the cells add to). Not
+part of the unit tests: ``python bench/bench_coverage.py`` (``--steps`` for a
 shorter rollout, ``--threads`` to limit numba's threads). The machine may be shared: the load
 average before and after is printed.
 """

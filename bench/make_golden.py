@@ -42,7 +42,8 @@ def main() -> int:
             answer = golden_problems.solve(problem, Path(work))
             entries.append({"problem": problem, "answer": answer})
             summary = {k: answer.get(k) for k in ("found", "search_steps", "hit_step", "best_error")}
-            print(f"{time.perf_counter() - t0:6.2f} s  {problem['name']}: {summary if 'cells' not in answer else answer['cells']}")
+            print(f"{time.perf_counter() - t0:6.2f} s  {problem['name']}: "
+                  f"{summary if 'cells' not in answer else answer['cells']}")
     golden = {"made_with": golden_problems.machine(), "regenerate_with": "PYTHONPATH=src python bench/make_golden.py",
               "entries": entries}
     path = golden_problems.GOLDEN_FILE

@@ -27,7 +27,8 @@ def main() -> None:
     result["seeds"] = args.seeds
     result["median_of_medians_change_per_seed"] = {s: (None if st.reduction() is None else -st.reduction())
                                                    for s, st in zip(args.seeds, studies)}
-    result["successes"] = {s: {str(t): sum(1 for r, lab in zip(st.trials, st.labels) if lab["tolerance"] == t and r.found)
+    result["successes"] = {s: {str(t): sum(1 for r, lab in zip(st.trials, st.labels)
+                                           if lab["tolerance"] == t and r.found)
                                for t in (BASELINE, RELAXED)} for s, st in zip(args.seeds, studies)}
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "tolerance-paired.json").write_text(json.dumps(result, indent=1) + "\n")

@@ -197,18 +197,24 @@ BAD_INPUTS = {
     "empty links": (dict(links=[]), ParameterError, "links = \\[\\] is invalid: is empty"),
     "links as text": (dict(links="0.4,0.3"), ParameterError, "links = '0.4,0.3' is invalid: must be a list"),
     "links not a sequence": (dict(links=0.4), ParameterError, "links = 0.4 is invalid: must be a list"),
-    "a zero length": (dict(links=[0.4, 0.0]), ParameterError, "links\\[1\\] = 0.0 is invalid: must be a segment length from 1e-06 to 1000 m"),
-    "a negative length": (dict(links=[-0.4]), ParameterError, "links\\[0\\] = -0.4 is invalid: must be a segment length from"),
-    "an absurd length": (dict(links=[1e308, 1.0]), ParameterError, "links\\[0\\] = 1e\\+308 is invalid: must be a segment length from"),
+    "a zero length": (dict(links=[0.4, 0.0]), ParameterError,
+                      "links\\[1\\] = 0.0 is invalid: must be a segment length from 1e-06 to 1000 m"),
+    "a negative length": (dict(links=[-0.4]), ParameterError,
+                          "links\\[0\\] = -0.4 is invalid: must be a segment length from"),
+    "an absurd length": (dict(links=[1e308, 1.0]), ParameterError,
+                         "links\\[0\\] = 1e\\+308 is invalid: must be a segment length from"),
     "a NaN length": (dict(links=[0.4, math.nan]), ParameterError, "links\\[1\\] = nan is invalid"),
     "an infinite length": (dict(links=[math.inf]), ParameterError, "links\\[0\\] = inf is invalid"),
-    "a length that is text": (dict(links=[0.4, "0.3"]), ParameterError, "links\\[1\\] = '0.3' is invalid: must be a number"),
+    "a length that is text": (dict(links=[0.4, "0.3"]), ParameterError,
+                              "links\\[1\\] = '0.3' is invalid: must be a number"),
     "a boolean length": (dict(links=[True]), ParameterError, "links\\[0\\] = True is invalid: must be a number"),
     "an unknown plane": (dict(plane="yz"), ParameterError, "plane = 'yz' is invalid: must be one of 'xy', 'xz'"),
-    "a 2-vector offset": (dict(base_offset=(0, 1)), ParameterError, "base_offset = \\(0, 1\\) is invalid: must be 3 finite"),
+    "a 2-vector offset": (dict(base_offset=(0, 1)), ParameterError,
+                          "base_offset = \\(0, 1\\) is invalid: must be 3 finite"),
     "a NaN offset": (dict(base_offset=(0, math.nan, 0)), ParameterError, "base_offset .* must be 3 finite"),
     "a text offset": (dict(base_offset="0,0,1"), ParameterError, "base_offset = '0,0,1' is invalid"),
-    "a zero density": (dict(density=0.0), ParameterError, "density = 0.0 is invalid: must be a finite number > 0 \\[kg/m³\\]"),
+    "a zero density": (dict(density=0.0), ParameterError,
+                       "density = 0.0 is invalid: must be a finite number > 0 \\[kg/m³\\]"),
     "a name with spaces": (dict(name="my arm"), ParameterError, "name = 'my arm' is invalid"),
 }
 
@@ -226,7 +232,8 @@ def test_a_bad_generator_input_is_refused_saying_what_is_valid(tmp_path, case):
 
 def test_a_path_under_a_file_is_refused_as_unwritable(tmp_path):
     (tmp_path / "file").write_text("")
-    with pytest.raises(UrdfError, match="cannot write the URDF to .*file/deeper/arm.urdf: .*file is a file, not a folder"):
+    with pytest.raises(UrdfError,
+                       match="cannot write the URDF to .*file/deeper/arm.urdf: .*file is a file, not a folder"):
         write_planar_arm([0.4], tmp_path / "file" / "deeper" / "arm.urdf")
 
 
@@ -390,7 +397,8 @@ def test_the_robot_table_lists_every_robot_with_a_known_chain():
 
 
 def test_an_unknown_robot_is_refused_listing_the_known_ones():
-    with pytest.raises(ParameterError, match="robot = 'pr2' is invalid: must be one of kinova, panda, so101, ur10, ur3, ur5, xarm7"):
+    with pytest.raises(ParameterError,
+                       match="robot = 'pr2' is invalid: must be one of kinova, panda, so101, ur10, ur3, ur5, xarm7"):
         resolve_robot("pr2")
 
 
@@ -427,7 +435,8 @@ def test_a_robot_loads_and_its_chain_equals_pinocchio(robot_data, name):
     np.testing.assert_allclose(arm.chain.positions(thetas), arm.fk_many(thetas), rtol=0, atol=1e-12)
 
 
-needs_locking = pytest.mark.skipif(not LOCKING, reason="needs Arm.from_urdf(lock_off_chain=...), the proposed arm.py change")
+needs_locking = pytest.mark.skipif(not LOCKING,
+                                   reason="needs Arm.from_urdf(lock_off_chain=...), the proposed arm.py change")
 
 
 @needs_locking
@@ -445,7 +454,8 @@ def test_an_ee_frame_named_like_its_joint_is_the_link(tmp_path):
         '<robot name="same_names"><link name="base"/><link name="arm"/><link name="tool"/>'
         '<joint name="j1" type="revolute"><parent link="base"/><child link="arm"/><axis xyz="0 0 1"/>'
         '<limit lower="-1" upper="1" effort="1" velocity="1"/></joint>'
-        '<joint name="tool" type="fixed"><parent link="arm"/><child link="tool"/><origin xyz="0.5 0 0"/></joint></robot>')
+        '<joint name="tool" type="fixed"><parent link="arm"/><child link="tool"/><origin xyz="0.5 0 0"/></joint>'
+        '</robot>')
     arm = Arm.from_urdf(path, ee_frame="tool")
     np.testing.assert_allclose(arm.fk([math.pi / 2]), [0, 0.5, 0], atol=1e-15)
     np.testing.assert_allclose(arm.chain.position([math.pi / 2]), [0, 0.5, 0], atol=1e-15)

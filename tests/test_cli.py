@@ -11,7 +11,8 @@ from typer.testing import CliRunner
 from dep_arm.cli import app
 
 runner = CliRunner()
-FAST = ["--grid-size", "3", "--steps", "400", "--kappa", "2", "--tau", "10"]  # small, quick, succeeds (its own DEP params)
+# small, quick, succeeds (its own DEP params)
+FAST = ["--grid-size", "3", "--steps", "400", "--kappa", "2", "--tau", "10"]
 REACH = ["reach", "--start", "0.6,0.3", "--target", "-0.6,-0.3", "--tolerance", "0.02", *FAST]
 
 
@@ -83,7 +84,8 @@ FIXED_ONLY = """<robot name="r"><link name="a"/><link name="b"/>
         (["reach", "--start", "0.6,0.3", "--target", "0.5,0.5", "--steps", "0"], "steps"),
         (["reach", "--start", "0.6,0.3", "--target", "0.5,0.5", "--tau", "-1"], "tau = -1.0 is invalid"),
         (["reach", "--start", "0.6,0.3", "--target", "0.5,0.5", "--urdf", "/no/such.urdf"], "URDF file not found"),
-        (["reach", "--start", "0.6,0.3", "--target", "0.5,0.5", "--ee-frame", "hand"], "unknown end-effector frame 'hand'"),
+        (["reach", "--start", "0.6,0.3", "--target", "0.5,0.5", "--ee-frame", "hand"],
+         "unknown end-effector frame 'hand'"),
         (["circle", "--start", "0.6,0.3", "--radius", "1.5"], "radius 1.5 m is outside what the arm can trace"),
         (["circle", "--start", "0.6,0.3", "--radius", "-0.2"], "radius = -0.2 is invalid"),
         (["circle", "--start", "0.6,0.3", "--radius", "inf"], "radius = inf is invalid"),

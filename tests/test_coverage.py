@@ -26,13 +26,15 @@ def test_each_cell_agrees_with_a_reach_search_for_its_centre(arm, coarse):
     cells = np.argwhere(coarse.reachable)
     for i, j in cells[rng.choice(len(cells), size=40, replace=False)]:
         target = coarse.centre(i, j)
-        first = search(arm, ReachTask(target=target, tolerance=0.05), [0.6, 0.3], steps=STEPS, grid=GRID, engine="scalar")
+        first = search(arm, ReachTask(target=target, tolerance=0.05), [0.6, 0.3], steps=STEPS, grid=GRID,
+                       engine="scalar")
         assert (first.search_steps or 0) == coarse.first_candidate[i, j]
         assert (first.hit_step or -1) == coarse.first_step[i, j]
         if first.found:
             fastest = search(arm, ReachTask(target=target, tolerance=0.05), [0.6, 0.3], steps=STEPS, grid=GRID,
                              engine="scalar", objective="fastest")
-            assert (fastest.search_steps, fastest.hit_step) == (coarse.fastest_candidate[i, j], coarse.fastest_step[i, j])
+            assert (fastest.search_steps, fastest.hit_step) == (coarse.fastest_candidate[i, j],
+                                                                coarse.fastest_step[i, j])
 
 
 def test_the_map_reports_a_fraction_of_reachable_cells_and_serialises(coarse):

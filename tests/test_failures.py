@@ -145,7 +145,8 @@ def test_coverage_of_a_3_joint_arm_uses_the_sobol_candidates_and_refuses_the_ful
     (["experiment", "attractors", "--resolution", "100000"], "DEP rollouts"),
 ])
 def test_absurd_costs_are_refused_up_front_with_the_estimate(tmp_path, args, says):
-    result = run(*args, "--out" if args[0] != "reach" else "--no-record", *([tmp_path / "o"] if args[0] != "reach" else []))
+    result = run(*args, "--out" if args[0] != "reach" else "--no-record",
+                 *([tmp_path / "o"] if args[0] != "reach" else []))
     assert result.exit_code == 2 and says in one_line_error(result)
     assert not (tmp_path / "o").exists()
 

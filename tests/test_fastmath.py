@@ -170,7 +170,8 @@ def test_tanh_is_monotone_on_a_fine_grid_across_its_branch_switch():
 @pytest.mark.skipif(platform.machine() not in ("x86_64", "AMD64"), reason="checks x86 vector instructions")
 def test_lane_loops_over_the_approximations_compile_to_packed_vector_code():
     """No libm calls and packed (ymm/zmm) arithmetic: what lets the engine vectorise."""
-    for kernel, args in ((_tanh_many, (np.ones(8), np.empty(8))), (_sin_cos_many, (np.ones(8), np.empty(8), np.empty(8)))):
+    for kernel, args in ((_tanh_many, (np.ones(8), np.empty(8))),
+                         (_sin_cos_many, (np.ones(8), np.empty(8), np.empty(8)))):
         kernel(*args)
         asm = kernel.inspect_asm(kernel.signatures[0])
         assert not re.search(r"call\w*\s+\S*(tanh|sin|cos|exp)", asm)

@@ -1,4 +1,5 @@
-"""numba's cache is keyed on each kernel's own file: dep_arm.numerics.kernel_cache drops kernels whose sources changed."""
+"""numba's cache is keyed on each kernel's own file: dep_arm.numerics.kernel_cache drops kernels whose sources
+changed."""
 
 from __future__ import annotations
 
@@ -39,7 +40,8 @@ def test_an_edit_to_an_inlined_helper_drops_the_kernels_compiled_from_the_old_so
     kept = sorted(p.name for p in cache.iterdir())
     # Only the engine's numba files go: another module's cache and Python's bytecode stay.
     assert kept == sorted(["engine.cpython-311.pyc", "other.kernel-3.py311.nbi", _kernel_cache.STAMP_NAME])
-    assert (cache / _kernel_cache.STAMP_NAME).read_text().strip() == _kernel_cache.kernel_sources_digest(tmp_path, SOURCES)
+    assert ((cache / _kernel_cache.STAMP_NAME).read_text().strip()
+            == _kernel_cache.kernel_sources_digest(tmp_path, SOURCES))
 
 
 def test_the_digest_covers_every_source_and_its_name(tmp_path):
@@ -47,7 +49,8 @@ def test_the_digest_covers_every_source_and_its_name(tmp_path):
     before = _kernel_cache.kernel_sources_digest(tmp_path, SOURCES)
     (tmp_path / "kernels" / "engine.py").write_text("from maths import fast_tanh  # edited\n")
     assert _kernel_cache.kernel_sources_digest(tmp_path, SOURCES) != before
-    assert _kernel_cache.kernel_sources_digest(tmp_path, SOURCES[::-1]) != _kernel_cache.kernel_sources_digest(tmp_path, SOURCES)
+    assert (_kernel_cache.kernel_sources_digest(tmp_path, SOURCES[::-1])
+            != _kernel_cache.kernel_sources_digest(tmp_path, SOURCES))
 
 
 def test_a_user_cache_directory_is_the_one_numba_derives_from_the_module_path(tmp_path):

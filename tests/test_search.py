@@ -118,7 +118,8 @@ def test_the_json_object_carries_everything_needed_to_resimulate_the_claim(arm):
     for _ in range(out["hit_step"]):
         s = dep_step(s, params)
     theta = math.pi * s.x_next
-    ee = [0.5 * math.cos(theta[0]) + 0.5 * math.cos(theta.sum()), 0.5 * math.sin(theta[0]) + 0.5 * math.sin(theta.sum())]
+    ee = [0.5 * math.cos(theta[0]) + 0.5 * math.cos(theta.sum()),
+          0.5 * math.sin(theta[0]) + 0.5 * math.sin(theta.sum())]
     np.testing.assert_allclose(ee, out["ee_at_hit"][:2], atol=1e-12)
     assert math.dist(ee, out["target"][:2]) <= out["tolerance"]
     np.testing.assert_allclose(theta, out["joint_angles_at_hit"], atol=1e-12)

@@ -220,7 +220,8 @@ def test_a_resting_arm_stays_at_its_start_pose():
 def test_the_start_pose_is_hit_at_step_one_exactly_when_the_first_move_is_within_tol():
     C0s, x0 = case(2, seed=60, K=8)
     start = forward_kinematics(math.pi * x0, PLANAR_2)
-    first_move = [reach_oracle(C0, x0, False, 1, np.zeros(2), np.full(2, math.pi), PLANAR_2, start, -1.0)[1] for C0 in C0s]
+    first_move = [reach_oracle(C0, x0, False, 1, np.zeros(2), np.full(2, math.pi), PLANAR_2, start, -1.0)[1]
+                  for C0 in C0s]
     tol = between_sorted(first_move, 4)
     hit, _ = run_reach(C0s, x0, False, 300, PLANAR_2, start, tol)
     for h, move in zip(hit, first_move):

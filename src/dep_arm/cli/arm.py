@@ -31,7 +31,8 @@ def arm(
     low, high = info["reach_range"]
     typer.echo(f"reach: {low:.3f} to {high:.3f} m from the first joint")
     lo, hi = info["bounds"]["min"], info["bounds"]["max"]
-    typer.echo(f"workspace box: x [{lo[0]:.3f}, {hi[0]:.3f}]  y [{lo[1]:.3f}, {hi[1]:.3f}]  z [{lo[2]:.3f}, {hi[2]:.3f}] m")
+    typer.echo(f"workspace box: x [{lo[0]:.3f}, {hi[0]:.3f}]  y [{lo[1]:.3f}, {hi[1]:.3f}]  "
+               f"z [{lo[2]:.3f}, {hi[2]:.3f}] m")
     if info.get("plane"):
         typer.echo(f"planar: normal {info['plane']['normal']} through {info['plane']['point']}")
     typer.echo(f"frames: {', '.join(info['frames'])}")
@@ -42,11 +43,16 @@ urdf_app = typer.Typer(help="Write arm URDF files.", no_args_is_help=True, cls=G
 
 @urdf_app.command("planar")
 def urdf_planar(
-    links: Annotated[str, typer.Option("--links", help="Segment lengths L1,L2,...,Ln [m], each > 0.", show_default=False)],
-    out: Annotated[Path, typer.Option("--out", help="URDF file to write (folders are created; an existing file is replaced).", show_default=False)],
+    links: Annotated[str, typer.Option("--links", help="Segment lengths L1,L2,...,Ln [m], each > 0.",
+                                       show_default=False)],
+    out: Annotated[Path, typer.Option("--out",
+                                      help="URDF file to write (folders are created; an existing file is replaced).",
+                                      show_default=False)],
     plane: Annotated[str, typer.Option(help="Plane of motion: xy (joints about +z) or xz (joints about -y).")] = "xy",
-    base_offset: Annotated[str, typer.Option("--base-offset", help="World position X,Y,Z of the first joint [m].")] = "0,0,0",
-    name: Annotated[Optional[str], typer.Option(help="Robot name (default: planar_<n>dof, planar_<n>dof_xz).", show_default=False)] = None,
+    base_offset: Annotated[str, typer.Option("--base-offset",
+                                             help="World position X,Y,Z of the first joint [m].")] = "0,0,0",
+    name: Annotated[Optional[str], typer.Option(help="Robot name (default: planar_<n>dof, planar_<n>dof_xz).",
+                                                show_default=False)] = None,
 ) -> None:
     """Write an n-link planar arm (revolute joints, limits ±π, ee frame ee_link at the tip) and check it loads."""
     from dep_arm.kinematics.generate import write_planar_arm

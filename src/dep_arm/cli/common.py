@@ -81,27 +81,56 @@ def load_arm(urdf, ee_frame, robot):
 
 
 Start = Annotated[str, typer.Option("--start", help="End-effector start position X,Y[,Z] [m].", show_default=False)]
-Tolerance = Annotated[float, typer.Option(help="Success tolerance ε: [m] for reach, [m²] mean squared radius error for circle.", callback=finite("tolerance"))]
-Steps = Annotated[Optional[int], typer.Option(help=f"Rollout length per candidate [DEP steps] (default {DEFAULT_STEPS:,}).", min=1, show_default=False)]
-Urdf = Annotated[Optional[Path], typer.Option(help="Arm URDF (default: the paper's 2-DOF planar arm).", show_default=False)]
-EeFrame = Annotated[Optional[str], typer.Option("--ee-frame", help="End-effector frame (default: the tip of the chain).", show_default=False)]
-Robot = Annotated[Optional[str], typer.Option("--robot", help="A real arm instead of --urdf: panda, ur3, ur5, ur10, so101, xarm7 or kinova (needs pip install 'dep_arm[robots]').", show_default=False)]
+Tolerance = Annotated[float, typer.Option(help="Success tolerance ε: [m] for reach, [m²] mean squared radius error "
+                                               "for circle.",
+                                          callback=finite("tolerance"))]
+Steps = Annotated[Optional[int], typer.Option(help=f"Rollout length per candidate [DEP steps] "
+                                                   f"(default {DEFAULT_STEPS:,}).",
+                                              min=1, show_default=False)]
+Urdf = Annotated[Optional[Path], typer.Option(help="Arm URDF (default: the paper's 2-DOF planar arm).",
+                                              show_default=False)]
+EeFrame = Annotated[Optional[str], typer.Option("--ee-frame",
+                                                help="End-effector frame (default: the tip of the chain).",
+                                                show_default=False)]
+Robot = Annotated[Optional[str], typer.Option("--robot",
+                                              help="A real arm instead of --urdf: panda, ur3, ur5, ur10, so101, "
+                                                   "xarm7 or kinova (needs pip install 'dep_arm[robots]').",
+                                              show_default=False)]
 # DEP's defaults live in DepParams alone: the options default to None and say what applies.
 _DEP = {f.name: f.default for f in dataclasses.fields(DepParams)}
-Tau = Annotated[Optional[float], typer.Option(help=f"DEP time constant τ [steps] (eq 8; default {_DEP['tau']:g}).", callback=finite("tau"), show_default=False)]
-Kappa = Annotated[Optional[float], typer.Option(help=f"DEP normalisation gain κ (eq 6; default {_DEP['kappa']:g}).", callback=finite("kappa"), show_default=False)]
-Rho = Annotated[Optional[float], typer.Option(help=f"DEP normalisation regulariser ρ (eq 6; default {_DEP['rho']:g}).", callback=finite("rho"), show_default=False)]
-Bias = Annotated[Optional[float], typer.Option("--h", help=f"DEP activation bias h (eq 7; default {_DEP['h']:g}).", callback=finite("h", positive=False), show_default=False)]
+Tau = Annotated[Optional[float], typer.Option(help=f"DEP time constant τ [steps] (eq 8; default {_DEP['tau']:g}).",
+                                              callback=finite("tau"), show_default=False)]
+Kappa = Annotated[Optional[float], typer.Option(help=f"DEP normalisation gain κ (eq 6; default {_DEP['kappa']:g}).",
+                                                callback=finite("kappa"), show_default=False)]
+Rho = Annotated[Optional[float], typer.Option(help=f"DEP normalisation regulariser ρ "
+                                                   f"(eq 6; default {_DEP['rho']:g}).",
+                                              callback=finite("rho"), show_default=False)]
+Bias = Annotated[Optional[float], typer.Option("--h", help=f"DEP activation bias h (eq 7; default {_DEP['h']:g}).",
+                                               callback=finite("h", positive=False), show_default=False)]
 CReset = Annotated[bool, typer.Option("--c-reset", help="Zero C at t = 2, as the code of Pinneri & Martius (2018).")]
-Record = Annotated[Optional[Path], typer.Option("--record", help="Recording path (default: recordings/<task>-<UTC time>.rrd).", show_default=False)]
+Record = Annotated[Optional[Path], typer.Option("--record",
+                                                help="Recording path (default: recordings/<task>-<UTC time>.rrd).",
+                                                show_default=False)]
 NoRecord = Annotated[bool, typer.Option("--no-record", help="Do not write a recording.")]
-RecordCandidates = Annotated[int, typer.Option("--record-candidates", help="Also record every tried candidate's paths, every K-th step (0: off).", min=0, metavar="K")]
+RecordCandidates = Annotated[int, typer.Option("--record-candidates",
+                                               help="Also record every tried candidate's paths, "
+                                                    "every K-th step (0: off).",
+                                               min=0, metavar="K")]
 Json = Annotated[bool, typer.Option("--json", help="Print one JSON object on stdout.")]
 GridSize = Annotated[int, typer.Option("--grid-size", help="Values per C0 entry (paper: 8).", min=1)]
-GridLow = Annotated[float, typer.Option("--grid-low", help="Lowest C0 entry value.", callback=finite("grid-low", positive=False))]
-GridHigh = Annotated[float, typer.Option("--grid-high", help="Highest C0 entry value.", callback=finite("grid-high", positive=False))]
-Objective = Annotated[str, typer.Option(help="first: the first success in grid order (the paper); fastest: the success in the fewest DEP steps.")]
-Sampler = Annotated[Optional[str], typer.Option(help="C0 candidates: grid (the paper's), random or sobol (default: grid for ≤ 2 joints, sobol beyond).", show_default=False)]
-Candidates = Annotated[Optional[int], typer.Option("--candidates", help="Candidate budget of the random and sobol samplers (default 4096).", min=1, show_default=False)]
+GridLow = Annotated[float, typer.Option("--grid-low", help="Lowest C0 entry value.",
+                                        callback=finite("grid-low", positive=False))]
+GridHigh = Annotated[float, typer.Option("--grid-high", help="Highest C0 entry value.",
+                                         callback=finite("grid-high", positive=False))]
+Objective = Annotated[str, typer.Option(help="first: the first success in grid order (the paper); "
+                                             "fastest: the success in the fewest DEP steps.")]
+Sampler = Annotated[Optional[str], typer.Option(help="C0 candidates: grid (the paper's), random or sobol "
+                                                     "(default: grid for ≤ 2 joints, sobol beyond).",
+                                                show_default=False)]
+Candidates = Annotated[Optional[int], typer.Option("--candidates",
+                                                   help="Candidate budget of the random and sobol samplers "
+                                                        "(default 4096).",
+                                                   min=1, show_default=False)]
 Seed = Annotated[int, typer.Option("--seed", help="Seed of the random and sobol samplers.", min=0)]
-Engine = Annotated[str, typer.Option(help="Search kernel: simd (fast, SIMD lanes) or scalar (one candidate per thread); both bit-identical to the reference.")]
+Engine = Annotated[str, typer.Option(help="Search kernel: simd (fast, SIMD lanes) or scalar "
+                                          "(one candidate per thread); both bit-identical to the reference.")]

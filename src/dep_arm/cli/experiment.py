@@ -32,9 +32,12 @@ EXIT_SOME_FAILED = 1
 Seed = Annotated[int, typer.Option(help="Seed of the random starts, targets and radii (a whole number ≥ 0).")]
 Out = Annotated[Path, typer.Option("--out", help="Folder for the tables, figures and recordings.")]
 NoRecord = Annotated[bool, typer.Option("--no-record", help="Write no recordings.")]
-NoRecordDep = Annotated[bool, typer.Option("--no-record", help="Accepted for symmetry: DEP-only experiments write no recordings.")]
-Starts = Annotated[Optional[int], typer.Option(help="Random start positions (default: the paper's count).", min=1, show_default=False)]
-Targets = Annotated[Optional[int], typer.Option(help="Random targets (default: the paper's count).", min=1, show_default=False)]
+NoRecordDep = Annotated[bool, typer.Option("--no-record",
+                                           help="Accepted for symmetry: DEP-only experiments write no recordings.")]
+Starts = Annotated[Optional[int], typer.Option(help="Random start positions (default: the paper's count).", min=1,
+                                               show_default=False)]
+Targets = Annotated[Optional[int], typer.Option(help="Random targets (default: the paper's count).", min=1,
+                                                show_default=False)]
 
 
 def _finish(study, as_json: bool) -> None:
@@ -94,7 +97,8 @@ def _reduced(value: Optional[int], default: int) -> int:
 
 @experiment_app.command()
 def reach(seed: Seed = 0, out: Out = Path("results"), no_record: NoRecord = False, as_json: Json = False,
-          starts: Starts = None, targets: Targets = None, tolerance: Annotated[float, typer.Option(help="ε [m].")] = 0.01,
+          starts: Starts = None, targets: Targets = None,
+          tolerance: Annotated[float, typer.Option(help="ε [m].")] = 0.01,
           steps: Steps = None, grid_size: GridSize = 8, tau: Tau = None, kappa: Kappa = None,
           engine: Engine = "simd") -> None:
     """Reach: 10 random starts × 10 random targets, ε = 0.01 m (paper Fig. 5: 100/100)."""
@@ -108,11 +112,14 @@ def reach(seed: Seed = 0, out: Out = Path("results"), no_record: NoRecord = Fals
 
 @experiment_app.command()
 def circle(seed: Seed = 0, out: Out = Path("results"), no_record: NoRecord = False, as_json: Json = False,
-           starts: Starts = None, radii: Annotated[Optional[int], typer.Option(help="Random radii (default 5).", min=1, show_default=False)] = None,
+           starts: Starts = None,
+           radii: Annotated[Optional[int], typer.Option(help="Random radii (default 5).", min=1,
+                                                        show_default=False)] = None,
            tolerance: Annotated[float, typer.Option(help="ε on the mean squared radius error [m²].")] = 0.01,
            steps: Steps = None, grid_size: GridSize = 8, tau: Tau = None, kappa: Kappa = None,
            engine: Engine = "simd",
-           degenerate: Annotated[str, typer.Option(help="Eq 12's degenerate steps: miss (the paper's arithmetic) or hold (the earlier convention).")] = "miss") -> None:
+           degenerate: Annotated[str, typer.Option(help="Eq 12's degenerate steps: miss (the paper's arithmetic) "
+                                                        "or hold (the earlier convention).")] = "miss") -> None:
     """Circle: 5 random starts × 5 random radii (paper Fig. 6: 25/25)."""
     from dep_arm.experiments.circle import run_circle
     from dep_arm.experiments.study import to_stderr
@@ -126,7 +133,8 @@ def circle(seed: Seed = 0, out: Out = Path("results"), no_record: NoRecord = Fal
 @experiment_app.command()
 def tolerance(seed: Seed = 0, out: Out = Path("results"), no_record: NoRecord = False, as_json: Json = False,
               starts: Starts = None, targets: Targets = None,
-              tolerances: Annotated[str, typer.Option(help="ε values [m], comma-separated.")] = "0.005,0.01,0.015,0.02,0.025,0.05",
+              tolerances: Annotated[str, typer.Option(help="ε values [m], comma-separated.")] = (
+                  "0.005,0.01,0.015,0.02,0.025,0.05"),
               steps: Steps = None, grid_size: GridSize = 8, tau: Tau = None, kappa: Kappa = None,
               engine: Engine = "simd") -> None:
     """Search steps vs reach tolerance ε on the same 25 start/target pairs (paper Fig. 7)."""
@@ -134,7 +142,8 @@ def tolerance(seed: Seed = 0, out: Out = Path("results"), no_record: NoRecord = 
     from dep_arm.experiments.tolerance import run_tolerance
 
     _finish(run_tolerance(_arm(), seed=seed, n_starts=_reduced(starts, 5), n_targets=_reduced(targets, 5),
-                          tolerances=parse_floats("--tolerances", tolerances), params=dep_params(tau, kappa), **given(steps=steps),
+                          tolerances=parse_floats("--tolerances", tolerances), params=dep_params(tau, kappa),
+                          **given(steps=steps),
                           grid=_grid(grid_size), engine=engine, out=out, record=not no_record,
                           progress=to_stderr), as_json)
 
@@ -150,14 +159,16 @@ def sensitivity(seed: Seed = 0, out: Out = Path("results"), no_record: NoRecord 
     from dep_arm.experiments.study import to_stderr
 
     _finish(run_sensitivity(_arm(), seed=seed, n_starts=_reduced(starts, 5), n_targets=_reduced(targets, 5),
-                            kappas=parse_floats("--kappas", kappas), taus=parse_floats("--taus", taus), **given(steps=steps),
+                            kappas=parse_floats("--kappas", kappas), taus=parse_floats("--taus", taus),
+                            **given(steps=steps),
                             grid=_grid(grid_size), engine=engine, out=out, record=not no_record,
                             progress=to_stderr), as_json)
 
 
 @experiment_app.command()
 def attractors(seed: Seed = 0, out: Out = Path("results"), no_record: NoRecordDep = False, as_json: Json = False,
-               resolution: Annotated[int, typer.Option(help="Initial (x1, x2) per axis (paper map: ≥ 200).", min=2)] = 200,
+               resolution: Annotated[int, typer.Option(help="Initial (x1, x2) per axis (paper map: ≥ 200).",
+                                                       min=2)] = 200,
                steps: Annotated[int, typer.Option(help="DEP steps per run.", min=2)] = 5000,
                tau: Tau = None, kappa: Kappa = None) -> None:
     """The attractor map over initial (x1, x2) ∈ [−1, 1]², strict and with the C reset (paper Fig. 2B)."""
@@ -183,7 +194,9 @@ def limit_cycles(seed: Seed = 0, out: Out = Path("results"), no_record: NoRecord
 @experiment_app.command("all")
 def all_experiments(seed: Seed = 0, out: Out = Path("results"), no_record: NoRecord = False, as_json: Json = False,
                     engine: Engine = "simd",
-                    with_sensitivity: Annotated[bool, typer.Option("--with-sensitivity", help="Also run the κ × τ study (300 more searches).")] = False) -> None:
+                    with_sensitivity: Annotated[bool, typer.Option("--with-sensitivity",
+                                                                   help="Also run the κ × τ study "
+                                                                        "(300 more searches).")] = False) -> None:
     """Every experiment above on the paper's protocols, into one folder (with summary.md)."""
     from dep_arm.experiments.study import to_stderr
     from dep_arm.experiments.suite import run_all

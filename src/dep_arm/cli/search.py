@@ -125,16 +125,23 @@ def reach(
         return task
 
     _run("reach", start=start, urdf=urdf, ee_frame=ee_frame, robot=robot, steps=steps,
-         params=dep_params(tau, kappa, rho, h, c_reset), grid_args=(grid_size, grid_low, grid_high, sampler, candidates, seed),
+         params=dep_params(tau, kappa, rho, h, c_reset),
+         grid_args=(grid_size, grid_low, grid_high, sampler, candidates, seed),
          record=record, no_record=no_record, record_candidates=record_candidates, as_json=as_json,
          engine=engine, make_task=make_task, objective=objective)
 
 
 def circle(
     start: Start,
-    radius: Annotated[float, typer.Option(help="Circle radius about the first joint's axis [m].", callback=finite("radius"), show_default=False)],
-    omega: Annotated[Optional[float], typer.Option(help="Joint 1 speed ω [rad/step] (eq 12; default 2π/100, the paper's).", callback=finite("omega"), show_default=False)] = None,
-    degenerate: Annotated[str, typer.Option(help="Where eq 12's triangle is degenerate (DEP at rest): miss, the step counts as an infinite error so no window holding it succeeds (the paper's arithmetic, DESIGN.md §2); hold, θ2 keeps its last value and the step counts (the earlier convention).")] = "miss",
+    radius: Annotated[float, typer.Option(help="Circle radius about the first joint's axis [m].",
+                                          callback=finite("radius"), show_default=False)],
+    omega: Annotated[Optional[float], typer.Option(help="Joint 1 speed ω [rad/step] "
+                                                        "(eq 12; default 2π/100, the paper's).",
+                                                   callback=finite("omega"), show_default=False)] = None,
+    degenerate: Annotated[str, typer.Option(help="Where eq 12's triangle is degenerate (DEP at rest): miss, the step "
+                                                 "counts as an infinite error so no window holding it succeeds (the "
+                                                 "paper's arithmetic, DESIGN.md §2); hold, θ2 keeps its last value and "
+                                                 "the step counts (the earlier convention).")] = "miss",
     tolerance: Tolerance = 0.01,
     steps: Steps = None,
     urdf: Urdf = None,
@@ -168,7 +175,8 @@ def circle(
         return make_circle_task(arm, q_start, radius, omega, tolerance, degenerate)
 
     _run("circle", start=start, urdf=urdf, ee_frame=ee_frame, robot=robot, steps=steps,
-         params=dep_params(tau, kappa, rho, h, c_reset), grid_args=(grid_size, grid_low, grid_high, sampler, candidates, seed),
+         params=dep_params(tau, kappa, rho, h, c_reset),
+         grid_args=(grid_size, grid_low, grid_high, sampler, candidates, seed),
          record=record, no_record=no_record, record_candidates=record_candidates, as_json=as_json,
          engine=engine, make_task=make_task)
 
@@ -176,7 +184,9 @@ def circle(
 def coverage(
     start: Start,
     resolution: Annotated[float, typer.Option(help="Cell size of the map [m].", callback=finite("resolution"))] = 0.02,
-    tolerance: Annotated[Optional[float], typer.Option(help="A cell counts as reached within this of its centre [m] (default: resolution/2).", callback=finite("tolerance"), show_default=False)] = None,
+    tolerance: Annotated[Optional[float], typer.Option(help="A cell counts as reached within this of its centre [m] "
+                                                            "(default: resolution/2).",
+                                                       callback=finite("tolerance"), show_default=False)] = None,
     steps: Steps = None,
     urdf: Urdf = None,
     ee_frame: EeFrame = None,
@@ -191,7 +201,8 @@ def coverage(
     sampler: Sampler = None,
     candidates: Candidates = None,
     seed: Seed = 0,
-    out: Annotated[Path, typer.Option(help="Folder for coverage.json, coverage.png and coverage.rrd.")] = Path("recordings/coverage"),
+    out: Annotated[Path, typer.Option(help="Folder for coverage.json, coverage.png and "
+                                           "coverage.rrd.")] = Path("recordings/coverage"),
     no_record: NoRecord = False,
     as_json: Json = False,
 ) -> None:

@@ -15,7 +15,8 @@ from dep_arm.cli.guard import fail
 
 def view(
     file: Annotated[Path, typer.Argument(help="A .rrd recording.", show_default=False)],
-    web: Annotated[bool, typer.Option("--web", help="Serve the browser viewer on 127.0.0.1 instead of opening a window.")] = False,
+    web: Annotated[bool, typer.Option("--web", help="Serve the browser viewer on 127.0.0.1 instead of opening "
+                                                    "a window.")] = False,
 ) -> None:
     """Open a recording in the rerun viewer."""
     from dep_arm.recording import check_recording
