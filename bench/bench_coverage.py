@@ -48,9 +48,8 @@ def reach_floor(arm, grid, steps):
     x0 = (start_pose(arm, START) - jr.centre) / jr.half_range
     C0s = np.ascontiguousarray(grid.candidates(0, len(grid)))
     p = DepParams()
-    args = (C0s, x0, p.tau, p.kappa, p.rho, p.h, p.c_reset, steps, jr.centre, jr.half_range, *arm.chain.arrays,
-            np.array([-0.4, 0.5, 0.0]), 1e-12)
-    simd.reach_search(*args[:7], 10, *args[8:])
+    args = (C0s, x0, p, steps, jr, arm.chain, np.array([-0.4, 0.5, 0.0]), 1e-12)
+    simd.reach_search(*args[:3], 10, *args[4:])
     best = np.inf
     for _ in range(2):
         t0 = time.perf_counter()

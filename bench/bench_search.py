@@ -32,12 +32,15 @@ with warnings.catch_warnings():
     warnings.filterwarnings("ignore", message="nopython is set for njit", category=RuntimeWarning)
     from dep_arm.numerics.jit import parallel_jit, prange
     from dep_arm.engine import simd
+    from dep_arm.drivers import JointRange
+    from dep_arm.params import DepParams
     from dep_arm.search.search import DEFAULT_CHUNK
 
 L1 = L2 = 0.5  # [m], paper §2.3
 START = (0.6, 0.3)  # [m]
 TAU, KAPPA, RHO, H = 10.0, 2.0, 1e-6, 0.0
 OMEGA = 2 * math.pi / 100  # [rad/step], T = 100
+DEP = DepParams(tau=TAU, kappa=KAPPA, rho=RHO, h=H)
 RADIUS = 0.5  # [m]
 TOL = 1e-12  # nothing reaches it: every candidate runs every step
 TARGET = np.array([-0.4, 0.5, 0.0])
@@ -218,11 +221,11 @@ def main():
     lane_steps = K * steps
 
     def engine_reach(C=C0s, s=steps, cycles=True, steps_out=None):
-        return simd.reach_search(C, x0, TAU, KAPPA, RHO, H, False, s, centre, half, *ARM, TARGET, TOL,
+        return simd.reach_search(C, x0, DEP, s, JointRange(centre, half), ARM, TARGET, TOL,
                                  cycles=cycles, steps_out=steps_out)
 
     def engine_circle(C=C0s, s=steps, cycles=True, steps_out=None):
-        return simd.circle_search(C, x0, TAU, KAPPA, RHO, H, False, s, q_start, OMEGA, *ARM,
+        return simd.circle_search(C, x0, DEP, s, q_start, OMEGA, ARM,
                                   AXIS_ORIGIN, AXIS_DIR, RADIUS, TOL, cycles=cycles, steps_out=steps_out)
 
     def chunked(run):

@@ -8,7 +8,9 @@ import pytest
 from dep_arm.coverage import coverage_map
 from dep_arm.engine import scalar_coverage as scalar_kernel
 from dep_arm.engine.simd import coverage as simd_kernel
+from dep_arm.drivers import JointRange
 from dep_arm.errors import ParameterError
+from dep_arm.params import DepParams
 from dep_arm.search.grid import Grid
 from dep_arm.search.search import search
 from dep_arm.tasks import ReachTask
@@ -86,7 +88,8 @@ def fixed_ee_chain(x):
 def test_kernels_agree_on_cell_borders_and_outside_the_map(x, reached):
     N, res = 2, 0.05
     C0s = Grid(2, size=2).candidates(0, 16)
-    args = (C0s, np.zeros(2), 10.0, 2.0, 1e-6, 0.0, False, 5, np.zeros(2), np.ones(2), *fixed_ee_chain(x),
+    args = (C0s, np.zeros(2), DepParams(tau=10.0, kappa=2.0, rho=1e-6, h=0.0), 5,
+            JointRange(centre=np.zeros(2), half_range=np.ones(2)), fixed_ee_chain(x),
             np.zeros(3), np.array([1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0]), res, N, res / 2, 2)
     simd = simd_kernel.coverage_kernel(*args)
     scalar = scalar_kernel.coverage_kernel(*args)
@@ -115,7 +118,7 @@ def test_finishing_candidates_whose_state_repeats_leaves_the_map_as_it_is(arm, t
     jr = JointRange.of(arm)
     x0 = ReachDriver().initial_input(start_pose(arm, [0.6, 0.3]), jr)
     C0s = Grid(2).candidates(0, 4096)[::5]
-    args = (C0s, x0, 10.0, 2.0, 1e-6, 0.0, c_reset, 2500, jr.centre, jr.half_range, *arm.chain.arrays,
+    args = (C0s, x0, DepParams(tau=10.0, kappa=2.0, rho=1e-6, h=0.0, c_reset=c_reset), 2500, jr, arm.chain,
             arm.base_axis[0], np.array([1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0]), 0.05, 21, tolerance, 2)
     early = simd_kernel.coverage_kernel(*args)
     full = simd_kernel.coverage_kernel(*args, cycles=False)

@@ -172,8 +172,7 @@ def test_compiled_dep_trajectories_are_bit_identical_to_the_reference_stepper(ar
     jr = JointRange.of(arm)
     x0 = (q_start - jr.centre) / jr.half_range
     C0s = Grid(2).values[rng.integers(0, 8, size=(6, 2, 2))]
-    xs, ees = trace_candidates(circle, C0s, x0, params.tau, params.kappa, params.rho, params.h, params.c_reset,
-                               600, 1, jr.centre, jr.half_range, q_start, 2 * math.pi / 100, *arm.chain.arrays)
+    xs, ees = trace_candidates(circle, C0s, x0, params, 600, 1, jr, q_start, 2 * math.pi / 100, arm.chain)
     task = make_circle_task(arm, q_start, 0.5, 2 * math.pi / 100, 0.01) if circle else ReachTask(target=[0, 0.5])
     for k, C0 in enumerate(C0s):
         ref = simulate(arm, task, params, C0, x0, q_start, 600, stop_at_hit=False)

@@ -19,6 +19,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from dep_arm.dep import dep_step, initial_state
+from dep_arm.drivers import JointRange
 from dep_arm.params import DepParams
 
 from dep_arm.engine import simd
@@ -141,11 +142,12 @@ def run_reach(C0s, x0, c_reset, steps, arm, target, tol, centre=None, half=None,
     n = x0.shape[0]
     centre = np.zeros(n) if centre is None else centre
     half = np.full(n, math.pi) if half is None else half
-    return simd.reach_search(C0s, x0, *PARAMS.values(), c_reset, steps, centre, half, *arm, target, tol, **options)
+    return simd.reach_search(C0s, x0, DepParams(**PARAMS, c_reset=c_reset), steps, JointRange(centre, half), arm,
+                             target, tol, **options)
 
 
 def run_circle(C0s, x0, c_reset, steps, q_start, arm, axis_origin, axis_dir, radius, tol, **options):
-    return simd.circle_search(C0s, x0, *PARAMS.values(), c_reset, steps, q_start, OMEGA, *arm,
+    return simd.circle_search(C0s, x0, DepParams(**PARAMS, c_reset=c_reset), steps, q_start, OMEGA, arm,
                               axis_origin, axis_dir, radius, tol, **options)
 
 
@@ -157,9 +159,9 @@ def run_circle(C0s, x0, c_reset, steps, q_start, arm, axis_origin, axis_dir, rad
 def test_dep_state_of_every_lane_is_bit_identical_to_the_oracle(n, c_reset):
     """Loaded and stepped as the kernels do it: a queue of 6 candidates, the C reset per lane."""
     C0s, x0 = case(n, seed=10 + n, K=6)
-    xp, x, xn, _, _, _, c, *_ = lanes._layout(n)
-    lane_t, rows = lanes._queue_layout(n, 0)[2], lanes._queue_layout(n, 0)[-1]
-    S = np.empty((rows, simd.LANES))
+    layout, queue = lanes._layout(n), lanes._queue_layout(n, 0)
+    xp, x, xn, c, lane_t = layout.x_prev, layout.x, layout.x_next, layout.c, queue.lane_t
+    S = np.empty((queue.count, simd.LANES))
     lanes._start_queue(S, n, 0, C0s, 0, len(C0s), x0)
     oracles = [dep_rollout(C0, x0, c_reset, 300, **PARAMS) for C0 in C0s]
     for _ in range(300):
@@ -338,9 +340,10 @@ def test_finishing_a_circle_whose_state_repeats_changes_no_result(n, c_reset):
 def test_a_circle_lane_repeats_only_if_its_held_elbow_is_the_same_too(n):
     """The held cos θ_1 and sin θ_1 carry over from step to step: part of the compared state."""
     C0s, x0 = case(n, seed=76, K=3)
-    cos_row, sin_row = lanes._layout(n)[4:6]
-    _, _, lane_t, _, cycled, _, rows = lanes._queue_layout(n, 2)
-    S = np.zeros((rows, simd.LANES))
+    cos_row, sin_row = lanes._layout(n).cos_row, lanes._layout(n).sin_row
+    queue = lanes._queue_layout(n, 2)
+    lane_t, cycled = queue.lane_t, queue.cycled
+    S = np.zeros((queue.count, simd.LANES))
     lanes._start_queue(S, n, 2, C0s, 0, len(C0s), x0)
     S[cos_row + 1], S[sin_row + 1] = 0.6, 0.8
     S[lane_t] = 10.0
@@ -394,8 +397,8 @@ def test_wrong_shapes_are_refused_with_a_message():
     with pytest.raises(ValueError, match="C0s"):
         run_reach(np.zeros((3, 2, 3)), np.zeros(2), False, 10, PLANAR_2, np.ones(3), 0.1)
     with pytest.raises(ValueError, match="omega"):
-        simd.circle_search(np.zeros((1, 2, 2)), np.zeros(2), *PARAMS.values(), False, 10, np.zeros(2), 0.0,
-                           *PLANAR_2, np.zeros(3), np.array([0.0, 0.0, 1.0]), 0.5, 0.1)
+        simd.circle_search(np.zeros((1, 2, 2)), np.zeros(2), DepParams(**PARAMS), 10, np.zeros(2), 0.0,
+                           PLANAR_2, np.zeros(3), np.array([0.0, 0.0, 1.0]), 0.5, 0.1)
 
 
 # --------------------------------------------------------------------------- exact thresholds
@@ -425,12 +428,12 @@ def test_the_stage_loops_compile_to_packed_vector_code():
     @numba.njit(error_model="numpy")
     def one_step(S, chain, centre, half):
         layout = lanes._layout(2)
-        xn, cos_row, sin_row, fk, scr = layout[2], layout[4], layout[5], layout[9], layout[15]
+        xn, cos_row, sin_row, fk, scr = layout.x_next, layout.cos_row, layout.sin_row, layout.fk, layout.scr
         stages._dep_step(S, 2, 10.0, 2.0, 1e-6, 0.0)
         stages._reach_angles(S, 2, xn, cos_row, sin_row, centre, half, scr)
         kinematics._forward_kinematics(S, cos_row, sin_row, fk, chain)
 
-    S = np.random.default_rng(0).uniform(-0.5, 0.5, (lanes._layout(2)[-1], simd.LANES))
+    S = np.random.default_rng(0).uniform(-0.5, 0.5, (lanes._layout(2).count, simd.LANES))
     one_step(S, kinematics._chain_in_axis_frames(*PLANAR_2), np.zeros(2), np.full(2, math.pi))
     asm = one_step.inspect_asm(one_step.signatures[0])
     assert not re.search(r"call\w*\s+\S*(tanh|sin|cos|exp)", asm)
@@ -449,7 +452,7 @@ PLANAR_3_RAISED = chain_arrays([[0.1, -0.2, 0.3], [0.5, 0, 0.05], [0.3, 0.1, -0.
 @numba.njit(error_model="numpy")
 def _fk_of_rows(S, chain):
     layout = lanes._layout(3)
-    kinematics._forward_kinematics(S, layout[4], layout[5], layout[9], chain)
+    kinematics._forward_kinematics(S, layout.cos_row, layout.sin_row, layout.fk, chain)
 
 
 #: The xz-plane arm: joints about y, so the base frame is turned onto the axis frame.
@@ -467,9 +470,9 @@ def test_the_turn_only_forward_kinematics_rounds_exactly_as_the_general_one(arm)
     chain = kinematics._chain_in_axis_frames(*arm)
     layout = lanes._layout(3)
     theta = np.random.default_rng(3).uniform(-math.pi, math.pi, (3, simd.LANES))
-    S = np.zeros((layout[-1], simd.LANES))
-    S[layout[4]:layout[4] + 3], S[layout[5]:layout[5] + 3] = np.cos(theta), np.sin(theta)
-    fk = slice(layout[9], layout[9] + 3)
+    S = np.zeros((layout.count, simd.LANES))
+    S[layout.cos_row:layout.cos_row + 3], S[layout.sin_row:layout.sin_row + 3] = np.cos(theta), np.sin(theta)
+    fk = slice(layout.fk, layout.fk + 3)
     turned, general = S.copy(), S.copy()
     _fk_of_rows(turned, chain)
     _fk_of_rows(general, chain[:-1] + (np.zeros_like(chain[-1]),))

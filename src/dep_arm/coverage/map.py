@@ -183,9 +183,8 @@ def coverage_map(
 
     def run(C0s, rollout_steps):
         return interruptible(
-            coverage_kernel, np.ascontiguousarray(C0s), x0, params.tau, params.kappa, params.rho, params.h,
-            params.c_reset, int(rollout_steps), jr.centre, jr.half_range, *arm.chain.arrays, origin, e_u, e_v,
-            float(resolution), N, tolerance, numba.get_num_threads())
+            coverage_kernel, np.ascontiguousarray(C0s), x0, params, int(rollout_steps), jr, arm.chain, origin, e_u,
+            e_v, float(resolution), N, tolerance, numba.get_num_threads())
 
     run(grid.candidates(0, 1), 1)  # compile or load the kernel before the clock starts
     t0 = time.perf_counter()

@@ -2,9 +2,11 @@
 
 These are the batched search rollouts written as close to the reference (``dep.dep_step``,
 ``drivers``, ``tasks``) as compiled code allows — the same operations in the same order and the
-same tanh and arccos (sin and cos of the forward kinematics: :mod:`dep_arm.numerics.fastmath`), so the DEP trajectories are bit-identical to the reference's; the SIMD engine
-(the ``simd`` package) is the fast one.
-Both take the same arguments and are tested equal to the reference.
+same tanh and arccos (sin and cos of the forward kinematics: :mod:`dep_arm.numerics.fastmath`),
+so the DEP trajectories are bit-identical to the reference's. The SIMD engine (the ``simd``
+package) is the fast one, with the one DEP step every fast kernel shares; this engine keeps its
+own, deliberately: written the straightforward way, it is the independent compiled cross-check
+of that step (both take the same arguments and are tested equal to the reference and to each other).
 """
 
 from __future__ import annotations
@@ -14,7 +16,9 @@ import math
 import numpy as np
 
 from dep_arm.numerics.jit import jit, parallel_jit, prange
-from dep_arm.drivers import DEGENERATE_SPEED
+from dep_arm.dep import C_RESET_STEP
+from dep_arm.drivers import DEGENERATE_SPEED, rotation_steps
+from dep_arm.engine.arguments import chain_arrays, dep_constants, joint_arrays
 from dep_arm.kinematics.chain import chain_position
 from dep_arm.numerics.fastmath import fast_tanh, fixed_acos
 
@@ -64,9 +68,30 @@ def _elbow_angle(x_prev, x, x_next, previous, miss):
     return fixed_acos(min(1.0, max(-1.0, cos_angle))), False
 
 
+def reach_search(C0s, x0, dep, steps, joints, chain, target, tol):
+    """As :func:`dep_arm.engine.simd.reach.reach_search` (same arguments, same results)."""
+    return _reach_kernel(C0s, x0, *dep_constants(dep), steps, *joint_arrays(joints), *chain_arrays(chain), target, tol)
+
+
+def circle_search(C0s, x0, dep, steps, q_start, omega, chain, axis_origin, axis_dir, radius, tol, miss=True):
+    """As :func:`dep_arm.engine.simd.circle.circle_search` (same arguments, same results)."""
+    return _circle_kernel(C0s, x0, *dep_constants(dep), steps, q_start, omega, rotation_steps(omega),
+                          *chain_arrays(chain), axis_origin, axis_dir, radius, tol, miss)
+
+
+def trace_candidates(circle, C0s, x0, dep, steps, every, joints, q_start, omega, chain, miss=True):
+    """DEP-space and end-effector paths of every candidate at steps 0, every, 2·every, …
+
+    Returns x (K, m, n) and ee (K, m, 3) with m = steps // every + 1. ``circle`` selects the
+    circle driver (eq 12) instead of the reach driver (eq 11).
+    """
+    return _trace_kernel(circle, C0s, x0, *dep_constants(dep), steps, every, *joint_arrays(joints), q_start, omega,
+                         *chain_arrays(chain), miss)
+
+
 @parallel_jit
-def reach_search(C0s, x0, tau, kappa, rho, h, c_reset, steps, centre, half,
-                 joint_origin, joint_rot, joint_axis, joint_index, ee_offset, target, tol):
+def _reach_kernel(C0s, x0, tau, kappa, rho, h, c_reset, steps, centre, half,
+                  joint_origin, joint_rot, joint_axis, joint_index, ee_offset, target, tol):
     K, n = C0s.shape[0], x0.shape[0]
     hit_step = np.full(K, -1, dtype=np.int64)
     best = np.full(K, np.inf)
@@ -76,7 +101,7 @@ def reach_search(C0s, x0, tau, kappa, rho, h, c_reset, steps, centre, half,
         x_prev, x, x_next = x0.copy(), x0.copy(), x0.copy()
         y, theta, p = np.empty(n), np.empty(n), np.empty(3)
         for t in range(1, steps + 1):
-            if c_reset and t == 3:  # the state after 2 steps has its C zeroed (dep.C_RESET_STEP)
+            if c_reset and t == C_RESET_STEP + 1:  # the state after C_RESET_STEP steps has C zeroed
                 C[:, :] = 0.0
             _dep_step(x_prev, x, x_next, C, C_hat, y, tau, kappa, rho, h)
             for i in range(n):
@@ -92,11 +117,10 @@ def reach_search(C0s, x0, tau, kappa, rho, h, c_reset, steps, centre, half,
 
 
 @parallel_jit
-def circle_search(C0s, x0, tau, kappa, rho, h, c_reset, steps, q_start, omega,
-                  joint_origin, joint_rot, joint_axis, joint_index, ee_offset,
-                  axis_origin, axis_dir, radius, tol, miss=True):
+def _circle_kernel(C0s, x0, tau, kappa, rho, h, c_reset, steps, q_start, omega, T,
+                   joint_origin, joint_rot, joint_axis, joint_index, ee_offset,
+                   axis_origin, axis_dir, radius, tol, miss):
     K, n = C0s.shape[0], x0.shape[0]
-    T = math.ceil(2 * math.pi / omega)
     hit_step = np.full(K, -1, dtype=np.int64)
     best = np.full(K, np.inf)
     mse_at_hit = np.full(K, np.inf)
@@ -108,7 +132,7 @@ def circle_search(C0s, x0, tau, kappa, rho, h, c_reset, steps, q_start, omega,
         theta = q_start.copy()
         window = np.zeros(T)  # squared radius errors of the last T steps, a ring buffer
         for t in range(1, steps + 1):
-            if c_reset and t == 3:
+            if c_reset and t == C_RESET_STEP + 1:
                 C[:, :] = 0.0
             _dep_step(x_prev, x, x_next, C, C_hat, y, tau, kappa, rho, h)
             theta[0] = q_start[0] + omega * t
@@ -136,13 +160,8 @@ def circle_search(C0s, x0, tau, kappa, rho, h, c_reset, steps, q_start, omega,
 
 
 @parallel_jit
-def trace_candidates(circle, C0s, x0, tau, kappa, rho, h, c_reset, steps, every, centre, half,
-                     q_start, omega, joint_origin, joint_rot, joint_axis, joint_index, ee_offset, miss=True):
-    """DEP-space and end-effector paths of every candidate at steps 0, every, 2·every, …
-
-    Returns x (K, m, n) and ee (K, m, 3) with m = steps // every + 1. ``circle`` selects the
-    circle driver (eq 12) instead of the reach driver (eq 11).
-    """
+def _trace_kernel(circle, C0s, x0, tau, kappa, rho, h, c_reset, steps, every, centre, half,
+                  q_start, omega, joint_origin, joint_rot, joint_axis, joint_index, ee_offset, miss):
     K, n = C0s.shape[0], x0.shape[0]
     m = steps // every + 1
     xs = np.empty((K, m, n))
@@ -155,7 +174,7 @@ def trace_candidates(circle, C0s, x0, tau, kappa, rho, h, c_reset, steps, every,
         theta = q_start.copy()
         for t in range(steps + 1):
             if t > 0:
-                if c_reset and t == 3:
+                if c_reset and t == C_RESET_STEP + 1:
                     C[:, :] = 0.0
                 _dep_step(x_prev, x, x_next, C, C_hat, y, tau, kappa, rho, h)
             if circle:  # every step: a degenerate triangle holds the previous θ2 (for display)

@@ -12,6 +12,8 @@ import math
 
 import numpy as np
 
+from dep_arm.dep import C_RESET_STEP
+from dep_arm.engine.arguments import chain_arrays, dep_constants, joint_arrays
 from dep_arm.numerics.jit import parallel_jit, prange
 from dep_arm.kinematics.chain import chain_position
 from dep_arm.engine.scalar import _dep_step
@@ -19,16 +21,21 @@ from dep_arm.engine.scalar import _dep_step
 NEVER = np.iinfo(np.int64).max
 
 
-@parallel_jit
-def coverage_kernel(C0s, x0, tau, kappa, rho, h, c_reset, steps, centre, half,
-                    joint_origin, joint_rot, joint_axis, joint_index, ee_offset,
-                    origin, e_u, e_v, resolution, half_cells, tol, workers):
+def coverage_kernel(C0s, x0, dep, steps, joints, chain, origin, e_u, e_v, resolution, half_cells, tol, workers):
     """Per cell of a (2N+1)² map (N = ``half_cells``), centres at origin + (i−N, j−N)·resolution:
 
     first_candidate, first_step: the lowest candidate index (0-based) reaching the cell and
     its first step; fastest_candidate, fastest_step: the fewest steps over all candidates,
     ties to the lower index. NEVER / -1 where nothing reaches the cell.
     """
+    return _coverage_kernel(C0s, x0, *dep_constants(dep), steps, *joint_arrays(joints), *chain_arrays(chain),
+                            origin, e_u, e_v, resolution, half_cells, tol, workers)
+
+
+@parallel_jit
+def _coverage_kernel(C0s, x0, tau, kappa, rho, h, c_reset, steps, centre, half,
+                     joint_origin, joint_rot, joint_axis, joint_index, ee_offset,
+                     origin, e_u, e_v, resolution, half_cells, tol, workers):
     K, n = C0s.shape[0], x0.shape[0]
     side = 2 * half_cells + 1
     first_step = np.full((workers, side, side), NEVER, dtype=np.int64)
@@ -44,7 +51,7 @@ def coverage_kernel(C0s, x0, tau, kappa, rho, h, c_reset, steps, centre, half,
             C[:, :] = C0s[k]
             x_prev[:], x[:], x_next[:] = x0, x0, x0
             for t in range(1, steps + 1):
-                if c_reset and t == 3:
+                if c_reset and t == C_RESET_STEP + 1:
                     C[:, :] = 0.0
                 _dep_step(x_prev, x, x_next, C, C_hat, y, tau, kappa, rho, h)
                 for i in range(n):

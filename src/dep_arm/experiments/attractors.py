@@ -3,14 +3,9 @@
 Every run starts from the convention of DESIGN.md §1, x^{-1} = x^0 = x^1 = x0 (zero initial
 velocities) and C^0 = C0, and is rolled out for ``steps`` DEP steps.
 
-The kernel (:func:`dep_tails`) performs the operations of :func:`dep_arm.dep.dep_step` in the
-same order (C update as ``C + (outer(xdot_new, xdot_old) − C)/tau``, ‖C‖² summed row-major,
-``Ĉ = (kappa C)/(‖C‖ + rho)``, each row of Ĉ x summed left to right from 0.0, the reference's ``tanh``),
-so it reproduces the reference stepper bit for bit (tested). It is written for the paper's two
-neurons, with :data:`LANES` runs side by side per thread in structure-of-arrays form, so that
-LLVM vectorises the step (``tanh`` is :func:`dep_arm.numerics.fastmath.fast_tanh`, branch-free):
-a 200 × 200 map of 5,000 steps takes 1.6 s on 2 cores, against 24 s for the same runs one at a
-time through ``dep_arm.engine.scalar._dep_step`` (which handles any n; same results bit for bit).
+The runs (:func:`dep_tails`) go through the engine: the paper's two neurons, many runs side by
+side in SIMD lanes, stepped by the engine's one DEP step (:mod:`dep_arm.engine.simd.dep_only`),
+which reproduces the reference stepper :func:`dep_arm.dep.dep_step` bit for bit (tested).
 
 Classification of a run (thresholds are in :class:`Thresholds`, documented there):
 
@@ -32,15 +27,10 @@ from typing import NamedTuple
 import numpy as np
 
 from dep_arm.experiments.plotting import PERIOD2_RGB, ZERO_RGB, attractor_colours_for_angles, figure, save
-from dep_arm.numerics.jit import jit, parallel_jit, prange
 # The reference's own tanh (dep.tanh), so the kernel follows it if it ever changes.
-from dep_arm.dep import C_RESET_STEP
-from dep_arm.numerics.fastmath import fast_tanh as tanh  # the reference stepper's tanh, inlined
 from dep_arm.errors import ParameterError
 from dep_arm.params import DepParams
 
-#: Runs interleaved per thread in :func:`dep_tails`.
-LANES = 32
 #: Class codes of :func:`classify`.
 ZERO, PERIOD2, ROTATION = 0, 1, 2
 CLASS_NAMES = {ZERO: "zero", PERIOD2: "period-2", ROTATION: "rotation"}
@@ -61,119 +51,6 @@ DEFAULT_KEEP = 8
 
 
 # --------------------------------------------------------------------------- kernel
-
-
-@jit
-def _block(x0s, C0s, first, count, tau, kappa, rho, h, c_reset, steps, keep, window,
-           xs, C_out, C_hat_out, mean_now, mean_before):
-    """Runs first … first+count−1 in LANES interleaved lanes (spare lanes repeat the last run)."""
-    xp0, xp1 = np.empty(LANES), np.empty(LANES)
-    x0, x1 = np.empty(LANES), np.empty(LANES)
-    xn0, xn1 = np.empty(LANES), np.empty(LANES)
-    c00, c01, c10, c11 = np.empty(LANES), np.empty(LANES), np.empty(LANES), np.empty(LANES)
-    h00, h01, h10, h11 = np.zeros(LANES), np.zeros(LANES), np.zeros(LANES), np.zeros(LANES)
-    m = np.zeros((2, LANES, 4))  # Ĉ summed over the last window (row 0) and the one before (row 1)
-    for lane in range(LANES):
-        k = first + min(lane, count - 1)
-        xp0[lane] = x0s[k, 0]
-        xp1[lane] = x0s[k, 1]
-        x0[lane] = x0s[k, 0]
-        x1[lane] = x0s[k, 1]
-        xn0[lane] = x0s[k, 0]
-        xn1[lane] = x0s[k, 1]
-        c00[lane] = C0s[k, 0, 0]
-        c01[lane] = C0s[k, 0, 1]
-        c10[lane] = C0s[k, 1, 0]
-        c11[lane] = C0s[k, 1, 1]
-    first_kept = steps + 1 - keep
-    if first_kept <= 0:
-        for lane in range(min(LANES, count)):
-            xs[first + lane, 0, 0] = xn0[lane]
-            xs[first + lane, 0, 1] = xn1[lane]
-    for t in range(1, steps + 1):
-        if c_reset and t == C_RESET_STEP + 1:  # the state after C_RESET_STEP steps has C zeroed
-            for lane in range(LANES):
-                c00[lane] = 0.0
-                c01[lane] = 0.0
-                c10[lane] = 0.0
-                c11[lane] = 0.0
-        for lane in range(LANES):
-            new0 = xn0[lane] - x0[lane]
-            new1 = xn1[lane] - x1[lane]
-            old0 = x0[lane] - xp0[lane]
-            old1 = x1[lane] - xp1[lane]
-            a = c00[lane] + (new0 * old0 - c00[lane]) / tau
-            b = c01[lane] + (new0 * old1 - c01[lane]) / tau
-            c = c10[lane] + (new1 * old0 - c10[lane]) / tau
-            d = c11[lane] + (new1 * old1 - c11[lane]) / tau
-            c00[lane] = a
-            c01[lane] = b
-            c10[lane] = c
-            c11[lane] = d
-            norm2 = 0.0 + a * a  # 0.0 + …: the reference's sums start from zero (signs of zeros)
-            norm2 = norm2 + b * b
-            norm2 = norm2 + c * c
-            norm2 = norm2 + d * d
-            scale = math.sqrt(norm2) + rho
-            ha = kappa * a / scale
-            hb = kappa * b / scale
-            hc = kappa * c / scale
-            hd = kappa * d / scale
-            h00[lane] = ha
-            h01[lane] = hb
-            h10[lane] = hc
-            h11[lane] = hd
-            acc0 = 0.0 + ha * xn0[lane]
-            acc0 = acc0 + hb * xn1[lane]
-            acc1 = 0.0 + hc * xn0[lane]
-            acc1 = acc1 + hd * xn1[lane]
-            xp0[lane] = x0[lane]
-            xp1[lane] = x1[lane]
-            x0[lane] = xn0[lane]
-            x1[lane] = xn1[lane]
-            xn0[lane] = tanh(acc0 + h)
-            xn1[lane] = tanh(acc1 + h)
-        if t >= first_kept:
-            for lane in range(min(LANES, count)):
-                xs[first + lane, t - first_kept, 0] = xn0[lane]
-                xs[first + lane, t - first_kept, 1] = xn1[lane]
-        age = steps - t  # 0 at the last step
-        if age < 2 * window:
-            slot = 0 if age < window else 1
-            for lane in range(LANES):
-                m[slot, lane, 0] += h00[lane]
-                m[slot, lane, 1] += h01[lane]
-                m[slot, lane, 2] += h10[lane]
-                m[slot, lane, 3] += h11[lane]
-    for lane in range(min(LANES, count)):
-        k = first + lane
-        C_out[k, 0, 0] = c00[lane]
-        C_out[k, 0, 1] = c01[lane]
-        C_out[k, 1, 0] = c10[lane]
-        C_out[k, 1, 1] = c11[lane]
-        C_hat_out[k, 0, 0] = h00[lane]
-        C_hat_out[k, 0, 1] = h01[lane]
-        C_hat_out[k, 1, 0] = h10[lane]
-        C_hat_out[k, 1, 1] = h11[lane]
-        for e in range(4):
-            mean_now[k, e // 2, e % 2] = m[0, lane, e] / window
-            mean_before[k, e // 2, e % 2] = m[1, lane, e] / window
-
-
-@parallel_jit
-def _tails_kernel(x0s, C0s, tau, kappa, rho, h, c_reset, steps, keep, window):
-    N = x0s.shape[0]
-    xs = np.empty((N, keep, 2))
-    C = np.empty((N, 2, 2))
-    C_hat = np.empty((N, 2, 2))
-    mean_now = np.empty((N, 2, 2))
-    mean_before = np.empty((N, 2, 2))
-    blocks = (N + LANES - 1) // LANES
-    for b in prange(blocks):
-        first = b * LANES
-        _block(x0s, C0s, first, min(LANES, N - first), tau, kappa, rho, h, c_reset, steps, keep, window,
-               xs, C, C_hat, mean_now, mean_before)
-    return xs, C, C_hat, mean_now, mean_before
 
 
 class Tails(NamedTuple):
@@ -220,7 +97,9 @@ def dep_tails(x0s, C0s, params: DepParams, steps: int, keep: int = DEFAULT_KEEP,
         raise ParameterError("window", window, f"must be at most steps // 2 = {steps // 2}")
     from dep_arm._interrupt import interruptible
 
-    return Tails(*interruptible(_tails_kernel, x0s, np.ascontiguousarray(C0s), params.tau, params.kappa, params.rho,
+    from dep_arm.engine.simd.dep_only import dep_tails_kernel
+
+    return Tails(*interruptible(dep_tails_kernel, x0s, np.ascontiguousarray(C0s), params.tau, params.kappa, params.rho,
                                 params.h, params.c_reset, steps, keep, window))
 
 

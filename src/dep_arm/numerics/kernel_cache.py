@@ -32,7 +32,7 @@ KERNEL_SOURCES = (
     "kinematics/chain.py",
     "engine/scalar_coverage.py",
     "engine/simd/coverage.py",
-    "experiments/attractors.py",
+    "engine/simd/dep_only.py",
 )
 #: The dep_arm package folder, which KERNEL_SOURCES are relative to.
 PACKAGE = Path(__file__).resolve().parent.parent

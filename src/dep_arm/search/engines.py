@@ -102,14 +102,11 @@ def run_kernel(engine_name, task, arm, params, C0s, x0, q_start, steps):
     from dep_arm._interrupt import interruptible
 
     engine = _engine(engine_name)
-    fk = arm.chain.arrays
-    dep = (float(params.tau), float(params.kappa), float(params.rho), float(params.h), bool(params.c_reset))
     C0s = np.ascontiguousarray(C0s, dtype=np.float64)
     if isinstance(task, ReachTask):
-        jr = JointRange.of(arm)
-        return interruptible(engine.reach_search, C0s, x0, *dep, int(steps), jr.centre, jr.half_range, *fk,
+        return interruptible(engine.reach_search, C0s, x0, params, int(steps), JointRange.of(arm), arm.chain,
                              task.target, task.tolerance)
-    hit, best, _ = interruptible(engine.circle_search, C0s, x0, *dep, int(steps), q_start, task.omega, *fk,
+    hit, best, _ = interruptible(engine.circle_search, C0s, x0, params, int(steps), q_start, task.omega, arm.chain,
                                  task.axis_origin, task.axis_dir, task.radius, task.tolerance,
                                  task.degenerate == "miss")
     return hit, best
@@ -123,15 +120,12 @@ def candidate_paths(arm: Arm, task, result: SearchResult, every: int):
 
     if isinstance(every, bool) or not isinstance(every, (int, np.integer)) or every < 1:
         raise ParameterError("every", every, "must be a whole number of steps ≥ 1")
-    params = result.params
     C0s = np.ascontiguousarray(result.grid.candidates(0, result.candidates_tried))
-    jr = JointRange.of(arm)
     omega = task.omega if isinstance(task, CircleTask) else 0.0
     from dep_arm._interrupt import interruptible
 
-    xs, ees = interruptible(trace_candidates, isinstance(task, CircleTask), C0s, result.x0, params.tau, params.kappa,
-                               params.rho, params.h, params.c_reset, result.rollout_steps, int(every),
-                               jr.centre, jr.half_range, result.q_start, omega, *arm.chain.arrays,
-                               getattr(task, "degenerate", "miss") == "miss")
+    xs, ees = interruptible(trace_candidates, isinstance(task, CircleTask), C0s, result.x0, result.params,
+                            result.rollout_steps, int(every), JointRange.of(arm), result.q_start, omega, arm.chain,
+                            getattr(task, "degenerate", "miss") == "miss")
     return [CandidatePath(index=k + 1, x=xs[k], ee=ees[k], hit=bool(result.candidate_hit[k] >= 0))
             for k in range(result.candidates_tried)]

@@ -6,10 +6,12 @@ import math
 
 import numpy as np
 
+from dep_arm.drivers import rotation_steps
 from dep_arm.numerics.jit import jit, parallel_jit, prange
 from dep_arm.errors import ParameterError
 from dep_arm.numerics.fixed_order import norm
 from dep_arm.numerics.fastmath import sin_cos
+from dep_arm.engine.arguments import chain_arrays, dep_constants
 from dep_arm.engine.simd.inputs import _array, _common
 from dep_arm.engine.simd.kinematics import _chain_in_axis_frames, _forward_kinematics
 from dep_arm.engine.simd.lanes import (
@@ -30,7 +32,8 @@ from dep_arm.engine.simd.stages import _dep_step, _elbow
 @jit(forceinline=True, cache=False)
 def _note_circle_repeats(S, n, snapshot):
     """:func:`_note_repeats` with the held elbow in the state: rows cos θ_1 and sin θ_1."""
-    cos_row, sin_row = _layout(n)[4:6]
+    rows = _layout(n)
+    cos_row, sin_row = rows.cos_row, rows.sin_row
     _note_repeats(S, n, 2, cos_row + 1, sin_row - cos_row, snapshot)
 
 
@@ -40,9 +43,12 @@ def _circle_queue(shape_n, C0s, lo, hi, x0, tau, kappa, rho, h, c_reset, steps, 
     # shape_n: see _reach_queue. arm_chain is the chain after the first joint: its FK gives the
     # tip in the first joint's axis frame, whose distance from the axis is independent of θ_0.
     n = len(shape_n)
-    _, _, _, _, cos_row, sin_row, _, _, _, fk, best, hit, window, sum_at_hit, tmp, _, _ = _layout(n)
-    _, _, lane_t, _, cycled, _, rows = _queue_layout(n, 2)
-    S = np.empty((rows, LANES))
+    rows = _layout(n)
+    cos_row, sin_row, fk, best = rows.cos_row, rows.sin_row, rows.fk, rows.best
+    hit, window, sum_at_hit, tmp = rows.hit, rows.window, rows.sum_at_hit, rows.tmp
+    queue = _queue_layout(n, 2)
+    lane_t = queue.lane_t
+    S = np.empty((queue.count, LANES))
     ring = np.zeros((T, LANES))  # e_t of the last T steps; e_t in row (t - 1) % T of every lane
     # "miss": the lane's last step that must not count (degenerate); a window holding it never succeeds.
     # 0 is before every window (the first is steps 1 … T).
@@ -128,15 +134,13 @@ def _smallest_sum_reaching(tol: float, T: int) -> float:
     return s
 
 
-def circle_search(C0s, x0, tau, kappa, rho, h, c_reset, steps, q_start, omega,
-                  joint_origin, joint_rot, joint_axis, joint_index, ee_offset,
-                  axis_origin, axis_dir, radius, tol, miss=True, *, cycles=True, steps_out=None):
+def circle_search(C0s, x0, dep, steps, q_start, omega, chain, axis_origin, axis_dir, radius, tol, miss=True, *,
+                  cycles=True, steps_out=None):
     """Roll out every candidate under the circle driver (eq 12) and test the windowed MSE.
 
     Args:
-        C0s, x0, tau … steps: as :func:`reach_search`; n >= 2.
+        C0s, x0, dep, steps, chain: as :func:`~dep_arm.engine.simd.reach.reach_search`; n >= 2.
         q_start: (n,) [rad] start pose; omega: [rad/step] > 0; T = ceil(2π/omega) [steps].
-        joint_origin … ee_offset: the kinematic chain.
         axis_origin, axis_dir: (3,) [m], (3,) unit: the first joint's axis; radius [m]; tol [m²].
         miss: eq 12's degenerate steps do not count (the driver's "miss" rule), else "hold".
         cycles, steps_out: as :func:`reach_search`.
@@ -146,6 +150,8 @@ def circle_search(C0s, x0, tau, kappa, rho, h, c_reset, steps, q_start, omega,
         best: (K,) float64 [m²], min mse_t over t = T … hit_step (or … steps); inf if steps < T.
         mse_at_hit: (K,) float64 [m²], mse at hit_step, inf where there is none.
     """
+    tau, kappa, rho, h, c_reset = dep_constants(dep)
+    joint_origin, joint_rot, joint_axis, joint_index, ee_offset = chain_arrays(chain)
     C0s, x0, tau, kappa, rho, h, steps = _common(C0s, x0, tau, kappa, rho, h, steps)
     n = x0.shape[0]
     if n < 2:
@@ -153,7 +159,7 @@ def circle_search(C0s, x0, tau, kappa, rho, h, c_reset, steps, q_start, omega,
     omega = float(omega)
     if not (math.isfinite(omega) and omega > 0):
         raise ParameterError("omega", omega, "must be a finite angular speed > 0 [rad/step]")
-    T = math.ceil(2 * math.pi / omega)
+    T = rotation_steps(omega)
     q_start = _array(q_start).reshape(n)
     joint_index, G, B, w_tip, turn_only = _chain_in_axis_frames(joint_origin, joint_rot, joint_axis,
                                                                  joint_index, ee_offset)

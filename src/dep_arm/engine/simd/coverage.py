@@ -61,6 +61,7 @@ from numba.extending import intrinsic
 from dep_arm.numerics.jit import jit, parallel_jit, prange
 from dep_arm.errors import ParameterError
 from dep_arm.numerics.fastmath import fma
+from dep_arm.engine.arguments import chain_arrays, dep_constants, joint_arrays
 from dep_arm.engine.simd.inputs import _array
 from dep_arm.engine.simd.kinematics import _chain_in_axis_frames
 from dep_arm.engine.simd.lanes import (
@@ -162,8 +163,9 @@ def _coverage_queue(shape_n, C0s, order, lo, hi, x0, tau, kappa, rho, h, c_reset
     # constant, as in the engine's blocks. Candidates order[lo:hi] go through the lanes as in
     # the engine's reach queues: a lane whose state repeats can only revisit recorded cells.
     n = len(shape_n)
-    fk = _layout(n)[9]
-    _, _, lane_t, cand, cycled, _, rows = _queue_layout(n, 0)
+    fk = _layout(n).fk
+    queue = _queue_layout(n, 0)
+    lane_t, cand, cycled, rows = queue.lane_t, queue.cand, queue.cycled, queue.count
     iu_row, jv_row, cell_row, tested, hist = rows, rows + 1, rows + 2, rows + 3, rows + 4
     S = np.empty((rows + EXTRA_ROWS, LANES))
     next_k = _start_queue(S, n, 0, C0s, lo, hi, x0)
@@ -325,13 +327,15 @@ def _coverage_kernel(shape_n, C0s, order, x0, tau, kappa, rho, h, c_reset, steps
     return first_cand, first_step, fast_cand, fast_step
 
 
-def coverage_kernel(C0s, x0, tau, kappa, rho, h, c_reset, steps, centre, half,
-                    joint_origin, joint_rot, joint_axis, joint_index, ee_offset,
-                    origin, e_u, e_v, resolution, half_cells, tol, workers, *, cycles=True):
+def coverage_kernel(C0s, x0, dep, steps, joints, chain, origin, e_u, e_v, resolution, half_cells, tol, workers, *,
+                    cycles=True):
     """As :func:`dep_arm.engine.scalar_coverage.coverage_kernel`: per cell of the (2N+1)² map
     (N = ``half_cells``), first_candidate, first_step, fastest_candidate, fastest_step
     (0-based candidates; -1 / NEVER where nothing reaches the cell). ``cycles=False``
     simulates every step of every candidate (the same maps; for tests and benchmarks)."""
+    tau, kappa, rho, h, c_reset = dep_constants(dep)
+    centre, half = joint_arrays(joints)
+    joint_origin, joint_rot, joint_axis, joint_index, ee_offset = chain_arrays(chain)
     C0s = _array(C0s)
     x0 = _array(x0)
     if x0.ndim != 1 or C0s.ndim != 3 or C0s.shape[1:] != (x0.shape[0], x0.shape[0]):

@@ -9,6 +9,7 @@ earlier one exactly; then it is written out and given the next candidate.
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numba
 import numpy as np
@@ -31,9 +32,43 @@ QUEUES_PER_THREAD = 1
 
 
 
+class StateRows(NamedTuple):
+    """Row indices of a block's state ``S[row, lane]`` (:func:`_layout`); each names its first row."""
+
+    x_prev: int  # x^{t-1}, n rows
+    x: int  # x^t, n rows
+    x_next: int  # x^{t+1}, n rows
+    pre: int  # pre-activations (Ĉ x)_i + h, n rows
+    cos_row: int  # cos θ_k, n rows
+    sin_row: int  # sin θ_k, n rows
+    c: int  # C_ij in row c + i n + j
+    acc: int  # ‖C‖²
+    den: int  # ‖C‖ + rho
+    fk: int  # 3 rows: the FK vector, finally the end-effector position [m]
+    best: int  # min |d|² (reach) or min window sum (circle)
+    hit: int  # hit step, -1 before the hit (a float: exact, and in the same array)
+    window: int  # circle: the window sum
+    sum_at_hit: int  # circle: the window sum at the hit
+    tmp: int  # 8 scratch rows: the elbow's sums
+    scr: int  # 5 rows: intermediate results between the stages of sin/cos and tanh
+    count: int  # rows in all
+
+
+class QueueRows(NamedTuple):
+    """Rows of a lane queue's bookkeeping after the state's (:func:`_queue_layout`)."""
+
+    tort: int  # the state rows at the last snapshot (NaN: none yet)
+    tort_t: int  # the lane's step at that snapshot
+    lane_t: int  # steps the lane's candidate has made
+    cand: int  # the lane's candidate (an index into C0s), -1 once the queue is empty
+    cycled: int  # the step at which the lane's state repeated the snapshot exactly, or 0
+    finish: int  # circle: the step after which the repeat can show nothing new
+    count: int  # rows in all (state and queue)
+
+
 @jit(forceinline=True, cache=False)
 def _layout(n):
-    """Row indices of a block's state ``S[row, lane]`` for n neurons, and the row count."""
+    """Row indices of a block's state ``S[row, lane]`` for n neurons (:class:`StateRows`)."""
     xp = 0  # x_prev, n rows
     x = xp + n  # x, n rows
     xn = x + n  # x_next, n rows
@@ -51,7 +86,7 @@ def _layout(n):
     tmp = sum_at_hit + 1  # 8 scratch rows: the elbow's sums
     scr = tmp + 8  # 5 rows: intermediate results between the stages of sin/cos and tanh
     rows = scr + 5
-    return xp, x, xn, pre, cos_row, sin_row, c, acc, den, fk, best, hit, window, sum_at_hit, tmp, scr, rows
+    return StateRows(xp, x, xn, pre, cos_row, sin_row, c, acc, den, fk, best, hit, window, sum_at_hit, tmp, scr, rows)
 
 
 @jit(forceinline=True, cache=False)
@@ -61,7 +96,7 @@ def _queue_layout(n, held):
     A lane's state is x_prev, x, x_next (rows 0 … 3n-1), C, and ``held`` more rows that carry
     over from step to step (the circle's held elbow: cos and sin of θ_1).
     """
-    first = _layout(n)[-1]
+    first = _layout(n).count
     tort = first  # the state rows at the last snapshot (NaN: none yet)
     tort_t = tort + 3 * n + n * n + held  # the lane's step at that snapshot
     lane_t = tort_t + 1  # steps the lane's candidate has made
@@ -69,14 +104,18 @@ def _queue_layout(n, held):
     cycled = cand + 1  # the step at which the lane's state repeated the snapshot exactly, or 0
     finish = cycled + 1  # circle: the step after which the repeat can show nothing new
     rows = finish + 1
-    return tort, tort_t, lane_t, cand, cycled, finish, rows
+    return QueueRows(tort, tort_t, lane_t, cand, cycled, finish, rows)
 
 
 @jit(forceinline=True, cache=False)
 def _load_lane(S, n, held, lane, C0s, k, x0):
     """Lane ``lane`` starts candidate k from the initial state (x0, x0, x0, C0s[k]) at t = 0."""
-    xp, x, xn, _, _, _, c, _, _, _, best, hit, window, sum_at_hit, _, _, _ = _layout(n)
-    tort, tort_t, lane_t, cand, cycled, finish, _ = _queue_layout(n, held)
+    rows = _layout(n)
+    xp, x, xn, c = rows.x_prev, rows.x, rows.x_next, rows.c
+    best, hit, window, sum_at_hit = rows.best, rows.hit, rows.window, rows.sum_at_hit
+    queue = _queue_layout(n, held)
+    tort, tort_t, lane_t = queue.tort, queue.tort_t, queue.lane_t
+    cand, cycled, finish = queue.cand, queue.cycled, queue.finish
     for i in range(n):
         S[xp + i, lane] = x0[i]
         S[x + i, lane] = x0[i]
@@ -99,7 +138,7 @@ def _load_lane(S, n, held, lane, C0s, k, x0):
 @jit(forceinline=True, cache=False)
 def _start_queue(S, n, held, C0s, lo, hi, x0):
     """Load lanes with candidates lo, lo + 1, …; lanes beyond hi repeat the last one, idle."""
-    cand = _queue_layout(n, held)[3]
+    cand = _queue_layout(n, held).cand
     for lane in range(LANES):
         _load_lane(S, n, held, lane, C0s, min(lo + lane, hi - 1), x0)
         if lo + lane >= hi:
@@ -110,8 +149,8 @@ def _start_queue(S, n, held, C0s, lo, hi, x0):
 @jit(forceinline=True, cache=False)
 def _reset_lanes_at_c_reset_step(S, n, held):
     """The C-reset variant: C = 0 in the lanes about to make step t = C_RESET_STEP → + 1."""
-    c = _layout(n)[6]
-    lane_t = _queue_layout(n, held)[2]
+    c = _layout(n).c
+    lane_t = _queue_layout(n, held).lane_t
     for r in range(c, c + n * n):
         for lane in range(LANES):
             S[r, lane] = 0.0 if S[lane_t, lane] == C_RESET_STEP else S[r, lane]
@@ -121,7 +160,7 @@ def _reset_lanes_at_c_reset_step(S, n, held):
 def _state_row(n, r, held_first, held_stride):
     """Row of the r-th state variable: x_prev, x, x_next, then C, then the held rows
     held_first, held_first + held_stride, … (the circle: cos θ_1 and sin θ_1, n rows apart)."""
-    c = _layout(n)[6]
+    c = _layout(n).c
     if r < 3 * n:
         return r
     if r < 3 * n + n * n:
@@ -137,7 +176,8 @@ def _note_repeats(S, n, held, held_first, held_stride, snapshot):
     no DEP operation turns zeros of different sign into different non-zero numbers (there is no
     division by a state value), and poses and errors depend on squares and sums of them.
     """
-    tort, tort_t, lane_t, _, cycled, _, _ = _queue_layout(n, held)
+    queue = _queue_layout(n, held)
+    tort, tort_t, lane_t, cycled = queue.tort, queue.tort_t, queue.lane_t, queue.cycled
     count = 3 * n + n * n + held
     for lane in range(LANES):
         same = S[0, lane] == S[tort, lane]
@@ -164,8 +204,10 @@ def _retire_and_refill(S, n, held, C0s, next_k, hi, x0, steps, T, hit_out, best_
     window and its running sum repeat too, but only later (see the package docstring), so a
     lane finishes at its ``finish`` step. Returns (next_k, whether any lane holds a candidate).
     """
-    best, hit, sum_at_hit = _layout(n)[10], _layout(n)[11], _layout(n)[13]
-    _, tort_t, lane_t, cand, cycled, finish, _ = _queue_layout(n, held)
+    rows = _layout(n)
+    best, hit, sum_at_hit = rows.best, rows.hit, rows.sum_at_hit
+    queue = _queue_layout(n, held)
+    tort_t, lane_t, cand, cycled, finish = queue.tort_t, queue.lane_t, queue.cand, queue.cycled, queue.finish
     busy = False
     for lane in range(LANES):
         k = np.int64(S[cand, lane])
@@ -213,6 +255,7 @@ def _steps_out(steps_out, K):
     if steps_out is None:
         return np.zeros(K, dtype=np.int64)
     if not (isinstance(steps_out, np.ndarray) and steps_out.shape == (K,) and steps_out.dtype == np.int64):
-        raise ParameterError("steps_out", getattr(steps_out, "shape", steps_out), f"must be an int64 array of shape ({K},)")
+        raise ParameterError("steps_out", getattr(steps_out, "shape", steps_out),
+                             f"must be an int64 array of shape ({K},)")
     steps_out[:] = 0
     return steps_out

@@ -7,6 +7,7 @@ import math
 import numpy as np
 
 from dep_arm.numerics.jit import jit, parallel_jit, prange
+from dep_arm.engine.arguments import chain_arrays, dep_constants, joint_arrays
 from dep_arm.engine.simd.inputs import _array, _common
 from dep_arm.engine.simd.kinematics import _chain_in_axis_frames, _forward_kinematics
 from dep_arm.engine.simd.lanes import (
@@ -29,7 +30,8 @@ from dep_arm.engine.simd.stages import _dep_step, _reach_angles
 def _step_to_pose(S, n, c_reset, tau, kappa, rho, h, centre, half, chain):
     """One DEP step of every lane (the C reset per lane), then its pose under the reach driver
     (eq 11): the end-effector position in rows fk … fk + 2."""
-    _, _, xn, _, cos_row, sin_row, _, _, _, fk, _, _, _, _, _, scr, _ = _layout(n)
+    rows = _layout(n)
+    xn, cos_row, sin_row, fk, scr = rows.x_next, rows.cos_row, rows.sin_row, rows.fk, rows.scr
     if c_reset:
         _reset_lanes_at_c_reset_step(S, n, 0)
     _dep_step(S, n, tau, kappa, rho, h)
@@ -44,9 +46,11 @@ def _reach_queue(shape_n, C0s, lo, hi, x0, tau, kappa, rho, h, c_reset, steps, c
     # compiled block in which every row index of the layout is a constant. That is what lets
     # LLVM vectorise the stage loops without run-time overlap checks.
     n = len(shape_n)
-    fk, best, hit = _layout(n)[9:12]
-    _, _, lane_t, _, cycled, _, rows = _queue_layout(n, 0)
-    S = np.empty((rows, LANES))
+    rows = _layout(n)
+    fk, best, hit = rows.fk, rows.best, rows.hit
+    queue = _queue_layout(n, 0)
+    lane_t, cycled = queue.lane_t, queue.cycled
+    S = np.empty((queue.count, LANES))
     next_k = _start_queue(S, n, 0, C0s, lo, hi, x0)
     tx, ty, tz = target[0], target[1], target[2]
     block_t = 0
@@ -96,17 +100,15 @@ def _largest_square_at_most(tol: float) -> float:
     return v
 
 
-def reach_search(C0s, x0, tau, kappa, rho, h, c_reset, steps, centre, half,
-                 joint_origin, joint_rot, joint_axis, joint_index, ee_offset, target, tol, *, cycles=True,
-                 steps_out=None):
+def reach_search(C0s, x0, dep, steps, joints, chain, target, tol, *, cycles=True, steps_out=None):
     """Roll out every candidate under the reach driver (eq 11) and test |p_t − target| <= tol.
 
     Args:
         C0s: (K, n, n) initial weights; x0: (n,) initial DEP input (zero initial velocities).
-        tau [steps], kappa, rho, h, c_reset: DEP parameters (:class:`~dep_arm.params.DepParams`).
+        dep: DEP parameters (:class:`~dep_arm.params.DepParams`).
         steps: rollout length [steps].
-        centre, half: (n,) [rad] joint range centres and half ranges: θ = centre + half · y.
-        joint_origin … ee_offset: the kinematic chain (:class:`~dep_arm.kinematics.chain.KinematicChain`).
+        joints: the joint range (:class:`~dep_arm.drivers.JointRange`): θ = centre + half_range · y.
+        chain: the kinematic chain (:class:`~dep_arm.kinematics.chain.KinematicChain`).
         target: (3,) [m]; tol: [m].
         cycles: finish a candidate once its DEP state repeats exactly (the results are the
             same either way; False simulates every step, for benchmarks and tests).
@@ -117,6 +119,9 @@ def reach_search(C0s, x0, tau, kappa, rho, h, c_reset, steps, centre, half,
         hit_step: (K,) int64, the first t >= 1 with |p_t − target| <= tol, or -1.
         best: (K,) float64 [m], min |p_t − target| over t = 1 … hit_step (or … steps).
     """
+    tau, kappa, rho, h, c_reset = dep_constants(dep)
+    centre, half = joint_arrays(joints)
+    joint_origin, joint_rot, joint_axis, joint_index, ee_offset = chain_arrays(chain)
     C0s, x0, tau, kappa, rho, h, steps = _common(C0s, x0, tau, kappa, rho, h, steps)
     n = x0.shape[0]
     centre = _array(centre).reshape(n)

@@ -59,7 +59,8 @@ def _reach_angles(S, n, xn, cos_row, sin_row, centre, half, scr):
 @jit(forceinline=True, cache=False)
 def _dep_step_2(S, tau, kappa, rho, h):
     """One DEP step (eqs 6-8) of every lane, n = 2, on constant rows."""
-    xp, x, xn, pre, _, _, c, _, den, _, _, _, _, _, _, scr, _ = _layout(2)
+    rows = _layout(2)
+    xp, x, xn, pre, c, den, scr = rows.x_prev, rows.x, rows.x_next, rows.pre, rows.c, rows.den, rows.scr
     for lane in range(LANES):
         x0, x1 = S[x, lane], S[x + 1, lane]
         xn0, xn1 = S[xn, lane], S[xn + 1, lane]
@@ -93,7 +94,9 @@ def _dep_step_2(S, tau, kappa, rho, h):
 @jit(forceinline=True, cache=False)
 def _dep_step_n(S, n, tau, kappa, rho, h):
     """One DEP step (eqs 6-8) of every lane, any n."""
-    xp, x, xn, pre, _, _, c, acc, den, _, _, _, _, _, tmp, scr, _ = _layout(n)
+    rows = _layout(n)
+    xp, x, xn, pre = rows.x_prev, rows.x, rows.x_next, rows.pre
+    c, acc, den, tmp, scr = rows.c, rows.acc, rows.den, rows.tmp, rows.scr
     for i in range(n):
         for j in range(n):
             cij = c + i * n + j
@@ -146,7 +149,8 @@ def _elbow(S, n, cos1, sin1, tmp, miss):
 
     "miss": degenerate where b² or c² is exactly 0 or the cosine is not finite; "hold": where b or c
     is below DEGENERATE_SPEED, and the step counts (drivers.CircleDriver)."""
-    xp, x, xn = _layout(n)[:3]
+    rows = _layout(n)
+    xp, x, xn = rows.x_prev, rows.x, rows.x_next
     b2, c2, a2, uncounted = tmp, tmp + 1, tmp + 2, tmp + 3
     for lane in range(LANES):
         new = S[xn, lane] - S[x, lane]
