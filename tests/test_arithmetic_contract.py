@@ -42,6 +42,7 @@ CONTRACT_MODULES = (
     "kinematics/chain.py",
     "engine/scalar_coverage.py",
     "engine/simd/coverage.py",
+    "engine/simd/dep_only.py",
     "coverage/map.py",
 )
 
@@ -123,7 +124,6 @@ def test_every_module_that_defines_kernels_is_scanned():
         "numerics/jit.py",  # numba options
         "numerics/fastmath.py",  # the project's own sin, cos, tanh, acos: tested against the truth
         "engine/simd/__init__.py",  # docstring and exports
-        "experiments/attractors.py",  # classifies attractors for a figure; decides no search result
     }
     assert not unscanned
 
