@@ -103,7 +103,8 @@ class CircleDriver:
     name = "circle"
 
     def __post_init__(self) -> None:
-        if isinstance(self.omega, bool) or not isinstance(self.omega, numbers.Real) or not math.isfinite(self.omega) or self.omega <= 0:
+        if (isinstance(self.omega, bool) or not isinstance(self.omega, numbers.Real) or not math.isfinite(self.omega)
+                or self.omega <= 0):
             raise ParameterError("omega", self.omega, "must be a finite angular speed > 0 [rad/step]")
         object.__setattr__(self, "omega", float(self.omega))
         if 2 * math.pi / self.omega > MAX_ROTATION_STEPS:  # a float: 2π/ω may be inf

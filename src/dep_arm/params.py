@@ -55,7 +55,8 @@ class DepParams:
             raise ParameterError("kappa", self.kappa, f"must be ≤ {MAX_KAPPA:g}: ‖Ĉ‖ = κ, and beyond that tanh(Ĉx) is "
                                  "a sign function for any x the arm can tell apart (κC would also overflow)")
         if abs(self.h) > MAX_BIAS:
-            raise ParameterError("h", self.h, f"must be within ±{MAX_BIAS:g}: tanh(z + h) is ±1 for every reachable z beyond")
+            raise ParameterError("h", self.h,
+                                 f"must be within ±{MAX_BIAS:g}: tanh(z + h) is ±1 for every reachable z beyond")
         if not _is_real(self.h) or not math.isfinite(self.h):
             raise ParameterError("h", self.h, "must be a finite number")
         if not isinstance(self.c_reset, bool):

@@ -89,7 +89,8 @@ def run_search(
     record_path = _recording_path(record, task.name)
     engine = search_options.get("engine", "simd")
     if notice is not None and not kernels_cached(engine, arm.n_joints):
-        notice(f"compiling the {engine} search kernels for {arm.n_joints} joints (once per joint count, about 10-40 s)...")
+        notice(f"compiling the {engine} search kernels for {arm.n_joints} joints "
+               "(once per joint count, about 10-40 s)...")
     result = search(arm, task, start, params, progress=progress, **search_options)
     note_compiled(engine, arm.n_joints)
     if record_path is None:

@@ -25,8 +25,10 @@ def plot_coverage(cov: CoverageMap, path: Path) -> Path:
     family = np.where(cov.covered, cov.first_candidate, np.nan).astype(float)
     fig, axes = plt.subplots(1, 3, figsize=(16, 5.4), constrained_layout=True)
     panels = [
-        (status, "covered and uncovered reachable cells", matplotlib.colors.ListedColormap(["#d62728", "#2ca02c"]), None),
-        (step, "fewest DEP steps to reach (any C0)", "viridis", matplotlib.colors.LogNorm(vmin=1, vmax=max(2, np.nanmax(step) if np.isfinite(step).any() else 2))),
+        (status, "covered and uncovered reachable cells",
+         matplotlib.colors.ListedColormap(["#d62728", "#2ca02c"]), None),
+        (step, "fewest DEP steps to reach (any C0)", "viridis",
+         matplotlib.colors.LogNorm(vmin=1, vmax=max(2, np.nanmax(step) if np.isfinite(step).any() else 2))),
         (family, "first C0 in grid order (search steps)", "turbo", None),
     ]
     start_u, start_v = float(np.dot(cov.start - cov.origin, cov.e_u)), float(np.dot(cov.start - cov.origin, cov.e_v))
@@ -45,7 +47,8 @@ def plot_coverage(cov: CoverageMap, path: Path) -> Path:
                             Patch(color="#d62728", label="uncovered: reachable, but no C0 within ε"),
                             Patch(facecolor="white", edgecolor="grey", label="outside the reach space")],
                    loc="lower left", fontsize=7, framealpha=0.9)
-    fig.suptitle(f"Reach-space coverage from start {tuple(round(float(v), 3) for v in cov.start)}: {100 * cov.fraction:.1f} % of "
+    start = tuple(round(float(v), 3) for v in cov.start)
+    fig.suptitle(f"Reach-space coverage from start {start}: {100 * cov.fraction:.1f} % of "
                  f"{int(cov.reachable.sum())} reachable cells ({res} m cells, ε = {cov.tolerance} m, "
                  f"{cov.steps} steps, {len(cov.grid)} C0)")
     fig.savefig(path, dpi=90)

@@ -58,8 +58,10 @@ def run_coverage(arm, *, seed: int = 0, n_starts: int = 5, tolerances=TOLERANCES
         for tol in tolerances:
             cov = coverage_map(arm, start, params, resolution=resolution, tolerance=tol, steps=steps, grid=grid)
             row = {"start_index": s, "start": start.tolist(), "tolerance": tol, "coverage": cov.fraction,
-                   "cells_reachable": int(np.count_nonzero(cov.reachable)), "cells_covered": int(np.count_nonzero(cov.covered)),
-                   "median_fastest_step": float(np.median(cov.fastest_step[cov.covered])) if cov.covered.any() else None,
+                   "cells_reachable": int(np.count_nonzero(cov.reachable)),
+                   "cells_covered": int(np.count_nonzero(cov.covered)),
+                   "median_fastest_step": (float(np.median(cov.fastest_step[cov.covered]))
+                                           if cov.covered.any() else None),
                    "elapsed_s": cov.elapsed_s}
             study.rows.append(row)
             if s == 0:

@@ -29,7 +29,8 @@ def default_arm() -> Arm:
     return Arm.from_urdf(default_urdf_path())
 
 
-def reach_specs(arm: Arm, protocol: protocols.ReachProtocol, tolerance: float, prefix: str = "reach") -> list[TrialSpec]:
+def reach_specs(arm: Arm, protocol: protocols.ReachProtocol, tolerance: float,
+                prefix: str = "reach") -> list[TrialSpec]:
     """One reach trial per (start, target) of ``protocol``, start-major."""
     from dep_arm.tasks import ReachTask
 

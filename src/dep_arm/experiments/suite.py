@@ -129,7 +129,8 @@ def run_all(
     suite = Suite(seed, studies, time.perf_counter() - t0)
     summary_md = out / "summary.md"
     summary_md.write_text(summary_markdown(suite))
-    suite.files = list(dict.fromkeys([f for s in studies for f in s.files] + [str(summary_md), str(out / "summary.json")]))
+    written = [f for s in studies for f in s.files] + [str(summary_md), str(out / "summary.json")]
+    suite.files = list(dict.fromkeys(written))
     write_json(out / "summary.json", {k: v for k, v in suite.to_json().items() if k != "trials"})
     return suite
 
@@ -162,7 +163,8 @@ def summary_markdown(suite: Suite) -> str:
                      f"(range {_fmt(c['min_search_steps'])}–{_fmt(c['max_search_steps'])}) |")
     if "tolerance" in s:
         t = s["tolerance"]
-        cells = ", ".join(f"{row['tolerance']:g}: {_fmt(row['median_search_steps'])} ({row['successes']}/{row['trials']})"
+        cells = ", ".join(f"{row['tolerance']:g}: {_fmt(row['median_search_steps'])} "
+                          f"({row['successes']}/{row['trials']})"
                           for row in t["rows"])
         reduction = t["reduction_0.01_to_0.025"]
         lines.append(f"| tolerance | fewer search steps as ε grows; 0.01 → 0.025 m: −75 % | median search steps "

@@ -172,14 +172,16 @@ def tolerance_figure(study: ToleranceStudy, path: Path) -> Path:
     a, b = fig.subplots(1, 2, width_ratios=[2.2, 1])
     data, positions = [], []
     for tol in study.tolerances:
-        steps = [r.search_steps for r, label in zip(study.trials, study.labels) if label["tolerance"] == tol and r.found]
+        steps = [r.search_steps for r, label in zip(study.trials, study.labels)
+                 if label["tolerance"] == tol and r.found]
         data.append(steps if steps else [np.nan])
         positions.append(tol)
     width = 0.35 * min(np.diff(positions)) if len(positions) > 1 else 0.005
     a.boxplot(data, positions=positions, widths=width, showfliers=True, manage_ticks=False,
               medianprops={"color": "#08306b"}, flierprops={"markersize": 3})
     medians = [row["median_search_steps"] for row in rows]
-    a.plot(positions, [np.nan if m is None else m for m in medians], "-o", color="#2171b5", markersize=4, label="median")
+    a.plot(positions, [np.nan if m is None else m for m in medians], "-o", color="#2171b5", markersize=4,
+           label="median")
     reduction = study.reduction()
     if reduction is not None:
         a.text(0.98, 0.95, f"median 0.01 → 0.025 m: {-100 * reduction:+.0f} % (paper: −75 %)",

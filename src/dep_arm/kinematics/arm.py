@@ -23,7 +23,9 @@ from dep_arm.kinematics.urdf import (
     CONTINUOUS, _check_supported, _default_ee_frame, _frame_id, _joint_axis, _load_model, _lock_off_chain,
     _urdf_joint_types,
 )
-from dep_arm.kinematics.workspace import REACH_SLACK, check_reachable, plane, reach_range, sample_poses, workspace_bounds
+from dep_arm.kinematics.workspace import (
+    REACH_SLACK, check_reachable, plane, reach_range, sample_poses, workspace_bounds,
+)
 
 class Arm:
     """A fixed-base serial arm loaded from a URDF; build it with :meth:`from_urdf`.

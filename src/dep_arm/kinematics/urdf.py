@@ -152,7 +152,8 @@ def _default_ee_frame(model) -> str:
         return d
 
     kinds = (pin.FrameType.BODY, pin.FrameType.FIXED_JOINT)
-    candidates = [f for f in range(model.nframes) if model.frames[f].parentJoint == last and model.frames[f].type in kinds]
+    candidates = [f for f in range(model.nframes)
+                  if model.frames[f].parentJoint == last and model.frames[f].type in kinds]
     best = max(candidates, key=lambda f: (depth(f), model.frames[f].type == pin.FrameType.BODY, f))
     return model.frames[best].name
 
