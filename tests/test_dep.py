@@ -106,3 +106,16 @@ def test_params_are_frozen_and_serialise():
         p.tau = 3.0
     # The defaults chosen by bench/defaults_study.py (README "Parameters").
     assert p.to_dict() == {"tau": 100.0, "kappa": 2.5, "rho": 1e-6, "h": 0.0, "c_reset": False}
+
+
+def test_importing_the_rules_loads_no_compiler_until_the_first_step():
+    import subprocess
+    import sys
+
+    code = ("import sys, dep_arm.dep, dep_arm.drivers, dep_arm.tasks, dep_arm.rollout\n"
+            "print(sorted({'numba', 'llvmlite', 'pinocchio'} & set(sys.modules)))\n"
+            "from dep_arm.dep import dep_step, initial_state\nfrom dep_arm.params import DepParams\n"
+            "dep_step(initial_state([0.5, -0.25], [[1.0, 0.0], [0.0, 1.0]]), DepParams())\n"
+            "print('numba' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.split("\n")[:2] == ["[]", "True"]  # light on import; the step loads the tanh
