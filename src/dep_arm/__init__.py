@@ -1,14 +1,18 @@
 """dep_arm: short-circuit Differential Extrinsic Plasticity as a controller for robot arms.
 
 A reference implementation of Birrell, Abdulali & Iida (2022), "Reach Space Analysis of Baseline
-Differential Extrinsic Plasticity Control". The layout follows the paper's Fig. 3B:
+Differential Extrinsic Plasticity Control". Layers, each importing only from those above it in
+this list (enforced by import-linter, README "Layout"):
 
-- :mod:`dep_arm.dep` — the DEP rule (eqs 6-8) and its state (eq 9);
-- :mod:`dep_arm.drivers` — reading the state out as joint angles (eqs 10-12);
-- :mod:`dep_arm.kinematics` — the arm: URDF → Pinocchio, FK, IK;
-- :mod:`dep_arm.tasks` — when a rollout succeeds (reach, circle);
-- :mod:`dep_arm.search` — the C0 grid, the compiled kernels, the search loop;
-- :mod:`dep_arm.recording` — rerun recordings of every search;
+- :mod:`dep_arm.numerics` — the arithmetic contract and the project's own sin, cos, tanh, arccos;
+- :mod:`dep_arm.params`, :mod:`dep_arm.dep`, :mod:`dep_arm.drivers`, :mod:`dep_arm.tasks` — the
+  paper's rules: the DEP rule (eqs 6-8) and its state (eq 9), the readouts (eqs 10-12), success;
+- :mod:`dep_arm.kinematics` — the arm, knowing nothing of DEP: URDF → Pinocchio, FK, IK, workspace;
+- :mod:`dep_arm.engine` — batched compiled rollouts, bit-identical to the reference stepper
+  (:mod:`dep_arm.rollout`);
+- :mod:`dep_arm.search`, :mod:`dep_arm.coverage` — the C0 search (Fig. 3B) and reach-space maps;
+- :mod:`dep_arm.recording` — rerun recordings of every search and map;
+- :mod:`dep_arm.runs`, :mod:`dep_arm.experiments` — one call per job; the paper's experiments;
 - :mod:`dep_arm.cli` — the ``dep-arm`` command.
 
 Importing this package is light: Pinocchio, numba and rerun load where they are used.
@@ -29,7 +33,7 @@ _LAZY = {
     "CircleTask": "dep_arm.tasks",
     "Grid": "dep_arm.search.grid",
     "search": "dep_arm.search.search",
-    "SearchResult": "dep_arm.search.search",
+    "SearchResult": "dep_arm.search.result",
     "Arm": "dep_arm.kinematics",
     "DepArmError": "dep_arm.errors",
 }

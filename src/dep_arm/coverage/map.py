@@ -19,7 +19,7 @@ if TYPE_CHECKING:
     from dep_arm.kinematics import Arm
 
 
-@dataclass
+@dataclass(frozen=True)
 class CoverageMap:
     """Which cells of a planar arm's workspace some C0 candidate reaches from one start.
 

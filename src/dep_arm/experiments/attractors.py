@@ -181,7 +181,7 @@ def classify(tails: Tails, params: DepParams, thresholds: Thresholds | None = No
 ANGLE_BIN = 0.05
 
 
-@dataclass
+@dataclass(frozen=True)
 class AttractorMap:
     """Where DEP ends up, over initial (x1, x2) on a square grid, C0 fixed (paper Fig. 2B).
 
