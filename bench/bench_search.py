@@ -3,7 +3,8 @@
 Times, for the reach and the circle task on the default 2-link arm:
 
 1. the SIMD engine (``dep_arm.engine.simd``), after a warm-up call so compilation is excluded,
-   once on the whole grid and once in chunks as the search loop calls it (``search.DEFAULT_CHUNK``);
+   once on the whole grid and once in chunks of ``search.FASTEST_CHUNK`` (as the search calls it
+   for the "fastest" objective);
    for reach also with ``cycles=False``, which simulates every step of every candidate instead
    of finishing those whose DEP state repeats exactly (same results: the raw throughput);
 2. a straightforward compiled scalar kernel written below: numba ``prange`` over candidates,
@@ -34,7 +35,7 @@ with warnings.catch_warnings():
     from dep_arm.engine import simd
     from dep_arm.drivers import JointRange
     from dep_arm.params import DepParams
-    from dep_arm.search.search import DEFAULT_CHUNK
+    from dep_arm.search.search import FASTEST_CHUNK
 
 L1 = L2 = 0.5  # [m], paper §2.3
 START = (0.6, 0.3)  # [m]
@@ -205,7 +206,7 @@ def main():
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--numpy-candidates", type=int, default=4)
     parser.add_argument("--numpy-steps", type=int, default=2_000)
-    parser.add_argument("--chunk", type=int, default=DEFAULT_CHUNK)
+    parser.add_argument("--chunk", type=int, default=FASTEST_CHUNK)
     parser.add_argument("--threads", type=int, default=0, help="numba threads (default: all cores)")
     args = parser.parse_args()
     if args.threads:

@@ -73,7 +73,7 @@ def run_setting(kappa: float, tau: float, seed: int) -> list[dict]:
         for task, start in trials:
             _, _, _, q_start, x0 = check_search(arm, task, start, params, grid=grid)
             for lo in range(0, len(C0s), CHUNK):  # in grid order, stopping at the first claim
-                hit, _ = run_kernel("simd", task, arm, params, C0s[lo:lo + CHUNK], x0, q_start, 20_000)
+                hit, _, _ = run_kernel("simd", task, arm, params, C0s[lo:lo + CHUNK], x0, q_start, 20_000)
                 claims = np.flatnonzero(hit >= 0)
                 if claims.size:
                     steps.append(lo + int(claims[0]) + 1)

@@ -35,7 +35,7 @@ def test_reach_kernel_agrees_with_the_reference_rollout(arm, rng, engine, c_rese
         q_start = start_pose(arm, start)
         x0 = task.driver.initial_input(q_start, JointRange.of(arm))
         C0s = values[rng.integers(0, 8, size=(12, 2, 2))]
-        hit, best = run_kernel(engine, task, arm, params, C0s, x0, q_start, 1500)
+        hit, best, _ = run_kernel(engine, task, arm, params, C0s, x0, q_start, 1500)
         for k in range(len(C0s)):
             ref = simulate(arm, task, params, C0s[k], x0, q_start, 1500)
             assert hit[k] == (-1 if ref.hit_step is None else ref.hit_step)
@@ -52,7 +52,7 @@ def test_circle_kernel_agrees_with_the_reference_rollout(arm, rng, engine):
         task = make_circle_task(arm, q_start, radius, 2 * math.pi / 100, 0.01)
         x0 = task.driver.initial_input(q_start, JointRange.of(arm))
         C0s = values[rng.integers(0, 8, size=(12, 2, 2))]
-        hit, best = run_kernel(engine, task, arm, params, C0s, x0, q_start, 1500)
+        hit, best, _ = run_kernel(engine, task, arm, params, C0s, x0, q_start, 1500)
         for k in range(len(C0s)):
             ref = simulate(arm, task, params, C0s[k], x0, q_start, 1500)
             assert hit[k] == (-1 if ref.hit_step is None else ref.hit_step)
@@ -211,7 +211,7 @@ def test_the_nilpotent_c0_traces_a_circle_only_with_a_frozen_elbow(arm):
         assert (rollout.hit_step is not None) == solves
         assert np.all(rollout.x[3:] == 0.0)  # at rest from step 3 on
         for engine in ("simd", "scalar"):
-            hit, _ = run_kernel(engine, task, arm, DepParams(), NILPOTENT[None], x0, q_start, 400)
+            hit, _, _ = run_kernel(engine, task, arm, DepParams(), NILPOTENT[None], x0, q_start, 400)
             assert (hit[0] >= 0) == solves, (rule, engine)
 
 

@@ -199,6 +199,44 @@ def test_reach_hit_steps_and_best_distances_equal_the_oracle(n, c_reset):
     np.testing.assert_allclose(best, [e[1] for e in expected], rtol=1e-12, atol=1e-14)
 
 
+@pytest.mark.parametrize("task", ["reach", "circle"])
+def test_first_only_completes_every_candidate_up_to_the_first_hit_and_drops_later_ones(task):
+    """The search's "first" objective: the kernel stops itself, in every queue, once the lowest
+    hitting candidate is known; up to it the results are those of the full scan."""
+    n, steps = 2, 3000
+    C0s = np.random.default_rng(71).choice(GRID, size=(4096, n, n))  # two queues of 2048 on 2 threads
+    x0 = np.array([-0.1183, 0.5319])
+    if task == "reach":
+        target = forward_kinematics(np.array([0.4, -1.3]), PLANAR_2)
+        full_hit, full_best = run_reach(C0s, x0, False, steps, PLANAR_2, target, 0.02)
+        out = np.zeros(len(C0s), dtype=np.int64)
+        hit, best = run_reach(C0s, x0, False, steps, PLANAR_2, target, 0.02, first_only=True, steps_out=out)
+    else:
+        q_start = x0 * math.pi
+        args = (q_start, PLANAR_2, np.zeros(3), np.array([0.0, 0.0, 1.0]), 0.5, 0.02)
+        full_hit, full_best, _ = run_circle(C0s, x0, False, steps, *args)
+        out = np.zeros(len(C0s), dtype=np.int64)
+        hit, best, _ = run_circle(C0s, x0, False, steps, *args, first_only=True, steps_out=out)
+    first = int(np.flatnonzero(full_hit >= 0)[0])
+    assert 0 < first < 2048  # a hit in the first queue: the second queue's candidates are all later
+    np.testing.assert_array_equal(hit[:first + 1], full_hit[:first + 1])
+    np.testing.assert_array_equal(best[:first + 1], full_best[:first + 1])
+    assert (out[:first + 1] > 0).all()  # every candidate up to the first hit was simulated
+    # How far the other queue got depends on the threads' timing; with one queue it does not:
+    # the candidates after those in the lanes at the hit are never started.
+    threads = numba.get_num_threads()
+    numba.set_num_threads(1)
+    try:
+        out[:] = 0
+        if task == "reach":
+            run_reach(C0s, x0, False, steps, PLANAR_2, target, 0.02, first_only=True, steps_out=out)
+        else:
+            run_circle(C0s, x0, False, steps, *args, first_only=True, steps_out=out)
+    finally:
+        numba.set_num_threads(threads)
+    assert (out[:first + 1] > 0).all() and (out[first + simd.LANES + 1:] == 0).all()
+
+
 def test_reach_uses_each_joints_range_centre_and_half_range():
     C0s, x0 = case(2, seed=50)
     centre, half = np.array([0.3, -0.2]), np.array([1.0, 2.5])

@@ -97,19 +97,31 @@ def _engine(name: str):
     return engine
 
 
-def run_kernel(engine_name, task, arm, params, C0s, x0, q_start, steps):
-    """One kernel call on candidates ``C0s`` (K, n, n) → (hit_step (K,), best (K,))."""
+def run_kernel(engine_name, task, arm, params, C0s, x0, q_start, steps, *, first_only=False):
+    """One kernel call on candidates ``C0s`` (K, n, n) → (hit_step (K,), best (K,), simulated (K,) bool).
+
+    With ``first_only`` the SIMD engine drops the candidates after the lowest one that hits
+    (``simulated`` False there; their hit_step and best mean nothing); every candidate before it
+    is simulated. The scalar engine simulates every candidate either way.
+    """
     from dep_arm._interrupt import interruptible
 
     engine = _engine(engine_name)
     C0s = np.ascontiguousarray(C0s, dtype=np.float64)
+    options = {}
+    steps_out = None
+    if engine_name == "simd":
+        steps_out = np.zeros(len(C0s), dtype=np.int64)
+        options = dict(first_only=first_only, steps_out=steps_out)
     if isinstance(task, ReachTask):
-        return interruptible(engine.reach_search, C0s, x0, params, int(steps), JointRange.of(arm), arm.chain,
-                             task.target, task.tolerance)
-    hit, best, _ = interruptible(engine.circle_search, C0s, x0, params, int(steps), q_start, task.omega, arm.chain,
-                                 task.axis_origin, task.axis_dir, task.radius, task.tolerance,
-                                 task.degenerate == "miss")
-    return hit, best
+        hit, best = interruptible(engine.reach_search, C0s, x0, params, int(steps), JointRange.of(arm), arm.chain,
+                                  task.target, task.tolerance, **options)
+    else:
+        hit, best, _ = interruptible(engine.circle_search, C0s, x0, params, int(steps), q_start, task.omega,
+                                     arm.chain, task.axis_origin, task.axis_dir, task.radius, task.tolerance,
+                                     task.degenerate == "miss", **options)
+    simulated = np.ones(len(C0s), dtype=bool) if steps_out is None or steps <= 0 else steps_out > 0
+    return hit, best, simulated
 
 
 def candidate_paths(arm: Arm, task, result: SearchResult, every: int):

@@ -28,12 +28,15 @@ from dep_arm.tasks import CircleTask, ReachTask
 if TYPE_CHECKING:
     from dep_arm.kinematics import Arm
 
-#: Candidates per kernel call. Large enough to keep both cores busy, small enough that the
-#: search stops within a chunk of the first success. Most candidates that miss now end early
-#: (their DEP state cycles, see the simd package), but each call lasts as long as its slowest lane, so
-#: fewer calls are faster: 10 searches took 1.56 s in chunks of 256, 1.34 s in chunks of 512 or
-#: 1024, 2.30 s in one call of 4096 (it simulates the whole grid even for an early success).
-DEFAULT_CHUNK = 1024
+#: Candidates per kernel call. Each call lasts as long as its slowest lanes (the ~5 % of
+#: candidates whose DEP state never repeats run every step), so fewer calls are faster: the
+#: paper's whole grid took 0.43 s in four calls of 1,024 and 0.20 s in one (Xeon, 2 cores). For
+#: the "first" objective the SIMD engine stops by itself once the first success in grid order is
+#: certain (``first_only``), so one call can hold the whole grid; the bound keeps a call's arrays
+#: small for samplers with millions of candidates. "fastest" shortens the rollouts after each
+#: success, which needs calls small enough to do it often.
+DEFAULT_CHUNK = 1 << 16
+FASTEST_CHUNK = 1024
 #: Longest rollout a search accepts [steps]: step counts stay exact in the kernels' float64 lane
 #: rows far beyond this, and a search this long already takes hours.
 MAX_STEPS = 10**9
@@ -107,14 +110,15 @@ def make_circle_task(arm: Arm, q_start, radius, omega=None, tolerance=0.01, dege
 
 
 def check_search(arm: Arm, task, start, params: DepParams | None = None, *, steps: int = DEFAULT_STEPS,
-                 grid=None, chunk_size: int = DEFAULT_CHUNK, engine: str = "simd", objective: str = "first"):
+                 grid=None, chunk_size: int | None = None, engine: str = "simd", objective: str = "first"):
     """Every check :func:`search` makes before it runs a kernel (ParameterError, OutOfReachError), so
     that a caller can refuse bad input before it creates files; returns (params, grid, start, q_start, x0)."""
     from dep_arm.tasks import as_point
 
     params = params or DepParams()
     check_steps(steps)
-    check_chunk_size(chunk_size)
+    if chunk_size is not None:
+        check_chunk_size(chunk_size)
     check_engine(engine)
     if objective not in OBJECTIVES:
         raise ParameterError("objective", objective, f"must be one of {', '.join(OBJECTIVES)}")
@@ -145,7 +149,7 @@ def search(
     *,
     steps: int = DEFAULT_STEPS,
     grid: Grid | None = None,
-    chunk_size: int = DEFAULT_CHUNK,
+    chunk_size: int | None = None,
     engine: str = "simd",
     objective: str = "first",
     progress: Progress | None = None,
@@ -159,7 +163,8 @@ def search(
         params: DEP parameters (default :class:`DepParams`).
         steps: rollout length per candidate [steps], ≥ 1.
         grid: candidate grid (default: 8 values on [-1, 1] per entry, n = arm.n_joints).
-        chunk_size: candidates per kernel call.
+        chunk_size: candidates per kernel call (default :data:`DEFAULT_CHUNK`, for "fastest"
+            :data:`FASTEST_CHUNK`).
         engine: "simd" (fast) or "scalar" (one candidate per thread); both bit-identical to the reference.
         objective: "first" (the paper): the first success in grid order; "fastest": the
             candidate that succeeds in the fewest DEP steps, ties going to grid order. With
@@ -175,6 +180,8 @@ def search(
     warm_up = min(steps, task.rotation_steps) if isinstance(task, CircleTask) else 1
     run_kernel(engine, task, arm, params, grid.candidates(0, 1), x0, q_start, warm_up)
 
+    if chunk_size is None:
+        chunk_size = FASTEST_CHUNK if objective == "fastest" else DEFAULT_CHUNK
     t0 = time.perf_counter()
     total = len(grid)
     hits, bests = [], []
@@ -184,12 +191,15 @@ def search(
     horizon = steps  # "fastest": later candidates only need to beat the best hit so far
     while tried < total and horizon >= 1 and (found_index is None or objective == "fastest"):
         C0s = grid.candidates(tried, tried + chunk_size)
-        hit, best = run_kernel(engine, task, arm, params, C0s, x0, q_start, horizon)
+        hit, best, simulated = run_kernel(engine, task, arm, params, C0s, x0, q_start, horizon,
+                                          first_only=objective == "first")
+        # "first": the kernel drops the candidates after the lowest one that hits; those before
+        # the first dropped one are complete, and only they count.
+        used = len(C0s) if simulated.all() else int(np.argmin(simulated))
         # Claims in the order the objective prefers them: grid order, or fewest steps first.
-        claims = np.flatnonzero(hit >= 0)
+        claims = np.flatnonzero(hit[:used] >= 0)
         if objective == "fastest":
             claims = claims[np.argsort(hit[claims], kind="stable")]
-        used = len(C0s)
         for offset in claims:
             # The reference only needs to run as far as the kernel's claim.
             rollout = simulate(arm, task, params, C0s[offset], x0, q_start, int(hit[offset]))

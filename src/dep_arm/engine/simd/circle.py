@@ -39,7 +39,8 @@ def _note_circle_repeats(S, n, snapshot):
 
 @jit
 def _circle_queue(shape_n, C0s, lo, hi, x0, tau, kappa, rho, h, c_reset, steps, q_start,
-                  arm_chain, radius, T, sum_hit, hit_out, best_out, mse_out, steps_out, cycle_window, miss):
+                  arm_chain, radius, T, sum_hit, hit_out, best_out, mse_out, steps_out, cycle_window, miss,
+                  first_hit, first_only):
     # shape_n: see _reach_queue. arm_chain is the chain after the first joint: its FK gives the
     # tip in the first joint's axis frame, whose distance from the axis is independent of θ_0.
     n = len(shape_n)
@@ -96,7 +97,7 @@ def _circle_queue(shape_n, C0s, lo, hi, x0, tau, kappa, rho, h, c_reset, steps, 
         if slot == T - 1:  # refill only here, so that every lane's window starts at row 0
             before = next_k
             next_k, busy = _retire_and_refill(S, n, 2, C0s, next_k, hi, x0, steps, T,
-                                              hit_out, best_out, mse_out, steps_out)
+                                              hit_out, best_out, mse_out, steps_out, first_hit, first_only)
             if not busy:
                 break
             if next_k > before:
@@ -112,12 +113,14 @@ def _circle_queue(shape_n, C0s, lo, hi, x0, tau, kappa, rho, h, c_reset, steps, 
 
 @parallel_jit
 def _circle_kernel(shape_n, C0s, x0, tau, kappa, rho, h, c_reset, steps, q_start,
-                   arm_chain, radius, T, sum_hit, hit_out, best_out, mse_out, steps_out, queues, cycle_window, miss):
+                   arm_chain, radius, T, sum_hit, hit_out, best_out, mse_out, steps_out, queues, cycle_window, miss,
+                   first_only):
     K = C0s.shape[0]
+    first_hit = np.full(1, K, dtype=np.int64)
     for q in prange(queues):
         _circle_queue(shape_n, C0s, q * K // queues, (q + 1) * K // queues, x0, tau, kappa, rho, h, c_reset,
                       steps, q_start, arm_chain, radius, T, sum_hit, hit_out, best_out, mse_out, steps_out,
-                      cycle_window, miss)
+                      cycle_window, miss, first_hit, first_only)
 
 
 def _smallest_sum_reaching(tol: float, T: int) -> float:
@@ -135,7 +138,7 @@ def _smallest_sum_reaching(tol: float, T: int) -> float:
 
 
 def circle_search(C0s, x0, dep, steps, q_start, omega, chain, axis_origin, axis_dir, radius, tol, miss=True, *,
-                  cycles=True, steps_out=None):
+                  cycles=True, steps_out=None, first_only=False):
     """Roll out every candidate under the circle driver (eq 12) and test the windowed MSE.
 
     Args:
@@ -143,7 +146,7 @@ def circle_search(C0s, x0, dep, steps, q_start, omega, chain, axis_origin, axis_
         q_start: (n,) [rad] start pose; omega: [rad/step] > 0; T = ceil(2π/omega) [steps].
         axis_origin, axis_dir: (3,) [m], (3,) unit: the first joint's axis; radius [m]; tol [m²].
         miss: eq 12's degenerate steps do not count (the driver's "miss" rule), else "hold".
-        cycles, steps_out: as :func:`reach_search`.
+        cycles, steps_out, first_only: as :func:`~dep_arm.engine.simd.reach.reach_search`.
 
     Returns:
         hit_step: (K,) int64, the first t >= T with mse_t < tol, or -1.
@@ -180,5 +183,6 @@ def circle_search(C0s, x0, dep, steps, q_start, omega, chain, axis_origin, axis_
     if K and steps >= T:  # fewer steps than one rotation: no window, no score
         _circle_kernel((0,) * n, C0s, x0, tau, kappa, rho, h, bool(c_reset), steps, q_start,
                        arm_chain, float(radius), T, _smallest_sum_reaching(float(tol), T),
-                       hit, best, mse, steps_out, _queues(K), CYCLE_WINDOW if cycles else 0, bool(miss))
+                       hit, best, mse, steps_out, _queues(K), CYCLE_WINDOW if cycles else 0, bool(miss),
+                       bool(first_only))
     return hit, best, mse

@@ -197,12 +197,20 @@ def _note_repeats(S, n, held, held_first, held_stride, snapshot):
 
 
 @jit(forceinline=True, cache=False)
-def _retire_and_refill(S, n, held, C0s, next_k, hi, x0, steps, T, hit_out, best_out, mse_out, steps_out):
+def _retire_and_refill(S, n, held, C0s, next_k, hi, x0, steps, T, hit_out, best_out, mse_out, steps_out,
+                       first_hit, first_only):
     """Write out the lanes whose candidate is finished and give them the next ones.
 
     Reach (T = 0): finished at its hit, at its first repeat, or after ``steps``. Circle: the
     window and its running sum repeat too, but only later (see the package docstring), so a
     lane finishes at its ``finish`` step. Returns (next_k, whether any lane holds a candidate).
+
+    ``first_only`` (the search's "first" objective): ``first_hit[0]``, shared by every queue, is
+    the lowest candidate seen to hit so far; candidates above it are not started, and those
+    running are dropped (their steps_out stays 0: not simulated). Every candidate below the
+    lowest hit is still simulated to its end, so the first success in grid order is exactly the
+    one a full scan finds. The cell is written without atomics: a write lost to a race leaves a
+    larger value, which only stops fewer candidates.
     """
     rows = _layout(n)
     best, hit, sum_at_hit = rows.best, rows.hit, rows.sum_at_hit
@@ -230,16 +238,27 @@ def _retire_and_refill(S, n, held, C0s, next_k, hi, x0, steps, T, hit_out, best_
             mse_out[k] = S[sum_at_hit, lane] / T
         if S[hit, lane] >= 0.0:
             steps_out[k] = np.int64(S[hit, lane])
+            if first_only and k < first_hit[0]:
+                first_hit[0] = k
         elif repeated:
             steps_out[k] = np.int64(min(S[cycled, lane] if T == 0 else S[finish, lane], steps))
         else:
             steps_out[k] = steps
-        if next_k < hi:
+        if next_k < hi and not (first_only and next_k > first_hit[0]):
             _load_lane(S, n, held, lane, C0s, next_k, x0)
             next_k += 1
             busy = True
         else:
             S[cand, lane] = -1.0  # idle: keeps stepping its last state, which nothing reads
+    if first_only:
+        limit = first_hit[0]
+        if next_k > limit:
+            next_k = hi  # nothing later in this queue can be the first success
+        busy = False
+        for lane in range(LANES):
+            if S[cand, lane] > limit:
+                S[cand, lane] = -1.0  # dropped: a lower candidate has hit
+            busy = busy or S[cand, lane] >= 0.0
     return next_k, busy
 
 

@@ -41,7 +41,7 @@ def _step_to_pose(S, n, c_reset, tau, kappa, rho, h, centre, half, chain):
 
 @jit
 def _reach_queue(shape_n, C0s, lo, hi, x0, tau, kappa, rho, h, c_reset, steps, centre, half,
-                 chain, target, d2_hit, hit_out, best_out, steps_out, cycle_window):
+                 chain, target, d2_hit, hit_out, best_out, steps_out, cycle_window, first_hit, first_only):
     # shape_n is a tuple of n zeros: its length is part of its type, so each n gets its own
     # compiled block in which every row index of the layout is a constant. That is what lets
     # LLVM vectorise the stage loops without run-time overlap checks.
@@ -72,18 +72,20 @@ def _reach_queue(shape_n, C0s, lo, hi, x0, tau, kappa, rho, h, c_reset, steps, c
             _note_repeats(S, n, 0, 0, 0, block_t % cycle_window == 0)
         if block_t % REFILL_CHECK == 0:
             next_k, busy = _retire_and_refill(S, n, 0, C0s, next_k, hi, x0, steps, 0,  # T = 0: reach, no MSE
-                                              hit_out, best_out, best_out, steps_out)
+                                              hit_out, best_out, best_out, steps_out, first_hit, first_only)
             if not busy:
                 break
 
 
 @parallel_jit
 def _reach_kernel(shape_n, C0s, x0, tau, kappa, rho, h, c_reset, steps, centre, half,
-                  chain, target, d2_hit, hit_out, best_out, steps_out, queues, cycle_window):
+                  chain, target, d2_hit, hit_out, best_out, steps_out, queues, cycle_window, first_only):
     K = C0s.shape[0]
+    first_hit = np.full(1, K, dtype=np.int64)
     for q in prange(queues):
         _reach_queue(shape_n, C0s, q * K // queues, (q + 1) * K // queues, x0, tau, kappa, rho, h, c_reset,
-                     steps, centre, half, chain, target, d2_hit, hit_out, best_out, steps_out, cycle_window)
+                     steps, centre, half, chain, target, d2_hit, hit_out, best_out, steps_out, cycle_window,
+                     first_hit, first_only)
 
 
 def _largest_square_at_most(tol: float) -> float:
@@ -100,7 +102,7 @@ def _largest_square_at_most(tol: float) -> float:
     return v
 
 
-def reach_search(C0s, x0, dep, steps, joints, chain, target, tol, *, cycles=True, steps_out=None):
+def reach_search(C0s, x0, dep, steps, joints, chain, target, tol, *, cycles=True, steps_out=None, first_only=False):
     """Roll out every candidate under the reach driver (eq 11) and test |p_t − target| <= tol.
 
     Args:
@@ -114,6 +116,9 @@ def reach_search(C0s, x0, dep, steps, joints, chain, target, tol, *, cycles=True
             same either way; False simulates every step, for benchmarks and tests).
         steps_out: optional (K,) int64 array, set to the steps each candidate needed: its hit
             step, the step at which its state repeated an earlier one exactly, or ``steps``.
+        first_only: only the first success in candidate order matters (the search's "first"
+            objective): candidates after the lowest one that hits are dropped, with steps_out 0,
+            hit_step -1 and best inf (not simulated); every candidate before it is complete.
 
     Returns:
         hit_step: (K,) int64, the first t >= 1 with |p_t − target| <= tol, or -1.
@@ -135,5 +140,5 @@ def reach_search(C0s, x0, dep, steps, joints, chain, target, tol, *, cycles=True
     if K and steps:
         _reach_kernel((0,) * n, C0s, x0, tau, kappa, rho, h, bool(c_reset), steps, centre, half,
                       chain, target, _largest_square_at_most(float(tol)), hit, best, steps_out, _queues(K),
-                      CYCLE_WINDOW if cycles else 0)
+                      CYCLE_WINDOW if cycles else 0, bool(first_only))
     return hit, best
