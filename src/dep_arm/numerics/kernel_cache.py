@@ -33,6 +33,7 @@ KERNEL_SOURCES = (
     "engine/scalar_coverage.py",
     "engine/simd/coverage.py",
     "experiments/attractors.py",
+    "engine/trajectory.py",
 )
 #: The dep_arm package folder, which KERNEL_SOURCES are relative to.
 PACKAGE = Path(__file__).resolve().parent.parent
