@@ -221,7 +221,7 @@ def solution_robustness(arm, task, params: DepParams, C0, x0, *, q_start=None, K
     ordered = sorted(math.inf if d is None else d for d in divergence)
     median = ordered[(K - 1) // 2]
     return Robustness(
-        k=sum(h is not None for h in hits), K=K,
+        k=len([h for h in hits if h is not None]), K=K,
         perturbation={"names": list(names), "delta": delta if "x0" in names else None,
                       "sigma": sigma if "noise" in names else None, "seed": seed},
         hit_steps=hits, divergence_step=None if median == math.inf else int(median),
