@@ -194,7 +194,7 @@ def test_sensor_noise_is_standard_normal():
 def test_divergence_step_is_the_first_step_outside_the_band_around_the_reference(arms):
     arm, params = arms[2], DepParams(kappa=2.0, tau=10.0)
     q_start, x0, make = problem(arm, "reach", 11)
-    C0 = grid_C0s(2, 11, K=1)[0]
+    C0 = grid_C0s(2, 11, K=30)[4]  # a chaotic one: 1e-9 in x0 leaves the band after ~120 steps
     X0 = np.array([x0, x0, x0 * (1 + 1e-9), x0])
     tr = replay(arm, make(0.01), params, C0, X0, steps=3000, every=1, until="steps",
                 libm_tanh=[False, False, False, True], reference=[-1, 0, 0, 0])
@@ -204,6 +204,7 @@ def test_divergence_step_is_the_first_step_outside_the_band_around_the_reference
         far = np.max(np.abs(tr.x[k] - tr.x[0]), axis=1)
         outside = np.flatnonzero(far > 1e-3)
         assert tr.divergence_step[k] == (outside[0] if outside.size else -1)
+    assert 0 < tr.divergence_step[2] < 3000  # the x0 lane (engine tanh: the same on every machine)
     band = replay(arm, make(0.01), params, C0, X0, steps=3000, until="steps", libm_tanh=[False, False, False, True],
                   reference=[-1, 0, 0, 0], band=0.5)
     assert np.all((band.divergence_step[2:] >= tr.divergence_step[2:]) | (band.divergence_step[2:] == -1))
