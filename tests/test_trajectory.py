@@ -210,6 +210,27 @@ def test_divergence_step_is_the_first_step_outside_the_band_around_the_reference
     assert np.all((band.divergence_step[2:] >= tr.divergence_step[2:]) | (band.divergence_step[2:] == -1))
 
 
+@pytest.mark.parametrize("kind", ["reach", "circle"])
+def test_a_divergence_that_repeating_states_rule_out_is_decided_early_and_the_same(arms, kind):
+    """Lanes and their reference that both repeat and stay inside the band for a common period never
+    leave it: the block stops there, with the divergence steps (and hits) of running every step."""
+    arm, params = arms[2], DepParams(kappa=2.0, tau=10.0)
+    q_start, x0, make = problem(arm, kind, 11)
+    task = make(1e-300)
+    C0s = grid_C0s(2, 11, K=30)[[0, 4]]  # one that settles, one chaotic
+    X0 = np.vstack([x0, x0 * (1 + 1e-12), x0 * (1 - 1e-9), x0])
+    for settles, C0 in zip((True, False), C0s):
+        options = dict(q_start=q_start, steps=20_000, libm_tanh=[False, False, False, True], reference=[-1, 0, 0, 0])
+        full = replay(arm, task, params, C0, X0, until="steps", **options)
+        early = replay(arm, task, params, C0, X0, **options)
+        for name in ("hit_step", "best", "best_step", "divergence_step"):
+            assert np.array_equal(getattr(full, name), getattr(early, name)), name
+        if settles:
+            assert np.all(early.divergence_step == -1) and early.steps_run[0] < 2_000
+        else:
+            assert np.all(early.divergence_step[1:] > 0)
+
+
 def test_bad_inputs_are_refused_with_what_is_valid(arms):
     arm, params = arms[2], DepParams()
     q_start, x0, make = problem(arm, "reach", 1)

@@ -36,7 +36,8 @@ exceeds ``band`` (the newest DEP output, what :attr:`Rollout.x` holds), or -1 if
 Repeats. As in the search kernels, a deterministic lane whose DEP state equals an earlier one
 exactly has a sealed fate (package docstring of :mod:`dep_arm.engine.simd`): reach can hit no
 more; a circle's errors repeat from 2T + lcm(p, T) steps after the repeat. A lane's outcome is
-"decided" there, at its hit, or after ``steps``. With ``until="decided"`` a block stops once every
+"decided" there, at its hit, or after ``steps``; its divergence once it leaves the band, or once it
+and its reference both repeat and their pair has gone through a whole common period inside it. With ``until="decided"`` a block stops once every
 rollout's outcome and divergence are decided (within :data:`REFILL_CHECK` steps), with
 ``until="steps"`` it runs all steps. A noisy lane never counts as repeating.
 
@@ -77,6 +78,8 @@ MAX_RECORD_BYTES = 1 << 31
 #: What a block does once every rollout's outcome is decided: stop, or run all ``steps``.
 UNTIL = ("decided", "steps")
 
+#: A lane's divergence row once it is known never to leave the band (reported as -1).
+NEVER = -2.0
 _TWO_PI = 2.0 * math.pi
 _U53 = 2.0**-53
 
@@ -119,7 +122,7 @@ def _replay_layout(n, held):
     """Rows after the lane queue's (:func:`lanes._queue_layout`): a replay lane's bookkeeping."""
     first = _queue_layout(n, held)[-1]
     best_t = first  # the step of the best error (its first occurrence), 0 before any
-    div = best_t + 1  # the divergence step, -1.0 until the lane leaves the band
+    div = best_t + 1  # the divergence step; -1.0 until the lane leaves the band, NEVER once it cannot
     libm = div + 1  # 1.0: this lane's tanh is libm's
     sig = libm + 1  # σ of this lane's sensor noise, 0.0: none
     decided = sig + 1  # the step at which the lane's outcome was decided, 0.0 before
@@ -171,7 +174,7 @@ def _note_divergence(S, n, held, ref_lane, band, t, lanes, count):
     div = _replay_layout(n, held)[1]
     for q in range(count):
         lane = lanes[q]
-        if S[div, lane] >= 0.0:
+        if S[div, lane] != -1.0:  # left the band already, or never will (NEVER)
             continue
         r = ref_lane[lane]
         far = 0.0
@@ -211,7 +214,14 @@ def _all_decided(S, n, held, count, ref_lane, T, steps):
                 S[decided, lane] = S[cycled, lane]
             elif repeated and S[lane_t, lane] >= S[finish, lane]:
                 S[decided, lane] = min(S[finish, lane], steps)
-        done = S[decided, lane] > 0.0 and (ref_lane[lane] < 0 or S[div, lane] >= 0.0)
+        r = ref_lane[lane]
+        if r >= 0 and S[div, lane] == -1.0 and repeated and S[cycled, r] > 0.0:
+            # Both this lane and its reference repeat: from the later of their snapshots on, the pair
+            # repeats with the lcm of their periods; not out of the band by then, it never will be.
+            p, p_ref = np.int64(S[cycled, lane] - S[tort_t, lane]), np.int64(S[cycled, r] - S[tort_t, r])
+            if S[lane_t, lane] >= max(S[tort_t, lane], S[tort_t, r]) + p * p_ref // math.gcd(p, p_ref):
+                S[div, lane] = NEVER
+        done = S[decided, lane] > 0.0 and (r < 0 or S[div, lane] != -1.0)
         every = every and done
     return every
 
@@ -260,7 +270,7 @@ def _write_out(S, n, held, lo, hi, T, steps, t_end, hit_out, best_out, best_step
         else:
             best_out[k] = S[best, lane] / T
         best_step_out[k] = np.int64(S[best_t, lane])
-        div_out[k] = np.int64(S[div, lane])
+        div_out[k] = -1 if S[div, lane] < 0.0 else np.int64(S[div, lane])
         decided_out[k] = np.int64(S[decided, lane]) if S[decided, lane] > 0.0 else steps
         ran_out[k] = t_end
 
