@@ -15,6 +15,12 @@ after a warm-up call):
 
 Memory per step: the bytes the result holds per simulated step (tracemalloc peak for ``simulate``;
 the arrays' sizes for ``replay``). Not part of the unit tests.
+
+Measured (2-core AMD EPYC, shared and noisy: repeated runs vary by up to 2×; numba 0.68): reach
+simulate 0.63 s, replay 0.030 s (21×), with every path 0.029 s (96 B/step against simulate's
+745 B/step), 17 lanes x0+tanh 0.042 s; circle simulate 0.72 s, replay 0.052 s (14×). One rollout
+fills 1 of a block's 64 lanes, so 16 more cost little: the replay is the engine's block step
+(~1.5 µs per step for 64 lanes), not a scalar loop.
 """
 
 from __future__ import annotations

@@ -110,7 +110,8 @@ def _gaussian(seed, stream, t, i):
 
 @jit
 def sensor_noise(seed, stream, t, i):
-    """ξ_i of rollout ``stream`` at step t ≥ 1 (the module docstring's noise), callable from Python."""
+    """ξ_i ~ N(0, 1) of stream ``stream`` at step t, callable from Python: the sensor noise of the module
+    docstring uses t ≥ 1, :func:`dep_arm.robustness.perturbed_starts` t = 0 for its x0 directions."""
     return _gaussian(seed, stream, t, i)
 
 
