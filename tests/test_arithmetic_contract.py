@@ -43,6 +43,8 @@ CONTRACT_MODULES = (
     "engine/scalar_coverage.py",
     "engine/simd/coverage.py",
     "engine/simd/dep_only.py",
+    "engine/trajectory.py",
+    "robustness.py",
     "coverage/map.py",
 )
 
@@ -51,6 +53,8 @@ CONTRACT_MODULES = (
 OUTSIDE_CONTRACT = {
     ("kinematics/chain.py", "rotation"): "Rodrigues' matrix for the readable FK oracle of the tests",
     ("kinematics/chain.py", "chain_position_reference"): "the readable FK oracle of the tests",
+    ("engine/trajectory.py", "_libm_tanh_rows"): "the 'tanh' perturbation: libm's tanh on purpose",
+    ("engine/trajectory.py", "_gaussian"): "sensor noise: libm's log, a perturbation",
 }
 
 REDUCTIONS = {"dot", "vdot", "inner", "matmul", "einsum", "tensordot", "norm", "sum", "nansum", "mean",

@@ -137,6 +137,28 @@ def _smallest_sum_reaching(tol: float, T: int) -> float:
     return s
 
 
+def _circle_inputs(n, omega, chain, axis_origin, axis_dir):
+    """Checked inputs of the circle driver's kernels: T = ceil(2π/ω) [steps], the chain in its axis
+    frames, and the chain after the first joint (whose FK gives the tip in the first joint's axis
+    frame); ParameterError unless n >= 2, ω > 0 and the axis is the chain's first joint's."""
+    if n < 2:
+        raise ParameterError("n", n, "the circle driver needs at least 2 joints")
+    omega = float(omega)
+    if not (math.isfinite(omega) and omega > 0):
+        raise ParameterError("omega", omega, "must be a finite angular speed > 0 [rad/step]")
+    joint_index, G, B, w_tip, turn_only = _chain_in_axis_frames(*chain_arrays(chain))
+    axis_origin = _array(axis_origin).reshape(3)
+    axis_dir = _array(axis_dir).reshape(3)
+    first_axis = G[0][:, 2]  # the first joint's axis in the base frame; its origin is B[0]
+    if not (np.allclose(axis_dir, first_axis, rtol=0, atol=1e-12)
+            and norm(np.cross(axis_origin - B[0], first_axis)) <= 1e-12):
+        raise ParameterError("axis", (axis_origin.tolist(), axis_dir.tolist()),
+                             f"must be the first joint's axis (through {B[0].tolist()} along "
+                             f"{first_axis.tolist()}): the circle is traced about it")
+    arm_chain = (joint_index[1:].copy(), G[1:].copy(), B[1:].copy(), w_tip, turn_only[1:].copy())
+    return rotation_steps(omega), (joint_index, G, B, w_tip, turn_only), arm_chain
+
+
 def circle_search(C0s, x0, dep, steps, q_start, omega, chain, axis_origin, axis_dir, radius, tol, miss=True, *,
                   cycles=True, steps_out=None, first_only=False):
     """Roll out every candidate under the circle driver (eq 12) and test the windowed MSE.
@@ -154,27 +176,11 @@ def circle_search(C0s, x0, dep, steps, q_start, omega, chain, axis_origin, axis_
         mse_at_hit: (K,) float64 [m²], mse at hit_step, inf where there is none.
     """
     tau, kappa, rho, h, c_reset = dep_constants(dep)
-    joint_origin, joint_rot, joint_axis, joint_index, ee_offset = chain_arrays(chain)
     C0s, x0, tau, kappa, rho, h, steps = _common(C0s, x0, tau, kappa, rho, h, steps)
     n = x0.shape[0]
-    if n < 2:
-        raise ParameterError("n", n, "the circle driver needs at least 2 joints")
-    omega = float(omega)
-    if not (math.isfinite(omega) and omega > 0):
-        raise ParameterError("omega", omega, "must be a finite angular speed > 0 [rad/step]")
-    T = rotation_steps(omega)
+    T, chain, arm_chain = _circle_inputs(n, omega, chain, axis_origin, axis_dir)
     q_start = _array(q_start).reshape(n)
-    joint_index, G, B, w_tip, turn_only = _chain_in_axis_frames(joint_origin, joint_rot, joint_axis,
-                                                                 joint_index, ee_offset)
-    axis_origin = _array(axis_origin).reshape(3)
-    axis_dir = _array(axis_dir).reshape(3)
-    first_axis = G[0][:, 2]  # the first joint's axis in the base frame; its origin is B[0]
-    if not (np.allclose(axis_dir, first_axis, rtol=0, atol=1e-12)
-            and norm(np.cross(axis_origin - B[0], first_axis)) <= 1e-12):
-        raise ParameterError("axis", (axis_origin.tolist(), axis_dir.tolist()),
-                             f"must be the first joint's axis (through {B[0].tolist()} along "
-                             f"{first_axis.tolist()}): the circle is traced about it")
-    arm_chain = (joint_index[1:].copy(), G[1:].copy(), B[1:].copy(), w_tip, turn_only[1:].copy())
+    omega = float(omega)
     K = C0s.shape[0]
     hit = np.full(K, -1, dtype=np.int64)
     best = np.full(K, np.inf)
