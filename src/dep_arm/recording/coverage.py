@@ -29,6 +29,18 @@ def record_coverage(cov: CoverageMap, urdf: str, path: Path | str, joint_names=(
               for c, s, fc, fs in zip(cov.first_candidate[cov.reachable], cov.first_step[cov.reachable],
                                       cov.fastest_candidate[cov.reachable], steps.astype(int))]
 
+    # The colour key: swatches at powers of ten of steps, beside the map, and "not reached".
+    top = max(2.0, steps.max()) if len(steps) else 2.0
+    key_steps = [s for s in (1, 10, 100, 1000, 10_000, 100_000) if s <= top]
+    key_shade = np.log1p(np.array(key_steps, dtype=float)) / np.log1p(top)
+    key_colours = np.vstack([(matplotlib.colormaps["viridis"](key_shade)[:, :3] * 255).astype(np.uint8),
+                             [(214, 39, 40)]])
+    key_labels = [f"{s:,} step{'s' if s > 1 else ''}" for s in key_steps] + ["not reached"]
+    low = centres.min(axis=0) if len(centres) else np.zeros(3)
+    high = centres.max(axis=0) if len(centres) else np.ones(3)
+    gap = max(float(np.max(high - low)[()]) / 12, 3 * cov.resolution)
+    key_at = np.array([[high[0] + gap, high[1] - i * gap, low[2]] for i in range(len(key_labels))])
+
     def log(rec):
         tree = rr.urdf.UrdfTree.from_file_path(urdf, "world", static_transform_entity_path="world/tf/urdf_static")
         tree.log_urdf_to_recording(rec)
@@ -40,15 +52,30 @@ def record_coverage(cov: CoverageMap, urdf: str, path: Path | str, joint_names=(
                     static=True)
         rec.log("world/coverage", rr.Points3D(centres, colors=colours, radii=cov.resolution * 0.4, labels=labels,
                                               show_labels=False), static=True)
+        rec.log("world/key", rr.Points3D(key_at, colors=key_colours, radii=gap * 0.3, labels=key_labels,
+                                         show_labels=True), static=True)
         rec.log("world/start", rr.Points3D([cov.start], colors=[(255, 255, 255)], radii=0.02, labels=["start"]),
                 static=True)
         rec.log("description", rr.TextDocument(
-            f"# Reach-space coverage\n\n{100 * cov.fraction:.2f} % of {int(cov.reachable.sum())} reachable "
+            f"**Reach-space coverage: {100 * cov.fraction:.2f} %** of {int(cov.reachable.sum())} reachable "
             f"cells ({cov.resolution} m, ε = {cov.tolerance} m) reached from start {cov.start.tolist()} "
-            f"by {len(cov.grid)} C0 candidates in {cov.steps} steps. Colour: fewest DEP steps to reach "
-            f"(log scale, viridis); red: never reached. Hover a cell for its candidates.",
-            media_type="text/markdown"), static=True)
+            f"by {len(cov.grid)} C0 candidates in {cov.steps} steps.\n\n"
+            f"Colour: fewest DEP steps for some C0 to reach the cell (log scale, viridis; key beside the map); "
+            f"red: never reached. The arm is drawn at its start pose. Hover a cell for its first and fastest "
+            f"candidates.", media_type="text/markdown"), static=True)
 
-    blueprint = rrb.Blueprint(rrb.Horizontal(rrb.Spatial3DView(origin="world", name="coverage"),
-                                             rrb.TextDocumentView(origin="description"), column_shares=[3, 1]))
+    centre = (low + high) / 2
+    extent = float(np.max(high - low)) * 1.25 + 0.2
+    eye = rrb.EyeControls3D(position=(float(centre[0] + gap), float(centre[1]), float(centre[2] + extent)),
+                            look_target=(float(centre[0] + gap), float(centre[1]), float(centre[2])),
+                            eye_up=(0.0, 1.0, 0.0))
+    blueprint = rrb.Blueprint(
+        rrb.Horizontal(rrb.Spatial3DView(origin="world", name="coverage, top-down (x right, y up): fewest steps "
+                                         "to reach each cell", eye_controls=eye),
+                       rrb.TextDocumentView(origin="description", name="result"), column_shares=[3, 1]),
+        # Everything is static: no timeline to show (an empty log_time otherwise).
+        rrb.TimePanel(state="hidden"),
+        rrb.BlueprintPanel(state="hidden"),
+        rrb.SelectionPanel(state="hidden"),
+    )
     return write_recording(Path(path), blueprint, log)

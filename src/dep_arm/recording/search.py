@@ -6,6 +6,7 @@ import math
 import os
 from collections.abc import Sequence
 from contextlib import contextmanager
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -13,10 +14,12 @@ import numpy as np
 
 from dep_arm.errors import RecordingError
 from dep_arm.recording.blueprint import build_blueprint, description
+from dep_arm.recording.chart import chart_geometry, decades, log_chart
 from dep_arm.recording.files import prepare_path, write_recording
+from dep_arm.recording.focus import Focus, focus_of, headline
 from dep_arm.recording.style import (
-    _BAND, _BOUNDS, _CANDIDATE, _CANDIDATE_HIT, _CURRENT, _DEP_PATH, _HIT, _PALETTE, _PATH, _SEARCH, _START,
-    _TARGET, SEARCH_STEP, SERIES_AGGREGATION, STEP,
+    _BAND, _BEST, _BOUNDS, _CURRENT, _DEP_PATH, _HIT, _PALETTE, _PATH, _SEARCH, _START, _TARGET, MARKER_LIFT,
+    SEARCH_STEP, SERIES_AGGREGATION, STEP,
 )
 
 if TYPE_CHECKING:
@@ -79,13 +82,41 @@ def _ros_package_path(package_dirs: Sequence[Path | str] | None):
 
 def _log_recording(rec, result: SearchResult, joint_names: list[str],
                    candidates: Sequence[CandidatePath], package_dirs) -> None:
+    focus = focus_of(result)
+    shown = _Shown.of(result, focus)
     rec.log("description", description(result, joint_names), static=True)
-    _log_arm(rec, result, joint_names, package_dirs)
-    _log_world(rec, result)
-    _log_dep(rec, result)
-    _log_series(rec, result, joint_names)
+    rec.log("headline", rr_markdown(headline(result, focus)), static=True)
+    _log_arm(rec, result, shown, joint_names, package_dirs)
+    _log_world(rec, result, shown, focus)
+    _log_dep(rec, result, shown)
+    _log_series(rec, result, shown, focus, joint_names)
+    _log_events(rec, result, focus)
     _log_search(rec, result)
-    _log_candidates(rec, candidates)
+    _log_candidates(rec, result, candidates)
+
+
+def rr_markdown(text: str):
+    import rerun as rr
+
+    return rr.TextDocument(text, media_type=rr.MediaType.MARKDOWN)
+
+
+@dataclass(frozen=True)
+class _Shown:
+    """The part of the reference rollout the recording animates: steps 0 … focus.end."""
+
+    x: np.ndarray
+    C: np.ndarray
+    C_hat: np.ndarray
+    joint_angles: np.ndarray
+    ee: np.ndarray
+    error: np.ndarray
+
+    @classmethod
+    def of(cls, result: SearchResult, focus: Focus) -> _Shown:
+        r, end = result.rollout, focus.end + 1
+        return cls(x=r.x[:end], C=r.C[:end], C_hat=r.C_hat[:end], joint_angles=r.joint_angles[:end],
+                   ee=r.ee[:end], error=np.asarray(r.error[:end], dtype=float))
 
 
 def _steps(count: int, start: int = 0):
@@ -94,7 +125,7 @@ def _steps(count: int, start: int = 0):
     return [rr.TimeColumn(STEP, sequence=np.arange(start, start + count, dtype=np.int64))]
 
 
-def _log_arm(rec, result: SearchResult, joint_names: list[str], package_dirs) -> None:
+def _log_arm(rec, result: SearchResult, shown: _Shown, joint_names: list[str], package_dirs) -> None:
     import rerun as rr
 
     with _ros_package_path(package_dirs):
@@ -107,7 +138,7 @@ def _log_arm(rec, result: SearchResult, joint_names: list[str], package_dirs) ->
     # The URDF lives in named frames (link names); our entities in implicit ones (tf#/<path>).
     rec.log("world/tf/root", rr.Transform3D(parent_frame="tf#/world", child_frame=tree.root_link().name),
             static=True)
-    angles = result.rollout.joint_angles
+    angles = shown.joint_angles
     actuated = [j.name for j in tree.joints() if j.joint_type != "fixed"]
     for column, name in enumerate(joint_names):
         joint = tree.get_joint_by_name(name)
@@ -135,10 +166,27 @@ def _ui(points: float):
     return rr.components.Radius.ui_points(points)
 
 
-def _log_world(rec, result: SearchResult) -> None:
+def marker_lift(result: SearchResult) -> np.ndarray:
+    """How far the task's markers are drawn above the arm, (3,) [m]: for an arm in the x-y plane,
+    MARKER_LIFT along +z so its links never hide the target, ε ring and hit (which sit under the
+    tip); their x, y stay exact. Zero for any other arm."""
+    points = np.vstack([result.rollout.ee, result.start[None], result.target[None]])
+    planar = float(np.ptp(points[:, 2])) < 1e-6
+    return np.array([0.0, 0.0, MARKER_LIFT if planar else 0.0])
+
+
+def _lifted(rec, entity: str, lift: np.ndarray) -> None:
     import rerun as rr
 
-    ee = result.rollout.ee
+    if np.any(lift):
+        rec.log(entity, rr.Transform3D(translation=lift), static=True)
+
+
+def _log_world(rec, result: SearchResult, shown: _Shown, focus: Focus) -> None:
+    import rerun as rr
+
+    ee = shown.ee
+    lift = marker_lift(result)
     rec.log("world/ee/path", _gradient_strips(ee, _PATH), static=True)
     rec.log("world/ee/point", rr.Points3D.from_fields(radii=_ui(7.0), colors=[_CURRENT]), static=True)
     rec.send_columns("world/ee/point", indexes=_steps(len(ee)), columns=rr.Points3D.columns(positions=ee))
@@ -149,22 +197,35 @@ def _log_world(rec, result: SearchResult) -> None:
                          columns=rr.LineStrips3D.columns(strips=np.stack([ee[:-1], ee[1:]], axis=1)))
     rec.log("world/start", rr.Points3D([result.start], radii=_ui(6.0), colors=[_START], labels=["start"]),
             static=True)
+    transient = " (transient)" if focus.transient else ""
     if result.hit_step is not None:
-        rec.log("world/ee/hit", rr.Points3D([ee[result.hit_step]], radii=_ui(5.0), colors=[_HIT]), static=True)
+        _lifted(rec, "world/ee/hit", lift)
+        rec.log("world/ee/hit", rr.Points3D([ee[result.hit_step]], radii=_ui(6.0), colors=[_HIT],
+                                            labels=[f"hit, step {focus.step}{transient}"]), static=True)
+    else:
+        _lifted(rec, "world/best_approach", lift)
+        rec.log("world/best_approach", rr.Points3D(
+            [ee[focus.step]], radii=_ui(6.0), colors=[_BEST],
+            labels=[f"best approach, step {focus.step}"]), static=True)
     if result.task == "circle":
         axis = np.asarray(result.axis, dtype=float)
         axis = axis / np.linalg.norm(axis)
         centre = result.target + ((result.start - result.target) @ axis) * axis
-        rec.log("world/circle", rr.LineStrips3D([_ring(centre, axis, result.radius)], radii=_ui(2.0),
-                                                colors=[_TARGET], labels=[f"r = {result.radius:g} m"]),
-                static=True)
+        ring = _ring(centre, axis, result.radius)
+        _lifted(rec, "world/circle", lift)
+        rec.log("world/circle", rr.LineStrips3D([ring], radii=_ui(2.0), colors=[_TARGET]), static=True)
+        # A strip's label sits at its centre, on the arm's base: label a point of the ring instead.
         band = math.sqrt(result.tolerance)
+        rec.log("world/circle/label", rr.Points3D([ring[112]], radii=_ui(3.0), colors=[_TARGET],
+                                                  labels=[f"r = {result.radius:g} m, band ± √ε = {band:.3g} m"]),
+                static=True)
         rings = [_ring(centre, axis, result.radius + band)]
         if result.radius > band:
             rings.append(_ring(centre, axis, result.radius - band))
         rec.log("world/circle/band", rr.LineStrips3D(rings, radii=_ui(1.0), colors=[_BAND]), static=True)
     else:
-        rec.log("world/target", rr.Points3D([result.target], radii=_ui(6.0), colors=[_TARGET],
+        _lifted(rec, "world/target", lift)
+        rec.log("world/target", rr.Points3D([result.target], radii=_ui(5.0), colors=[_TARGET],
                                             labels=["target"]), static=True)
         rec.log("world/target/tolerance", rr.LineStrips3D([_ring(result.target, [0, 0, 1], result.tolerance)],
                                                           radii=_ui(1.5), colors=[_TARGET]), static=True)
@@ -190,10 +251,10 @@ def _plane(x: np.ndarray) -> np.ndarray:
     return out
 
 
-def _log_dep(rec, result: SearchResult) -> None:
+def _log_dep(rec, result: SearchResult, shown: _Shown) -> None:
     import rerun as rr
 
-    x = _plane(result.rollout.x)
+    x = _plane(shown.x)
     square = np.array([[-1, -1, 0], [1, -1, 0], [1, 1, 0], [-1, 1, 0], [-1, -1, 0]], dtype=float)
     rec.log("dep/bounds", rr.LineStrips3D([square], radii=_ui(1.0), colors=[_BOUNDS]), static=True)
     rec.log("dep/x/path", _gradient_strips(x, _DEP_PATH), static=True)
@@ -222,72 +283,104 @@ def _scalar_series(rec, entity: str, values: np.ndarray, steps: np.ndarray, *, n
                          columns=rr.Scalars.columns(scalars=values[keep]))
 
 
-def _log_series(rec, result: SearchResult, joint_names: list[str]) -> None:
-    rollout = result.rollout
-    steps = np.arange(len(rollout.x))
-    n = rollout.C.shape[1]
-    for symbol, entity, matrices in (("C", "C", rollout.C), ("Ĉ", "C_hat", rollout.C_hat)):
+def _log_series(rec, result: SearchResult, shown: _Shown, focus: Focus, joint_names: list[str]) -> None:
+    steps = np.arange(len(shown.x))
+    n = shown.C.shape[1]
+    for symbol, entity, matrices in (("C", "C", shown.C), ("Ĉ", "C_hat", shown.C_hat)):
         for i in range(n):
             for j in range(n):
                 _scalar_series(rec, f"dep/{entity}/{_entry_name(i, j, n)}", matrices[:, i, j], steps,
                                name=f"{symbol}[{i},{j}]", color=_PALETTE[(i * n + j) % len(_PALETTE)])
+    unit = "m²" if result.task == "circle" else "m"
     label = "MSE over last rotation [m²]" if result.task == "circle" else "distance to target [m]"
-    _scalar_series(rec, "task/error", rollout.error, steps, name=label, color=_PATH)
+    _scalar_series(rec, "task/error", shown.error, steps, name=label, color=_PATH)
     _scalar_series(rec, "task/tolerance", np.full(2, result.tolerance), np.array([0, steps[-1]]),
-                   name="tolerance ε", color=_TARGET)
+                   name=f"tolerance ε = {result.tolerance:g} {unit}", color=_TARGET)
+    _scalar_series(rec, "task/focus", np.array([focus.error]), np.array([focus.step]),
+                   name=f"{focus.kind}, step {focus.step}", color=_HIT if focus.kind == "hit" else _BEST,
+                   points=True, size=6.0)
     # Wrapped for reading: the circle driver's joint 1 grows without bound (θ1 = θ1(0) + ω t).
-    wrapped = np.angle(np.exp(1j * rollout.joint_angles))
+    wrapped = np.angle(np.exp(1j * shown.joint_angles))
     for column, name in enumerate(joint_names):
         _scalar_series(rec, f"joints/{name}", wrapped[:, column], steps, name=f"{name} [rad]",
                        color=_PALETTE[column % len(_PALETTE)])
 
 
+def _log_events(rec, result: SearchResult, focus: Focus) -> None:
+    """The hit (or best approach) as an event on the `step` timeline: a mark in the time panel."""
+    import rerun as rr
+
+    unit = "m²" if result.task == "circle" else "m"
+    text = (f"{focus.kind} at step {focus.step}: error {focus.error:.4g} {unit} "
+            f"({'<' if focus.kind == 'hit' else '≥'} ε = {result.tolerance:g} {unit})"
+            + (", transient (a fly-by)" if focus.transient else ""))
+    rec.send_columns("events", indexes=_steps(1, start=focus.step),
+                     columns=rr.TextLog.columns(text=[text], level=["INFO" if focus.kind == "hit" else "WARN"]))
+
+
 def _log_search(rec, result: SearchResult) -> None:
     best = np.asarray(result.candidate_best, dtype=float)
+    hit = np.asarray(result.candidate_hit)
     index = np.arange(1, len(best) + 1)
+    # Kept on its own timeline for scripts and for a user who switches to it; the layout shows the
+    # chart below, which does not depend on the timeline.
     _scalar_series(rec, "search/best_error", best, index, name="best error per candidate", color=_SEARCH,
                    timeline=SEARCH_STEP, points=True, size=2.0)
-    _scalar_series(rec, "search/tolerance", np.full(2, result.tolerance), np.array([1, max(len(best), 1)]),
-                   name="tolerance ε", color=_TARGET, timeline=SEARCH_STEP)
     found = result.found and result.search_steps is not None and result.search_steps <= len(best)
     if found:
         k = result.search_steps
         _scalar_series(rec, "search/found", best[k - 1: k], np.array([k]), name=f"solution (candidate {k})",
                        color=_CURRENT, timeline=SEARCH_STEP, points=True, size=8.0)
-    # Time series views plot against the time panel's timeline only (rerun#6828), so the same data
-    # also goes in a static bar chart, visible whatever the timeline.
+    unit = "m²" if result.task == "circle" else "m"
+    marked = result.search_steps if found else result.best_candidate
+    label = (f"solution: candidate {marked}" if found
+             else f"best: candidate {marked}, {result.rollout.best:.3g} {unit}")
+    log_chart(rec, "search/chart", chart_geometry(best, hit, result.tolerance, unit, marked, label))
+
+
+#: Nearest misses drawn as whole paths with ``--record-candidates`` (the rest as one point each).
+NEAREST_MISSES = 8
+
+
+def _log_candidates(rec, result: SearchResult, candidates: Sequence[CandidatePath]) -> None:
+    """Each candidate's closest sampled approach as one point coloured by its exact best error, and
+    the NEAREST_MISSES candidates that came closest without a hit as paths: comparable at a glance,
+    and a few hundred kB where every path as a strip was tens of MB."""
+    import matplotlib
     import rerun as rr
 
-    centres, values, widths = _bars(best)
-    if len(values):
-        rec.log("search/bars/best_error", rr.BarChart(values, abscissa=centres, widths=widths, color=_SEARCH),
-                static=True)
-
-
-#: Most bars in the search bar chart; longer searches show the minimum over equal bins.
-MAX_BARS = 10_000
-
-
-def _bars(best: np.ndarray, limit: int = MAX_BARS) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(centre index (1-based), value, width) of the bars for ``best``; non-finite values dropped."""
-    width = max(1, math.ceil(len(best) / limit))
-    starts = np.arange(0, len(best), width)
-    masked = np.where(np.isfinite(best), best, np.inf)
-    values = np.minimum.reduceat(masked, starts) if len(best) else masked
-    centres = starts + 1 + (np.minimum(starts + width, len(best)) - starts - 1) / 2
-    keep = np.isfinite(values)
-    return centres[keep].astype(float), values[keep], np.full(int(keep.sum()), float(width), dtype=np.float32)
-
-
-def _log_candidates(rec, candidates: Sequence[CandidatePath]) -> None:
-    import rerun as rr
-
-    for c in candidates:
-        color = _CANDIDATE_HIT if c.hit else _CANDIDATE
-        label = f"candidate {c.index}" + (" (hit)" if c.hit else "")
-        rec.log(f"search/candidates/dep/{c.index}", rr.LineStrips3D([_plane(c.x)], radii=_ui(0.75), colors=[color],
+    if not candidates:
+        return
+    best = np.asarray(result.candidate_best, dtype=float)
+    unit = "m²" if result.task == "circle" else "m"
+    solution = result.search_steps if result.found else None
+    rows = [c for c in candidates if c.index != solution and 1 <= c.index <= len(best)]
+    if not rows:
+        return
+    errors = np.array([best[c.index - 1] for c in rows])
+    target = np.asarray(result.target, dtype=float)
+    closest = []
+    for c in rows:
+        if result.task == "circle":  # the radius error: how far the sample is from the circle
+            axis = np.asarray(result.axis, dtype=float) / np.linalg.norm(result.axis)
+            rel = c.ee - target
+            radial = np.linalg.norm(rel - np.outer(rel @ axis, axis), axis=1)
+            closest.append(c.ee[int(np.argmin(np.abs(radial - result.radius)))])
+        else:
+            closest.append(c.ee[int(np.argmin(np.linalg.norm(c.ee - target, axis=1)))])
+    low, high = decades(errors, result.tolerance)
+    shade = np.clip((np.log10(np.where(errors > 0, errors, 10.0 ** low)) - low) / max(high - low, 1), 0, 1)
+    colours = (matplotlib.colormaps["viridis_r"](np.where(np.isfinite(shade), shade, 1.0))[:, :3] * 255)
+    labels = [f"candidate {c.index}: best error {e:.3g} {unit}" + (" (hit)" if c.hit else "")
+              for c, e in zip(rows, errors)]
+    rec.log("search/candidates/ee/closest", rr.Points3D(np.array(closest), colors=colours.astype(np.uint8),
+                                                        radii=_ui(3.0), labels=labels, show_labels=False),
+            static=True)
+    misses = sorted((e, c.index, c) for c, e in zip(rows, errors) if not c.hit and np.isfinite(e))[:NEAREST_MISSES]
+    for rank, (error, _, c) in enumerate(misses, start=1):
+        label = f"near miss #{rank}: candidate {c.index}, best error {error:.3g} {unit}"
+        colour = _PALETTE[(rank - 1) % len(_PALETTE)]
+        rec.log(f"search/candidates/dep/{c.index}", rr.LineStrips3D([_plane(c.x)], radii=_ui(0.75), colors=[colour],
                                                                   labels=[label], show_labels=False), static=True)
-        rec.log(f"search/candidates/ee/{c.index}", rr.LineStrips3D([c.ee], radii=_ui(0.75), colors=[color],
+        rec.log(f"search/candidates/ee/{c.index}", rr.LineStrips3D([c.ee], radii=_ui(0.75), colors=[colour],
                                                                  labels=[label], show_labels=False), static=True)
-
-

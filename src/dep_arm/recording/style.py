@@ -14,6 +14,7 @@ _START = (200, 200, 200)
 _TARGET = (230, 60, 230)
 _BAND = (100, 45, 100)
 _HIT = (90, 230, 90)
+_BEST = (255, 120, 40)
 _DEP_PATH = (100, 150, 255)
 _BOUNDS = (90, 90, 90)
 _CANDIDATE = (70, 70, 80)
@@ -24,3 +25,7 @@ _PALETTE = [(31, 119, 180), (255, 127, 14), (44, 160, 44), (214, 39, 40), (148, 
 
 #: Steps of end-effector trail in the arm view of a reach (a circle shows one rotation).
 TRAIL_STEPS = 25
+
+#: Height above an x-y planar arm at which the target, ε ring and hit are drawn, so that the links
+#: (a few cm thick) never hide them [m]. Their x, y are exact.
+MARKER_LIFT = 0.05
