@@ -180,14 +180,15 @@ def build_blueprint(result: SearchResult, joint_names: Sequence[str],
                             eye_controls=_top_down(centre, extent))
     dep = rrb.Spatial3DView(name="DEP space (x1 right, x2 up)", origin="/dep", contents=dep_contents,
                             eye_controls=_top_down(np.zeros(3), 2.3))
-    what = "MSE over last rotation" if result.task == "circle" else "distance to target"
+    what = "MSE over a rotation" if result.task == "circle" else "distance to target"
     # Legends at the left: the right end of every plot is the hit (or best approach) the user looks at.
     legend = rrb.PlotLegend(rrb.Corner2D.LeftTop)
-    whole = _time_axis(0, len(ee) - 1)
+    # A margin past the last step: the hit (or best approach) marker at the right end stays in view.
+    whole = _time_axis(0, len(ee) - 1 + max(1, (len(ee) - 1) // 30))
     # The whole error range hides ε (0.01 m of 1 m reads as 0): a second plot zoomed to ε shows the crossing.
     near = max(4 * result.tolerance, 3 * focus.error) if np.isfinite(focus.error) else 4 * result.tolerance
     error_views = rrb.Horizontal(
-        rrb.TimeSeriesView(name=f"task error: {what} [{unit}]", origin="/task",
+        rrb.TimeSeriesView(name=f"error: {what} [{unit}]", origin="/task",
                            plot_legend=rrb.PlotLegend(visible=False), axis_x=whole,
                            axis_y=rrb.ScalarAxis(range=_range(np.append(result.rollout.error[:end], 0.0)))),
         rrb.TimeSeriesView(name=f"near ε: 0 … {near:.3g} {unit}", origin="/task", plot_legend=legend, axis_x=whole,

@@ -27,9 +27,9 @@ def decades(best: np.ndarray, tolerance: float) -> tuple[int, int]:
 
 
 def _nice_step(n: int) -> int:
-    raw = max(1, n) / 4
+    raw = max(1, n) / 5
     power = 10 ** math.floor(math.log10(raw))
-    return int(next(m * power for m in (1, 2, 5, 10) if m * power >= raw))
+    return max(1, int(next(m * power for m in (1, 2, 2.5, 5, 10) if m * power >= raw)))
 
 
 def chart_geometry(best: np.ndarray, hit: np.ndarray, tolerance: float, unit: str,
@@ -67,10 +67,10 @@ def chart_geometry(best: np.ndarray, hit: np.ndarray, tolerance: float, unit: st
     parts = {
         "points": (points, colours),
         "tolerance": np.array([[0.0, y_of(tolerance)], [WIDTH, y_of(tolerance)]]),
-        "tolerance_label": (np.array([[WIDTH * 0.9, y_of(tolerance) - 0.07]]), f"ε = {tolerance:g} {unit}"),
+        "tolerance_label": (np.array([[WIDTH * 0.1, y_of(tolerance) - 0.07]]), f"ε = {tolerance:g} {unit}"),
         "axes": np.array([[0.0, 0.0], [0.0, HEIGHT], [WIDTH, HEIGHT]]),
         "x_ticks": (np.stack([x_of(x_ticks), np.full(len(x_ticks), HEIGHT + 0.02)], axis=1), [str(t) for t in x_ticks]),
-        "y_ticks": (np.stack([np.full(len(powers), -0.02), y_of(10.0 ** powers)], axis=1),
+        "y_ticks": (np.stack([np.full(len(powers), -0.15), y_of(10.0 ** powers)], axis=1),
                     [f"1e{p}" for p in powers]),
         "x_name": (np.array([[WIDTH / 2, HEIGHT + 0.16]]), "candidate (grid order = search step)"),
         "y_name": (np.array([[0.0, -0.12]]), f"best error [{unit}], log scale"),
@@ -104,4 +104,4 @@ def log_chart(rec, entity: str, parts: dict) -> None:
 
 def chart_bounds() -> tuple[list[float], list[float]]:
     """(x range, y range) of the view that shows the whole chart with its labels."""
-    return [-0.3, WIDTH + 0.45], [-0.2, HEIGHT + 0.25]
+    return [-0.35, WIDTH + 0.45], [-0.2, HEIGHT + 0.3]

@@ -197,16 +197,19 @@ def _log_world(rec, result: SearchResult, shown: _Shown, focus: Focus) -> None:
                          columns=rr.LineStrips3D.columns(strips=np.stack([ee[:-1], ee[1:]], axis=1)))
     rec.log("world/start", rr.Points3D([result.start], radii=_ui(6.0), colors=[_START], labels=["start"]),
             static=True)
-    transient = " (transient)" if focus.transient else ""
+    unit = "m²" if result.task == "circle" else "m"
+    transient = ", transient" if focus.transient else ""
+    # One label, on the target (or circle): the hit and best approach sit on it and their own labels
+    # would overlap; the hit is drawn a little higher and smaller, so it shows on top of the target.
+    above = np.array([1.0, 1.0, 1.3]) * lift
+    at = f"{focus.kind} at step {focus.step}{transient}"
     if result.hit_step is not None:
-        _lifted(rec, "world/ee/hit", lift)
-        rec.log("world/ee/hit", rr.Points3D([ee[result.hit_step]], radii=_ui(6.0), colors=[_HIT],
-                                            labels=[f"hit, step {focus.step}{transient}"]), static=True)
+        _lifted(rec, "world/ee/hit", above)
+        rec.log("world/ee/hit", rr.Points3D([ee[result.hit_step]], radii=_ui(4.0), colors=[_HIT]), static=True)
     else:
-        _lifted(rec, "world/best_approach", lift)
-        rec.log("world/best_approach", rr.Points3D(
-            [ee[focus.step]], radii=_ui(6.0), colors=[_BEST],
-            labels=[f"best approach, step {focus.step}"]), static=True)
+        _lifted(rec, "world/best_approach", above)
+        rec.log("world/best_approach", rr.Points3D([ee[focus.step]], radii=_ui(4.0), colors=[_BEST]), static=True)
+        at = f"{focus.kind} ({focus.error:.3g} {unit}) at step {focus.step}{transient}"
     if result.task == "circle":
         axis = np.asarray(result.axis, dtype=float)
         axis = axis / np.linalg.norm(axis)
@@ -216,8 +219,10 @@ def _log_world(rec, result: SearchResult, shown: _Shown, focus: Focus) -> None:
         rec.log("world/circle", rr.LineStrips3D([ring], radii=_ui(2.0), colors=[_TARGET]), static=True)
         # A strip's label sits at its centre, on the arm's base: label a point of the ring instead.
         band = math.sqrt(result.tolerance)
-        rec.log("world/circle/label", rr.Points3D([ring[112]], radii=_ui(3.0), colors=[_TARGET],
-                                                  labels=[f"r = {result.radius:g} m, band ± √ε = {band:.3g} m"]),
+        # On the ring, as far as can be from the start and the focus point, whose labels it would cover.
+        away = np.min([np.linalg.norm(ring - p, axis=1) for p in (result.start, ee[focus.step])], axis=0)
+        rec.log("world/circle/label", rr.Points3D([ring[int(np.argmax(away))]], radii=_ui(3.0), colors=[_TARGET],
+                                                  labels=[f"r = {result.radius:g} m ± √ε = {band:.3g} m; {at}"]),
                 static=True)
         rings = [_ring(centre, axis, result.radius + band)]
         if result.radius > band:
@@ -226,7 +231,7 @@ def _log_world(rec, result: SearchResult, shown: _Shown, focus: Focus) -> None:
     else:
         _lifted(rec, "world/target", lift)
         rec.log("world/target", rr.Points3D([result.target], radii=_ui(5.0), colors=[_TARGET],
-                                            labels=["target"]), static=True)
+                                            labels=[f"target; {at}"]), static=True)
         rec.log("world/target/tolerance", rr.LineStrips3D([_ring(result.target, [0, 0, 1], result.tolerance)],
                                                           radii=_ui(1.5), colors=[_TARGET]), static=True)
 

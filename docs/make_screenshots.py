@@ -1,0 +1,97 @@
+"""Make the README's recording pictures: one recording of each kind, shot in the real rerun viewer.
+
+    python docs/make_screenshots.py [--only reach,coverage] [--work /tmp/dep_arm_shots]
+
+Each kind runs its ``dep-arm`` command (writing an ``.rrd`` into ``--work``), then opens it in the
+rerun viewer under a virtual X display with software Vulkan and saves what a user sees on open as
+``docs/recording-<kind>.png`` (1600×900). Needs the Debian packages ``xvfb`` and
+``mesa-vulkan-drivers`` (``apt-get install -y xvfb mesa-vulkan-drivers xdotool``; the GL renderer
+fails under Xvfb; xdotool parks the pointer so no hover tooltip is shot). Also prints each
+recording's size and the time its command took.
+"""
+
+from __future__ import annotations
+
+import argparse
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+DOCS = Path(__file__).resolve().parent
+REPO = DOCS.parent
+WINDOW = (1600, 900)
+
+#: kind → (dep-arm arguments, the recording it writes relative to the work folder)
+KINDS = {
+    "reach": (["reach", "--start", "0.6,0.3", "--target=-0.5,0.5"], "reach.rrd"),
+    "reach-not-found": (["reach", "--start", "0.6,0.3", "--target=-0.2,0.7", "--tolerance", "1e-9",
+                         "--steps", "3000"], "reach-not-found.rrd"),
+    "circle": (["circle", "--start", "0.6,0.3", "--radius", "0.6"], "circle.rrd"),
+    "reach-candidates": (["reach", "--start", "0.6,0.3", "--target=-0.5,0.5", "--record-candidates", "50"],
+                         "reach-candidates.rrd"),
+    "arm3": (["reach", "--urdf", str(REPO / "urdf/planar_3dof/planar_3dof.urdf"), "--start", "0.6,0.3",
+              "--target=-0.5,0.5"], "arm3.rrd"),
+    "coverage": (["coverage", "--start", "0.6,0.3"], "coverage/coverage.rrd"),
+}
+
+
+def record(kind: str, work: Path) -> tuple[Path, float]:
+    """Run ``kind``'s command; return its recording and the command's wall time [s]."""
+    args, rrd = KINDS[kind]
+    out = work / rrd
+    where = ["--out", str(out.parent)] if args[0] == "coverage" else ["--record", str(out)]
+    began = time.perf_counter()
+    done = subprocess.run([sys.executable, "-m", "dep_arm", *args, *where], capture_output=True, text=True)
+    took = time.perf_counter() - began
+    if done.returncode not in (0, 1) or not out.is_file():  # 1: searched, found nothing (still recorded)
+        raise SystemExit(f"{kind}: dep-arm failed ({done.returncode}):\n{done.stdout}{done.stderr}")
+    return out, took
+
+
+def screenshot(rrd: Path, png: Path) -> None:
+    """What the viewer shows on opening ``rrd``, saved as ``png`` at WINDOW size."""
+    if shutil.which("xvfb-run") is None:
+        raise SystemExit("xvfb-run not found: apt-get install -y xvfb mesa-vulkan-drivers")
+    raw = png.with_suffix(".raw.png")
+    viewer = [sys.executable, "-m", "rerun", str(rrd), "--renderer", "vulkan", "--screenshot-to", str(raw),
+              "--window-size", f"{WINDOW[0]}x{WINDOW[1]}", "--new"]
+    # Xvfb's pointer starts mid-screen and the viewer draws a hover tooltip there: park it on the
+    # empty top bar first (xdotool, Debian package of that name), where it touches nothing.
+    park = f"xdotool mousemove {int(WINDOW[0] * 0.75)} 12; " if shutil.which("xdotool") else ""
+    if not park:
+        print("note: xdotool not found; the screenshot may show a hover tooltip", file=sys.stderr)
+    command = ["xvfb-run", "-a", "-s", f"-screen 0 {WINDOW[0]}x{WINDOW[1]}x24", "sh", "-c",
+               park + 'exec "$@"', "sh", *viewer]
+    done = subprocess.run(command, capture_output=True, text=True, timeout=300)
+    if done.returncode != 0 or not raw.is_file():
+        raise SystemExit(f"the viewer made no screenshot of {rrd} ({done.returncode}):\n{done.stderr[-2000:]}")
+    from PIL import Image
+
+    with Image.open(raw) as image:  # the viewer renders at 2× scale under Xvfb: store the window size
+        image.convert("RGB").resize(WINDOW, Image.LANCZOS).save(png, optimize=True)
+    raw.unlink()
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--only", default=",".join(KINDS), help="comma-separated kinds: " + ", ".join(KINDS))
+    parser.add_argument("--work", type=Path, default=Path("/tmp/dep_arm_shots"), help="folder for the .rrd files")
+    parser.add_argument("--out", type=Path, default=DOCS, help="folder for recording-<kind>.png")
+    options = parser.parse_args()
+    kinds = [k for k in options.only.split(",") if k]
+    unknown = [k for k in kinds if k not in KINDS]
+    if unknown:
+        raise SystemExit(f"unknown kind(s) {', '.join(unknown)}; choose from {', '.join(KINDS)}")
+    options.work.mkdir(parents=True, exist_ok=True)
+    options.out.mkdir(parents=True, exist_ok=True)
+    for kind in kinds:
+        rrd, took = record(kind, options.work)
+        png = options.out / f"recording-{kind}.png"
+        screenshot(rrd, png)
+        print(f"{kind}: {rrd} {rrd.stat().st_size / 1e6:.2f} MB, command {took:.1f} s -> {png}")
+
+
+if __name__ == "__main__":
+    main()
