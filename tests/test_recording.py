@@ -123,24 +123,76 @@ def rows(path: Path, entity: str, component: str, timeline: str | None = None) -
     return sum(chunk.num_rows for chunk in stream)
 
 
-def description(path: Path) -> str:
-    (chunk,) = list(RrdReader(path).stream().filter(content="/description", components="TextDocument:text"))
+def document(path: Path, entity: str) -> str:
+    (chunk,) = list(RrdReader(path).stream().filter(content=entity, components="TextDocument:text"))
     return str(chunk.to_record_batch().column("TextDocument:text")[0][0])
+
+
+def description(path: Path) -> str:
+    return document(path, "/description")
+
+
+def positions(path: Path, entity: str) -> np.ndarray:
+    (chunk,) = list(RrdReader(path).stream().filter(content=entity, components="Points3D:positions"))
+    return np.array(chunk.to_record_batch().column("Points3D:positions").to_pylist()[0])
 
 
 # --- contents -------------------------------------------------------------------------------
 
 
-def test_every_line_series_is_aggregated_min_max_so_zoomed_out_plots_do_not_flatten(urdf, tmp_path):
-    out = record_search(make_result(urdf), tmp_path / "r.rrd", JOINTS)
-    policies = {}
-    for chunk in RrdReader(out).stream().filter(components="SeriesLines:aggregation_policy"):
+KINDS = ["reach", "circle", "not_found", "candidates"]
+
+
+def record_kind(urdf: Path, tmp_path: Path, kind: str) -> tuple[SearchResult, Path]:
+    """One recording of each kind a search writes: found reach and circle, not found, with candidates."""
+    if kind == "not_found":
+        result = make_result(urdf, tolerance=1e-9)
+        assert not result.found
+    else:
+        result = make_result(urdf, "circle" if kind == "circle" else "reach")
+    candidates = make_candidates(result, count=result.candidates_tried, every=1) if kind == "candidates" else None
+    return result, record_search(result, tmp_path / f"{kind}.rrd", JOINTS, candidates=candidates)
+
+
+def aggregation_policies(path: Path) -> dict[str, set[int]]:
+    policies: dict[str, set[int]] = {}
+    for chunk in RrdReader(path).stream().filter(components="SeriesLines:aggregation_policy"):
         column = chunk.to_record_batch().column("SeriesLines:aggregation_policy")
-        policies[chunk.entity_path] = {int(v) for row in column.to_pylist() for v in row}
+        policies.setdefault(chunk.entity_path, set()).update(int(v) for row in column.to_pylist() for v in row)
+    return policies
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_every_line_series_is_aggregated_min_max_so_zoomed_out_plots_do_not_flatten(urdf, tmp_path, kind):
+    _, out = record_kind(urdf, tmp_path, kind)
+    policies = aggregation_policies(out)
     series = {chunk.entity_path for chunk in RrdReader(out).stream().filter(components="SeriesLines:names")}
-    assert series and set(policies) == series
-    min_max = int(rr.components.AggregationPolicy.MinMax.value)
-    assert all(p == {min_max} for p in policies.values()), policies
+    assert len(series) >= 11 and set(policies) == series  # C, Ĉ, error, ε, joints: every one has a policy
+    policy = rr.components.AggregationPolicy
+    allowed = {int(policy.MinMax.value), int(policy.MinMaxAverage.value)}
+    assert all(p and p <= allowed for p in policies.values()), policies
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_every_recording_kind_animates_the_joints_over_the_steps_it_shows(urdf, tmp_path, kind):
+    result, out = record_kind(urdf, tmp_path, kind)
+    shown = rows(out, "/world/ee/point", "Points3D:positions", "step")
+    assert shown >= 2
+    for joint in JOINTS:
+        assert rows(out, f"/world/tf/{joint}", "Transform3D:quaternion", "step") == shown
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_every_recording_opens_with_a_headline_that_says_found_or_not(urdf, tmp_path, kind):
+    result, out = record_kind(urdf, tmp_path, kind)
+    text = document(out, "/headline")
+    if result.found:
+        assert text.startswith("**FOUND") and f"DEP step **{result.hit_step}**" in text
+        assert f"Candidate **{result.search_steps}**" in text
+    else:
+        assert text.startswith("**NOT FOUND") and f"candidate **{result.best_candidate}**" in text
+    blueprint = RrdReader(out).blueprints()
+    assert len(blueprint) == 1
 
 
 @pytest.mark.parametrize("task", ["reach", "circle"])
@@ -152,7 +204,8 @@ def test_recording_holds_the_arm_rollout_dep_space_and_search(urdf, tmp_path, ta
     assert out == (tmp_path / f"{task}.rrd").absolute() and out.is_file()
     summary = read_summary(out)
     for entity in ["/world/planar_2dof", "/world/tf/urdf_static", "/world/tf/root", "/world/ee/path",
-                   "/world/start", "/dep/x/path", "/dep/bounds", "/search/bars/best_error", "/description"]:
+                   "/world/start", "/dep/x/path", "/dep/bounds", "/search/chart/candidates", "/search/chart/tolerance",
+                   "/search/chart/marked", "/headline", "/events", "/description"]:
         assert entity in summary, entity
     assert rows(out, "/world/ee/point", "Points3D:positions", "step") == T1
     assert rows(out, "/world/ee/trail", "LineStrips3D:strips", "step") == T1 - 1  # one segment per step
@@ -206,16 +259,23 @@ def test_joint_angle_series_are_wrapped_but_transforms_are_not(urdf, tmp_path):
     assert np.allclose(np.cos(series), np.cos(result.rollout.joint_angles[:, 0]))
 
 
-def test_search_bars_bin_long_searches_by_their_minimum():
-    best = np.arange(25, 0, -1, dtype=float)
-    best[3] = np.inf
-    centres, values, widths = recording_search._bars(best, limit=10)
-    assert np.all(widths == 3)
-    assert centres[0] == 2.0 and values[0] == 23.0  # candidates 1-3
-    assert values[1] == 20.0  # candidates 4-6, the inf one ignored
-    assert centres[-1] == 25.0 and values[-1] == 1.0  # the last bin holds candidate 25 alone
-    centres, values, widths = recording_search._bars(np.array([0.5, np.inf, 0.2]))
-    assert centres.tolist() == [1.0, 3.0] and values.tolist() == [0.5, 0.2] and widths.tolist() == [1.0, 1.0]
+def test_the_search_chart_puts_eps_and_the_solution_on_a_log_axis_that_holds_every_error():
+    from dep_arm.recording import chart
+
+    best = np.array([0.5, np.inf, 0.2, 0.004, 0.03])
+    hit = np.array([-1, -1, -1, 12, -1])
+    parts = chart.chart_geometry(best, hit, 0.01, "m", marked=4, marked_label="solution: candidate 4")
+    assert chart.decades(best, 0.01) == (-3, 0)
+    points, colours = parts["points"]
+    assert len(points) == 4  # the non-finite error is left out
+    y_eps = parts["tolerance"][0, 1]
+    below = points[:, 1] > y_eps  # y grows downwards: below the ε line on screen = smaller error
+    assert below.tolist() == [False, False, True, False]
+    (at,), label = parts["marked"]
+    assert label == "solution: candidate 4" and at[0] == pytest.approx(chart.WIDTH * 3 / 4)
+    assert parts["tolerance_label"][1] == "ε = 0.01 m"
+    assert (colours[2] == np.array(chart._CANDIDATE_HIT)).all()
+    assert np.all((points >= 0) & (points <= [chart.WIDTH, chart.HEIGHT]))
 
 
 def test_description_lists_parameters_and_versions(urdf, tmp_path):
@@ -225,22 +285,113 @@ def test_description_lists_parameters_and_versions(urdf, tmp_path):
     text = description(record_search(result, tmp_path / "c.rrd", JOINTS))
     kappa, tau = (f"{v:g}" for v in (result.params.kappa, result.params.tau))
     for needle in ["circle", f"| params.kappa | {kappa} |", f"| params.tau | {tau} |", "| tolerance |", "search_steps",
-                   "hit_step", "C0", "| radius |", "| omega |", str(urdf), "joint1", f"| version: dep_arm | {dep_arm.__version__} |",
+                   "hit_step", "C0", "| radius |", "| omega |", str(urdf), "joint1",
+                   f"| version: dep_arm | {dep_arm.__version__} |",
                    f"| version: rerun-sdk | {rr.__version__} |", "0.4285714285714286"]:
         assert needle in text, needle
 
 
-def test_candidates_are_static_strips_in_dep_and_world(urdf, tmp_path):
+def test_candidates_are_their_closest_points_coloured_by_error_and_the_nearest_misses_as_paths(urdf, tmp_path):
     result = make_result(urdf)
-    candidates = make_candidates(result)
+    candidates = make_candidates(result, count=20)
     out = record_search(result, tmp_path / "r.rrd", JOINTS, candidates=candidates)
     summary = read_summary(out)
-    for c in candidates:
-        for space in ("dep", "ee"):
-            entity = f"/search/candidates/{space}/{c.index}"
-            assert rows(out, entity, "LineStrips3D:strips") == 1
-            assert len(list(RrdReader(out).stream().filter(content=entity, is_static=False))) == 0
-    assert len([k for k in summary if k.startswith("/search/candidates/")]) == 2 * len(candidates)
+    closest = positions(out, "/search/candidates/ee/closest")
+    # every candidate but the solution (the path drawn in full), one point each
+    assert len(closest) == len([c for c in candidates if c.index != result.search_steps]) == len(candidates)
+    errors = {c.index: result.candidate_best[c.index - 1] for c in candidates if not c.hit}
+    nearest = sorted(errors, key=errors.get)[:recording_search.NEAREST_MISSES]
+    for space in ("dep", "ee"):
+        drawn = {int(k.rsplit("/", 1)[1]) for k in summary if k.startswith(f"/search/candidates/{space}/")
+                 and k.rsplit("/", 1)[1].isdigit()}
+        assert drawn == set(nearest)
+        for index in drawn:
+            assert rows(out, f"/search/candidates/{space}/{index}", "LineStrips3D:strips") == 1
+            assert not list(RrdReader(out).stream().filter(content=f"/search/candidates/{space}/{index}",
+                                                           is_static=False))
+
+
+def test_recording_every_candidate_stays_within_twice_the_plain_recording(urdf, tmp_path):
+    # Every candidate's whole path, as --record-candidates 1 would give: 300 paths of 400 steps. As
+    # strips they were ~25x the plain recording; as closest points plus a few paths they add little.
+    result = make_result(urdf)
+    plain = record_search(result, tmp_path / "plain.rrd", JOINTS).stat().st_size
+    candidates = make_candidates(result, count=result.candidates_tried, every=1)
+    with_candidates = record_search(result, tmp_path / "cand.rrd", JOINTS, candidates=candidates).stat().st_size
+    assert with_candidates < 2 * plain, (with_candidates, plain)
+
+
+def test_a_not_found_recording_opens_at_the_best_approach_and_marks_it(urdf, tmp_path):
+    result = make_result(urdf, tolerance=1e-9)
+    best = int(np.argmin(np.where(np.isfinite(result.rollout.error), result.rollout.error, np.inf)))
+    assert not result.found and 0 < best < len(result.rollout.x) - 1
+    out = record_search(result, tmp_path / "nf.rrd", JOINTS)
+    # rerun opens a file at the last step of its timeline: the shown rollout ends at the best approach
+    assert rows(out, "/world/ee/point", "Points3D:positions", "step") == best + 1
+    assert np.allclose(positions(out, "/world/best_approach"), result.rollout.ee[best])
+    assert "/world/ee/hit" not in read_summary(out)
+    (chunk,) = list(RrdReader(out).stream().filter(content="/events", components="TextLog:text"))
+    batch = chunk.to_record_batch()
+    assert batch.column("step").to_pylist() == [best]
+    assert batch.column("TextLog:text").to_pylist()[0][0].startswith(f"best approach at step {best}")
+    text = document(out, "/headline")
+    assert "NOT FOUND" in text and f"DEP step **{best}**" in text and "after it the error stays between" in text
+
+
+def test_a_found_recording_marks_the_hit_as_an_event_and_in_the_error_plot(urdf, tmp_path):
+    result = make_result(urdf)
+    out = record_search(result, tmp_path / "r.rrd", JOINTS)
+    assert np.allclose(positions(out, "/world/ee/hit"), result.rollout.ee[result.hit_step])
+    (chunk,) = list(RrdReader(out).stream().filter(content="/events", components="TextLog:text"))
+    assert chunk.to_record_batch().column("step").to_pylist() == [result.hit_step]
+    (chunk,) = list(RrdReader(out).stream().filter(content="/task/focus", components="Scalars:scalars"))
+    assert chunk.to_record_batch().column("step").to_pylist() == [result.hit_step]
+    (chunk,) = list(RrdReader(out).stream().filter(content="/task/tolerance", components="SeriesLines:names"))
+    assert chunk.to_record_batch().column("SeriesLines:names").to_pylist() == [["tolerance ε = 0.01 m"]]
+
+
+def test_markers_of_a_planar_arm_are_lifted_above_its_links_but_keep_their_position(urdf, tmp_path):
+    result = make_result(urdf)
+    out = record_search(result, tmp_path / "r.rrd", JOINTS)
+    (chunk,) = list(RrdReader(out).stream().filter(content="/world/target", components="Transform3D:translation"))
+    lift = np.array(chunk.to_record_batch().column("Transform3D:translation").to_pylist()[0][0])
+    assert lift[:2].tolist() == [0.0, 0.0] and lift[2] == pytest.approx(recording_search.MARKER_LIFT)
+    assert np.allclose(positions(out, "/world/target"), result.target)
+
+
+def test_a_hit_while_the_joints_still_swing_is_called_transient():
+    from types import SimpleNamespace
+
+    from dep_arm.recording.focus import focus_of, headline
+
+    error = np.array([1.0, 0.5, 0.2, 0.005])
+    fast = SimpleNamespace(task="reach", hit_step=3, found=True, search_steps=7, candidates_tried=7,
+                           tolerance=0.01, rollout=SimpleNamespace(error=error, joint_angles=np.array(
+                               [[0.0, 0.0], [1.0, -1.0], [-1.0, 1.0], [1.5, -1.5]])))
+    focus = focus_of(fast)
+    assert focus.transient and focus.joint_speed == pytest.approx(2.5)
+    assert "Transient hit" in headline(fast, focus)
+    slow = SimpleNamespace(**{**vars(fast), "rollout": SimpleNamespace(error=error, joint_angles=np.array(
+        [[0.0, 0.0], [0.1, 0.0], [0.15, 0.0], [0.17, 0.0]]))})
+    assert not focus_of(slow).transient and "Transient" not in headline(slow, focus_of(slow))
+
+
+def test_the_coverage_recording_draws_the_arm_at_its_start_pose_top_down_with_a_colour_key(tmp_path):
+    from dep_arm.coverage import coverage_map
+    from dep_arm.kinematics import Arm, default_urdf_path
+    from dep_arm.recording.coverage import record_coverage
+
+    arm = Arm.from_urdf(default_urdf_path())
+    cov = coverage_map(arm, [0.6, 0.3], resolution=0.2, tolerance=0.1, steps=40, grid=Grid(2, size=2))
+    q_start = arm.joint_centre + arm.joint_half_range * cov.x0
+    out = record_coverage(cov, str(arm.urdf_path), tmp_path / "coverage.rrd", arm.joint_names, q_start)
+    for name in arm.joint_names:
+        assert rows(out, f"/world/tf/{name}", "Transform3D:quaternion") == 1
+    (chunk,) = list(RrdReader(out).stream().filter(content="/world/key", components="Points3D:labels"))
+    labels = chunk.to_record_batch().column("Points3D:labels").to_pylist()[0]
+    assert labels[0] == "1 step" and labels[-1] == "not reached"
+    assert document(out, "/description").startswith("**Reach-space coverage")
+    assert not [c for c in RrdReader(out).stream() if not c.is_static]  # nothing on a timeline
 
 
 def test_candidate_path_rejects_mismatched_shapes():
@@ -301,7 +452,8 @@ def test_a_failed_rewrite_keeps_the_previous_recording(urdf, tmp_path, monkeypat
     target = tmp_path / "r.rrd"
     record_search(make_result(urdf), target, JOINTS)
     before = target.read_bytes()
-    monkeypatch.setattr(recording_search, "_log_search", lambda *a, **k: (_ for _ in ()).throw(OSError(28, "No space left")))
+    monkeypatch.setattr(recording_search, "_log_search",
+                        lambda *a, **k: (_ for _ in ()).throw(OSError(28, "No space left")))
     with pytest.raises(RecordingWriteError, match="no space left on device"):
         record_search(make_result(urdf, "circle"), target, JOINTS)
     assert target.read_bytes() == before
@@ -344,7 +496,8 @@ def test_default_path_is_task_and_utc_time_and_never_collides(tmp_path):
     second = recording.default_recording_path("reach", tmp_path / "recordings", now=now)
     assert second.name == "reach-20261213T224501Z-1.rrd"
     second.write_bytes(b"")
-    assert recording.default_recording_path("reach", tmp_path / "recordings", now=now).name == "reach-20261213T224501Z-2.rrd"
+    third = recording.default_recording_path("reach", tmp_path / "recordings", now=now)
+    assert third.name == "reach-20261213T224501Z-2.rrd"
 
 
 # --- reading back ---------------------------------------------------------------------------
@@ -352,7 +505,8 @@ def test_default_path_is_task_and_utc_time_and_never_collides(tmp_path):
 
 def test_check_recording_accepts_a_recording(urdf, tmp_path):
     out = record_search(make_result(urdf), tmp_path / "r.rrd", JOINTS)
-    assert check_recording(out)["/world/ee/point"] == len(make_result(urdf).rollout.x) + 1  # + the static radius and colour
+    # + the static radius and colour
+    assert check_recording(out)["/world/ee/point"] == len(make_result(urdf).rollout.x) + 1
 
 
 def test_check_recording_refuses_missing_garbage_and_truncated_files(urdf, tmp_path):
