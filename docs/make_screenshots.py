@@ -57,9 +57,10 @@ def screenshot(rrd: Path, png: Path) -> None:
     raw = png.with_suffix(".raw.png")
     viewer = [sys.executable, "-m", "rerun", str(rrd), "--renderer", "vulkan", "--screenshot-to", str(raw),
               "--window-size", f"{WINDOW[0]}x{WINDOW[1]}", "--new"]
-    # Xvfb's pointer starts mid-screen and the viewer draws a hover tooltip there: park it on the
-    # empty top bar first (xdotool, Debian package of that name), where it touches nothing.
-    park = f"xdotool mousemove {int(WINDOW[0] * 0.75)} 12; " if shutil.which("xdotool") else ""
+    # Xvfb's pointer sits over the 3D view and the viewer draws a hover tooltip there: keep it parked
+    # in the top-left corner (xdotool, the Debian package of that name) while the viewer starts.
+    # The loop ends by itself when the display closes.
+    park = "(while xdotool mousemove 1 1 2>/dev/null; do sleep 0.5; done) & " if shutil.which("xdotool") else ""
     if not park:
         print("note: xdotool not found; the screenshot may show a hover tooltip", file=sys.stderr)
     command = ["xvfb-run", "-a", "-s", f"-screen 0 {WINDOW[0]}x{WINDOW[1]}x24", "sh", "-c",
