@@ -4,7 +4,9 @@
 module              what
 ==================  ==============================================================================
 :mod:`.search`      :func:`record_search`: the arm over the solution rollout, DEP space, C, Ĉ, the search
-:mod:`.coverage`    :func:`record_coverage`: a coverage map over the arm at its start
+:mod:`.focus`       the step a recording opens at (hit, or best approach) and its headline
+:mod:`.chart`       the search chart: best error per candidate on a log axis, drawn as 2D geometry
+:mod:`.coverage`    :func:`record_coverage`: a coverage map, top-down, over the arm at its start
 :mod:`.blueprint`   the description and view layout a search recording opens with
 :mod:`.files`       where a recording goes; written whole or not at all (:func:`write_recording`)
 :mod:`.readback`    :func:`read_summary`, :func:`check_recording`: complete? what is in it?
@@ -15,8 +17,14 @@ Everything over time is sent as columns (``send_columns``), never one ``log`` ca
 20,000 steps take ~0.1 s that way and ~10 s step by step.
 
 Entity tree of a search recording (timelines: ``step`` = DEP step of the solution rollout,
-``search_step`` = 1-based grid position of a candidate)::
+``search_step`` = 1-based grid position of a candidate). The rollout is shown up to its focus:
+the hit, or for a search that found nothing the best approach (rerun opens a file at the last
+step of its timeline, so that is where the cursor stands on open)::
 
+    headline                   Markdown: FOUND / NOT FOUND, search step, hit step, error (static)
+    events                     TextLog at the focus step: the hit or best approach as an event
+    world/best_approach        not found: the end effector at the best approach (static)
+    task/focus                 the focus step's error, a marker in the error plots
     world/<robot>/…            the URDF's geometry (rerun's URDF loader, named frames)
     world/tf/urdf_static       the URDF's joint origins (static)
     world/tf/root              bridge: implicit frame tf#/world → the URDF's root link (static)
@@ -34,11 +42,12 @@ Entity tree of a search recording (timelines: ``step`` = DEP step of the solutio
     joints/<joint>             joint angles over `step`, wrapped to (-π, π] [rad]
     search/best_error          each tried candidate's best error over `search_step`
     search/found               the solution's best error at its `search_step`, when found
-    search/tolerance           ε over `search_step`
-    search/candidates/dep/<k>  with candidates: candidate k's DEP path (static)
-    meta/complete              logged last (static): the file is complete
-    search/candidates/ee/<k>   with candidates: candidate k's end-effector path (static)
+    search/chart/…             the search chart (static 2D): points, ε line, solution, axes
+    search/candidates/ee/closest  with candidates: each one's closest sample, coloured by its error
+    search/candidates/dep/<k>  with candidates: the nearest misses' DEP paths (static)
+    search/candidates/ee/<k>   with candidates: the nearest misses' end-effector paths (static)
     description                Markdown: every parameter of the search and the versions
+    meta/complete              logged last (static): the file is complete
 
 Rerun's entity filters have no wildcard inside a path, so each candidate's two strips sit under
 ``dep/`` and ``ee/`` subtrees that the DEP and path views can include whole.

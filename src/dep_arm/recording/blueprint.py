@@ -206,7 +206,8 @@ def build_blueprint(result: SearchResult, joint_names: Sequence[str],
                                     plot_legend=legend, axis_x=whole, axis_y=rrb.ScalarAxis(range=(-3.3, 3.3))),
                  _matrix_views("C", "C", result.rollout.C[:end], legend, whole),
                  _matrix_views("Ĉ", "C_hat", result.rollout.C_hat[:end], legend, whole), active_tab=0),
-        rrb.Tabs(search_chart, rrb.TextDocumentView(name="description", origin="/description"), active_tab=0),
+        rrb.Tabs(search_chart, rrb.TextLogView(name="events (click: go to step)", origin="/events"),
+                 rrb.TextDocumentView(name="description", origin="/description"), active_tab=0),
         row_shares=[1.6, 2.2, 2.6, 2.6],
     )
     return rrb.Blueprint(
