@@ -173,7 +173,7 @@ def build_blueprint(result: SearchResult, joint_names: Sequence[str],
     )
     path_name = "path, top-down (x right, y up)"
     if candidates:
-        path_name = "path; dots: candidates' closest samples by error; lines: nearest misses"
+        path_name = "path; dots: candidates' closest points (yellow = close)"
     elif not result.found:
         path_name = f"path top-down, up to the best approach (step {focus.step})"
     top = rrb.Spatial3DView(name=path_name, origin="/world", contents=world_contents,
@@ -206,7 +206,7 @@ def build_blueprint(result: SearchResult, joint_names: Sequence[str],
                                     plot_legend=legend, axis_x=whole, axis_y=rrb.ScalarAxis(range=(-3.3, 3.3))),
                  _matrix_views("C", "C", result.rollout.C[:end], legend, whole),
                  _matrix_views("Ĉ", "C_hat", result.rollout.C_hat[:end], legend, whole), active_tab=0),
-        rrb.Tabs(search_chart, rrb.TextLogView(name="events (click: go to step)", origin="/events"),
+        rrb.Tabs(search_chart, rrb.TextLogView(name="events", origin="/events"),
                  rrb.TextDocumentView(name="description", origin="/description"), active_tab=0),
         row_shares=[1.6, 2.2, 2.6, 2.6],
     )

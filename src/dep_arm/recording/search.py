@@ -39,7 +39,8 @@ def record_search(
         path: where to write (``.rrd``); an existing file is replaced once the new one is complete.
         joint_names: the URDF's actuated joints in the order of ``result.rollout.joint_angles``'
             columns (``Arm.joint_names``).
-        candidates: optional subsampled paths of tried candidates, drawn as thin strips.
+        candidates: optional subsampled paths of tried candidates: each one's closest sample is drawn
+            as a point coloured by its best error, the NEAREST_MISSES closest misses as paths.
         package_dirs: folders that hold the packages of ``package://`` mesh URIs in the URDF.
 
     Raises:
