@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from dep_arm.dep import normalise
 from dep_arm.drivers import JointRange
 from dep_arm.params import DepParams
 from dep_arm.rollout import simulate
@@ -238,3 +239,29 @@ def rollout_states(result):
     for _ in range(result.hit_step):
         states.append(dep_step(states[-1], result.params))
     return states
+
+
+@pytest.mark.parametrize("circle", [False, True])
+def test_the_not_found_rollout_is_the_reference_rollout_computed_by_the_replay(arm, circle):
+    """best_candidate_rollout (compiled) against the reference stepper: DEP states, C, Ĉ and joint
+    angles bit for bit; positions and errors within the kernels' FK rounding."""
+    from dep_arm.rollout import normalise_each
+    from dep_arm.search.search import best_candidate_rollout
+
+    params = DepParams(c_reset=circle)
+    q_start = start_pose(arm, [0.6, 0.3])
+    jr = JointRange.of(arm)
+    x0 = (q_start - jr.centre) / jr.half_range
+    task = make_circle_task(arm, q_start, 0.5, 2 * math.pi / 100, 1e-12) if circle else ReachTask([0, 0.5], 1e-12)
+    C0 = Grid(2).candidate(2505)
+    fast = best_candidate_rollout(arm, task, params, C0, x0, q_start, 700)
+    ref = simulate(arm, task, params, C0, x0, q_start, 700, stop_at_hit=False)
+    for name in ("x", "C", "C_hat", "joint_angles"):
+        np.testing.assert_array_equal(getattr(fast, name), getattr(ref, name), err_msg=name)
+    np.testing.assert_allclose(fast.ee, ref.ee, rtol=0, atol=1e-14)
+    finite = np.isfinite(ref.error)
+    np.testing.assert_array_equal(np.isfinite(fast.error), finite)
+    np.testing.assert_allclose(fast.error[finite], ref.error[finite], rtol=1e-9, atol=1e-15)
+    assert fast.hit_step is None and ref.hit_step is None
+    assert fast.best == pytest.approx(ref.best, rel=1e-9)
+    np.testing.assert_array_equal(normalise_each(ref.C, params)[1:], [normalise(c, params) for c in ref.C[1:]])

@@ -52,6 +52,17 @@ class Rollout:
         return len(self.x) - 1
 
 
+def normalise_each(C: np.ndarray, params: DepParams) -> np.ndarray:
+    """Ĉ^t = κ C^t / (‖C^t‖_F + ρ) (eq 6) of every step's C (T, n, n): :func:`dep_arm.dep.normalise`
+    bit for bit, its squares summed in the same row-major order, for all steps at once."""
+    C = np.asarray(C, dtype=float)
+    flat = C.reshape(len(C), -1)
+    total = np.zeros(len(C))
+    for e in range(flat.shape[1]):
+        total = total + flat[:, e] * flat[:, e]
+    return params.kappa * C / (np.sqrt(total) + params.rho)[:, None, None]
+
+
 def simulate(
     arm: Arm,
     task: ReachTask | CircleTask,

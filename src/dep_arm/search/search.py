@@ -141,6 +141,33 @@ def check_search(arm: Arm, task, start, params: DepParams | None = None, *, step
     return params, grid, start, q_start, x0
 
 
+#: Most steps of the best candidate's rollout a not-found result keeps [steps] (~110 B a step for
+#: 2 joints: 22 MB). A longer search keeps its first steps; its best error and step cover them all.
+MAX_KEPT_STEPS = 200_000
+
+
+def best_candidate_rollout(arm: Arm, task, params: DepParams, C0, x0, q_start, steps: int) -> Rollout:
+    """The best candidate's rollout when no candidate succeeded, by the compiled replay
+    (:func:`dep_arm.engine.trajectory.replay`) instead of the Python reference stepper: the same
+    DEP states, C and joint angles bit for bit (tested), end-effector positions and errors from
+    the kernels' forward kinematics (within a few ulps of Pinocchio's), about 40× faster and
+    without the reference's ~1.5 KB of Python objects per step. It keeps at most
+    :data:`MAX_KEPT_STEPS` steps; ``best`` is over every step (a second replay, keeping nothing).
+    """
+    from dep_arm.engine.trajectory import replay
+    from dep_arm.rollout import normalise_each
+
+    kept = min(int(steps), MAX_KEPT_STEPS)
+    trajectory = replay(arm, task, params, C0, x0, q_start=q_start, steps=kept, every=1, until="steps")
+    best = float(trajectory.best[0])
+    if kept < steps:
+        best = float(replay(arm, task, params, C0, x0, q_start=q_start, steps=int(steps)).best[0])
+    C = trajectory.C[0]
+    return Rollout(C0=np.asarray(C0, dtype=float), x0=np.asarray(x0, dtype=float), x=trajectory.x[0], C=C,
+                   C_hat=normalise_each(C, params), joint_angles=trajectory.joint_angles[0], ee=trajectory.ee[0],
+                   error=trajectory.error[0], hit_step=None, best=best)
+
+
 def search(
     arm: Arm,
     task: ReachTask | CircleTask,
@@ -223,7 +250,7 @@ def search(
 
     if found_index is None:
         best_index = int(np.argmin(candidate_best))
-        verified = simulate(arm, task, params, grid.candidate(best_index), x0, q_start, steps)
+        verified = best_candidate_rollout(arm, task, params, grid.candidate(best_index), x0, q_start, steps)
     else:
         best_index = found_index
     elapsed = time.perf_counter() - t0
