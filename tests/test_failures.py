@@ -161,9 +161,11 @@ def _start(*args, **kwargs):
 
 @pytest.mark.parametrize("sig, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
 def test_a_signal_stops_a_long_search_within_a_second(sig, code):
-    # A search that cannot end for hours: 10^9 steps and a tolerance nothing meets.
+    # A search that cannot end for hours: 1.6e7 candidates of 10^9 steps, a tolerance nothing meets.
+    # (The paper's 4,096 no longer do: every DEP state repeats within those steps, and the not-found
+    # path is the compiled replay, so that search ends in about a second.)
     proc = _start("reach", *START, "--target", "-0.5,0.5", "--tolerance", "1e-12", "--steps", "1000000000",
-                  "--no-record")
+                  "--sampler", "random", "--candidates", "16000000", "--no-record")
     time.sleep(4.0)  # past the imports, inside the compile or the kernel
     assert proc.poll() is None
     t0 = time.perf_counter()

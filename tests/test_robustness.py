@@ -172,3 +172,47 @@ def test_results_hold_no_nan(arm, reach):
     tr = replay(arm, task, DepParams(), C0s[:3], x0, steps=500, every=5, until="steps", sigma=1e-3)
     assert all(np.all(np.isfinite(a)) for a in (tr.x, tr.C, tr.joint_angles, tr.ee, tr.error, tr.best))
     assert "NaN" not in json.dumps(r.to_json()) and isinstance(r, Robustness)
+
+
+# --------------------------------------------------------------------------- the search and the command line
+
+
+def test_the_robust_objective_returns_the_first_success_that_survives_every_perturbed_rollout(arm):
+    from dep_arm.search.search import search
+
+    task = ReachTask(target=arm.fk(Q_TARGET), tolerance=0.01)
+    start = arm.fk(Q_START)
+    # Sensor noise of σ = 2e-3: here the first two successes in grid order (search steps 38 and 39)
+    # do not survive it and the third does. The noise is seeded but drawn through libm's log, so
+    # another machine may pass over other candidates: the assertions hold for any outcome.
+    options = {"K": 8, "perturb": ("noise",), "sigma": 2e-3}
+    first = search(arm, task, start)
+    robust = search(arm, task, start, objective="robust", robust=options)
+    assert first.found and robust.found and robust.search_steps >= first.search_steps
+    assert robust.robustness["k"] == robust.robustness["K"] == 8
+    # Every success the robust search passed over fails some perturbed rollout.
+    passed_over = np.flatnonzero(robust.candidate_hit[:robust.search_steps - 1] >= 0)
+    assert robust.search_steps == first.search_steps or first.search_steps - 1 in passed_over
+    for index in passed_over:
+        check = solution_robustness(arm, task, DepParams(), robust.grid.candidate(int(index)), robust.x0,
+                                    q_start=robust.q_start, **options)
+        assert not check.all_succeed
+    assert json.loads(json.dumps(robust.to_json()))["robustness"] == robust.robustness
+
+
+def test_robust_reports_the_solutions_robustness_and_perturb_alone_is_refused():
+    from typer.testing import CliRunner
+
+    from dep_arm.cli import app
+
+    runner = CliRunner()
+    base = ["reach", "--start", "0.6,0.3", "--target", "-0.5,0.5", "--no-record", "--json"]
+    out = runner.invoke(app, [*base, "--robust", "4", "--perturb", "x0", "--delta", "1e-6"])
+    assert out.exit_code == 0, out.output
+    robustness = json.loads(out.stdout)["robustness"]
+    assert set(robustness) == {"k", "K", "perturbation", "hit_steps", "divergence_step"}
+    assert robustness["K"] == 4 == len(robustness["hit_steps"])
+    assert robustness["perturbation"]["names"] == ["x0"] and robustness["perturbation"]["delta"] == 1e-6
+    refused = runner.invoke(app, [*base, "--perturb", "x0"])
+    assert refused.exit_code == 2 and "--robust" in refused.output
+    assert "robustness" not in json.loads(runner.invoke(app, base).stdout)  # only when asked for

@@ -37,7 +37,8 @@ import numpy as np
 
 from dep_arm.errors import ParameterError
 from dep_arm.numerics.fixed_order import norm
-from dep_arm.params import DepParams
+from dep_arm.params import DEFAULT_STEPS, DepParams
+from dep_arm.search.search import MAX_STEPS
 from dep_arm.tasks import CircleTask, ReachTask
 
 #: The perturbations :func:`solution_robustness` knows, in their canonical order.
@@ -45,13 +46,10 @@ PERTURBATIONS = ("x0", "tanh", "noise")
 DEFAULT_K = 16
 DEFAULT_PERTURB = ("x0", "tanh")
 DEFAULT_DELTA = 1e-9
-DEFAULT_STEPS = 20_000
 #: The band around the nominal DEP path whose leaving is the divergence step [DEP units, max-abs].
 DIVERGENCE_BAND = 1e-3
 #: Most perturbed rollouts per solution.
 MAX_K = 4096
-#: Longest rollout [steps] (search.MAX_STEPS).
-MAX_STEPS = 10**9
 
 
 @dataclass(frozen=True)
@@ -139,6 +137,15 @@ def _check(arm, task, params, C0, x0, q_start, K, perturb, delta, sigma, seed, s
         q_start = np.asarray(q_start, dtype=np.float64)
         if q_start.shape != (n,) or not np.all(np.isfinite(q_start)):
             raise ParameterError("q_start", q_start.tolist(), f"must be {n} finite joint angles [rad]")
+    K, names, delta, sigma, seed = check_options(K, perturb, delta, sigma, seed)
+    steps = _whole("steps", steps, 1, MAX_STEPS, "steps")
+    return C0, x0, q_start, K, names, delta, sigma, seed, steps
+
+
+def check_options(K: int = DEFAULT_K, perturb=DEFAULT_PERTURB, delta: float = DEFAULT_DELTA, sigma: float = 0.0,
+                  seed: int = 0) -> tuple[int, tuple[str, ...], float, float, int]:
+    """The perturbed rollouts' options, checked (ParameterError naming the one that is wrong), so that a
+    search can refuse them before it runs: (K, perturbation names, δ, σ, seed)."""
     K = _whole("K", K, 1, MAX_K, "rollouts")
     names = _perturb_names(perturb)
     if isinstance(delta, bool) or not isinstance(delta, numbers.Real) or not (math.isfinite(delta) and 0 <= delta < 1):
@@ -150,8 +157,7 @@ def _check(arm, task, params, C0, x0, q_start, K, perturb, delta, sigma, seed, s
     if "noise" not in names and sigma != 0:
         raise ParameterError("sigma", sigma, "is the 'noise' perturbation's: add 'noise' to perturb, or leave sigma 0")
     seed = _whole("seed", seed, 0, 2**63 - 1, "-")
-    steps = _whole("steps", steps, 1, MAX_STEPS, "steps")
-    return C0, x0, q_start, K, names, float(delta), float(sigma), seed, steps
+    return K, names, float(delta), float(sigma), seed
 
 
 # --------------------------------------------------------------------------- the perturbed rollouts

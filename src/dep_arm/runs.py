@@ -85,7 +85,7 @@ def run_search(
     if record_candidates and not record:
         raise ParameterError("record_candidates", record_candidates, "adds to a recording; ask for one")
     # Every input is checked before anything is created on disk or compiled.
-    check_search(arm, task, start, params, **search_options)
+    check_search(arm, task, start, params, **{k: v for k, v in search_options.items() if k != "robust"})
     record_path = _recording_path(record, task.name)
     engine = search_options.get("engine", "simd")
     if notice is not None and not kernels_cached(engine, arm.n_joints):

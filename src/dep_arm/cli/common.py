@@ -52,6 +52,19 @@ def parse_floats(option: str, text: str, count: int | None = None, example: str 
     return values
 
 
+def robust_options(robust, perturb, delta, sigma, objective="first") -> dict | None:
+    """The options of the perturbed rollouts (dep_arm.robustness), or None when none are asked for;
+    ParameterError for a perturbation option given without --robust or --objective robust."""
+    if robust is None and objective != "robust":
+        for option, value in (("--perturb", perturb), ("--delta", delta), ("--sigma", sigma)):
+            if value is not None:
+                raise ParameterError(option, value, "sets the perturbed rollouts of --robust K or --objective robust; "
+                                     "give one of them")
+        return None
+    names = None if perturb is None else tuple(name.strip() for name in perturb.split(","))
+    return given(K=robust, perturb=names, delta=delta, sigma=sigma)
+
+
 def given(**options):
     """The options the user gave (not None): the others keep the library's defaults, which live there alone."""
     return {name: value for name, value in options.items() if value is not None}
@@ -123,7 +136,25 @@ GridLow = Annotated[float, typer.Option("--grid-low", help="Lowest C0 entry valu
 GridHigh = Annotated[float, typer.Option("--grid-high", help="Highest C0 entry value.",
                                          callback=finite("grid-high", positive=False))]
 Objective = Annotated[str, typer.Option(help="first: the first success in grid order (the paper); "
-                                             "fastest: the success in the fewest DEP steps.")]
+                                             "fastest: the success in the fewest DEP steps; robust: the first "
+                                             "success in grid order that also succeeds in all K perturbed "
+                                             "rollouts (K = --robust, default 16; --perturb, default x0,tanh).")]
+Robust = Annotated[Optional[int], typer.Option("--robust", metavar="K",
+                                               help="Also re-run the solution K times, perturbed (--perturb), and "
+                                                    "report how many still succeed and when DEP diverges "
+                                                    "(JSON: robustness).",
+                                               min=1, show_default=False)]
+Perturb = Annotated[Optional[str], typer.Option("--perturb",
+                                                help="Perturbations of --robust, comma-separated: x0 (x0 moved by "
+                                                     "a relative --delta), tanh (libm's tanh: another valid "
+                                                     "rounding), noise (sensor noise of σ = --sigma at every "
+                                                     "step). Default x0,tanh.",
+                                                show_default=False)]
+Delta = Annotated[Optional[float], typer.Option("--delta", help="Relative size of the x0 perturbation "
+                                                                "(default 1e-9).",
+                                                callback=finite("delta"), show_default=False)]
+Sigma = Annotated[Optional[float], typer.Option("--sigma", help="σ of the noise perturbation [DEP units].",
+                                                callback=finite("sigma"), show_default=False)]
 Sampler = Annotated[Optional[str], typer.Option(help="C0 candidates: grid (the paper's), random or sobol "
                                                      "(default: grid for ≤ 2 joints, sobol beyond).",
                                                 show_default=False)]

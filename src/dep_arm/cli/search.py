@@ -15,9 +15,9 @@ from typing import Annotated, Optional
 import typer
 
 from dep_arm.cli.common import (
-    Bias, Candidates, CReset, EeFrame, Engine, GridHigh, GridLow, GridSize, Json, Kappa, NoRecord, Objective, Record,
-    RecordCandidates, Rho, Robot, Sampler, Seed, Start, Steps, Tau, Tolerance, Urdf, dep_params, finite, given,
-    load_arm, parse_point,
+    Bias, Candidates, CReset, Delta, EeFrame, Engine, GridHigh, GridLow, GridSize, Json, Kappa, NoRecord, Objective,
+    Perturb, Record, RecordCandidates, Rho, Robot, Robust, Sampler, Seed, Sigma, Start, Steps, Tau, Tolerance, Urdf,
+    dep_params, finite, given, load_arm, parse_point, robust_options,
 )
 from dep_arm.cli.guard import EXIT_NOT_FOUND, EXIT_OUTPUT, fail, strict_json
 
@@ -34,7 +34,7 @@ def _progress_bar(json_mode: bool):
 
 
 def _run(task_name: str, *, start, urdf, ee_frame, robot, steps, params, grid_args, record, no_record,
-         record_candidates, as_json, engine, make_task, objective="first"):
+         record_candidates, as_json, engine, make_task, objective="first", robust=None):
     from dep_arm.runs import check_record_options, run_search
     from dep_arm.search.engines import check_engine
     from dep_arm.search.samplers import make_sampler
@@ -46,7 +46,7 @@ def _run(task_name: str, *, start, urdf, ee_frame, robot, steps, params, grid_ar
     size, low, high, sampler, candidates, seed = grid_args
     grid = make_sampler(sampler, arm.n_joints, candidates=candidates, seed=seed, grid_size=size, low=low, high=high)
     task = make_task(arm, start_point)
-    options = dict(grid=grid, engine=engine, objective=objective, **given(steps=steps))
+    options = dict(grid=grid, engine=engine, objective=objective, robust=robust, **given(steps=steps))
     bar = _progress_bar(as_json)
     job = None if bar is None else bar.add_task("search", total=len(grid))
     with bar or contextlib.nullcontext():
@@ -73,8 +73,15 @@ def _report(result, as_json: bool, recording_error: str | None = None) -> None:
                    f"success at DEP step {result.hit_step} ({result.elapsed_s:.2f} s)")
         typer.echo(f"  C0 = {result.C0.tolist()}")
         typer.echo(f"  end effector at hit: {[round(float(v), 4) for v in result.rollout.ee[result.hit_step]]}")
+        if result.robustness is not None:
+            r = result.robustness
+            names = "+".join(r["perturbation"]["names"])
+            diverges = ("never leaves" if r["divergence_step"] is None
+                        else f"leaves the 1e-3 band at step {r['divergence_step']} (median)")
+            typer.echo(f"  robustness: {r['k']}/{r['K']} perturbed rollouts ({names}) succeed; DEP {diverges}")
     else:
-        typer.echo(f"{result.task}: no C0 in {result.candidates_tried} candidates succeeded within "
+        robustly = " in every perturbed rollout" if result.objective == "robust" else ""
+        typer.echo(f"{result.task}: no C0 in {result.candidates_tried} candidates succeeded{robustly} within "
                    f"{result.rollout_steps} steps; best was candidate {result.best_candidate} "
                    f"with error {result.rollout.best:.4g} ({result.elapsed_s:.2f} s)")
     if result.recording:
@@ -106,6 +113,10 @@ def reach(
     candidates: Candidates = None,
     seed: Seed = 0,
     objective: Objective = "first",
+    robust: Robust = None,
+    perturb: Perturb = None,
+    delta: Delta = None,
+    sigma: Sigma = None,
     engine: Engine = "simd",
     as_json: Json = False,
 ) -> None:
@@ -128,7 +139,8 @@ def reach(
          params=dep_params(tau, kappa, rho, h, c_reset),
          grid_args=(grid_size, grid_low, grid_high, sampler, candidates, seed),
          record=record, no_record=no_record, record_candidates=record_candidates, as_json=as_json,
-         engine=engine, make_task=make_task, objective=objective)
+         engine=engine, make_task=make_task, objective=objective,
+         robust=robust_options(robust, perturb, delta, sigma, objective))
 
 
 def circle(
@@ -161,6 +173,11 @@ def circle(
     sampler: Sampler = None,
     candidates: Candidates = None,
     seed: Seed = 0,
+    objective: Objective = "first",
+    robust: Robust = None,
+    perturb: Perturb = None,
+    delta: Delta = None,
+    sigma: Sigma = None,
     engine: Engine = "simd",
     as_json: Json = False,
 ) -> None:
@@ -178,7 +195,8 @@ def circle(
          params=dep_params(tau, kappa, rho, h, c_reset),
          grid_args=(grid_size, grid_low, grid_high, sampler, candidates, seed),
          record=record, no_record=no_record, record_candidates=record_candidates, as_json=as_json,
-         engine=engine, make_task=make_task)
+         engine=engine, make_task=make_task, objective=objective,
+         robust=robust_options(robust, perturb, delta, sigma, objective))
 
 
 def coverage(

@@ -35,6 +35,8 @@ class SearchResult:
         rollout: the verified reference rollout of ``C0``, up to the hit (or whole).
         candidate_best: per candidate tried, the best error it reached, (candidates_tried,).
         candidate_hit: per candidate tried, its hit step or -1, (candidates_tried,).
+        robustness: with ``robust`` (or the "robust" objective), the solution's K perturbed
+            rollouts (:meth:`dep_arm.robustness.Robustness.to_json`); None without a solution.
     """
 
     task: str
@@ -64,6 +66,7 @@ class SearchResult:
     degenerate: str | None = None
     axis: np.ndarray | None = None
     recording: str | None = None
+    robustness: dict | None = None
 
     @property
     def error_at_hit(self) -> float | None:
@@ -97,6 +100,8 @@ class SearchResult:
             "objective": self.objective,
             "elapsed_s": self.elapsed_s,
         }
+        if self.robustness is not None or self.objective == "robust":
+            out["robustness"] = self.robustness
         if self.task == "circle":
             out.update(radius=self.radius, omega=self.omega, axis=self.axis.tolist(),
                        rotation_steps=rotation_steps(self.omega),

@@ -40,7 +40,11 @@ FASTEST_CHUNK = 1024
 #: Longest rollout a search accepts [steps]: step counts stay exact in the kernels' float64 lane
 #: rows far beyond this, and a search this long already takes hours.
 MAX_STEPS = 10**9
-OBJECTIVES = ("first", "fastest")
+#: "first": the paper's first success in grid order; "fastest": the fewest DEP steps; "robust":
+#: the first success in grid order that also succeeds in all K perturbed rollouts (dep_arm.robustness).
+OBJECTIVES = ("first", "fastest", "robust")
+#: The perturbed rollouts of the "robust" objective unless told otherwise (issue: x0 and tanh, K = 16).
+DEFAULT_ROBUST = {"K": 16, "perturb": ("x0", "tanh")}
 
 Progress = Callable[[int, int], None]
 
@@ -179,6 +183,7 @@ def search(
     chunk_size: int | None = None,
     engine: str = "simd",
     objective: str = "first",
+    robust: dict | None = None,
     progress: Progress | None = None,
 ) -> SearchResult:
     """Search the C0 grid for a candidate that solves ``task`` from ``start``.
@@ -197,18 +202,29 @@ def search(
             candidate that succeeds in the fewest DEP steps, ties going to grid order. With
             "fastest" every candidate is simulated, each only as far as the best hit so far
             (so ``candidate_best`` of later candidates covers shorter rollouts).
+        robust: options of :func:`dep_arm.robustness.solution_robustness` (K, perturb, delta, sigma,
+            seed): the solution's robustness is reported (``SearchResult.robustness``); with the
+            "robust" objective they say which perturbed rollouts a solution must survive
+            (default :data:`DEFAULT_ROBUST`).
         progress: called as progress(candidates_tried, total) after each chunk.
     """
     params, grid, start, q_start, x0 = check_search(arm, task, start, params, steps=steps, grid=grid,
                                                     chunk_size=chunk_size, engine=engine, objective=objective)
 
-    # Compile (first run) or load the cached kernel before the clock starts, so that elapsed_s
-    # is the search: one candidate, and for the circle one window (fewer steps skip the kernel).
-    warm_up = min(steps, task.rotation_steps) if isinstance(task, CircleTask) else 1
-    run_kernel(engine, task, arm, params, grid.candidates(0, 1), x0, q_start, warm_up)
-
     if chunk_size is None:
         chunk_size = FASTEST_CHUNK if objective == "fastest" else DEFAULT_CHUNK
+    robust_options = {**DEFAULT_ROBUST, **(robust or {})} if objective == "robust" else dict(robust or {})
+    if robust_options:
+        from dep_arm.robustness import check_options, solution_robustness
+
+        check_options(**robust_options)
+
+    # Compile (first run) or load the cached kernels before the clock starts, so that elapsed_s
+    # is the search: one candidate, and for the circle one window (fewer steps skip the kernel);
+    # the replay of the not-found path and of the robustness checks, one window.
+    warm_up = min(steps, task.rotation_steps) if isinstance(task, CircleTask) else 1
+    run_kernel(engine, task, arm, params, grid.candidates(0, 1), x0, q_start, warm_up)
+    best_candidate_rollout(arm, task, params, grid.candidate(0), x0, q_start, warm_up)
     t0 = time.perf_counter()
     total = len(grid)
     hits, bests = [], []
@@ -234,8 +250,13 @@ def search(
                 hit[offset] = -1  # the kernel's claim did not survive the reference: it is the truth
                 continue
             hit[offset] = rollout.hit_step
+            if objective == "robust":
+                robustness = solution_robustness(arm, task, params, C0s[offset], x0, q_start=q_start, steps=steps,
+                                                 **robust_options)
+                if not robustness.all_succeed:
+                    continue  # a success of this rounding only: the next claim
             found_index, verified = tried + int(offset), rollout
-            if objective == "first":
+            if objective in ("first", "robust"):
                 used = int(offset) + 1
             else:
                 horizon = rollout.hit_step - 1
@@ -253,6 +274,11 @@ def search(
         verified = best_candidate_rollout(arm, task, params, grid.candidate(best_index), x0, q_start, steps)
     else:
         best_index = found_index
+    reported = None
+    if found_index is not None and robust_options:
+        reported = (robustness if objective == "robust" else
+                    solution_robustness(arm, task, params, verified.C0, x0, q_start=q_start, steps=steps,
+                                        **robust_options)).to_json()
     elapsed = time.perf_counter() - t0
 
     circle = isinstance(task, CircleTask)
@@ -283,4 +309,5 @@ def search(
         omega=task.omega if circle else None,
         degenerate=task.degenerate if circle else None,
         axis=task.axis_dir if circle else None,
+        robustness=reported,
     )
