@@ -34,6 +34,8 @@ KINDS = {
     "arm3": (["reach", "--urdf", str(REPO / "urdf/planar_3dof/planar_3dof.urdf"), "--start", "0.6,0.3",
               "--target=-0.5,0.5"], "arm3.rrd"),
     "coverage": (["coverage", "--start", "0.6,0.3"], "coverage/coverage.rrd"),
+    "reach-robust": (["reach", "--start", "0.6,0.3", "--target=-0.5,0.5", "--robust", "16", "--perturb", "x0,noise",
+                      "--sigma", "1e-3"], "reach-robust.rrd"),
 }
 
 

@@ -216,3 +216,23 @@ def test_robust_reports_the_solutions_robustness_and_perturb_alone_is_refused():
     refused = runner.invoke(app, [*base, "--perturb", "x0"])
     assert refused.exit_code == 2 and "--robust" in refused.output
     assert "robustness" not in json.loads(runner.invoke(app, base).stdout)  # only when asked for
+
+
+def test_a_robust_recording_draws_the_perturbed_rollouts_on_the_solutions_timeline(tmp_path):
+    pytest.importorskip("rerun")
+    from typer.testing import CliRunner
+
+    from dep_arm.cli import app
+    from dep_arm.recording import read_summary
+
+    out = tmp_path / "r.rrd"
+    done = CliRunner().invoke(app, ["reach", "--start", "0.6,0.3", "--target", "-0.5,0.5", "--robust", "4",
+                                    "--record", str(out), "--json"])
+    assert done.exit_code == 0, done.output
+    result = json.loads(done.stdout)
+    summary = read_summary(out)
+    for j in range(4):
+        assert f"/world/robust/{j}" in summary and f"/dep/x/robust/{j}" in summary
+    # The four tips at every step of the solution's rollout (steps 0 … hit), plus the static style row.
+    assert summary["/world/robust/tips"] == result["hit_step"] + 2
+    assert "perturbed rollouts" in (tmp_path / "r.rrd").read_bytes().decode("latin-1")  # the headline says so

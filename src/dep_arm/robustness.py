@@ -184,6 +184,27 @@ def _rollout_options(x0, K, names, delta, sigma, seed):
     return X0, libm, sig, np.arange(K, dtype=np.int64)
 
 
+#: Most rows of each perturbed path a recording keeps: longer rollouts are decimated.
+MAX_FAN_ROWS = 2000
+
+
+def perturbed_paths(arm, task, params: DepParams, C0, x0, *, q_start=None, steps: int, K: int = DEFAULT_K,
+                    perturb=DEFAULT_PERTURB, delta: float = DEFAULT_DELTA, sigma: float = 0.0, seed: int = 0):
+    """The K perturbed rollouts of :func:`solution_robustness` (the same ones) with their paths over
+    steps 0 … ``steps``, every ``every``-th step so that at most :data:`MAX_FAN_ROWS` rows are kept:
+    (x (K, m, n), ee (K, m, 3) [m], the steps of the rows (m,)). For the recording's fan."""
+    from dep_arm.engine.trajectory import replay
+
+    C0, x0, q_start, K, names, delta, sigma, seed, steps = _check(arm, task, params, C0, x0, q_start, K, perturb,
+                                                                  delta, sigma, seed, steps)
+    X0, libm, sig, stream = _rollout_options(x0, K, names, delta, sigma, seed)
+    every = max(1, -(-steps // MAX_FAN_ROWS))
+    tr = replay(arm, task, params, C0, X0, q_start=q_start, steps=steps, libm_tanh=libm, sigma=sig, seed=seed,
+                stream=stream, every=every, until="steps")
+    m = steps // every + 1
+    return tr.x[:, :m], tr.ee[:, :m], np.arange(m, dtype=np.int64) * every
+
+
 def _none(value: int):
     return None if value < 0 else int(value)
 

@@ -103,7 +103,17 @@ def run_search(
             from dep_arm.search.engines import candidate_paths
 
             candidates = candidate_paths(arm, task, result, every=record_candidates)
-        written = record_search(result, record_path, arm.joint_names, candidates, package_dirs=arm.package_dirs)
+        fan = None
+        if result.found and result.robustness is not None:
+            from dep_arm.robustness import perturbed_paths
+
+            options = {k: v for k, v in (search_options.get("robust") or {}).items()}
+            options.setdefault("K", result.robustness["K"])
+            options.setdefault("perturb", tuple(result.robustness["perturbation"]["names"]))
+            fan = perturbed_paths(arm, task, result.params, result.C0, result.x0, q_start=result.q_start,
+                                  steps=result.hit_step, **options)
+        written = record_search(result, record_path, arm.joint_names, candidates, package_dirs=arm.package_dirs,
+                                fan=fan)
     except OutputError as error:  # a fault never costs the result: report it, then say why
         return SearchRun(result, str(error))
     return SearchRun(dataclasses.replace(result, recording=str(written)))

@@ -101,6 +101,13 @@ def headline(result: SearchResult, focus: Focus) -> str:
     if focus.transient:
         lines.append(f"⚠ Transient {focus.kind}: the tip passes through (a fly-by); the joints still move "
                      f"{focus.joint_speed:.2f} rad/step there, so it does not stay.")
+    if result.robustness is not None:
+        r = result.robustness
+        names = " + ".join(r["perturbation"]["names"])
+        diverges = ("never leaves the 1e-3 band around it" if r["divergence_step"] is None
+                    else f"leaves the 1e-3 band around it at step {r['divergence_step']} (median)")
+        lines.append(f"Robustness: {r['k']}/{r['K']} perturbed rollouts ({names}) succeed too (drawn faintly); "
+                     f"their DEP path {diverges}.")
     if result.task == "circle":
         lines.append(f"The task judges the mean over one rotation, so the tip may leave the drawn band "
                      f"r ± √ε = {result.radius:g} ± {np.sqrt(result.tolerance):.3g} m at a single step.")

@@ -18,7 +18,7 @@ from dep_arm.recording.chart import chart_geometry, decades, log_chart
 from dep_arm.recording.files import prepare_path, write_recording
 from dep_arm.recording.focus import Focus, focus_of, headline
 from dep_arm.recording.style import (
-    _BAND, _BEST, _BOUNDS, _CURRENT, _DEP_PATH, _HIT, _PALETTE, _PATH, _SEARCH, _START, _TARGET, MARKER_LIFT,
+    _BAND, _BEST, _BOUNDS, _CURRENT, _DEP_PATH, _FAN, _HIT, _PALETTE, _PATH, _SEARCH, _START, _TARGET, MARKER_LIFT,
     SEARCH_STEP, SERIES_AGGREGATION, STEP,
 )
 
@@ -31,6 +31,7 @@ def record_search(
     joint_names: Sequence[str],
     candidates: Sequence[CandidatePath] | None = None,
     package_dirs: Sequence[Path | str] | None = None,
+    fan=None,
 ) -> Path:
     """Write one ``.rrd`` recording of ``result`` to ``path`` and return the absolute path.
 
@@ -42,6 +43,8 @@ def record_search(
         candidates: optional subsampled paths of tried candidates: each one's closest sample is drawn
             as a point coloured by its best error, the NEAREST_MISSES closest misses as paths.
         package_dirs: folders that hold the packages of ``package://`` mesh URIs in the URDF.
+        fan: with ``--robust``, the perturbed rollouts' paths (x (K, m, n), ee (K, m, 3) [m], the
+            steps of the rows (m,)), drawn faintly around the solution's and moving on its timeline.
 
     Raises:
         RecordingError: the path cannot be written, the URDF cannot be read by rerun, or
@@ -60,7 +63,7 @@ def record_search(
         raise RecordingError(f"cannot record the arm: URDF {str(urdf)!r} does not exist")
 
     return write_recording(path, build_blueprint(result, joint_names, candidates),
-                           lambda rec: _log_recording(rec, result, joint_names, candidates or [], package_dirs))
+                           lambda rec: _log_recording(rec, result, joint_names, candidates or [], package_dirs, fan))
 
 
 @contextmanager
@@ -82,7 +85,7 @@ def _ros_package_path(package_dirs: Sequence[Path | str] | None):
 
 
 def _log_recording(rec, result: SearchResult, joint_names: list[str],
-                   candidates: Sequence[CandidatePath], package_dirs) -> None:
+                   candidates: Sequence[CandidatePath], package_dirs, fan=None) -> None:
     focus = focus_of(result)
     shown = _Shown.of(result, focus)
     rec.log("description", description(result, joint_names), static=True)
@@ -94,6 +97,24 @@ def _log_recording(rec, result: SearchResult, joint_names: list[str],
     _log_events(rec, result, focus)
     _log_search(rec, result)
     _log_candidates(rec, result, candidates)
+    if fan is not None:
+        _log_fan(rec, result, *fan)
+
+
+def _log_fan(rec, result: SearchResult, x: np.ndarray, ee: np.ndarray, steps: np.ndarray) -> None:
+    """The perturbed rollouts of ``--robust``: each one's end-effector and DEP path as a faint strip,
+    and all K tips moving on the step timeline; how far they spread is how far the solution is
+    true of DEP rather than of one rounding."""
+    import rerun as rr
+
+    K = len(x)
+    for j in range(K):
+        rec.log(f"world/robust/{j}", rr.LineStrips3D([ee[j]], radii=_ui(0.6), colors=[_FAN]), static=True)
+        rec.log(f"dep/x/robust/{j}", rr.LineStrips3D([_plane(x[j])], radii=_ui(0.6), colors=[_FAN]), static=True)
+    rec.log("world/robust/tips", rr.Points3D.from_fields(radii=_ui(3.0), colors=[_FAN]), static=True)
+    rec.send_columns("world/robust/tips", indexes=[rr.TimeColumn(STEP, sequence=steps)],
+                     columns=rr.Points3D.columns(positions=ee.transpose(1, 0, 2).reshape(-1, 3)).partition(
+                         lengths=np.full(len(steps), K)))
 
 
 def rr_markdown(text: str):
