@@ -12,7 +12,10 @@ Times, for the reach and the circle task on the default 2-link arm:
 3. a notebook-style numpy loop (numpy 2×2 operations per step, one candidate at a time) on a
    sample of candidates and steps, extrapolated to the grid.
 
-Prints a Markdown table. Not part of the unit tests: ``python bench/bench_search.py``
+4. the user-facing worst case through the command line (``elapsed_s`` of ``dep-arm reach``) for 5
+   starts, plain and with ``--objective robust`` (the engine's cost depends on the start).
+
+Prints Markdown tables. Not part of the unit tests: ``python bench/bench_search.py``
 (``--quick`` for 2,000 steps). The machine may be shared: the load average before and after is
 printed, and each timing is the best of ``--repeat`` runs.
 """
@@ -265,6 +268,7 @@ def main():
         rows.append((task, "SIMD engine, every step simulated (cycles=False)", t_every, t_engine))
         rows.append((task, "scalar numba prange, libm", t_scalar, t_engine))
         rows.append((task, f"numpy loop (extrapolated from {len(sample)}×{args.numpy_steps})", t_numpy, t_engine))
+    cli_rows = cli_worst_case() if not args.quick else []
     load_after = os.getloadavg()
 
     print(f"{K} candidates × {steps:,} steps = {lane_steps:.3g} candidate-steps per task; "
@@ -280,6 +284,45 @@ def main():
     print("|---|---|---:|---:|---:|---:|")
     for task, name, t, ref in rows:
         print(f"| {task} | {name} | {t:.3f} | {lane_steps / t:.3g} | {t / lane_steps * 1e9:.2f} | {t / ref:.1f} |")
+    if cli_rows:
+        print()
+        print(f"The user-facing worst case, `dep-arm reach --start S --target={CLI_TARGET} --tolerance 1e-9 "
+              "--no-record --json` (nothing is found; `elapsed_s` is the search: the kernel calls and the replay "
+              "of the best candidate, not the one-off kernel load), and the same with `--objective robust`:")
+        print()
+        print("| start [m] | elapsed_s [s] | robust elapsed_s [s] | robust / plain | command wall [s] |")
+        print("|---|---:|---:|---:|---:|")
+        for start, plain, robust, wall in cli_rows:
+            print(f"| {start} | {plain:.3f} | {robust:.3f} | {robust / plain:.2f} | {wall:.2f} |")
+
+
+#: The CLI worst case (the robust-solutions issue): a target nothing reaches within 1e-9 m.
+CLI_TARGET = "-0.2,0.7"
+CLI_STARTS = ("0.6,0.3", "0.3,0.6", "-0.5,0.5", "0.7,-0.2", "0.2,-0.5")
+
+
+def cli_worst_case(repeat: int = 2):
+    """(start, elapsed_s, elapsed_s with --objective robust, command wall time) per start, best of ``repeat``."""
+    import json
+    import subprocess
+    import sys
+
+    rows = []
+    for start in CLI_STARTS:
+        best = {}
+        for objective in ("first", "robust"):
+            for _ in range(repeat):
+                began = time.perf_counter()
+                done = subprocess.run([sys.executable, "-m", "dep_arm", "reach", "--start", start,
+                                       f"--target={CLI_TARGET}", "--tolerance", "1e-9", "--no-record", "--json",
+                                       "--objective", objective], capture_output=True, text=True)
+                wall = time.perf_counter() - began
+                out = json.loads(done.stdout)
+                assert not out["found"], "the worst case must not hit"
+                elapsed, walls = best.get(objective, (float("inf"), float("inf")))
+                best[objective] = (min(elapsed, out["elapsed_s"]), min(walls, wall))
+        rows.append((start, best["first"][0], best["robust"][0], best["first"][1]))
+    return rows
 
 
 if __name__ == "__main__":
