@@ -44,6 +44,8 @@ CONTRACT_MODULES = (
     "engine/simd/coverage.py",
     "engine/simd/dep_only.py",
     "engine/trajectory.py",
+    "engine/simd/replay.py",
+    "engine/simd/replay_stages.py",
     "robustness.py",
     "coverage/map.py",
 )
@@ -53,8 +55,7 @@ CONTRACT_MODULES = (
 OUTSIDE_CONTRACT = {
     ("kinematics/chain.py", "rotation"): "Rodrigues' matrix for the readable FK oracle of the tests",
     ("kinematics/chain.py", "chain_position_reference"): "the readable FK oracle of the tests",
-    ("engine/trajectory.py", "_libm_tanh_rows"): "the 'tanh' perturbation: libm's tanh on purpose",
-    ("engine/trajectory.py", "_gaussian"): "sensor noise: libm's log, a perturbation",
+    ("engine/simd/replay_stages.py", "_libm_tanh_rows"): "the 'tanh' perturbation: libm's tanh on purpose",
 }
 
 REDUCTIONS = {"dot", "vdot", "inner", "matmul", "einsum", "tensordot", "norm", "sum", "nansum", "mean",
@@ -128,6 +129,7 @@ def test_every_module_that_defines_kernels_is_scanned():
         "numerics/jit.py",  # numba options
         "numerics/fastmath.py",  # the project's own sin, cos, tanh, acos: tested against the truth
         "engine/simd/__init__.py",  # docstring and exports
+        "engine/simd/noise.py",  # sensor noise through libm's log: a perturbation, outside on purpose
     }
     assert not unscanned
 

@@ -365,7 +365,7 @@ def test_a_hit_while_the_joints_still_swing_is_called_transient():
     from dep_arm.recording.focus import focus_of, headline
 
     error = np.array([1.0, 0.5, 0.2, 0.005])
-    fast = SimpleNamespace(task="reach", hit_step=3, found=True, search_steps=7, candidates_tried=7,
+    fast = SimpleNamespace(task="reach", hit_step=3, found=True, search_steps=7, candidates_tried=7, robustness=None,
                            tolerance=0.01, rollout=SimpleNamespace(error=error, joint_angles=np.array(
                                [[0.0, 0.0], [1.0, -1.0], [-1.0, 1.0], [1.5, -1.5]])))
     focus = focus_of(fast)

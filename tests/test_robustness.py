@@ -236,3 +236,26 @@ def test_a_robust_recording_draws_the_perturbed_rollouts_on_the_solutions_timeli
     # The four tips at every step of the solution's rollout (steps 0 … hit), plus the static style row.
     assert summary["/world/robust/tips"] == result["hit_step"] + 2
     assert "perturbed rollouts" in (tmp_path / "r.rrd").read_bytes().decode("latin-1")  # the headline says so
+
+
+def test_robust_solutions_of_the_reach_protocol_are_reproduced_by_the_libm_tanh_reference(arm, monkeypatch):
+    """Every robust solution of the paper's reach protocol (a reduced one: 3 starts × 3 targets) also
+    succeeds when the readable reference stepper uses libm's tanh (math.tanh) instead of the
+    project's: a different, equally valid implementation of eq 7 reproduces it."""
+    import dep_arm.dep
+    from dep_arm.experiments import protocols
+    from dep_arm.rollout import simulate
+    from dep_arm.search.search import search
+
+    protocol = protocols.reach_protocol(arm, seed=0, n_starts=3, n_targets=3)
+    found = []
+    for _, _, start, target in protocol.pairs():
+        result = search(arm, ReachTask(target=target, tolerance=0.01), start, objective="robust")
+        if result.found:
+            found.append(result)
+    assert len(found) >= 7
+    monkeypatch.setattr(dep_arm.dep, "tanh", math.tanh)
+    for result in found:
+        task = ReachTask(target=result.target, tolerance=result.tolerance)
+        libm = simulate(arm, task, result.params, result.C0, result.x0, result.q_start, result.rollout_steps)
+        assert libm.hit_step is not None, (result.start.tolist(), result.target.tolist(), result.search_steps)

@@ -16,7 +16,8 @@ import pytest
 
 from dep_arm.dep import DepState, dep_step, initial_state, normalise
 from dep_arm.engine.simd.lanes import LANES
-from dep_arm.engine.trajectory import replay, sensor_noise
+from dep_arm.engine.simd.noise import sensor_noise
+from dep_arm.engine.trajectory import replay
 from dep_arm.errors import ParameterError
 from dep_arm.kinematics import Arm, default_urdf_path
 from dep_arm.params import DepParams
@@ -252,8 +253,10 @@ def test_bad_inputs_are_refused_with_what_is_valid(arms):
 
 def test_the_replay_keeps_the_arithmetic_contract_outside_its_marked_perturbations():
     src = Path(__file__).resolve().parents[1] / "src" / "dep_arm"
-    assert forbidden_operations((src / "engine" / "trajectory.py").read_text(), "engine/trajectory.py",
-                                {"_libm_tanh_rows", "_gaussian"}) == []
-    assert forbidden_operations((src / "robustness.py").read_text(), "robustness.py") == []
-    # and the two marked stages are what they say: libm's tanh, libm's log
-    assert forbidden_operations((src / "engine" / "trajectory.py").read_text(), "engine/trajectory.py") != []
+    stages = (src / "engine" / "simd" / "replay_stages.py").read_text()
+    assert forbidden_operations(stages, "replay_stages.py", {"_libm_tanh_rows"}) == []
+    for module in ("engine/trajectory.py", "engine/simd/replay.py", "robustness.py"):
+        assert forbidden_operations((src / module).read_text(), module) == []
+    # and the two marked places are what they say: libm's tanh, libm's log
+    assert forbidden_operations(stages, "replay_stages.py") != []
+    assert forbidden_operations((src / "engine" / "simd" / "noise.py").read_text(), "noise.py") != []

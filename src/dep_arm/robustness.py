@@ -12,7 +12,7 @@ that are chosen):
 * ``"x0"``: rollout j starts from x0_j = x0 ⊙ (1 + δ u_j), elementwise, where u_j is a unit vector
   in R^n (|u_j| = 1, so no component moves by more than δ|x0_i|) pointing in a uniformly random
   direction: u_j = g_j / |g_j| with g_j ~ N(0, I_n) drawn by the noise generator
-  :func:`dep_arm.engine.trajectory.sensor_noise` at (seed, stream j, step 0) — a step the sensor
+  :func:`dep_arm.engine.simd.noise.sensor_noise` at (seed, stream j, step 0) — a step the sensor
   noise never uses. A component x0_i = 0 is not moved.
 * ``"tanh"``: libm's tanh instead of the engine's (a different, equally valid rounding of eq 7).
   Alone it is deterministic: its K rollouts are one rollout, counted K times.
@@ -165,7 +165,7 @@ def check_options(K: int = DEFAULT_K, perturb=DEFAULT_PERTURB, delta: float = DE
 
 def perturbed_starts(x0: np.ndarray, K: int, delta: float, seed: int) -> np.ndarray:
     """x0_j = x0 ⊙ (1 + δ u_j) for j < K, (K, n): u_j the seeded unit directions of the module docstring."""
-    from dep_arm.engine.trajectory import sensor_noise
+    from dep_arm.engine.simd.noise import sensor_noise
 
     x0 = np.asarray(x0, dtype=np.float64)
     out = np.empty((K, len(x0)))

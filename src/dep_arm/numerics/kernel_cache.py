@@ -33,7 +33,9 @@ KERNEL_SOURCES = (
     "engine/scalar_coverage.py",
     "engine/simd/coverage.py",
     "engine/simd/dep_only.py",
-    "engine/trajectory.py",
+    "engine/simd/noise.py",
+    "engine/simd/replay.py",
+    "engine/simd/replay_stages.py",
 )
 #: The dep_arm package folder, which KERNEL_SOURCES are relative to.
 PACKAGE = Path(__file__).resolve().parent.parent
