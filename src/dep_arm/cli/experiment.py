@@ -32,6 +32,9 @@ EXIT_SOME_FAILED = 1
 Seed = Annotated[int, typer.Option(help="Seed of the random starts, targets and radii (a whole number ≥ 0).")]
 Out = Annotated[Path, typer.Option("--out", help="Folder for the tables, figures and recordings.")]
 NoRecord = Annotated[bool, typer.Option("--no-record", help="Write no recordings.")]
+NoRobust = Annotated[bool, typer.Option("--no-robust",
+                                        help="Skip the robustness of each solution (16 perturbed rollouts: x0 by "
+                                             "1e-9, libm tanh) and, with all, the chaos figures.")]
 NoRecordDep = Annotated[bool, typer.Option("--no-record",
                                            help="Accepted for symmetry: DEP-only experiments write no recordings.")]
 Starts = Annotated[Optional[int], typer.Option(help="Random start positions (default: the paper's count).", min=1,
@@ -100,14 +103,14 @@ def reach(seed: Seed = 0, out: Out = Path("results"), no_record: NoRecord = Fals
           starts: Starts = None, targets: Targets = None,
           tolerance: Annotated[float, typer.Option(help="ε [m].")] = 0.01,
           steps: Steps = None, grid_size: GridSize = 8, tau: Tau = None, kappa: Kappa = None,
-          engine: Engine = "simd") -> None:
+          engine: Engine = "simd", no_robust: NoRobust = False) -> None:
     """Reach: 10 random starts × 10 random targets, ε = 0.01 m (paper Fig. 5: 100/100)."""
     from dep_arm.experiments.reach import run_reach
     from dep_arm.experiments.study import to_stderr
 
     _finish(run_reach(_arm(), seed=seed, n_starts=_reduced(starts, 10), n_targets=_reduced(targets, 10),
                       tolerance=tolerance, params=dep_params(tau, kappa), **given(steps=steps), grid=_grid(grid_size),
-                      engine=engine, out=out, record=not no_record, progress=to_stderr), as_json)
+                      engine=engine, out=out, record=not no_record, robust=not no_robust, progress=to_stderr), as_json)
 
 
 @experiment_app.command()
@@ -119,14 +122,16 @@ def circle(seed: Seed = 0, out: Out = Path("results"), no_record: NoRecord = Fal
            steps: Steps = None, grid_size: GridSize = 8, tau: Tau = None, kappa: Kappa = None,
            engine: Engine = "simd",
            degenerate: Annotated[str, typer.Option(help="Eq 12's degenerate steps: miss (the paper's arithmetic) "
-                                                        "or hold (the earlier convention).")] = "miss") -> None:
+                                                        "or hold (the earlier convention).")] = "miss",
+           no_robust: NoRobust = False) -> None:
     """Circle: 5 random starts × 5 random radii (paper Fig. 6: 25/25)."""
     from dep_arm.experiments.circle import run_circle
     from dep_arm.experiments.study import to_stderr
 
     _finish(run_circle(_arm(), seed=seed, n_starts=_reduced(starts, 5), n_radii=_reduced(radii, 5),
                        tolerance=tolerance, degenerate=degenerate, params=dep_params(tau, kappa), **given(steps=steps),
-                       grid=_grid(grid_size), engine=engine, out=out, record=not no_record, progress=to_stderr),
+                       grid=_grid(grid_size), engine=engine, out=out, record=not no_record, robust=not no_robust,
+                       progress=to_stderr),
             as_json)
 
 
@@ -196,13 +201,14 @@ def all_experiments(seed: Seed = 0, out: Out = Path("results"), no_record: NoRec
                     engine: Engine = "simd",
                     with_sensitivity: Annotated[bool, typer.Option("--with-sensitivity",
                                                                    help="Also run the κ × τ study "
-                                                                        "(300 more searches).")] = False) -> None:
+                                                                        "(300 more searches).")] = False,
+                    no_robust: NoRobust = False) -> None:
     """Every experiment above on the paper's protocols, into one folder (with summary.md)."""
     from dep_arm.experiments.study import to_stderr
     from dep_arm.experiments.suite import run_all
 
     _finish(run_all(_arm(), seed=seed, out=out, record=not no_record, engine=engine, sensitivity=with_sensitivity,
-                    progress=to_stderr), as_json)
+                    robust=not no_robust, progress=to_stderr), as_json)
 
 
 @experiment_app.command("coverage")

@@ -14,8 +14,8 @@ from dep_arm.experiments.plotting import (
     time_path, workspace,
 )
 from dep_arm.experiments.reach import default_arm
-from dep_arm.experiments.study import (Progress, SearchStudy, TrialSpec, point_columns, prepare_out,
-                                       run_trials, to_stderr, write_outputs)
+from dep_arm.experiments.study import (Progress, SearchStudy, TrialSpec, add_robustness, point_columns,
+                                       prepare_out, run_trials, to_stderr, write_outputs)
 from dep_arm.params import DEFAULT_STEPS, DepParams
 
 if TYPE_CHECKING:
@@ -79,6 +79,7 @@ def run_circle(
     engine: str = "simd",
     out: Path | str | None = None,
     record: bool = True,
+    robust: bool = True,
     progress: Progress | None = to_stderr,
 ) -> SearchStudy:
     """The circle study: every start × every radius of :func:`protocols.circle_protocol`.
@@ -89,6 +90,7 @@ def run_circle(
         degenerate: eq 12's degenerate steps: "miss" (the paper's arithmetic) or "hold".
         out: folder for ``circle.csv``, ``circle.json``, the figures and (with ``record``)
             one recording per trial under ``recordings/``; None writes nothing.
+        robust: also measure each solution's robustness (:func:`study.add_robustness`).
     """
     arm = arm or default_arm()
     params = params or DepParams()
@@ -110,6 +112,8 @@ def run_circle(
         "paper": {"trials": 25, "successes": 25, "tolerance": 0.01, "example_search_steps": [50, 3412]},
     })
     study.analysis = [elbow_analysis(r) for r in results]
+    if robust:
+        add_robustness(study, arm, specs, progress)
     if out is not None:
         write_outputs(study, out, [lambda: circle_examples(study, arm, out / "fig6-circle-examples.png"),
                                    lambda: circle_overview(study, arm, out / "circle-overview.png")])

@@ -12,8 +12,8 @@ from dep_arm.experiments.plotting import (
     ARM, START, TARGET, arm_polyline, dep_axes, figure, project, ring, save, search_progress, steps_matrix,
     steps_text, time_colorbar, time_path, width, workspace,
 )
-from dep_arm.experiments.study import (Progress, SearchStudy, TrialSpec, point_columns, prepare_out,
-                                       run_trials, to_stderr, write_outputs)
+from dep_arm.experiments.study import (Progress, SearchStudy, TrialSpec, add_robustness, point_columns,
+                                       prepare_out, run_trials, to_stderr, write_outputs)
 from dep_arm.params import DEFAULT_STEPS, DepParams
 
 if TYPE_CHECKING:
@@ -57,6 +57,7 @@ def run_reach(
     engine: str = "simd",
     out: Path | str | None = None,
     record: bool = True,
+    robust: bool = True,
     progress: Progress | None = to_stderr,
 ) -> SearchStudy:
     """The reach study: every start × every target of :func:`protocols.reach_protocol`.
@@ -64,6 +65,8 @@ def run_reach(
     Args:
         tolerance: ε [m] (paper: 0.01).
         steps: rollout length per candidate [steps] (paper: 20,000).
+        robust: also measure each solution's robustness (:func:`study.add_robustness`: K = 16
+            perturbed rollouts; ``robust`` when all succeed).
         out: folder for ``reach.csv``, ``reach.json``, the figures and (with ``record``) one
             recording per trial under ``recordings/``; None writes nothing.
     """
@@ -84,6 +87,8 @@ def run_reach(
         "params": params.to_dict(),
         "paper": {"trials": 100, "successes": 100, "tolerance": 0.01, "example_search_steps": [1541, 179]},
     })
+    if robust:
+        add_robustness(study, arm, specs, progress)
     if out is not None:
         write_reach_outputs(study, arm, out)
     return study

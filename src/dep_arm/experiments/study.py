@@ -103,6 +103,8 @@ class SearchStudy:
         info: protocol and settings (JSON-serialisable), added to the JSON object.
         analysis: per trial, derived facts about its solution (CSV columns after the search's,
             and ``analysis`` in each trial's JSON); empty when the experiment adds none.
+        robustness: per trial, the found solution's :class:`~dep_arm.robustness.Robustness`
+            (None where nothing was found); empty when it was not measured (``robust=False``).
     """
 
     experiment: str
@@ -113,6 +115,7 @@ class SearchStudy:
     files: list[str] = field(default_factory=list)
     info: dict = field(default_factory=dict)
     analysis: list[dict] = field(default_factory=list)
+    robustness: list = field(default_factory=list)
 
     @property
     def total(self) -> int:
@@ -133,18 +136,38 @@ class SearchStudy:
     def rows(self) -> list[dict]:
         """One flat row per trial (the CSV)."""
         extra = self.analysis or [{} for _ in self.trials]
-        return [dict(label, **trial_row(r), **more) for label, r, more in zip(self.labels, self.trials, extra)]
+        robust = [robust_row(b) for b in self.robustness] or [{} for _ in self.trials]
+        return [dict(label, **trial_row(r), **more, **rb)
+                for label, r, more, rb in zip(self.labels, self.trials, extra, robust)]
+
+    @property
+    def robust_successes(self) -> int | None:
+        """Trials whose solution succeeded in all K perturbed rollouts; None when not measured."""
+        if not self.robustness:
+            return None
+        return sum(1 for b in self.robustness if b is not None and b.all_succeed)
+
+    def robust_summary(self) -> dict:
+        """``robust_successes`` and how robustness was measured (empty when it was not)."""
+        if not self.robustness:
+            return {}
+        measured = [b for b in self.robustness if b is not None]
+        return {"robust_successes": self.robust_successes,
+                "robust_K": measured[0].K if measured else None,
+                "robust_perturbation": measured[0].perturbation if measured else None}
 
     def to_json(self) -> dict:
+        robust = [{"robustness": robust_json(b)} for b in self.robustness] or [{}] * self.total
         out = {
             "experiment": self.experiment,
             "seed": self.seed,
             "total": self.total,
             "successes": self.successes,
-            "trials": [dict(r.to_json(), protocol=label, **({"analysis": more} if more else {}))
-                       for label, r, more in zip(self.labels, self.trials, self.analysis or [{}] * self.total)],
+            "trials": [dict(r.to_json(), protocol=label, **({"analysis": more} if more else {}), **rb)
+                       for label, r, more, rb in zip(self.labels, self.trials, self.analysis or [{}] * self.total,
+                                                     robust)],
             "elapsed_s": self.elapsed_s,
-            "summary": summary(self.trials),
+            "summary": {**summary(self.trials), **self.robust_summary()},
             "files": self.files,
         }
         out.update(self.info)
@@ -190,6 +213,52 @@ def trial_row(r: SearchResult) -> dict:
     row["elapsed_s"] = round(r.elapsed_s, 4)
     row["recording"] = r.recording or ""
     return row
+
+
+def robust_row(b) -> dict:
+    """The CSV columns of one trial's robustness: robust (all K perturbed rollouts succeed),
+    robust_k, robust_K and divergence_step [steps] (median over K; "never" when the median rollout
+    never left the band, empty for a trial without a solution)."""
+    if b is None:
+        return {"robust": False, "robust_k": "", "robust_K": "", "divergence_step": ""}
+    return {"robust": b.all_succeed, "robust_k": b.k, "robust_K": b.K,
+            "divergence_step": "never" if b.divergence_step is None else b.divergence_step}
+
+
+def robust_json(b) -> dict | None:
+    """One trial's ``robustness`` object: the issue's {k, K, perturbation, hit_steps, divergence_step},
+    with ``robust`` and the per-rollout divergence steps; None for a trial without a solution."""
+    if b is None:
+        return None
+    return dict(b.to_json(), robust=b.all_succeed, divergence_steps=list(b.divergence_steps),
+                nominal_hit_step=b.nominal_hit_step)
+
+
+def measure_robustness(arm: Arm, specs: Sequence[TrialSpec], results: Sequence[SearchResult]) -> tuple[list, float]:
+    """Per trial, :func:`dep_arm.robustness.solution_robustness` of its solution with the defaults
+    (K = 16 rollouts, x0 moved by 1e-9 relative and libm's tanh), over the search's rollout length;
+    None where nothing was found. Returns them and their wall time [s]."""
+    from dep_arm.robustness import solution_robustness
+
+    t0 = time.perf_counter()
+    out = [solution_robustness(arm, spec.task, r.params, r.C0, r.x0, q_start=r.q_start, steps=r.rollout_steps)
+           if r.found else None for spec, r in zip(specs, results)]
+    return out, time.perf_counter() - t0
+
+
+def add_robustness(study: SearchStudy, arm: Arm, specs: Sequence[TrialSpec], progress: Progress | None) -> None:
+    """Measure every solution's robustness (:func:`measure_robustness`) into ``study``: its wall time
+    is added to ``elapsed_s`` (the protocol's) and kept as ``info["robustness"]["elapsed_s"]``."""
+    from dep_arm.robustness import DEFAULT_DELTA, DEFAULT_K, DEFAULT_PERTURB
+
+    study.robustness, seconds = measure_robustness(arm, specs, study.trials)
+    study.elapsed_s += seconds
+    study.info["robustness"] = {"K": DEFAULT_K, "perturb": list(DEFAULT_PERTURB), "delta": DEFAULT_DELTA,
+                                "robust": "the solution succeeds in all K perturbed rollouts",
+                                "elapsed_s": round(seconds, 3)}
+    (progress or quiet)(f"{study.experiment} robustness: {study.robust_successes}/{study.successes} solutions "
+                        f"succeed in all {DEFAULT_K} perturbed rollouts (x0 by {DEFAULT_DELTA:g}, libm tanh), "
+                        f"{seconds:.2f} s")
 
 
 def point_columns(prefix: str, p: np.ndarray) -> dict:

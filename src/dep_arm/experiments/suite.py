@@ -78,6 +78,7 @@ def run_all(
     engine: str = "simd",
     params: DepParams | None = None,
     sensitivity: bool = False,
+    robust: bool = True,
     progress: Progress | None = to_stderr,
     sizes: dict | None = None,
 ) -> Suite:
@@ -108,9 +109,9 @@ def run_all(
     if "grid" in z:
         common["grid"] = z["grid"]
     n, m = z.get("reach", (10, 10))
-    studies = [run_reach(arm, n_starts=n, n_targets=m, **common)]
+    studies = [run_reach(arm, n_starts=n, n_targets=m, robust=robust, **common)]
     n, m = z.get("circle", (5, 5))
-    studies.append(run_circle(arm, n_starts=n, n_radii=m, **common))
+    studies.append(run_circle(arm, n_starts=n, n_radii=m, robust=robust, **common))
     n, m = z.get("tolerance", (5, 5))
     studies.append(run_tolerance(arm, n_starts=n, n_targets=m, reuse=studies[0].trials, **common))
     map_steps = z.get("map_steps", DEFAULT_MAP_STEPS)
