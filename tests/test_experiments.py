@@ -249,6 +249,17 @@ def test_reach_on_a_reduced_protocol_writes_consistent_tables_figures_and_record
     assert all((tmp_path / f).is_file() for f in written["files"])
     assert_figure(tmp_path / "fig5-reach-examples.png", 1200, 800)
     assert_figure(tmp_path / "reach-overview.png", 1200, 300)
+    # Robust success: the solution's 16 perturbed rollouts (x0 by 1e-9, libm tanh), per trial.
+    for row, trial in zip(rows, written["trials"]):
+        b = trial["robustness"]
+        assert (b is not None) == trial["found"]
+        if b is not None:
+            assert b["K"] == 16 and b["perturbation"]["names"] == ["x0", "tanh"] and len(b["hit_steps"]) == 16
+            assert b["robust"] == (b["k"] == 16) and row["robust"] == str(b["robust"])
+            assert b["nominal_hit_step"] == trial["hit_step"]  # the replay's nominal lane is the search's rollout
+            assert row["robust_k"] == str(b["k"]) and row["divergence_step"] == str(b["divergence_step"] or "never")
+    assert written["summary"]["robust_successes"] == sum(t["robustness"]["robust"] for t in written["trials"]
+                                                         if t["found"])
 
 
 def test_circle_on_a_reduced_protocol(tmp_path):
@@ -268,6 +279,12 @@ def test_circle_on_a_reduced_protocol(tmp_path):
         assert 0.0 <= held <= 1.0 and trial["analysis"]["elbow_held_fraction"] == held
         if float(row["dep_amplitude_at_hit"]) == 0.0:  # DEP decayed: the driver held the elbow
             assert held > 0.5
+    for row, trial in zip(rows, out["trials"]):
+        assert (trial["robustness"] is not None) == trial["found"]
+        assert row["robust_K"] == ("16" if trial["found"] else "")
+        if trial["found"]:
+            assert trial["robustness"]["nominal_hit_step"] == trial["hit_step"]
+    assert out["summary"]["robust_successes"] == study.robust_successes <= study.successes
     assert_figure(tmp_path / "fig6-circle-examples.png", 1000, 800)
     assert_figure(tmp_path / "circle-overview.png", 900, 300)
 
@@ -331,9 +348,77 @@ def test_all_writes_every_experiment_and_a_summary(tmp_path):
                  "fig2a-limit-cycles.png", "fig2b-attractor-map.png", "fig5-reach-examples.png",
                  "fig6-circle-examples.png", "fig7-tolerance.png"):
         assert (tmp_path / name).is_file(), name
+    # Robust success per trial, counted in the summary and the table.
+    for name, study in (("reach", suite.studies[0]), ("circle", suite.studies[1])):
+        rows = read_csv(tmp_path / f"{name}.csv")
+        assert summary["summary"][name]["robust_successes"] == sum(r["robust"] == "True" for r in rows)
+        assert summary["summary"][name]["robust_successes"] <= summary["summary"][name]["successes"]
+        for row, trial in zip(rows, study.trials):
+            assert (row["robust_K"] == "16") == trial.found
+    assert "robust (all 16 perturbed rollouts succeed)" in md and "median divergence step" in md
+
+
+def test_all_draws_the_chaos_horizon_and_a_divergence_map_whose_numbers_agree(tmp_path):
+    from dep_arm.experiments.chaos import lower_median
+    from dep_arm.experiments.suite import run_all
+
+    suite = run_all(out=tmp_path, record=False, progress=quiet,
+                    sizes=dict(reach=(2, 2), circle=(1, 1), tolerance=(1, 1), steps=3000, grid=Grid(2, size=4),
+                               resolution=10, map_steps=200, cycle_steps=300))
+    chaos = json.loads((tmp_path / "chaos.json").read_text())
+    summary = json.loads((tmp_path / "summary.json").read_text())["summary"]
+    assert summary["chaos"]["divergence_map"] == chaos["summary"]["divergence_map"]
+    assert_figure(tmp_path / "chaos-horizon.png", 800, 350)
+    assert_figure(tmp_path / "divergence-map.png", 1000, 400)
+    assert {"chaos-horizon.png", "divergence-map.png", "chaos.json"} <= {p.split("/")[-1] for p in suite.files}
+    # The horizon: one row per solution, its k/K the trial's robustness; the bins add up to them.
+    horizon = read_csv(tmp_path / "chaos-horizon.csv")
+    found = [(s.experiment, k, b) for s in suite.studies[:2] for k, b in enumerate(s.robustness) if b is not None]
+    assert [(r["experiment"], int(r["trial"]), int(r["k"])) for r in horizon] == [(e, k, b.k) for e, k, b in found]
+    bins = chaos["summary"]["bins"]
+    assert sum(b["solutions"] for b in bins) == len(horizon)
+    assert sum(b["rollouts_succeeded"] for b in bins) == sum(int(r["k"]) for r in horizon)
+    # The map: the grid's 4^4 = 256 C0 as a 16 × 16 image in grid order; its median is the JSON's.
+    m = chaos["summary"]["divergence_map"]
+    rows = read_csv(tmp_path / "divergence-map.csv")
+    assert m["candidates"] == len(rows) == 256 and m["shape"] == [16, 16]
+    steps = np.array([-1 if r["divergence_step"] == "never" else int(r["divergence_step"]) for r in rows])
+    assert lower_median(steps) == m["median_divergence_step"] == suite.chaos.divergence.median
+    assert m["never"] == int((steps < 0).sum())
+    assert [(int(r["row"]), int(r["col"])) for r in rows[:2]] == [(0, 0), (0, 1)] and rows[16]["row"] == "1"
+    C0 = Grid(2, size=4).candidates(17, 18)[0]
+    assert [float(rows[17][f"C0_{i}{j}"]) for i in range(2) for j in range(2)] == C0.ravel().tolist()
+    # The map's nominal lane is the search's own rollout: the first trial's solution hits where it was found.
+    first = suite.studies[0].trials[0]
+    if first.found:
+        assert int(rows[first.search_steps - 1]["nominal_hit_step"]) == first.hit_step
+
+
+def test_lower_median_counts_never_as_later_than_every_step():
+    from dep_arm.experiments.chaos import lower_median
+
+    assert lower_median(np.array([5, -1, 3])) == 5
+    assert lower_median(np.array([5, -1, -1])) is None
+    assert lower_median(np.array([7, 1, 4, 9])) == 4
+
+
+def test_robustness_can_be_turned_off_and_costs_no_columns_then(tmp_path):
+    from dep_arm.experiments.reach import run_reach
+
+    study = run_reach(n_starts=1, n_targets=2, tolerance=0.05, record=False, robust=False, out=tmp_path, **SMALL)
+    assert study.robustness == [] and study.robust_successes is None
+    assert "robust" not in read_csv(tmp_path / "reach.csv")[0]
+    assert "robustness" not in json.loads((tmp_path / "reach.json").read_text())["trials"][0]
 
 
 # --------------------------------------------------------------------------- command line
+
+
+def test_no_robust_at_the_command_line_leaves_the_robustness_out(tmp_path):
+    result = runner.invoke(experiment_app, ["circle", "--starts", "1", "--radii", "1", "--grid-size", "2", "--steps",
+                                            "300", "--no-robust", "--no-record", "--json", "--out", str(tmp_path)])
+    out = json.loads(result.stdout)
+    assert "robustness" not in out["trials"][0] and "robust_successes" not in out["summary"]
 
 
 def test_a_search_that_fails_makes_the_experiment_exit_1(tmp_path):

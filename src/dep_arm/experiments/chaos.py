@@ -214,8 +214,7 @@ def map_figure(m: DivergenceMap, path: Path) -> Path:
 
     d = m.divergence
     image = np.ma.masked_less(d.astype(float), 1).reshape(m.shape)  # never (-1); a step-0 exit cannot happen
-    cmap = colormaps["viridis"].copy()
-    cmap.set_bad(NEVER_COLOUR)
+    cmap = colormaps["viridis"].with_extremes(bad=NEVER_COLOUR)
     left = d[d >= 1]
     vmax = max(int(left.max()) if left.size else 10, 10)
     fig = figure(13, 5.6)

@@ -153,7 +153,7 @@ class SearchStudy:
             return {}
         measured = [b for b in self.robustness if b is not None]
         return {"robust_successes": self.robust_successes,
-                "robust_K": measured[0].K if measured else None,
+                "robust_K": self.info.get("robustness", {}).get("K", measured[0].K if measured else None),
                 "robust_perturbation": measured[0].perturbation if measured else None}
 
     def to_json(self) -> dict:

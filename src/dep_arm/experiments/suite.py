@@ -12,7 +12,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from dep_arm.experiments.plotting import ARM, START, TARGET, figure, save
-from dep_arm.experiments.study import Progress, prepare_out, to_stderr, write_json
+from dep_arm.experiments.study import Progress, prepare_out, quiet, to_stderr, write_json
 
 if TYPE_CHECKING:
     from dep_arm.experiments.study import SearchStudy
@@ -30,6 +30,8 @@ class Suite:
     elapsed_s: float
     files: list[str] = field(default_factory=list)
     experiment: str = "all"
+    #: The chaos horizon and divergence map (:mod:`chaos`), None with ``robust=False``.
+    chaos: object = None
 
     @property
     def total(self) -> int:
@@ -52,6 +54,7 @@ class Suite:
                 from dep_arm.experiments.study import summary
 
                 entry.update(summary(s.trials))
+                entry.update(s.robust_summary())
             if s.experiment == "tolerance":
                 entry["rows"] = s.summary_rows()
                 entry["reduction_0.01_to_0.025"] = s.reduction()
@@ -61,6 +64,8 @@ class Suite:
                 entry["maps"] = [{"variant": m.variant, "C0": m.C0.tolist(), "counts": m.counts(),
                                   "attractors": m.attractors()} for m in s.maps]
             out[s.experiment] = entry
+        if self.chaos is not None:
+            out["chaos"] = self.chaos.summary()
         return out
 
     def to_json(self) -> dict:
@@ -124,13 +129,22 @@ def run_all(
         n, m = z.get("sensitivity", (5, 5))
         studies.append(run_sensitivity(arm, n_starts=n, n_targets=m, **common))
     by_name = {s.experiment: s for s in studies}
+    chaos = None
+    if robust:
+        from dep_arm.experiments.chaos import run_chaos
+
+        chaos = run_chaos(arm, [by_name["reach"], by_name["circle"]], out)
+        (progress or quiet)(f"chaos: horizon over {len(chaos.horizon)} solutions, divergence map of "
+                            f"{chaos.divergence.summary()['candidates']} C0 (median divergence step "
+                            f"{chaos.divergence.median}), {chaos.elapsed_s:.1f} s")
     radii_figure = traceable_radii_figure(by_name["attractors"], by_name["circle"], arm,
                                                   out / "traceable-radii.png")
     by_name["attractors"].files.append(str(radii_figure))
-    suite = Suite(seed, studies, time.perf_counter() - t0)
+    suite = Suite(seed, studies, time.perf_counter() - t0, chaos=chaos)
     summary_md = out / "summary.md"
     summary_md.write_text(summary_markdown(suite))
-    written = [f for s in studies for f in s.files] + [str(summary_md), str(out / "summary.json")]
+    written = [f for s in studies for f in s.files] + (chaos.files if chaos else [])
+    written += [str(summary_md), str(out / "summary.json")]
     suite.files = list(dict.fromkeys(written))
     write_json(out / "summary.json", {k: v for k, v in suite.to_json().items() if k != "trials"})
     return suite
@@ -140,6 +154,13 @@ def _fmt(value, digits: int = 0) -> str:
     if value is None:
         return "–"
     return f"{value:.{digits}f}"
+
+
+def _robust_cell(entry: dict) -> str:
+    if entry.get("robust_successes") is None:
+        return ""
+    return (f"; robust (all {entry['robust_K']} perturbed rollouts succeed): "
+            f"{entry['robust_successes']}/{entry['successes']}")
 
 
 def _attractor_name(a: dict) -> str:
@@ -156,12 +177,13 @@ def summary_markdown(suite: Suite) -> str:
         lines.append(f"| reach, ε = 0.01 m | 100/100; examples 1,541 and 179 search steps | "
                      f"{r['successes']}/{r['total']}; median {_fmt(r['median_search_steps'])} search steps "
                      f"(IQR {_fmt(r['q1_search_steps'])}–{_fmt(r['q3_search_steps'])}, max "
-                     f"{_fmt(r['max_search_steps'])}), median hit at DEP step {_fmt(r['median_hit_step'])} |")
+                     f"{_fmt(r['max_search_steps'])}), median hit at DEP step {_fmt(r['median_hit_step'])}"
+                     f"{_robust_cell(r)} |")
     if "circle" in s:
         c = s["circle"]
         lines.append(f"| circle, ε = 0.01 m² | 25/25; examples 50 and 3,412 search steps | "
                      f"{c['successes']}/{c['total']}; median {_fmt(c['median_search_steps'])} search steps "
-                     f"(range {_fmt(c['min_search_steps'])}–{_fmt(c['max_search_steps'])}) |")
+                     f"(range {_fmt(c['min_search_steps'])}–{_fmt(c['max_search_steps'])}){_robust_cell(c)} |")
     if "tolerance" in s:
         t = s["tolerance"]
         cells = ", ".join(f"{row['tolerance']:g}: {_fmt(row['median_search_steps'])} "
@@ -186,6 +208,16 @@ def summary_markdown(suite: Suite) -> str:
     if "limit-cycles" in s:
         lc = s["limit-cycles"]
         lines.append(f"| limit cycles | rotations, period-2, decay | {lc['successes']}/{lc['total']} kinds found |")
+    if "chaos" in s:
+        ch = s["chaos"]
+        cells = ", ".join(f"{b['lo']}–{b['hi']}: {b['robust']}/{b['solutions']}" for b in ch["bins"] if b["solutions"])
+        lines.append(f"| chaos horizon (reach + circle solutions) | – | robust / solutions by hit step [DEP steps]: "
+                     f"{cells} |")
+        m = ch["divergence_map"]
+        lines.append(f"| divergence over the grid ({m['candidates']} C0, start {np.round(m['start'][:2], 3).tolist()} "
+                     f"m, x0 by {m['perturbation']['delta']}) | – | median divergence step "
+                     f"{_fmt(m['median_divergence_step'])} (IQR of those that left "
+                     f"{_fmt(m['q1_divergence_step'])}–{_fmt(m['q3_divergence_step'])}); never: {m['never']} |")
     if "sensitivity" in s:
         rows = s["sensitivity"]["rows"]
         cells = "; ".join(f"κ {row['kappa']:g} τ {row['tau']:g}: {row['successes']}/{row['trials']}, "
