@@ -144,6 +144,7 @@ class DivergenceMap:
         left = d[d >= 0]
         return {"candidates": int(d.size), "median_divergence_step": self.median,
                 "never": int((d < 0).sum()),
+                "median_divergence_step_of_those_that_left": float(np.median(left)) if left.size else None,
                 "q1_divergence_step": float(np.percentile(left, 25)) if left.size else None,
                 "q3_divergence_step": float(np.percentile(left, 75)) if left.size else None,
                 "min_divergence_step": int(left.min()) if left.size else None,

@@ -216,8 +216,11 @@ def summary_markdown(suite: Suite) -> str:
         m = ch["divergence_map"]
         lines.append(f"| divergence over the grid ({m['candidates']} C0, start {np.round(m['start'][:2], 3).tolist()} "
                      f"m, x0 by {m['perturbation']['delta']}) | – | median divergence step "
-                     f"{_fmt(m['median_divergence_step'])} (IQR of those that left "
-                     f"{_fmt(m['q1_divergence_step'])}–{_fmt(m['q3_divergence_step'])}); never: {m['never']} |")
+                     f"{'never' if m['median_divergence_step'] is None else m['median_divergence_step']} "
+                     f"(never left the band: {m['never']}; of the {m['candidates'] - m['never']} that left: median "
+                     f"{_fmt(m['median_divergence_step_of_those_that_left'])}, IQR "
+                     f"{_fmt(m['q1_divergence_step'])}–{_fmt(m['q3_divergence_step'])}, min "
+                     f"{_fmt(m['min_divergence_step'])}) |")
     if "sensitivity" in s:
         rows = s["sensitivity"]["rows"]
         cells = "; ".join(f"κ {row['kappa']:g} τ {row['tau']:g}: {row['successes']}/{row['trials']}, "
