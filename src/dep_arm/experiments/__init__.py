@@ -9,6 +9,7 @@ tolerance              :func:`tolerance.run_tolerance`              Fig. 7, 0.01
 attractors             :func:`attractors.run_attractors`            Fig. 2B
 limit-cycles           :func:`limit_cycles.run_limit_cycles`        Fig. 2A
 sensitivity            :func:`sensitivity.run_sensitivity`          (not in the paper: κ × τ)
+chaos                  :func:`chaos.run_chaos`                      (not in the paper: robustness, issue 13)
 all                    :func:`suite.run_all`                        all of the above but sensitivity
 =====================  ===========================================  ==============================
 
