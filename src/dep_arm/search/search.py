@@ -195,8 +195,8 @@ def search(
         params: DEP parameters (default :class:`DepParams`).
         steps: rollout length per candidate [steps], ≥ 1.
         grid: candidate grid (default: 8 values on [-1, 1] per entry, n = arm.n_joints).
-        chunk_size: candidates per kernel call (default :data:`DEFAULT_CHUNK`, for "fastest"
-            :data:`FASTEST_CHUNK`).
+        chunk_size: candidates per kernel call (default :data:`DEFAULT_CHUNK`; for "fastest" and
+            for the scalar engine, which simulates every candidate of a call, :data:`FASTEST_CHUNK`).
         engine: "simd" (fast) or "scalar" (one candidate per thread); both bit-identical to the reference.
         objective: "first" (the paper): the first success in grid order; "fastest": the
             candidate that succeeds in the fewest DEP steps, ties going to grid order. With
@@ -212,7 +212,8 @@ def search(
                                                     chunk_size=chunk_size, engine=engine, objective=objective)
 
     if chunk_size is None:
-        chunk_size = FASTEST_CHUNK if objective == "fastest" else DEFAULT_CHUNK
+        # Only the SIMD engine stops a call by itself at the first success (first_only).
+        chunk_size = DEFAULT_CHUNK if engine == "simd" and objective != "fastest" else FASTEST_CHUNK
     robust_options = {**DEFAULT_ROBUST, **(robust or {})} if objective == "robust" else dict(robust or {})
     if robust_options:
         from dep_arm.robustness import check_options, solution_robustness
