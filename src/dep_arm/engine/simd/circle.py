@@ -37,6 +37,28 @@ def _note_circle_repeats(S, n, snapshot):
     _note_repeats(S, n, 2, cos_row + 1, sin_row - cos_row, snapshot)
 
 
+@jit(forceinline=True, cache=False)
+def _update_windows(S, slot, T, ring, radius, fk, window, lane_t, tmp, last_uncounted):
+    """Every lane's squared radius error e_t = (|p_t| − r)² (p_t in the first joint's axis frame) into
+    ring row ``slot`` and the running window sum, one step more on each lane's clock, the step noted
+    when it must not count (row tmp + 3, the "miss" rule); at the window's last row, the sum redone
+    exactly, oldest first, as tasks.CircleTask sums it."""
+    for lane in range(LANES):
+        w0, w1 = S[fk, lane], S[fk + 1, lane]
+        e = math.sqrt(w0 * w0 + w1 * w1) - radius
+        e = e * e
+        S[window, lane] = max((S[window, lane] - ring[slot, lane]) + e, 0.0)
+        ring[slot, lane] = e
+        S[lane_t, lane] = S[lane_t, lane] + 1.0
+        last_uncounted[lane] = S[lane_t, lane] if S[tmp + 3, lane] > 0.0 else last_uncounted[lane]
+    if slot == T - 1:  # the window is rows 0 … T-1, oldest first: re-sum it exactly
+        for lane in range(LANES):
+            S[window, lane] = ring[0, lane]
+        for r in range(1, T):
+            for lane in range(LANES):
+                S[window, lane] = S[window, lane] + ring[r, lane]
+
+
 @jit
 def _circle_queue(shape_n, C0s, lo, hi, x0, tau, kappa, rho, h, c_reset, steps, q_start,
                   arm_chain, radius, T, sum_hit, hit_out, best_out, mse_out, steps_out, cycle_window, miss,
@@ -69,20 +91,7 @@ def _circle_queue(shape_n, C0s, lo, hi, x0, tau, kappa, rho, h, c_reset, steps, 
         _forward_kinematics(S, cos_row, sin_row, fk, arm_chain)
         block_t += 1
         slot = (block_t - 1) % T  # lanes start at multiples of T, so this is (t - 1) % T for each
-        for lane in range(LANES):
-            w0, w1 = S[fk, lane], S[fk + 1, lane]
-            e = math.sqrt(w0 * w0 + w1 * w1) - radius
-            e = e * e
-            S[window, lane] = max((S[window, lane] - ring[slot, lane]) + e, 0.0)
-            ring[slot, lane] = e
-            S[lane_t, lane] = S[lane_t, lane] + 1.0
-            last_uncounted[lane] = S[lane_t, lane] if S[tmp + 3, lane] > 0.0 else last_uncounted[lane]
-        if slot == T - 1:  # the window is rows 0 … T-1, oldest first: re-sum it exactly
-            for lane in range(LANES):
-                S[window, lane] = ring[0, lane]
-            for r in range(1, T):
-                for lane in range(LANES):
-                    S[window, lane] = S[window, lane] + ring[r, lane]
+        _update_windows(S, slot, T, ring, radius, fk, window, lane_t, tmp, last_uncounted)
         for lane in range(LANES):
             step = S[lane_t, lane]
             s = S[window, lane]

@@ -39,6 +39,17 @@ def _step_to_pose(S, n, c_reset, tau, kappa, rho, h, centre, half, chain):
     _forward_kinematics(S, cos_row, sin_row, fk, chain)
 
 
+@jit(forceinline=True, cache=False)
+def _step_and_distance(S, lane, lane_t, fk, tx, ty, tz):
+    """One step more on the lane's clock; (its step, |p − target|² [m²]) summed as ReachTask sums it."""
+    step = S[lane_t, lane] + 1.0
+    S[lane_t, lane] = step
+    dx = S[fk, lane] - tx
+    dy = S[fk + 1, lane] - ty
+    dz = S[fk + 2, lane] - tz
+    return step, (dx * dx + dy * dy) + dz * dz
+
+
 @jit
 def _reach_queue(shape_n, C0s, lo, hi, x0, tau, kappa, rho, h, c_reset, steps, centre, half,
                  chain, target, d2_hit, hit_out, best_out, steps_out, cycle_window, first_hit, first_only):
@@ -57,12 +68,7 @@ def _reach_queue(shape_n, C0s, lo, hi, x0, tau, kappa, rho, h, c_reset, steps, c
     while True:
         _step_to_pose(S, n, c_reset, tau, kappa, rho, h, centre, half, chain)
         for lane in range(LANES):
-            step = S[lane_t, lane] + 1.0
-            S[lane_t, lane] = step
-            dx = S[fk, lane] - tx
-            dy = S[fk + 1, lane] - ty
-            dz = S[fk + 2, lane] - tz
-            d2 = (dx * dx + dy * dy) + dz * dz
+            step, d2 = _step_and_distance(S, lane, lane_t, fk, tx, ty, tz)
             active = S[hit, lane] < 0.0 and S[cycled, lane] == 0.0 and step <= steps
             b = S[best, lane]
             S[best, lane] = min(b, d2) if active else b

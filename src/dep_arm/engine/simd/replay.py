@@ -52,7 +52,7 @@ import math
 import numpy as np
 
 from dep_arm.drivers import DEGENERATE_SPEED
-from dep_arm.engine.simd.circle import _note_circle_repeats
+from dep_arm.engine.simd.circle import _note_circle_repeats, _update_windows
 from dep_arm.engine.simd.kinematics import _forward_kinematics
 from dep_arm.engine.simd.lanes import (
     LANES,
@@ -62,6 +62,7 @@ from dep_arm.engine.simd.lanes import (
     _queue_layout,
     _reset_lanes_at_c_reset_step,
 )
+from dep_arm.engine.simd.reach import _step_and_distance
 from dep_arm.engine.simd.stages import _dep_step, _elbow, _reach_angles
 from dep_arm.numerics.fastmath import sin_cos
 from dep_arm.engine.simd.replay_stages import (
@@ -104,12 +105,7 @@ def _reach_block(shape_n, lo, hi, X0, C0s, libm_in, sigma_in, stream_in, ref_in,
         _reach_angles(S, n, xn, cos_row, sin_row, centre, half, scr)
         _forward_kinematics(S, cos_row, sin_row, fk, chain)
         for lane in range(LANES):  # reach._reach_queue's test, and the step of the best distance
-            step = S[lane_t, lane] + 1.0
-            S[lane_t, lane] = step
-            dx = S[fk, lane] - tx
-            dy = S[fk + 1, lane] - ty
-            dz = S[fk + 2, lane] - tz
-            d2 = (dx * dx + dy * dy) + dz * dz
+            step, d2 = _step_and_distance(S, lane, lane_t, fk, tx, ty, tz)
             active = S[hit, lane] < 0.0 and S[cycled, lane] == 0.0
             b = S[best, lane]
             better = active and d2 < b
@@ -173,20 +169,7 @@ def _circle_block(shape_n, lo, hi, X0, C0s, libm_in, sigma_in, stream_in, ref_in
                     math.sqrt(S[tmp, lane]) >= DEGENERATE_SPEED and math.sqrt(S[tmp + 1, lane]) >= DEGENERATE_SPEED)
                 S[elbow_set, lane] = 1.0 if moving else S[elbow_set, lane]
         slot = (t - 1) % T
-        for lane in range(LANES):
-            w0, w1 = S[fk, lane], S[fk + 1, lane]
-            e = math.sqrt(w0 * w0 + w1 * w1) - radius
-            e = e * e
-            S[window, lane] = max((S[window, lane] - ring[slot, lane]) + e, 0.0)
-            ring[slot, lane] = e
-            S[lane_t, lane] = S[lane_t, lane] + 1.0
-            last_uncounted[lane] = S[lane_t, lane] if S[tmp + 3, lane] > 0.0 else last_uncounted[lane]
-        if slot == T - 1:  # re-sum the window exactly, oldest first
-            for lane in range(LANES):
-                S[window, lane] = ring[0, lane]
-            for r in range(1, T):
-                for lane in range(LANES):
-                    S[window, lane] = S[window, lane] + ring[r, lane]
+        _update_windows(S, slot, T, ring, radius, fk, window, lane_t, tmp, last_uncounted)
         for lane in range(LANES):
             step = S[lane_t, lane]
             s = S[window, lane]
