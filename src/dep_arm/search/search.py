@@ -150,6 +150,10 @@ def check_search(arm: Arm, task, start, params: DepParams | None = None, *, step
 MAX_KEPT_STEPS = 200_000
 
 
+#: (task, joints) whose replay kernels this process has compiled or loaded (search's warm-up).
+_REPLAY_LOADED: set[tuple[str, int]] = set()
+
+
 def best_candidate_rollout(arm: Arm, task, params: DepParams, C0, x0, q_start, steps: int) -> Rollout:
     """The best candidate's rollout when no candidate succeeded, by the compiled replay
     (:func:`dep_arm.engine.trajectory.replay`) instead of the Python reference stepper: the same
@@ -225,7 +229,10 @@ def search(
     # the replay of the not-found path and of the robustness checks, one window.
     warm_up = min(steps, task.rotation_steps) if isinstance(task, CircleTask) else 1
     run_kernel(engine, task, arm, params, grid.candidates(0, 1), x0, q_start, warm_up)
-    best_candidate_rollout(arm, task, params, grid.candidate(0), x0, q_start, warm_up)
+    replay_kind = (task.name, arm.n_joints)
+    if replay_kind not in _REPLAY_LOADED:  # ~8 ms a call once loaded: once per process is enough
+        best_candidate_rollout(arm, task, params, grid.candidate(0), x0, q_start, warm_up)
+        _REPLAY_LOADED.add(replay_kind)
     t0 = time.perf_counter()
     total = len(grid)
     hits, bests = [], []
