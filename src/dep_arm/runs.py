@@ -107,9 +107,11 @@ def run_search(
         if result.found and result.robustness is not None:
             from dep_arm.robustness import perturbed_paths
 
-            options = {k: v for k, v in (search_options.get("robust") or {}).items()}
-            options.setdefault("K", result.robustness["K"])
-            options.setdefault("perturb", tuple(result.robustness["perturbation"]["names"]))
+            # The same rollouts the result reports: their options are in its robustness object.
+            r, p = result.robustness, result.robustness["perturbation"]
+            options = dict(K=r["K"], perturb=tuple(p["names"]), sigma=p["sigma"] or 0.0, seed=p["seed"])
+            if p["delta"] is not None:
+                options["delta"] = p["delta"]
             fan = perturbed_paths(arm, task, result.params, result.C0, result.x0, q_start=result.q_start,
                                   steps=result.hit_step, **options)
         written = record_search(result, record_path, arm.joint_names, candidates, package_dirs=arm.package_dirs,
