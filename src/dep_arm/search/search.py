@@ -176,6 +176,20 @@ def best_candidate_rollout(arm: Arm, task, params: DepParams, C0, x0, q_start, s
                    error=trajectory.error[0], hit_step=None, best=best)
 
 
+def _robust_claims(arm, task, params, C0s, x0, q_start, hits, steps, options):
+    """The "robust" objective's claims in grid order, each with its robustness: the first kernel
+    success after the last claim that all K perturbed rollouts also reach
+    (:func:`dep_arm.robustness.robust_first`, batched). The next is asked for only when the
+    reference rejected this one."""
+    from dep_arm.robustness import robust_first
+
+    pending = np.array(hits)
+    while (pick := robust_first(arm, task, params, C0s, x0, q_start=q_start, nominal_hits=pending, steps=steps,
+                                **options)).index is not None:
+        yield pick.index, pick.robustness
+        pending[:pick.index + 1] = -1
+
+
 def search(
     arm: Arm,
     task: ReachTask | CircleTask,
@@ -251,19 +265,16 @@ def search(
         claims = np.flatnonzero(hit[:used] >= 0)
         if objective == "fastest":
             claims = claims[np.argsort(hit[claims], kind="stable")]
-        for offset in claims:
+        claims = ((offset, None) for offset in claims) if objective != "robust" else \
+            _robust_claims(arm, task, params, C0s[:used], x0, q_start, hit[:used], steps, robust_options)
+        for offset, robustness in claims:
             # The reference only needs to run as far as the kernel's claim.
             rollout = simulate(arm, task, params, C0s[offset], x0, q_start, int(hit[offset]))
             if rollout.hit_step is None:
                 hit[offset] = -1  # the kernel's claim did not survive the reference: it is the truth
                 continue
             hit[offset] = rollout.hit_step
-            if objective == "robust":
-                robustness = solution_robustness(arm, task, params, C0s[offset], x0, q_start=q_start, steps=steps,
-                                                 **robust_options)
-                if not robustness.all_succeed:
-                    continue  # a success of this rounding only: the next claim
-            found_index, verified = tried + int(offset), rollout
+            found_index, verified, found_robustness = tried + int(offset), rollout, robustness
             if objective in ("first", "robust"):
                 used = int(offset) + 1
             else:
@@ -284,7 +295,7 @@ def search(
         best_index = found_index
     reported = None
     if found_index is not None and robust_options:
-        reported = (robustness if objective == "robust" else
+        reported = (found_robustness if objective == "robust" else
                     solution_robustness(arm, task, params, verified.C0, x0, q_start=q_start, steps=steps,
                                         **robust_options)).to_json()
     elapsed = time.perf_counter() - t0
