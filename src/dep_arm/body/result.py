@@ -183,3 +183,11 @@ class BodyResult:
             "options": self.options.to_dict(),
             "recording": self.recording,
         }
+
+
+#: World-from-base rotation of each :attr:`BodyOptions.plane`: "xz" turns the base +90° about x,
+#: taking the arm's y axis to the world's z (so gravity acts along the base's -y).
+PLANE_ROTATIONS = {
+    "xy": ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0)),
+    "xz": ((1.0, 0.0, 0.0), (0.0, 0.0, -1.0), (0.0, 1.0, 0.0)),
+}
