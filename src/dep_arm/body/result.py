@@ -54,6 +54,11 @@ class BodyOptions:
             vertical x–z plane and gravity acts in it.
         pushes, obstacles: the perturbations, in time order.
         seed: seeds the only randomness (the initial joint angles' small offsets and any noise).
+        damping, friction: joint viscous damping [N m s/rad] and Coulomb friction [N m] of every
+            joint; None: the URDF's ``<dynamics damping friction>`` (0 where absent).
+        effort: the servos' torque limit [N m] of every joint; None: the URDF's ``<limit effort>``.
+        servo_hz: natural frequency of each critically damped position servo [Hz]
+            (:mod:`dep_arm.body.model` derives its gains from it).
     """
 
     seconds: float = 30.0
@@ -64,6 +69,10 @@ class BodyOptions:
     pushes: tuple[Push, ...] = ()
     obstacles: tuple[Obstacle, ...] = ()
     seed: int = 0
+    damping: float | None = None
+    friction: float | None = None
+    effort: float | None = None
+    servo_hz: float = 5.0
 
     def to_dict(self) -> dict:
         return asdict(self)

@@ -1,0 +1,158 @@
+"""The body as the dynamics kernel sees it: an arm's links, joints, motors and stops as arrays.
+
+Read off the arm's Pinocchio model (``pin.buildModelFromUrdf``: a fixed joint's child link is
+merged into its parent's inertia): per actuated joint i (0-based, chain order) its placement in
+joint i-1's frame, its unit axis, and the inertia of the body it moves (mass, centre of mass and
+rotational inertia about it, in joint i's frame). The forces on joint i besides gravity
+(:func:`dep_arm.body.dynamics.applied_torques`)::
+
+    servo     τ_s = clip(kp (target − q) − kd q̇, ±effort)            PD position servo
+    damping   −b q̇                     friction  −f tanh(q̇ / FRICTION_SPEED)
+    stops     −s·max(0, k_stop δ + d_stop s q̇)  while δ = s (q − stop) > 0   (limits, obstacles)
+    push      the scheduled external torque
+
+Gains, stated. A joint's inertia I_i is M_ii (Pinocchio's CRBA) with every joint at its range's
+centre. The servo is a critically damped second-order system of natural frequency
+ω = 2π·``servo_hz``: kp = I ω², kd = 2 I ω; a small step settles to 2 % in 5.83/ω (0.19 s at
+5 Hz), a large one is slower while the torque limit holds. The stops are the same with
+STOP_HZ = 50 Hz: ten times stiffer than the servo, still resolved by a 1 ms step (ω dt = 0.31).
+Coulomb friction is regularised as f·tanh(q̇/0.05 rad/s): smooth, so the integrator keeps its
+order; below 0.05 rad/s it acts as viscous damping f/0.05.
+
+Stability, checked. RK4 is stable for real decay rates λ with λ dt < 2.78 and for oscillation
+frequencies with ω dt < 2.83; :func:`body_arrays` refuses a physics rate at which a joint's
+stiffest term (the stop's frequency and (kd + d_stop + b + f/FRICTION_SPEED)/I) exceeds
+STIFFNESS_LIMIT = 2 per step, saying which rate would do.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+from dep_arm.body.result import PLANE_ROTATIONS, BodyOptions
+from dep_arm.errors import ParameterError, UrdfError
+
+#: Standard gravity [m/s²], along the world's −z.
+GRAVITY = 9.81
+#: Natural frequency of the joint limits' and obstacles' spring-damper stops [Hz], critically damped.
+STOP_HZ = 50.0
+#: Speed below which Coulomb friction fades out linearly (its tanh regularisation) [rad/s].
+FRICTION_SPEED = 0.05
+#: Largest (rate × physics step) of any joint's stiffest term that is accepted (RK4's limit: 2.78).
+STIFFNESS_LIMIT = 2.0
+
+
+class BodyArrays(NamedTuple):
+    """The kernel's arguments, float64 C-contiguous; n actuated joints in chain order.
+
+    joint_origin (n, 3) [m] and joint_rot (n, 3, 3): joint i's placement in joint i-1's frame (the
+    base's for i = 0); joint_axis (n, 3) its unit axis in its own frame; mass (n,) [kg], com (n, 3)
+    [m] and inertia (n, 3, 3) [kg m²] of the body it moves (rotational inertia about the centre of
+    mass, joint i's frame); gravity (3,) [m/s²] in the base frame; damping [N m s/rad], friction,
+    effort [N m], lower, upper [rad], kp [N m/rad], kd [N m s/rad], stop_k, stop_d: (n,) per joint;
+    ee_joint: the joint whose frame carries the end effector, at ee_offset (3,) [m] in it.
+    """
+
+    joint_origin: np.ndarray
+    joint_rot: np.ndarray
+    joint_axis: np.ndarray
+    mass: np.ndarray
+    com: np.ndarray
+    inertia: np.ndarray
+    gravity: np.ndarray
+    damping: np.ndarray
+    friction: np.ndarray
+    effort: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
+    kp: np.ndarray
+    kd: np.ndarray
+    stop_k: np.ndarray
+    stop_d: np.ndarray
+    ee_joint: int
+    ee_offset: np.ndarray
+
+
+def gravity_in_base(options: BodyOptions) -> np.ndarray:
+    """Gravity (3,) [m/s²] in the arm's base frame: Rᵀ (0, 0, −g) for the plane's world-from-base R."""
+    if not options.gravity:
+        return np.zeros(3)
+    rotation = np.array(PLANE_ROTATIONS[options.plane])
+    return rotation.T[:, 2] * -GRAVITY
+
+
+def check_body(arm) -> None:
+    """UrdfError unless the arm is a chain of revolute joints with limits the body can simulate."""
+    for name, kind, continuous in zip(arm.joint_names, arm.joint_types, arm.continuous):
+        if continuous:
+            raise UrdfError(f"URDF {arm.urdf_path}: joint {name!r} is {kind!r}; the body simulator drives revolute "
+                            "joints with limits (its sensors scale the angle by the joint's range, its stops are the "
+                            "limits): give the joint type=\"revolute\" and a <limit lower upper>")
+
+
+def pinocchio_model(arm, options: BodyOptions):
+    """A copy of ``arm``'s Pinocchio model with the options' gravity (the arm's own is left as it is)."""
+    import pinocchio as pin
+
+    model = pin.Model(arm.model)
+    model.gravity = pin.Motion(gravity_in_base(options), np.zeros(3))
+    return model
+
+
+def _per_joint(given: float | None, from_urdf: np.ndarray, n: int) -> np.ndarray:
+    if given is None:
+        return np.array(from_urdf, dtype=float).reshape(n)
+    return np.full(n, float(given))
+
+
+def body_arrays(arm, options: BodyOptions) -> BodyArrays:
+    """The kernel's arrays for ``arm`` under ``options`` (already checked by the simulator).
+
+    Raises:
+        UrdfError: a joint the simulator cannot drive (see :func:`check_body`) or with effort ≤ 0.
+        ParameterError: a physics rate too low for the stiffest term (module docstring).
+    """
+    import pinocchio as pin
+
+    check_body(arm)
+    model = pinocchio_model(arm, options)
+    n = arm.n_joints
+    joints = range(1, model.njoints)
+    damping = _per_joint(options.damping, model.damping, n)
+    friction = _per_joint(options.friction, model.friction, n)
+    effort = _per_joint(options.effort, model.effortLimit, n)
+    for name, value in zip(arm.joint_names, effort):
+        if not (math.isfinite(value) and value > 0):
+            raise UrdfError(f"URDF {arm.urdf_path}: joint {name!r} has effort = {value:g} N m; its servo needs a "
+                            "torque limit > 0: give <limit effort=\"...\"> or --effort")
+    inertia = np.diag(pin.crba(model, model.createData(), arm.theta_to_q(arm.joint_centre))).copy()
+    servo_w, stop_w = 2 * math.pi * options.servo_hz, 2 * math.pi * STOP_HZ
+    kp, kd = inertia * servo_w**2, 2 * inertia * servo_w
+    stop_k, stop_d = inertia * stop_w**2, 2 * inertia * stop_w
+    rate = np.maximum(stop_w, (kd + stop_d + damping + friction / FRICTION_SPEED) / inertia)
+    dt = 1.0 / options.physics_hz
+    worst = int(np.argmax(rate))
+    if rate[worst] * dt > STIFFNESS_LIMIT:
+        need = math.ceil(rate[worst] / STIFFNESS_LIMIT)
+        raise ParameterError("physics_hz", options.physics_hz,
+                             f"is too low for joint {arm.joint_names[worst]!r}: its stiffest term decays at "
+                             f"{rate[worst]:.4g} 1/s, and RK4 needs rate × step ≤ {STIFFNESS_LIMIT:g}; give "
+                             f"--physics-hz ≥ {need} (a multiple of the control rate), or less damping/friction")
+    frame = model.frames[arm.ee_frame_id]
+    return BodyArrays(
+        joint_origin=np.array([model.jointPlacements[j].translation for j in joints]).reshape(n, 3),
+        joint_rot=np.array([model.jointPlacements[j].rotation for j in joints]).reshape(n, 3, 3),
+        joint_axis=np.ascontiguousarray(arm.axes, dtype=float).reshape(n, 3),
+        mass=np.array([model.inertias[j].mass for j in joints], dtype=float),
+        com=np.array([model.inertias[j].lever for j in joints]).reshape(n, 3),
+        inertia=np.array([model.inertias[j].inertia for j in joints]).reshape(n, 3, 3),
+        gravity=gravity_in_base(options),
+        damping=damping, friction=friction, effort=effort,
+        lower=np.array(arm.lower, dtype=float), upper=np.array(arm.upper, dtype=float),
+        kp=kp, kd=kd, stop_k=stop_k, stop_d=stop_d,
+        ee_joint=int(frame.parentJoint - 1),
+        ee_offset=np.array(frame.placement.translation, dtype=float),
+    )
