@@ -40,6 +40,11 @@ class OutOfReachError(DepArmError):
     """A position the end effector cannot attain."""
 
 
+class SimulationError(DepArmError):
+    """A simulated body's state stopped being finite (an absurd torque, a step too coarse): the
+    message says when and what to change. Never a NaN in a result instead."""
+
+
 class RecordingError(DepArmError):
     """A recording cannot be written, read or viewed."""
 

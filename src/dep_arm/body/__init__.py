@@ -1,1 +1,33 @@
-"""Classic DEP closed through a simulated body (DESIGN.md §7): Pinocchio dynamics, servos, pushes."""
+"""Classic DEP closed through a simulated body (DESIGN.md §7): Pinocchio dynamics, servos, pushes.
+
+==========================  ==============================================================
+module                      what
+==========================  ==============================================================
+:mod:`.result`              the data contract: BodyOptions, Push, Obstacle, BodyResult
+:mod:`.model`               the arm's links, motors and stops as the kernel's arrays
+:mod:`.dynamics`            compiled forward dynamics (CRBA + RNEA), tested equal to pin.aba
+:mod:`.controller`          classic DEP in the loop (lpzrobots dep.cpp's rule), its reference
+:mod:`.kernel`              the compiled run: RK4 physics and DEP control in one loop
+:mod:`.reference`           the same run as a Python loop over Pinocchio calls (the oracle)
+:mod:`.modes`               rest / oscillation / rotation / irregular, recovery after a push
+:mod:`.simulator`           :func:`simulate`: options checked, the kernel run, the summary
+==========================  ==============================================================
+
+``simulate`` loads on first use, so ``import dep_arm.body`` imports neither Pinocchio nor numba.
+"""
+
+from __future__ import annotations
+
+import importlib
+
+__all__ = ["simulate"]
+
+
+def __getattr__(name: str):
+    if name in ("simulate", "check_options"):
+        return getattr(importlib.import_module(f"{__name__}.simulator"), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(__all__)

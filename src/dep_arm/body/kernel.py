@@ -1,0 +1,171 @@
+"""The body's fast path: physics and classic DEP in one compiled loop, tested equal to :mod:`.reference`.
+
+Per physics step of dt = 1/physics_hz the state (q, q̇) advances by classic RK4 on
+q̈ = M⁻¹ (τ − b) (:mod:`.dynamics`) with τ = :func:`applied_torques` evaluated at every stage (the
+servo is continuous; its target and the push torque are held over the step). RK4, not
+semi-implicit Euler: the test on the pendulum measures RK4's energy drift over 10 s at 1 ms below
+1e-9 relative, where semi-implicit Euler's energy oscillates by ~ω dt/2 (≈ 1e-3, ten times the
+1e-4 allowed). Pushes are resolved to whole physics steps: push p acts on steps
+k_start ≤ k < k_end (:func:`dep_arm.body.simulator.push_steps`).
+
+Every control tick (physics_hz/control_hz steps) the controller reads the joint angles, updates
+C and sets the servo targets (:mod:`.controller` states the rule); the tick's row of the
+trajectory is written after that update, before the tick's physics steps.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+from dep_arm.body.dynamics import accelerations, ee_position, energies
+from dep_arm.body.model import FRICTION_SPEED
+from dep_arm.numerics.fastmath import fast_tanh
+from dep_arm.numerics.jit import jit
+
+
+class Stages(NamedTuple):
+    """RK4's work arrays for n joints (:func:`stages`)."""
+
+    q: np.ndarray  # (n,) a stage's q
+    qd: np.ndarray  # (n,) a stage's q̇
+    kq: np.ndarray  # (4, n) the stages' q̇
+    kv: np.ndarray  # (4, n) the stages' q̈
+    tau: np.ndarray  # (n,) joint torques
+    servo: np.ndarray  # (n,) servo torques
+
+
+def stages(n: int) -> Stages:
+    return Stages(np.zeros(n), np.zeros(n), np.zeros((4, n)), np.zeros((4, n)), np.zeros(n), np.zeros(n))
+
+
+@jit
+def stop_torque(q, qd, stop, side, stiffness, damping):
+    """A one-sided spring-damper at ``stop`` [rad]: side +1 blocks q > stop, −1 blocks q < stop.
+    It pushes out of the stop and never pulls into it (the push is clamped at 0)."""
+    depth = side * (q - stop)
+    if depth <= 0.0:
+        return 0.0
+    push = stiffness * depth + damping * (side * qd)
+    return -side * push if push > 0.0 else 0.0
+
+
+@jit
+def applied_torques(body, q, qd, target, external, obstacle_joint, obstacle_angle, obstacle_side, servo, out):
+    """Joint torques (n,) [N m] besides gravity into out, the servos' alone into servo
+    (:mod:`.model`'s docstring has the terms)."""
+    for i in range(q.shape[0]):
+        u = body.kp[i] * (target[i] - q[i]) - body.kd[i] * qd[i]
+        limit = body.effort[i]
+        u = limit if u > limit else (-limit if u < -limit else u)
+        servo[i] = u
+        tau = u + external[i]
+        tau -= body.damping[i] * qd[i]
+        tau -= body.friction[i] * fast_tanh(qd[i] / FRICTION_SPEED)
+        tau += stop_torque(q[i], qd[i], body.upper[i], 1.0, body.stop_k[i], body.stop_d[i])
+        tau += stop_torque(q[i], qd[i], body.lower[i], -1.0, body.stop_k[i], body.stop_d[i])
+        out[i] = tau
+    for k in range(obstacle_joint.shape[0]):
+        i = obstacle_joint[k]
+        out[i] += stop_torque(q[i], qd[i], obstacle_angle[k], obstacle_side[k], body.stop_k[i], body.stop_d[i])
+
+
+@jit
+def rk4_step(body, q, qd, target, external, obstacle_joint, obstacle_angle, obstacle_side, dt, s, w):
+    """Advance (q, q̇) in place by one classic RK4 step of dt [s]."""
+    n = q.shape[0]
+    for stage in range(4):
+        scale = 0.0 if stage == 0 else (dt if stage == 3 else 0.5 * dt)
+        for i in range(n):
+            w.q[i] = q[i] + scale * (0.0 if stage == 0 else w.kq[stage - 1, i])
+            w.qd[i] = qd[i] + scale * (0.0 if stage == 0 else w.kv[stage - 1, i])
+            w.kq[stage, i] = w.qd[i]
+        applied_torques(body, w.q, w.qd, target, external, obstacle_joint, obstacle_angle, obstacle_side, w.servo,
+                        w.tau)
+        accelerations(body, w.q, w.qd, w.tau, s, w.kv[stage])
+    sixth = dt / 6.0
+    for i in range(n):
+        q[i] += sixth * (((w.kq[0, i] + 2.0 * w.kq[1, i]) + 2.0 * w.kq[2, i]) + w.kq[3, i])
+        qd[i] += sixth * (((w.kv[0, i] + 2.0 * w.kv[1, i]) + 2.0 * w.kv[2, i]) + w.kv[3, i])
+
+
+@jit
+def hold(body, q, qd, target, external, obstacle_joint, obstacle_angle, obstacle_side, dt, steps, s, w,
+         q_out, qd_out, servo_out):
+    """``steps`` RK4 steps with the servo target and external torque held; row k of the outputs is
+    the state after step k and the servo torque during it (at its start)."""
+    for k in range(steps):
+        applied_torques(body, q, qd, target, external, obstacle_joint, obstacle_angle, obstacle_side, w.servo, w.tau)
+        for i in range(q.shape[0]):
+            servo_out[k, i] = w.servo[i]
+        rk4_step(body, q, qd, target, external, obstacle_joint, obstacle_angle, obstacle_side, dt, s, w)
+        for i in range(q.shape[0]):
+            q_out[k, i] = q[i]
+            qd_out[k, i] = qd[i]
+
+
+@jit
+def _dep_update(C, C_hat, x_prev, x, x_new, y, tau, kappa, rho, h):
+    """dep.dep_step's arithmetic, operation for operation: C += (ẋ_new ⊗ ẋ_old − C)/τ, Ĉ = κC/(‖C‖_F + ρ),
+    y = tanh(Ĉ x_new + h)."""
+    n = x.shape[0]
+    total = 0.0
+    for i in range(n):
+        for j in range(n):
+            C[i, j] = C[i, j] + ((x_new[i] - x[i]) * (x[j] - x_prev[j]) - C[i, j]) / tau
+            total += C[i, j] * C[i, j]
+    norm = math.sqrt(total) + rho
+    for i in range(n):
+        z = 0.0
+        for j in range(n):
+            C_hat[i, j] = (kappa * C[i, j]) / norm
+            z = z + C_hat[i, j] * x_new[j]
+        y[i] = fast_tanh(z + h)
+
+
+@jit
+def run(body, q, C, tau, kappa, rho, h, centre, half, reach, dt, steps_per_tick, push_start, push_end, push_joint,
+        push_torque, obstacle_joint, obstacle_angle, obstacle_side, s, w, out_q, out_qd, out_target, out_torque,
+        out_external, out_x, out_y, out_C, out_C_hat, out_kinetic, out_potential, out_ee):
+    """The whole run from joint angles q (n,) at rest and C (n, n) (both advanced in place); one row of the
+    outputs per control tick. Returns 0, or the 1-based tick after which the state stopped being finite."""
+    n = q.shape[0]
+    qd = np.zeros(n)
+    x_prev, x, x_new = np.empty(n), np.empty(n), np.empty(n)
+    y, target, external = np.zeros(n), np.zeros(n), np.zeros(n)
+    for i in range(n):
+        x[i] = (q[i] - centre[i]) / half[i]
+        x_prev[i] = x[i]
+    step = 0
+    for tick in range(out_q.shape[0]):
+        for i in range(n):
+            x_new[i] = (q[i] - centre[i]) / half[i]
+        _dep_update(C, out_C_hat[tick], x_prev, x, x_new, y, tau, kappa, rho, h)
+        for i in range(n):
+            x_prev[i], x[i] = x[i], x_new[i]
+            target[i] = centre[i] + reach[i] * y[i]
+        for k in range(steps_per_tick):
+            for i in range(n):
+                external[i] = 0.0
+            for p in range(push_start.shape[0]):
+                if push_start[p] <= step < push_end[p]:
+                    external[push_joint[p]] += push_torque[p]
+            if k == 0:  # the tick's row: the state it read, what it commanded, what acts now
+                applied_torques(body, q, qd, target, external, obstacle_joint, obstacle_angle, obstacle_side,
+                                w.servo, w.tau)
+                for i in range(n):
+                    out_q[tick, i], out_qd[tick, i], out_target[tick, i] = q[i], qd[i], target[i]
+                    out_torque[tick, i], out_external[tick, i] = w.servo[i], external[i]
+                    out_x[tick, i], out_y[tick, i] = x_new[i], y[i]
+                    for j in range(n):
+                        out_C[tick, i, j] = C[i, j]
+                out_kinetic[tick], out_potential[tick] = energies(body, q, qd, s)
+                ee_position(body, s, out_ee[tick])
+            rk4_step(body, q, qd, target, external, obstacle_joint, obstacle_angle, obstacle_side, dt, s, w)
+            step += 1
+        for i in range(n):
+            if not (math.isfinite(q[i]) and math.isfinite(qd[i])):
+                return tick + 1
+    return 0

@@ -1,0 +1,133 @@
+"""What the arm is doing: a window of joint angles → a mode, and whether a push was recovered from.
+
+The classifier, over a window of joint angles q (N, n) [rad] sampled every dt [s], in order:
+
+1. **rest**: every joint's amplitude (half its peak-to-peak) is below REST_AMPLITUDE = 0.02 rad.
+2. **rotation**: some joint's angle advances by more than 2π over the window and never falls back
+   by more than ROTATION_SLACK = 0.1 rad (only possible for a joint without limits).
+3. **oscillation**: every moving joint (amplitude ≥ REST_AMPLITUDE) has a dominant frequency whose
+   spectral peak (Hann window, mean removed, the peak bin ± 2) holds at least OSCILLATION_POWER =
+   50 % of its power, and a steady amplitude: the two halves' amplitudes within 25 % of each other.
+4. **irregular**: anything else.
+
+A joint's dominant frequency is its spectral peak's, refined by a parabola through the peak bin
+and its neighbours (log power), 0 for a joint at rest.
+
+Recovery from a push (:func:`recovery`): the pre-push window is the RECOVERY_WINDOW = 5 s before
+the push starts (less if the run is younger). From the push's end, windows of that length slide
+forward by RECOVERY_HOP = 0.1 s until one would reach the next push (or the run's end). The
+motion has recovered at the start t of the first window whose mode is the pre-push mode and, for
+every joint moving before the push, whose dominant frequency and amplitude are within 10 %
+(RECOVERY_TOLERANCE) of the pre-push ones; recovery_s = t − the push's end. Else "new mode".
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from dep_arm.body.result import JointSummary, Push, PushOutcome
+
+REST_AMPLITUDE = 0.02
+ROTATION_SLACK = 0.1
+OSCILLATION_POWER = 0.5
+STEADY_RATIO = 1.25
+RECOVERY_WINDOW = 5.0
+RECOVERY_HOP = 0.1
+RECOVERY_TOLERANCE = 0.1
+#: Length of the summary window at the end of a run [s].
+SUMMARY_SECONDS = 10.0
+
+
+def amplitudes(q: np.ndarray) -> np.ndarray:
+    """Half the peak-to-peak angle (n,) [rad] of each column of q (N, n)."""
+    return (q.max(axis=0) - q.min(axis=0)) / 2
+
+
+def spectral_peak(signal: np.ndarray, dt: float) -> tuple[float, float]:
+    """(dominant frequency [Hz], fraction of the power in its peak) of a 1-D signal sampled every dt [s]."""
+    count = signal.shape[0]
+    if count < 4:
+        return 0.0, 0.0
+    power = np.abs(np.fft.rfft((signal - signal.mean()) * np.hanning(count))) ** 2
+    power[0] = 0.0
+    total = power.sum()
+    if not total > 0:
+        return 0.0, 0.0
+    k = int(np.argmax(power))
+    fraction = float(power[max(k - 2, 1):k + 3].sum() / total)
+    offset = 0.0
+    if 1 <= k < power.shape[0] - 1 and min(power[k - 1], power[k + 1]) > 0:
+        a, b, c = np.log(power[k - 1]), np.log(power[k]), np.log(power[k + 1])
+        denominator = a - 2 * b + c
+        offset = 0.5 * (a - c) / denominator if denominator < 0 else 0.0
+    return float((k + offset) / (count * dt)), fraction
+
+
+def frequencies(q: np.ndarray, dt: float) -> np.ndarray:
+    """Dominant frequency (n,) [Hz] of each joint, 0 where it rests."""
+    moving = amplitudes(q) >= REST_AMPLITUDE
+    return np.array([spectral_peak(q[:, j], dt)[0] if moving[j] else 0.0 for j in range(q.shape[1])])
+
+
+def _rotates(angle: np.ndarray) -> bool:
+    for sign in (1.0, -1.0):
+        a = sign * angle
+        if a[-1] - a[0] > 2 * math.pi and np.max(np.maximum.accumulate(a) - a) <= ROTATION_SLACK:
+            return True
+    return False
+
+
+def classify(q: np.ndarray, dt: float) -> str:
+    """The mode (one of result.MODES) of joint angles q (N, n) [rad] sampled every dt [s]."""
+    q = np.asarray(q, dtype=float).reshape(q.shape[0], -1)
+    amplitude = amplitudes(q)
+    if np.all(amplitude < REST_AMPLITUDE):
+        return "rest"
+    if any(_rotates(q[:, j]) for j in range(q.shape[1])):
+        return "rotation"
+    half = q.shape[0] // 2
+    for j in np.flatnonzero(amplitude >= REST_AMPLITUDE):
+        _, fraction = spectral_peak(q[:, j], dt)
+        first, second = amplitudes(q[:half, j:j + 1])[0], amplitudes(q[half:, j:j + 1])[0]
+        if fraction < OSCILLATION_POWER or not (max(first, second) <= STEADY_RATIO * min(first, second)):
+            return "irregular"
+    return "oscillation"
+
+
+def summarise(q: np.ndarray, dt: float, names) -> tuple[tuple[JointSummary, ...], str]:
+    """Per joint summary and the mode over the last SUMMARY_SECONDS of q (N, n) [rad]."""
+    window = q[-max(2, int(round(SUMMARY_SECONDS / dt))):]
+    amplitude, frequency = amplitudes(window), frequencies(window, dt)
+    joints = tuple(JointSummary(str(name), float(a), float(f)) for name, a, f in zip(names, amplitude, frequency))
+    return joints, classify(window, dt)
+
+
+def _matches(window: np.ndarray, dt: float, mode: str, amplitude: np.ndarray, frequency: np.ndarray) -> bool:
+    if classify(window, dt) != mode:
+        return False
+    moving = amplitude >= REST_AMPLITUDE
+    now_amplitude, now_frequency = amplitudes(window), frequencies(window, dt)
+    close = (np.abs(now_amplitude - amplitude) <= RECOVERY_TOLERANCE * amplitude) & (
+        np.abs(now_frequency - frequency) <= RECOVERY_TOLERANCE * frequency)
+    return bool(np.all(close[moving]))
+
+
+def recovery(q: np.ndarray, dt: float, push: Push, next_start: float | None) -> PushOutcome:
+    """How the motion q (N, n) [rad], row i at time i·dt [s], answered ``push`` (module docstring);
+    ``next_start``: when the next push starts [s], or None."""
+    size = max(2, int(round(RECOVERY_WINDOW / dt)))
+    start, end = int(round(push.time / dt)), int(round((push.time + push.duration) / dt))
+    stop = q.shape[0] if next_start is None else min(q.shape[0], int(round(next_start / dt)))
+    before = q[max(0, start - size):max(start, 2)]
+    size = before.shape[0]  # a push in the first RECOVERY_WINDOW compares windows as long as its past
+    mode_before = classify(before, dt)
+    amplitude, frequency = amplitudes(before), frequencies(before, dt)
+    after = q[max(end, stop - size):stop] if stop - end >= 2 else q[-2:]
+    mode_after = classify(after, dt)
+    hop = max(1, int(round(RECOVERY_HOP / dt)))
+    for first in range(end, stop - size + 1, hop):
+        if _matches(q[first:first + size], dt, mode_before, amplitude, frequency):
+            return PushOutcome(push, mode_before, mode_after, (first - end) * dt, "recovered")
+    return PushOutcome(push, mode_before, mode_after, None, "new mode")
