@@ -38,6 +38,16 @@ import numpy as np
 from dep_arm.dep import DepState, dep_step
 from dep_arm.params import DepParams
 
+#: The body's τ [control ticks], dep.cpp's default (``urate`` = 0.1). Measured on the paper's arm in
+#: the x–z plane (30 N m servos, κ = 2, seeds 0-3, 30-60 s): with τ = 10 every 5 s window after the
+#: first 10 s moved by more than 2 rad; with DepParams' τ = 100 the arm stopped for seconds at a time
+#: at a saturated corner (C, learnt from motion, forgets too slowly to leave it).
+BODY_TAU = 10.0
+#: The body's ρ (eq 6's regulariser), dep.cpp's default (``regularization`` = 12: 10^-12). Measured
+#: on the paper's arm at 50 Hz: sensor velocities are ~1e-3 per tick, so ‖C‖ ~ 1e-8, and with
+#: DepParams' ρ = 1e-6 (chosen for short-circuit DEP, whose velocities are O(1)) Ĉ stays far below
+#: κ and DEP never moves the arm; with 1e-12 the normalisation gives ‖Ĉ‖ = κ as eq 6 intends.
+BODY_RHO = 1e-12
 #: Servo targets stay this fraction of the half range inside the joint limits: for the paper's
 #: ±π joints, within ±0.95π, so a saturated motor (|y| → 1) does not hold the joint on its stop.
 TARGET_MARGIN = 0.05
@@ -46,11 +56,21 @@ TARGET_MARGIN = 0.05
 INITIAL_OFFSET = 0.1
 
 
+def body_params(**given) -> DepParams:
+    """DepParams with the body's defaults (τ = BODY_TAU, ρ = BODY_RHO) where ``given`` has none."""
+    return DepParams(**{"tau": BODY_TAU, "rho": BODY_RHO, **given})
+
+
 def initial_angles(centre: np.ndarray, half_range: np.ndarray, seed: int) -> np.ndarray:
     """Start angles (n,) [rad]: centre + U(−a, a), a = min(INITIAL_OFFSET, half_range / 2)."""
     rng = np.random.default_rng(seed)
     amplitude = np.minimum(INITIAL_OFFSET, half_range / 2)
     return centre + amplitude * rng.uniform(-1.0, 1.0, centre.shape[0])
+
+
+def sensor_noise(sigma: float, ticks: int, n: int, seed: int) -> np.ndarray:
+    """Gaussian sensor noise (ticks, n) of standard deviation sigma [sensor units], seeded (its own stream)."""
+    return sigma * np.random.default_rng([seed, 1]).standard_normal((ticks, n))
 
 
 def sensors(q: np.ndarray, centre: np.ndarray, half_range: np.ndarray) -> np.ndarray:

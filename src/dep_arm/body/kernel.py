@@ -126,22 +126,23 @@ def _dep_update(C, C_hat, x_prev, x, x_new, y, tau, kappa, rho, h):
 
 
 @jit
-def run(body, q, C, tau, kappa, rho, h, centre, half, reach, dt, steps_per_tick, push_start, push_end, push_joint,
-        push_torque, obstacle_joint, obstacle_angle, obstacle_side, s, w, out_q, out_qd, out_target, out_torque,
-        out_external, out_x, out_y, out_C, out_C_hat, out_kinetic, out_potential, out_ee):
+def run(body, q, C, tau, kappa, rho, h, centre, half, reach, noise, dt, steps_per_tick, push_start, push_end,
+        push_joint, push_torque, obstacle_joint, obstacle_angle, obstacle_side, s, w, out_q, out_qd, out_target,
+        out_torque, out_external, out_x, out_y, out_C, out_C_hat, out_kinetic, out_potential, out_ee):
     """The whole run from joint angles q (n,) at rest and C (n, n) (both advanced in place); one row of the
-    outputs per control tick. Returns 0, or the 1-based tick after which the state stopped being finite."""
+    outputs per control tick, whose sensors read the angles plus noise[tick] (ticks, n). Returns 0, or the
+    1-based tick after which the state stopped being finite."""
     n = q.shape[0]
     qd = np.zeros(n)
     x_prev, x, x_new = np.empty(n), np.empty(n), np.empty(n)
     y, target, external = np.zeros(n), np.zeros(n), np.zeros(n)
     for i in range(n):
-        x[i] = (q[i] - centre[i]) / half[i]
+        x[i] = (q[i] - centre[i]) / half[i] + noise[0, i]
         x_prev[i] = x[i]
     step = 0
     for tick in range(out_q.shape[0]):
         for i in range(n):
-            x_new[i] = (q[i] - centre[i]) / half[i]
+            x_new[i] = (q[i] - centre[i]) / half[i] + noise[tick, i]
         _dep_update(C, out_C_hat[tick], x_prev, x, x_new, y, tau, kappa, rho, h)
         for i in range(n):
             x_prev[i], x[i] = x[i], x_new[i]

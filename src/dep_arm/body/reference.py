@@ -59,21 +59,23 @@ def rk4_step(model, data, body: BodyArrays, q, qd, target, external, dt: float, 
 
 
 def reference_run(model, body: BodyArrays, q0, params: DepParams, centre, half_range, ticks: int,
-                  steps_per_tick: int, dt: float, push_steps=(), obstacles=(), ee_frame_id: int | None = None) -> dict:
+                  steps_per_tick: int, dt: float, push_steps=(), obstacles=(), ee_frame_id: int | None = None,
+                  noise=None) -> dict:
     """The run of :func:`dep_arm.body.kernel.run` in Python: arrays keyed as BodyTrajectory's fields
     (ee in the base frame, no time). ``model``: the Pinocchio model with the body's gravity;
-    push_steps: (k_start, k_end, joint, torque) per push."""
+    push_steps: (k_start, k_end, joint, torque) per push; noise (ticks, n): added to the sensors."""
     import pinocchio as pin
 
     data = model.createData()
     n = len(q0)
     q, qd = np.array(q0, dtype=float), np.zeros(n)
-    state = initial_state(sensors(q, centre, half_range), np.zeros((n, n)))
+    noise = np.zeros((ticks, n)) if noise is None else noise
+    state = initial_state(sensors(q, centre, half_range) + noise[0], np.zeros((n, n)))
     rows: dict[str, list] = {k: [] for k in ("q", "qd", "target", "torque", "external", "x", "y", "C",
                                              "kinetic", "potential", "ee")}
     step = 0
-    for _ in range(ticks):
-        x = sensors(q, centre, half_range)
+    for tick in range(ticks):
+        x = sensors(q, centre, half_range) + noise[tick]
         state = control_tick(state, x, params)
         target = targets(state.x_next, centre, half_range)
         for k in range(steps_per_tick):

@@ -59,6 +59,8 @@ class BodyOptions:
         effort: the servos' torque limit [N m] of every joint; None: the URDF's ``<limit effort>``.
         servo_hz: natural frequency of each critically damped position servo [Hz]
             (:mod:`dep_arm.body.model` derives its gains from it).
+        sensor_noise: standard deviation of the Gaussian noise added to every sensor reading
+            [sensor units: 1 = half the joint's range], seeded by ``seed``.
     """
 
     seconds: float = 30.0
@@ -73,6 +75,7 @@ class BodyOptions:
     friction: float | None = None
     effort: float | None = None
     servo_hz: float = 5.0
+    sensor_noise: float = 0.0
 
     def to_dict(self) -> dict:
         return asdict(self)

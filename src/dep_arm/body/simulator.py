@@ -51,6 +51,9 @@ def check_options(arm, params: DepParams, options: BodyOptions) -> None:
         raise ParameterError("plane", options.plane, f"must be one of {', '.join(PLANE_ROTATIONS)}")
     if not isinstance(options.gravity, bool):
         raise ParameterError("gravity", options.gravity, "must be True or False")
+    if not _real(options.sensor_noise) or not 0 <= options.sensor_noise <= 1:
+        raise ParameterError("sensor_noise", options.sensor_noise, "must be a standard deviation in [0, 1] "
+                             "(sensor units: 1 is half the joint's range)")
     for name in ("damping", "friction", "effort"):
         value = getattr(options, name)
         if value is not None and (not _real(value) or value < 0 or (name == "effort" and value == 0)):
@@ -90,14 +93,15 @@ def push_steps(options: BodyOptions) -> np.ndarray:
 def simulate(arm, params: DepParams | None = None, options: BodyOptions = BodyOptions()) -> BodyResult:
     """Classic DEP driving ``arm`` (a :class:`dep_arm.kinematics.Arm`) through its simulated body.
 
-    Writes no files. Raises ParameterError / UrdfError for what cannot be run, SimulationError
-    when the state stops being finite.
+    ``params`` default: :func:`dep_arm.body.controller.body_params` (dep.cpp's τ and ρ, not the
+    short-circuit defaults: see there). Writes no files. Raises ParameterError / UrdfError for what
+    cannot be run, SimulationError when the state stops being finite.
     """
     from dep_arm.body import dynamics, kernel, modes
-    from dep_arm.body.controller import initial_angles, target_reach
+    from dep_arm.body.controller import body_params, initial_angles, sensor_noise, target_reach
     from dep_arm.body.model import body_arrays
 
-    params = DepParams() if params is None else params
+    params = body_params() if params is None else params
     check_options(arm, params, options)
     body = body_arrays(arm, options)
     n = arm.n_joints
@@ -105,6 +109,7 @@ def simulate(arm, params: DepParams | None = None, options: BodyOptions = BodyOp
     steps_per_tick = int(round(options.physics_hz / options.control_hz))
     centre, half = np.array(arm.joint_centre, dtype=float), np.array(arm.joint_half_range, dtype=float)
     q = initial_angles(centre, half, options.seed)
+    noise = sensor_noise(options.sensor_noise, ticks, n, options.seed)
     C = np.zeros((n, n))
     steps = push_steps(options)
     obstacles = options.obstacles
@@ -113,7 +118,7 @@ def simulate(arm, params: DepParams | None = None, options: BodyOptions = BodyOp
                potential=np.zeros(ticks), ee=np.zeros((ticks, 3)))
     arguments = lambda rows: (  # noqa: E731 - the same call, warmed up on 0 rows so wall_s excludes the compile
         body, q, C, params.tau, params.kappa, params.rho, params.h, centre, half, target_reach(half),
-        1.0 / options.physics_hz, steps_per_tick, steps[:, 0].copy(), steps[:, 1].copy(),
+        noise[:max(rows, 1)], 1.0 / options.physics_hz, steps_per_tick, steps[:, 0].copy(), steps[:, 1].copy(),
         np.array([p.joint for p in options.pushes], dtype=np.int64),
         np.array([p.torque for p in options.pushes], dtype=float),
         np.array([o.joint for o in obstacles], dtype=np.int64), np.array([o.angle for o in obstacles], float),
