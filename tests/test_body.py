@@ -76,7 +76,7 @@ def test_forward_dynamics_equals_pinocchio_aba_and_inverts_rnea(arm, tilted, pla
         s, qdd = dynamics.scratch(n), np.zeros(n)
         for _ in range(20):
             q, qd, tau = rng.uniform(-3, 3, n), rng.normal(0, 3, n), rng.normal(0, 5, n)
-            dynamics.accelerations(body, q, qd, tau, s, qdd)
+            dynamics.forward_dynamics(body, q, qd, tau, s, qdd)
             expected = pin.aba(model, data, q, qd, tau)
             assert np.all(np.abs(qdd - expected) <= 1e-10 * np.maximum(1.0, np.abs(expected)))
             # q̈ → τ → q̈: Pinocchio's inverse dynamics of our q̈ gives back the torque
@@ -93,8 +93,7 @@ def test_gravity_torque_of_the_xz_arm_matches_a_hand_computation(arm):
     m1, c1, l1 = 1.08, 0.25, 0.5
     m2, moment2 = 1.08 + 0.0905, 1.08 * 0.25 + 0.0905 * 0.5  # [kg], [kg m]
     for q1, q2 in [(0.0, 0.0), (0.4, -1.1), (-2.0, 2.5)]:
-        dynamics.place(body, np.array([q1, q2]), s)
-        dynamics.bias(body, np.zeros(2), s)
+        dynamics.bias_torques(body, np.array([q1, q2]), np.zeros(2), s)
         # The torque that holds the arm still: g times the horizontal lever of the mass beyond each joint.
         hold2 = 9.81 * moment2 * math.cos(q1 + q2)
         hold1 = 9.81 * (m1 * c1 * math.cos(q1) + m2 * l1 * math.cos(q1) + moment2 * math.cos(q1 + q2))
@@ -152,7 +151,7 @@ def test_rk4_conserves_energy_where_semi_implicit_euler_does_not(pendulum, arm):
     s, qdd = dynamics.scratch(1), np.zeros(1)
     q, qd, rows = np.array([-0.3]), np.zeros(1), []
     for _ in range(steps):
-        dynamics.accelerations(body, q, qd, np.zeros(1), s, qdd)
+        dynamics.forward_dynamics(body, q, qd, np.zeros(1), s, qdd)
         qd = qd + dt * qdd
         q = q + dt * qd
         rows.append((q.copy(), qd.copy()))

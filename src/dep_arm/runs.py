@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING
 from dep_arm.errors import OutputError, ParameterError
 
 if TYPE_CHECKING:
+    from dep_arm.body.result import BodyOptions, BodyResult
     from dep_arm.coverage import CoverageMap
     from dep_arm.kinematics import Arm
     from dep_arm.params import DepParams
@@ -46,6 +47,15 @@ class CoverageRun:
     coverage: CoverageMap
     summary: dict
     errors: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True)
+class BodyRun:
+    """A finished body job: the result (its ``recording`` set when one was written) and, when a
+    recording was asked for but could not be written, why."""
+
+    result: BodyResult
+    recording_error: str | None = None
 
 
 def check_record_options(record, no_record: bool, record_candidates: int = 0) -> None:
@@ -192,3 +202,44 @@ def write_coverage_files(cov: CoverageMap, out: Path, arm: Arm, record: bool) ->
         summary["json"], summary["json_error"] = None, str(error)
         errors.append(str(error))
     return summary, errors
+
+
+def run_body(
+    arm: Arm,
+    params: DepParams | None = None,
+    options: BodyOptions | None = None,
+    *,
+    record: Path | str | bool | None = True,
+    notice: Callable[[str], None] | None = None,
+) -> BodyRun:
+    """:func:`dep_arm.body.simulate` (classic DEP through the simulated body), then its recording.
+
+    Args:
+        params: DEP's parameters; default the body's (:func:`dep_arm.body.controller.body_params`).
+        options: how the body is simulated (default ``BodyOptions()``).
+        record: a ``.rrd`` path, True for ``recordings/body-<UTC time>.rrd``, or False/None for none.
+        notice: told, before the one-off compile, what is happening (the CLI prints it).
+    """
+    from dep_arm.body import check_options, kernel_cached, simulate
+    from dep_arm.body.controller import body_params
+    from dep_arm.body.model import check_body
+    from dep_arm.body.result import BodyOptions
+
+    params = body_params() if params is None else params
+    options = BodyOptions() if options is None else options
+    # Every input is checked before anything is created on disk or compiled.
+    check_options(arm, params, options)
+    check_body(arm)
+    record_path = _recording_path(record, "body")
+    if notice is not None and not kernel_cached():
+        notice("compiling the body's simulation kernel (once, about 10-30 s)...")
+    result = simulate(arm, params, options)
+    if record_path is None:
+        return BodyRun(result)
+    from dep_arm.recording.body import record_body
+
+    try:
+        written = record_body(result, record_path, arm)
+    except OutputError as error:  # a fault never costs the result: report it, then say why
+        return BodyRun(result, str(error))
+    return BodyRun(dataclasses.replace(result, recording=str(written)))

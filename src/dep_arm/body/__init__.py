@@ -20,7 +20,19 @@ from __future__ import annotations
 
 import importlib
 
-__all__ = ["simulate"]
+__all__ = ["simulate", "check_options", "kernel_cached"]
+
+
+def kernel_cached() -> bool:
+    """Whether the compiled run is in numba's cache (no import, no compile): the CLI's "compiling" notice.
+    One compile serves every joint count (the kernel's types do not depend on it)."""
+    import os
+    from pathlib import Path
+
+    from dep_arm.numerics.kernel_cache import numba_cache_dir
+
+    source = Path(__file__).resolve().parent / "kernel.py"
+    return any(numba_cache_dir(source, os.environ.get("NUMBA_CACHE_DIR", "")).glob("kernel.run-*.nbi"))
 
 
 def __getattr__(name: str):

@@ -35,13 +35,14 @@ class Stages(NamedTuple):
     kv: np.ndarray  # (4, n) the stages' q̈
     tau: np.ndarray  # (n,) joint torques
     servo: np.ndarray  # (n,) servo torques
+    acc: np.ndarray  # (n,) one stage's q̈
 
 
 def stages(n: int) -> Stages:
-    return Stages(np.zeros(n), np.zeros(n), np.zeros((4, n)), np.zeros((4, n)), np.zeros(n), np.zeros(n))
+    return Stages(np.zeros(n), np.zeros(n), np.zeros((4, n)), np.zeros((4, n)), np.zeros(n), np.zeros(n), np.zeros(n))
 
 
-@jit
+@jit(forceinline=True, cache=False)
 def stop_torque(q, qd, stop, side, stiffness, damping):
     """A one-sided spring-damper at ``stop`` [rad]: side +1 blocks q > stop, −1 blocks q < stop.
     It pushes out of the stop and never pulls into it (the push is clamped at 0)."""
@@ -52,7 +53,7 @@ def stop_torque(q, qd, stop, side, stiffness, damping):
     return -side * push if push > 0.0 else 0.0
 
 
-@jit
+@jit(forceinline=True, cache=False)
 def applied_torques(body, q, qd, target, external, obstacle_joint, obstacle_angle, obstacle_side, servo, out):
     """Joint torques (n,) [N m] besides gravity into out, the servos' alone into servo
     (:mod:`.model`'s docstring has the terms)."""
@@ -72,7 +73,7 @@ def applied_torques(body, q, qd, target, external, obstacle_joint, obstacle_angl
         out[i] += stop_torque(q[i], qd[i], obstacle_angle[k], obstacle_side[k], body.stop_k[i], body.stop_d[i])
 
 
-@jit
+@jit(forceinline=True, cache=False)
 def rk4_step(body, q, qd, target, external, obstacle_joint, obstacle_angle, obstacle_side, dt, s, w):
     """Advance (q, q̇) in place by one classic RK4 step of dt [s]."""
     n = q.shape[0]
@@ -84,7 +85,9 @@ def rk4_step(body, q, qd, target, external, obstacle_joint, obstacle_angle, obst
             w.kq[stage, i] = w.qd[i]
         applied_torques(body, w.q, w.qd, target, external, obstacle_joint, obstacle_angle, obstacle_side, w.servo,
                         w.tau)
-        accelerations(body, w.q, w.qd, w.tau, s, w.kv[stage])
+        accelerations(body, w.q, w.qd, w.tau, s, w.acc)
+        for i in range(n):
+            w.kv[stage, i] = w.acc[i]
     sixth = dt / 6.0
     for i in range(n):
         q[i] += sixth * (((w.kq[0, i] + 2.0 * w.kq[1, i]) + 2.0 * w.kq[2, i]) + w.kq[3, i])
@@ -106,7 +109,7 @@ def hold(body, q, qd, target, external, obstacle_joint, obstacle_angle, obstacle
             qd_out[k, i] = qd[i]
 
 
-@jit
+@jit(forceinline=True, cache=False)
 def _dep_update(C, C_hat, x_prev, x, x_new, y, tau, kappa, rho, h):
     """dep.dep_step's arithmetic, operation for operation: C += (ẋ_new ⊗ ẋ_old − C)/τ, Ĉ = κC/(‖C‖_F + ρ),
     y = tanh(Ĉ x_new + h)."""
@@ -163,7 +166,7 @@ def run(body, q, C, tau, kappa, rho, h, centre, half, reach, noise, dt, steps_pe
                     for j in range(n):
                         out_C[tick, i, j] = C[i, j]
                 out_kinetic[tick], out_potential[tick] = energies(body, q, qd, s)
-                ee_position(body, s, out_ee[tick])
+                ee_position(body, s, out_ee, tick)
             rk4_step(body, q, qd, target, external, obstacle_joint, obstacle_angle, obstacle_side, dt, s, w)
             step += 1
         for i in range(n):

@@ -9,6 +9,7 @@ command                     module                     library call
 ==========================  =========================  ==========================================
 ``reach``, ``circle``       :mod:`.search`             :func:`dep_arm.runs.run_search`
 ``coverage``                :mod:`.search`             :func:`dep_arm.runs.run_coverage`
+``body``                    :mod:`.body`               :func:`dep_arm.runs.run_body`
 ``arm``, ``urdf planar``    :mod:`.arm`                ``Arm.describe``, ``write_planar_arm``
 ``view``                    :mod:`.view`               the rerun viewer
 ``experiment …``            :mod:`.experiment`         :mod:`dep_arm.experiments`
@@ -21,7 +22,7 @@ from __future__ import annotations
 
 import typer
 
-from dep_arm.cli import arm, search, view
+from dep_arm.cli import arm, body, search, view
 from dep_arm.cli.experiment import experiment_app
 from dep_arm.cli.guard import GuardedGroup
 
@@ -44,6 +45,7 @@ app = typer.Typer(
 app.command()(search.reach)
 app.command()(search.circle)
 app.command()(search.coverage)
+app.command()(body.body)
 app.command()(arm.arm)
 app.add_typer(arm.urdf_app, name="urdf")
 app.command()(view.view)

@@ -36,6 +36,9 @@ KERNEL_SOURCES = (
     "engine/simd/noise.py",
     "engine/simd/replay.py",
     "engine/simd/replay_stages.py",
+    "body/dynamics.py",
+    "body/kernel.py",
+    "body/model.py",
 )
 #: The dep_arm package folder, which KERNEL_SOURCES are relative to.
 PACKAGE = Path(__file__).resolve().parent.parent
