@@ -1,0 +1,91 @@
+"""``dep-arm body``: its JSON, its exit codes, and bad input as one clear line."""
+
+import json
+import sys
+import types
+
+import pytest
+from typer.testing import CliRunner
+
+from dep_arm.cli import app
+from dep_arm.errors import RecordingWriteError
+
+runner = CliRunner()
+QUICK = ["body", "--seconds", "3", "--plane", "xz", "--effort", "30", "--kappa", "2"]
+
+
+def run(*args):
+    return runner.invoke(app, [str(a) for a in args])
+
+
+def test_body_json_has_the_summary_pushes_and_parameters():
+    result = run(*QUICK, "--push", "1.5:joint2:-2", "--push", "1:0:3", "--obstacle", "joint1:0.5", "--json",
+                 "--no-record")
+    assert result.exit_code == 0, result.output
+    out = json.loads(result.stdout)
+    for key in ("sim_seconds", "wall_s", "realtime_factor", "joints", "mode", "energy_end", "pushes", "params",
+                "options", "recording"):
+        assert key in out
+    assert out["sim_seconds"] == 3.0 and out["recording"] is None and out["mode"] in ("rest", "oscillation",
+                                                                                     "rotation", "irregular")
+    assert [j["name"] for j in out["joints"]] == ["joint1", "joint2"]
+    assert all(j["amplitude"] >= 0 and j["frequency"] >= 0 for j in out["joints"])
+    # pushes in time order, joints by name or index
+    assert [(p["push"]["time"], p["push"]["joint"]) for p in out["pushes"]] == [(1.0, 0), (1.5, 1)]
+    assert all(p["outcome"] in ("recovered", "new mode") for p in out["pushes"])
+    assert out["params"]["tau"] == 10.0 and out["params"]["rho"] == 1e-12 and out["params"]["kappa"] == 2.0
+    assert out["options"]["obstacles"] == [{"joint": 0, "angle": 0.5, "side": "above"}]
+
+
+def test_body_prints_a_readable_summary():
+    result = run(*QUICK, "--no-record", "--push", "1:joint1:2")
+    assert result.exit_code == 0, result.output
+    for text in ("real time", "joint1: amplitude", "push at 1 s on joint1"):
+        assert text in result.stdout
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--push", "1:joint3:2"], "names no joint 'joint3'"),
+    (["--push", "1:5:2"], "give an index 0-1 or one of joint1, joint2"),
+    (["--push", "abc"], "must be T:JOINT:NM"),
+    (["--push", "1:0:nan"], "finite number"),
+    (["--push", "9:0:2"], "push time = 9.0 is invalid"),
+    (["--obstacle", "joint1:9"], "obstacle angle"),
+    (["--obstacle", "joint1:0.5:left"], "above|below"),
+    (["--physics-hz", "1010"], "whole multiple of control_hz"),
+    (["--physics-hz", "100"], "--physics-hz ≥"),
+    (["--plane", "yz"], "plane = 'yz' is invalid"),
+    (["--seconds", "-1"], "seconds = -1.0 is invalid"),
+    (["--noise", "2"], "sensor_noise"),
+    (["--record", "x.rrd", "--no-record"], "cannot be combined"),
+])
+def test_bad_body_input_is_one_line_and_exit_2(args, message):
+    result = run(*QUICK[:3], *args, "--no-record" if "--no-record" not in args else "--json")
+    assert result.exit_code == 2, result.output
+    assert message in result.stderr and "Traceback" not in result.output
+    assert len(result.stderr.strip().splitlines()) == 1
+
+
+def test_an_unwritable_recording_keeps_the_result_and_exits_74(monkeypatch, tmp_path):
+    def record_body(result, path, arm):
+        raise RecordingWriteError(f"cannot write {path}: no space left on device")
+
+    monkeypatch.setitem(sys.modules, "dep_arm.recording.body", types.SimpleNamespace(record_body=record_body))
+    result = run(*QUICK, "--json", "--record", tmp_path / "b.rrd")
+    assert result.exit_code == 74
+    out = json.loads(result.stdout)
+    assert out["recording"] is None and "no space left" in out["recording_error"] and out["sim_seconds"] == 3.0
+
+
+def test_a_written_recording_is_reported(monkeypatch, tmp_path):
+    def record_body(result, path, arm):  # as recording.body's writer: missing folders are created on writing
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_bytes(b"rrd")
+        return path
+
+    monkeypatch.setitem(sys.modules, "dep_arm.recording.body", types.SimpleNamespace(record_body=record_body))
+    monkeypatch.chdir(tmp_path)
+    result = run(*QUICK, "--json")
+    assert result.exit_code == 0, result.output
+    recording = json.loads(result.stdout)["recording"]
+    assert "recordings/body-" in recording and recording.endswith(".rrd")
