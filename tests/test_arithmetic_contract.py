@@ -48,6 +48,9 @@ CONTRACT_MODULES = (
     "engine/simd/replay_stages.py",
     "robustness.py",
     "coverage/map.py",
+    "body/dynamics.py",
+    "body/kernel.py",
+    "body/model.py",
 )
 
 #: Functions of those modules outside the contract, and why. Each is a test oracle or display code:

@@ -222,7 +222,7 @@ def run_body(
     """
     from dep_arm.body import check_options, kernel_cached, simulate
     from dep_arm.body.controller import body_params
-    from dep_arm.body.model import check_body
+    from dep_arm.body.model import check_body, check_stability
     from dep_arm.body.result import BodyOptions
 
     params = body_params() if params is None else params
@@ -230,6 +230,7 @@ def run_body(
     # Every input is checked before anything is created on disk or compiled.
     check_options(arm, params, options)
     check_body(arm)
+    check_stability(arm, options)
     record_path = _recording_path(record, "body")
     if notice is not None and not kernel_cached():
         notice("compiling the body's simulation kernel (once, about 10-30 s)...")

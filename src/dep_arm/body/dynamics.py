@@ -239,6 +239,21 @@ def forward_dynamics(body, q, qd, tau, s, out):
 
 
 @jit
+def joint_inertias(body, q):
+    """The mass matrix's diagonal (n,) [kg m²] at q: each joint's inertia with the others locked."""
+    n = q.shape[0]
+    s = Scratch(np.zeros((n, 3, 3)), np.zeros((n, 3)), np.zeros((n, 6)), np.zeros((n, 3)), np.zeros((n + 1, 3, 3)),
+                np.zeros((n, 6)), np.zeros((n, 6)), np.zeros((n + 1, 6)), np.zeros((n, n)), np.zeros(n),
+                np.zeros((3, 3)), np.zeros((3, 3)), np.zeros(4))
+    place(body, q, s)
+    mass_matrix(body, s)
+    out = np.zeros(n)
+    for i in range(n):
+        out[i] = s.M[i, i]
+    return out
+
+
+@jit
 def bias_torques(body, q, qd, s):
     """:func:`bias` at (q, q̇) into s.b, for Python callers; leaves the bodies placed."""
     place(body, q, s)

@@ -11,16 +11,17 @@ rotational inertia about it, in joint i's frame). The forces on joint i besides 
     stops     −s·max(0, k_stop δ + d_stop s q̇)  while δ = s (q − stop) > 0   (limits, obstacles)
     push      the scheduled external torque
 
-Gains, stated. A joint's inertia I_i is M_ii (Pinocchio's CRBA) with every joint at its range's
-centre. The servo is a critically damped second-order system of natural frequency
-ω = 2π·``servo_hz``: kp = I ω², kd = 2 I ω; a small step settles to 2 % in 5.83/ω (0.19 s at
-5 Hz), a large one is slower while the torque limit holds. The stops are the same with
-STOP_HZ = 50 Hz: ten times stiffer than the servo, still resolved by a 1 ms step (ω dt = 0.31).
-Coulomb friction is regularised as f·tanh(q̇/0.05 rad/s): smooth, so the integrator keeps its
-order; below 0.05 rad/s it acts as viscous damping f/0.05.
+Gains, stated. A joint's inertia I_i is M_ii (the kernel's own CRBA, so that the gains have the
+same last bits on every machine) with every joint at its range's centre. The servo is a
+critically damped second-order system of natural frequency ω = 2π·``servo_hz``: kp = I ω²,
+kd = 2 I ω; a small step settles to 2 % in 5.83/ω (0.19 s at 5 Hz), a large one is slower while
+the torque limit holds. The stops are the same with STOP_HZ = 50 Hz: ten times stiffer than the
+servo, still resolved by a 1 ms step (ω dt = 0.31). Coulomb friction is regularised as
+f·tanh(q̇/0.05 rad/s): smooth, so the integrator keeps its order; below 0.05 rad/s it acts as
+viscous damping f/0.05.
 
 Stability, checked. RK4 is stable for real decay rates λ with λ dt < 2.78 and for oscillation
-frequencies with ω dt < 2.83; :func:`body_arrays` refuses a physics rate at which a joint's
+frequencies with ω dt < 2.83; :func:`check_stability` refuses a physics rate at which a joint's
 stiffest term (the stop's frequency and (kd + d_stop + b + f/FRICTION_SPEED)/I) exceeds
 STIFFNESS_LIMIT = 2 per step, saying which rate would do.
 """
@@ -108,6 +109,34 @@ def _per_joint(given: float | None, from_urdf: np.ndarray, n: int) -> np.ndarray
     return np.full(n, float(given))
 
 
+def _gains(inertia: np.ndarray, options: BodyOptions):
+    """(kp, kd, stop_k, stop_d) (n,) each, from the joints' inertias [kg m²] (module docstring)."""
+    servo_w, stop_w = 2 * math.pi * options.servo_hz, 2 * math.pi * STOP_HZ
+    return inertia * (servo_w * servo_w), 2 * inertia * servo_w, inertia * (stop_w * stop_w), 2 * inertia * stop_w
+
+
+def check_stability(arm, options: BodyOptions) -> None:
+    """ParameterError where the physics rate is too low for a joint's stiffest term (module docstring).
+    Pinocchio's CRBA gives the inertias here: no kernel is compiled before the options are checked."""
+    import pinocchio as pin
+
+    model = pinocchio_model(arm, options)
+    n = arm.n_joints
+    inertia = np.diag(pin.crba(model, model.createData(), arm.theta_to_q(arm.joint_centre))).copy()
+    _, kd, _, stop_d = _gains(inertia, options)
+    damping = _per_joint(options.damping, model.damping, n)
+    friction = _per_joint(options.friction, model.friction, n)
+    stop_w = 2 * math.pi * STOP_HZ
+    rate = np.maximum(stop_w, (kd + stop_d + damping + friction / FRICTION_SPEED) / inertia)
+    worst = int(np.argmax(rate))
+    if rate[worst] / options.physics_hz > STIFFNESS_LIMIT:
+        need = math.ceil(rate[worst] / STIFFNESS_LIMIT)
+        raise ParameterError("physics_hz", options.physics_hz,
+                             f"is too low for joint {arm.joint_names[worst]!r}: its stiffest term decays at "
+                             f"{rate[worst]:.4g} 1/s, and RK4 needs rate × step ≤ {STIFFNESS_LIMIT:g}; give "
+                             f"--physics-hz ≥ {need} (a multiple of the control rate), or less damping/friction")
+
+
 def body_arrays(arm, options: BodyOptions) -> BodyArrays:
     """The kernel's arrays for ``arm`` under ``options`` (already checked by the simulator).
 
@@ -115,9 +144,8 @@ def body_arrays(arm, options: BodyOptions) -> BodyArrays:
         UrdfError: a joint the simulator cannot drive (see :func:`check_body`) or with effort ≤ 0.
         ParameterError: a physics rate too low for the stiffest term (module docstring).
     """
-    import pinocchio as pin
-
     check_body(arm)
+    check_stability(arm, options)
     model = pinocchio_model(arm, options)
     n = arm.n_joints
     joints = range(1, model.njoints)
@@ -128,21 +156,8 @@ def body_arrays(arm, options: BodyOptions) -> BodyArrays:
         if not (math.isfinite(value) and value > 0):
             raise UrdfError(f"URDF {arm.urdf_path}: joint {name!r} has effort = {value:g} N m; its servo needs a "
                             "torque limit > 0: give <limit effort=\"...\"> or --effort")
-    inertia = np.diag(pin.crba(model, model.createData(), arm.theta_to_q(arm.joint_centre))).copy()
-    servo_w, stop_w = 2 * math.pi * options.servo_hz, 2 * math.pi * STOP_HZ
-    kp, kd = inertia * servo_w**2, 2 * inertia * servo_w
-    stop_k, stop_d = inertia * stop_w**2, 2 * inertia * stop_w
-    rate = np.maximum(stop_w, (kd + stop_d + damping + friction / FRICTION_SPEED) / inertia)
-    dt = 1.0 / options.physics_hz
-    worst = int(np.argmax(rate))
-    if rate[worst] * dt > STIFFNESS_LIMIT:
-        need = math.ceil(rate[worst] / STIFFNESS_LIMIT)
-        raise ParameterError("physics_hz", options.physics_hz,
-                             f"is too low for joint {arm.joint_names[worst]!r}: its stiffest term decays at "
-                             f"{rate[worst]:.4g} 1/s, and RK4 needs rate × step ≤ {STIFFNESS_LIMIT:g}; give "
-                             f"--physics-hz ≥ {need} (a multiple of the control rate), or less damping/friction")
-    frame = model.frames[arm.ee_frame_id]
-    return BodyArrays(
+    frame, zeros = model.frames[arm.ee_frame_id], np.zeros(n)
+    body = BodyArrays(
         joint_origin=np.array([model.jointPlacements[j].translation for j in joints]).reshape(n, 3),
         joint_rot=np.array([model.jointPlacements[j].rotation for j in joints]).reshape(n, 3, 3),
         joint_axis=np.ascontiguousarray(arm.axes, dtype=float).reshape(n, 3),
@@ -152,7 +167,11 @@ def body_arrays(arm, options: BodyOptions) -> BodyArrays:
         gravity=gravity_in_base(options),
         damping=damping, friction=friction, effort=effort,
         lower=np.array(arm.lower, dtype=float), upper=np.array(arm.upper, dtype=float),
-        kp=kp, kd=kd, stop_k=stop_k, stop_d=stop_d,
+        kp=zeros, kd=zeros, stop_k=zeros, stop_d=zeros,
         ee_joint=int(frame.parentJoint - 1),
         ee_offset=np.array(frame.placement.translation, dtype=float),
     )
+    from dep_arm.body.dynamics import joint_inertias
+
+    kp, kd, stop_k, stop_d = _gains(joint_inertias(body, np.array(arm.joint_centre, dtype=float)), options)
+    return body._replace(kp=kp, kd=kd, stop_k=stop_k, stop_d=stop_d)
