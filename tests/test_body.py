@@ -270,3 +270,42 @@ def test_recovery_is_the_first_window_back_in_the_pre_push_mode(rng):
     faster = np.where(t < 10.05, sine, 0.5 * np.sin(2 * math.pi * 1.6 * t))
     outcome = modes.recovery(faster[:, None], DT, Push(10.0, 0, 1.0, 0.05), None)
     assert outcome.outcome == "new mode" and outcome.recovery_s is None
+
+
+def test_the_compiled_run_of_a_3d_chain_equals_the_python_pinocchio_loop(tilted):
+    options = BodyOptions(seconds=0.6, effort=5.0, pushes=(Push(0.2, 2, 1.0, 0.05),))
+    params = body_params(kappa=2.0)
+    result = simulate(tilted, params, options)
+    body, model = body_arrays(tilted, options), pinocchio_model(tilted, options)
+    q0 = initial_angles(tilted.joint_centre, tilted.joint_half_range, options.seed)
+    pushes = [(a, b, p.joint, p.torque) for (a, b), p in zip(push_steps(options), options.pushes)]
+    reference = reference_run(model, body, q0, params, tilted.joint_centre, tilted.joint_half_range, 30, 20, 1e-3,
+                              pushes, (), tilted.ee_frame_id)
+    for name in ("q", "qd", "torque", "y", "C", "kinetic", "potential", "ee"):
+        np.testing.assert_allclose(getattr(result.trajectory, name), reference[name], rtol=0, atol=1e-9, err_msg=name)
+
+
+def test_after_chaos_the_compiled_run_and_the_python_loop_agree_on_the_mode(arm):
+    """DEP in the loop is chaotic: rounding differences (Pinocchio's ABA vs the kernel's CRBA) grow to
+    O(1) within seconds, so beyond ~2 s only what the motion is, not where it is, can agree."""
+    for kappa, expected in ((2.0, None), (0.1, "rest")):
+        options = BodyOptions(seconds=12.0, plane="xz", effort=HOLDING_EFFORT)
+        params = body_params(kappa=kappa)
+        result = simulate(arm, params, options)
+        body, model = body_arrays(arm, options), pinocchio_model(arm, options)
+        q0 = initial_angles(arm.joint_centre, arm.joint_half_range, options.seed)
+        reference = reference_run(model, body, q0, params, arm.joint_centre, arm.joint_half_range, 600, 20, 1e-3)
+        _, mode = modes.summarise(reference["q"], 0.02, arm.joint_names)
+        assert mode == result.mode and (expected is None or mode == expected)
+        if expected is None:
+            assert result.mode != "rest"
+
+
+def test_a_pushed_arm_at_rest_comes_back_to_rest(arm):
+    options = BodyOptions(seconds=20.0, plane="xz", effort=HOLDING_EFFORT, pushes=(Push(10.0, 1, 8.0, 0.1),))
+    result = simulate(arm, body_params(kappa=0.1), options)
+    knocked = np.max(np.abs(result.trajectory.q[500:600, 1] - result.trajectory.q[490, 1]))
+    assert knocked > 2 * modes.REST_AMPLITUDE
+    outcome = result.pushes[0]
+    assert outcome.mode_before == outcome.mode_after == "rest" and outcome.outcome == "recovered"
+    assert 0 < outcome.recovery_s < 2.0
