@@ -14,8 +14,10 @@ import time
 
 import numpy as np
 
+from dep_arm._interrupt import interruptible
 from dep_arm.body.result import PLANE_ROTATIONS, BodyOptions, BodyResult, BodyTrajectory
 from dep_arm.errors import ParameterError, SimulationError
+from dep_arm.numerics.fixed_order import matmul
 from dep_arm.params import DepParams
 
 #: Longest simulated run accepted [s] (an hour: ~0.6 GB of trajectory at 50 Hz for 2 joints is far beyond).
@@ -125,22 +127,23 @@ def simulate(arm, params: DepParams | None = None, options: BodyOptions = BodyOp
         np.array([1.0 if o.side == "above" else -1.0 for o in obstacles]), dynamics.scratch(n), kernel.stages(n),
         *(out[k][:rows] for k in ("q", "qd", "target", "torque", "external", "x", "y", "C", "C_hat", "kinetic",
                                   "potential", "ee")))
-    kernel.run(*arguments(0))
+    # In a worker thread (the kernel releases the GIL), so that Ctrl-C and SIGTERM stop a long run at once.
+    interruptible(kernel.run, *arguments(0))
     start = time.perf_counter()
-    failed = kernel.run(*arguments(ticks))
+    failed = interruptible(kernel.run, *arguments(ticks))
     wall = time.perf_counter() - start
     if failed or not all(np.all(np.isfinite(v)) for v in out.values()):
         at = (failed or 1) / options.control_hz
         raise SimulationError(f"the simulated body blew up (a non-finite state) by t = {at:g} s; lower the push "
                               f"torques or the efforts, or raise --physics-hz (now {options.physics_hz:g} Hz)")
     dt = 1.0 / options.control_hz
-    out["ee"] = out["ee"] @ np.array(PLANE_ROTATIONS[options.plane]).T  # base → world; a record, not a decision
-    trajectory = BodyTrajectory(time=np.arange(ticks) * dt, **out)
+    out["ee"] = matmul(out["ee"], np.array(PLANE_ROTATIONS[options.plane]).T)  # base → world, in a fixed order
+    trajectory = BodyTrajectory(time=np.arange(ticks) / options.control_hz, **out)
     joints, mode = modes.summarise(trajectory.q, dt, arm.joint_names)
     starts = [p.time for p in options.pushes]
     outcomes = tuple(modes.recovery(trajectory.q, dt, push, min((t for t in starts if t > push.time), default=None))
                      for push in options.pushes)
-    sim_seconds = ticks * dt
+    sim_seconds = ticks / options.control_hz
     return BodyResult(
         urdf=str(arm.urdf_path), joint_names=tuple(arm.joint_names), params=params, options=options,
         trajectory=trajectory, joints=joints, mode=mode,
