@@ -27,8 +27,11 @@ Where this departs from dep.cpp, and why: the normalisation is the paper's globa
 ±5); h stays the given constant (dep.cpp adapts it, h ← h − clip(0.1 y_{t−1}, ±0.05) − 0.001 h),
 so κ, τ, h mean what they mean in the short-circuit runs; the motors are servo targets through
 TARGET_MARGIN rather than dep.cpp's raw motor values. Initialisation as dep.cpp's defaults:
-C0 = 0 (``initFeedbackStrength = 0``), so the first two ticks command the centre; the body starts
-at rest at the range's centre plus seeded offsets (:func:`initial_angles`), and x_{−1} = x_0.
+C0 = 0 (``initFeedbackStrength = 0``), so the first two ticks (no velocity product yet) command
+y = tanh(h), the centre for h = 0; the body starts at rest at the range's centre plus seeded
+offsets (:func:`initial_angles`), and x_{−1} = x_0. Defaults: dep.cpp's τ and ρ (BODY_TAU,
+BODY_RHO, :func:`body_params`), not the short-circuit ones; sensor noise (``sensor_noise``,
+seeded, added to x before the rule sees it) is off unless asked for.
 """
 
 from __future__ import annotations

@@ -11,7 +11,8 @@ The classifier, over a window of joint angles q (N, n) [rad] sampled every dt [s
 4. **irregular**: anything else.
 
 A joint's dominant frequency is its spectral peak's, refined by a parabola through the peak bin
-and its neighbours (log power), 0 for a joint at rest.
+and its neighbours (log power), 0 for a joint at rest. The resolution is 1/window (0.1 Hz over
+10 s): slower motion, e.g. a swing across the range every 20 s, reports the lowest bin, 0.1 Hz.
 
 Recovery from a push (:func:`recovery`): the pre-push window is the RECOVERY_WINDOW = 5 s before
 the push starts (less if the run is younger). From the push's end, windows of that length slide
