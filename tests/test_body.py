@@ -309,3 +309,24 @@ def test_a_pushed_arm_at_rest_comes_back_to_rest(arm):
     outcome = result.pushes[0]
     assert outcome.mode_before == outcome.mode_after == "rest" and outcome.outcome == "recovered"
     assert 0 < outcome.recovery_s < 2.0
+
+
+def test_the_kernels_dep_is_the_reference_rule_bit_for_bit(arm):
+    """Replaying the sensors the compiled run read through controller.control_tick (dep.dep_step)
+    gives its C and motors to the last bit: the body's DEP is the paper's rule, not a copy of it."""
+    from dep_arm.body.controller import control_tick
+    from dep_arm.dep import initial_state
+
+    result = simulate(arm, body_params(kappa=2.0), BodyOptions(seconds=4.0, plane="xz", sensor_noise=1e-3))
+    t = result.trajectory
+    state = initial_state(t.x[0], np.zeros((2, 2)))
+    for i in range(t.x.shape[0]):
+        state = control_tick(state, t.x[i], result.params)
+        assert np.array_equal(state.C, t.C[i]) and np.array_equal(state.x_next, t.y[i])
+
+
+def test_the_compiled_run_is_found_in_the_cache_after_a_run(arm):
+    from dep_arm.body import kernel_cached
+
+    simulate(arm, None, BodyOptions(seconds=0.1))
+    assert kernel_cached()

@@ -89,3 +89,29 @@ def test_a_written_recording_is_reported(monkeypatch, tmp_path):
     assert result.exit_code == 0, result.output
     recording = json.loads(result.stdout)["recording"]
     assert "recordings/body-" in recording and recording.endswith(".rrd")
+
+
+@pytest.mark.parametrize("parse", ["push", "obstacle"])
+def test_any_push_or_obstacle_text_parses_or_says_why(parse):
+    from hypothesis import given, settings
+    from hypothesis import strategies as st
+
+    from dep_arm.cli.body import parse_obstacle, parse_push
+    from dep_arm.errors import ParameterError
+
+    names = ["joint1", "joint2"]
+    parts = st.one_of(st.text(max_size=6), st.sampled_from(names + ["0", "1", "2", "-1", "nan", "inf", "1e400", "2.5",
+                                                                    "above", "below"]))
+
+    @settings(max_examples=200, deadline=None)
+    @given(st.lists(parts, min_size=0, max_size=4))
+    def check(pieces):
+        text = ":".join(pieces)
+        try:
+            value = parse_push(text, names, 0.05) if parse == "push" else parse_obstacle(text, names)
+        except ParameterError as error:
+            assert f"--{parse}" in str(error)
+        else:
+            assert 0 <= value.joint < 2
+
+    check()
