@@ -330,3 +330,16 @@ def test_the_compiled_run_is_found_in_the_cache_after_a_run(arm):
 
     simulate(arm, None, BodyOptions(seconds=0.1))
     assert kernel_cached()
+
+
+def test_urdf_damping_and_friction_are_read_and_only_take_energy_out(tmp_path):
+    path = _urdf(tmp_path, "damped", [_link("bar", 2.0, "0.3 0 0", izz=0.02)],
+                 [_joint("pivot", "base", "bar", extra='<dynamics damping="0.4" friction="0.2"/>')])
+    pendulum = Arm.from_urdf(path)
+    body = _passive(pendulum, BodyOptions(plane="xz"))
+    assert body.damping.tolist() == [0.4] and body.friction.tolist() == [0.2]
+    assert body_arrays(pendulum, BodyOptions(damping=0.0, friction=0.0)).damping.tolist() == [0.0]
+    q, qd, _ = _hold(body, np.array([-0.5]), np.zeros(1), [0.0], 1e-3, 5000)
+    s = dynamics.scratch(1)
+    energy = np.array([sum(dynamics.energies(body, a, b, s)) for a, b in zip(q, qd)])
+    assert np.all(np.diff(energy) <= 1e-12) and energy[-1] < energy[0] - 0.5  # [J]
