@@ -134,7 +134,8 @@ class PushOutcome:
 
     Attributes:
         push: the push.
-        mode_before, mode_after: the mode over the window before the push and at the end.
+        mode_before, mode_after: the mode over the window before the push, and over the last
+            window before the next push starts (or the run ends): where this push left it.
         recovery_s: seconds from the push's end until the motion is back in its pre-push mode
             (:mod:`dep_arm.body.modes` defines "back"), or None when it never came back.
         outcome: "recovered" or "new mode".
