@@ -7,6 +7,9 @@ module              what
 :mod:`.focus`       the step a recording opens at (hit, or best approach) and its headline
 :mod:`.chart`       the search chart: best error per candidate on a log axis, drawn as 2D geometry
 :mod:`.coverage`    :func:`record_coverage`: a coverage map, top-down, over the arm at its start
+:mod:`.body`        :func:`record_body`: classic DEP through a simulated body, the arm in real time
+:mod:`.body_layout` the headline, description and view layout a body recording opens with
+:mod:`.urdf`        the URDF logged once, its joints posed over a timeline (search and body)
 :mod:`.blueprint`   the description and view layout a search recording opens with
 :mod:`.files`       where a recording goes; written whole or not at all (:func:`write_recording`)
 :mod:`.readback`    :func:`read_summary`, :func:`check_recording`: complete? what is in it?
@@ -49,6 +52,22 @@ step of its timeline, so that is where the cursor stands on open)::
     description                Markdown: every parameter of the search and the versions
     meta/complete              logged last (static): the file is complete
 
+Entity tree of a body recording (timelines: ``time`` = simulated time [s], ``step`` = control
+tick, row i of the trajectory; it opens playing on ``time``)::
+
+    headline                   Markdown: the mode, κ, plane, each push's outcome (static)
+    events                     TextLog at each push's start, and when the motion is back in its mode
+    world/<robot>/…, world/tf/… the URDF posed per tick; world/tf/root turns the base for plane "xz"
+    world/ee/point, …/trail    end effector over time (trail: the last seconds in the arm view) [m]
+    world/ee/path              the whole end-effector path (static) [m]
+    world/gravity              plane "xz" with gravity: an arrow along g (static)
+    world/push/arrow, …/joint  while a push acts (≥ 0.5 s): an arrow on the pushed link, a ring on its joint
+    joints/q/<j>, …/target/<j> joint angles and servo targets [rad]; joints/pushes: a point at each push
+    torque/servo/<j>, torque/external/<j>  servo and push torques [N m]
+    dep/C/<ij>, dep/C_hat/<ij> DEP's C and Ĉ
+    energy/kinetic, …/potential, …/total   [J]
+    description, meta/complete as in a search recording
+
 Rerun's entity filters have no wildcard inside a path, so each candidate's two strips sit under
 ``dep/`` and ``ee/`` subtrees that the DEP and path views can include whole.
 Rerun itself is imported only when a recording is written or read.
@@ -61,6 +80,7 @@ import importlib
 _HOMES = {
     "record_search": "search",
     "record_coverage": "coverage",
+    "record_body": "body",
     "build_blueprint": "blueprint",
     "prepare_path": "files",
     "default_recording_path": "files",
@@ -70,6 +90,7 @@ _HOMES = {
     "COMPLETE_ENTITY": "readback",
     "STEP": "style",
     "SEARCH_STEP": "style",
+    "TIME": "style",
     "SERIES_AGGREGATION": "style",
 }
 

@@ -3,9 +3,7 @@
 from __future__ import annotations
 
 import math
-import os
 from collections.abc import Sequence
-from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -21,6 +19,7 @@ from dep_arm.recording.style import (
     _BAND, _BEST, _BOUNDS, _CURRENT, _DEP_PATH, _FAN, _HIT, _PALETTE, _PATH, _SEARCH, _START, _TARGET, MARKER_LIFT,
     SEARCH_STEP, SERIES_AGGREGATION, STEP,
 )
+from dep_arm.recording.urdf import log_posed_urdf
 
 if TYPE_CHECKING:
     from dep_arm.search.result import CandidatePath, SearchResult
@@ -64,24 +63,6 @@ def record_search(
 
     return write_recording(path, build_blueprint(result, joint_names, candidates),
                            lambda rec: _log_recording(rec, result, joint_names, candidates or [], package_dirs, fan))
-
-
-@contextmanager
-def _ros_package_path(package_dirs: Sequence[Path | str] | None):
-    # rerun resolves package:// URIs through ROS_PACKAGE_PATH only; set it for the load, then restore.
-    if not package_dirs:
-        yield
-        return
-    old = os.environ.get("ROS_PACKAGE_PATH")
-    dirs = [str(Path(d).absolute()) for d in package_dirs]
-    os.environ["ROS_PACKAGE_PATH"] = os.pathsep.join(dirs + ([old] if old else []))
-    try:
-        yield
-    finally:
-        if old is None:
-            os.environ.pop("ROS_PACKAGE_PATH", None)
-        else:
-            os.environ["ROS_PACKAGE_PATH"] = old
 
 
 def _log_recording(rec, result: SearchResult, joint_names: list[str],
@@ -148,27 +129,7 @@ def _steps(count: int, start: int = 0):
 
 
 def _log_arm(rec, result: SearchResult, shown: _Shown, joint_names: list[str], package_dirs) -> None:
-    import rerun as rr
-
-    with _ros_package_path(package_dirs):
-        try:
-            tree = rr.urdf.UrdfTree.from_file_path(result.urdf, "world",
-                                                   static_transform_entity_path="world/tf/urdf_static")
-            tree.log_urdf_to_recording(rec)
-        except Exception as e:  # rerun raises plain exceptions for unreadable URDFs
-            raise RecordingError(f"rerun cannot load the URDF {result.urdf!r}: {e}") from e
-    # The URDF lives in named frames (link names); our entities in implicit ones (tf#/<path>).
-    rec.log("world/tf/root", rr.Transform3D(parent_frame="tf#/world", child_frame=tree.root_link().name),
-            static=True)
-    angles = shown.joint_angles
-    actuated = [j.name for j in tree.joints() if j.joint_type != "fixed"]
-    for column, name in enumerate(joint_names):
-        joint = tree.get_joint_by_name(name)
-        if joint is None or joint.joint_type == "fixed":
-            raise RecordingError(f"joint {name!r} is not an actuated joint of {result.urdf!r}; "
-                                 f"its actuated joints are: {', '.join(actuated)}")
-        rec.send_columns(f"world/tf/{name}", indexes=_steps(len(angles)),
-                         columns=joint.compute_transform_columns(angles[:, column].tolist(), clamp=False))
+    log_posed_urdf(rec, result.urdf, joint_names, shown.joint_angles, _steps(len(shown.joint_angles)), package_dirs)
 
 
 def _ring(centre: np.ndarray, axis: np.ndarray, radius: float, segments: int = 128) -> np.ndarray:

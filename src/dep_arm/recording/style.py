@@ -4,6 +4,8 @@ from __future__ import annotations
 
 STEP = "step"
 SEARCH_STEP = "search_step"
+#: Simulated time [s] of a body recording, beside its `step` (control tick) timeline.
+TIME = "time"
 #: How every line series is aggregated when zoomed out (see _scalar_series).
 SERIES_AGGREGATION = "MinMax"
 

@@ -1,0 +1,162 @@
+"""What a body recording shows on open: its headline (the mode, how each push ended), its
+description (every number of the run) and its view layout (blueprint)."""
+
+from __future__ import annotations
+
+import json
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from dep_arm.recording.style import STEP, TIME
+
+if TYPE_CHECKING:
+    import rerun.blueprint as rrb
+
+    from dep_arm.body.result import BodyResult, PushOutcome
+
+#: Seconds of end-effector trail in the arm view.
+TRAIL_S = 2.0
+
+
+def _plane_text(result: BodyResult) -> str:
+    o = result.options
+    if o.plane == "xz":
+        return "vertical x–z plane, gravity " + ("acting" if o.gravity else "off")
+    return "horizontal x–y plane" + (" (gravity along the joint axes: no work)" if o.gravity else ", gravity off")
+
+
+def push_text(k: int, o: PushOutcome) -> str:
+    """One push and how it ended, in one line."""
+    p = o.push
+    if o.outcome == "recovered":
+        end = (f"recovered: back in {o.mode_before} {o.recovery_s:.2f} s after it" if o.recovery_s is not None
+               else f"recovered ({o.mode_before})")
+    else:
+        end = f"new mode: {o.mode_before} → {o.mode_after}"
+    return (f"push {k + 1} at t = {p.time:g} s: {p.torque:+g} N m on joint {p.joint} for {p.duration:g} s "
+            f"(impulse {p.torque * p.duration:+.3g} N m s); {end}")
+
+
+def recovery_text(k: int, o: PushOutcome) -> str:
+    return f"push {k + 1}: back in {o.mode_before} ({o.recovery_s:.2f} s after the push ended)"
+
+
+def body_headline(result: BodyResult) -> str:
+    """The run in one Markdown paragraph: the mode, the joints' motion, each push's outcome."""
+    p, o = result.params, result.options
+    lines = [f"**MODE: {result.mode.upper()}** (classic DEP through the body)",
+             f"κ = {p.kappa:g}, τ = {p.tau:g}, ρ = {p.rho:g}, h = {p.h:g}; {_plane_text(result)}; "
+             f"{result.sim_seconds:g} s simulated ({o.control_hz:g} Hz control, {o.physics_hz:g} Hz physics), "
+             f"seed {o.seed}."]
+    joints = "; ".join(f"{j.name} ±{j.amplitude:.2f} rad at {j.frequency:.2f} Hz" for j in result.joints)
+    if joints:
+        lines.append(f"Last 10 s: {joints}.")
+    for k, outcome in enumerate(result.pushes):
+        lines.append(f"{'✔' if outcome.outcome == 'recovered' else '⚠'} {push_text(k, outcome)}.")
+    lines.append(f"Energy at the end {result.energy_end:.3g} J. Simulated in {result.wall_s:.2f} s "
+                 f"({result.realtime_factor:.3g}× real time).")
+    return lines[0] + "\n\n" + " ".join(lines[1:])
+
+
+def body_description(result: BodyResult):
+    """The recording's Markdown page: the run's JSON as a table, the exact JSON, versions."""
+    import rerun as rr
+
+    from dep_arm.recording.blueprint import _cell, _versions
+
+    summary = result.to_json()
+    versions = _versions()
+    params, options = summary.pop("params"), summary.pop("options")
+    rows = [f"| {key} | {_cell(value)} |" for key, value in summary.items()]
+    rows += [f"| params.{key} | {_cell(value)} |" for key, value in params.items()]
+    rows += [f"| options.{key} | {_cell(value)} |" for key, value in options.items()]
+    rows += [f"| version: {name} | {value} |" for name, value in versions.items()]
+    full = json.dumps({**result.to_json(), "versions": versions}, indent=2, ensure_ascii=False)
+    text = "\n".join([
+        "# dep_arm: classic DEP through a simulated body", "", body_headline(result), "",
+        f"Timelines: `{TIME}` is simulated time [s] (play at 1× to see the arm move as it would); `{STEP}` "
+        f"is the control tick ({result.options.control_hz:g} Hz), row i of the trajectory. A push shows as a red "
+        "arrow on the link it turns (from its start, for at least half a second so the eye finds it), a red ring "
+        "on the pushed joint, an event in the time panel (and one when the motion is back in its mode) and a "
+        "point in the joint-angle plot.", "",
+        "| quantity | value |", "|---|---|", *rows, "",
+        "Units: angles [rad], torques [N m], energies [J], times [s], frequencies [Hz].", "",
+        "## Exact values (JSON)", "", "```json", full, "```",
+    ])
+    return rr.TextDocument(text, media_type=rr.MediaType.MARKDOWN)
+
+
+def _seconds_axis(end: float):
+    import rerun.blueprint as rrb
+
+    return rrb.TimeAxis(view_range=rrb.TimeRange(start=rrb.TimeRangeBoundary.absolute(seconds=0.0),
+                                                 end=rrb.TimeRangeBoundary.absolute(seconds=max(end, 1e-3))))
+
+
+def _eye(result: BodyResult):
+    """Looking straight at the plane the arm moves in: from −y with z up (x–z), from above with y
+    up (x–y); x to the right in both."""
+    import rerun.blueprint as rrb
+
+    ee = result.trajectory.ee
+    points = np.vstack([ee, np.zeros((1, 3))])
+    low, high = points.min(axis=0), points.max(axis=0)
+    centre = (low + high) / 2
+    extent = float(np.max(high - low)) * 1.2 + 0.2  # the viewer's ~55° field of view: `extent` fills it
+    if result.options.plane == "xz":
+        centre[1] = 0.0
+        return rrb.EyeControls3D(position=(float(centre[0]), -extent, float(centre[2])),
+                                 look_target=tuple(float(c) for c in centre), eye_up=(0.0, 0.0, 1.0))
+    centre[2] = 0.0
+    return rrb.EyeControls3D(position=(float(centre[0]), float(centre[1]), extent),
+                             look_target=tuple(float(c) for c in centre), eye_up=(0.0, 1.0, 0.0))
+
+
+def body_blueprint(result: BodyResult) -> rrb.Blueprint:
+    """The default layout: the arm (seen square on to its plane, with a trail of TRAIL_S) and the
+    whole path on the left; headline, joint angles and targets, torques, energy, C and Ĉ, the
+    events and the description on the right."""
+    import rerun.blueprint as rrb
+
+    from dep_arm.recording.blueprint import _matrix_views, _range
+
+    tr = result.trajectory
+    end = float(tr.time[-1]) if len(tr.time) else 1.0
+    whole = _seconds_axis(end)
+    legend = rrb.PlotLegend(rrb.Corner2D.LeftTop)
+    plane = "x–z, gravity down" if result.options.plane == "xz" else "x–y, seen from above"
+    arm = rrb.Spatial3DView(
+        name=f"arm ({plane}); end-effector trail of {TRAIL_S:g} s; red: a push", origin="/world",
+        contents=["+ /world/**", "- /world/ee/path"],
+        overrides={"/world/ee/trail": rrb.VisibleTimeRanges([rrb.VisibleTimeRange(
+            TIME, start=rrb.TimeRangeBoundary.cursor_relative(seconds=-TRAIL_S),
+            end=rrb.TimeRangeBoundary.cursor_relative())])},
+        eye_controls=_eye(result))
+    path = rrb.Spatial3DView(name="end-effector path, whole run (dark → bright over time)", origin="/world",
+                             contents=["+ /world/ee/path", "+ /world/ee/point"], eye_controls=_eye(result))
+    angles = np.concatenate([tr.q.ravel(), tr.target.ravel()])
+    torques = np.concatenate([tr.torque.ravel(), tr.external.ravel(), [0.0]])
+    energy = np.concatenate([tr.kinetic, tr.potential, tr.kinetic + tr.potential, [0.0]])
+    series = rrb.Vertical(
+        rrb.TextDocumentView(name="result", origin="/headline"),
+        rrb.TimeSeriesView(name="joint angles (bright) and servo targets (pale) [rad]; red dots: pushes",
+                           origin="/joints", plot_legend=legend, axis_x=whole,
+                           axis_y=rrb.ScalarAxis(range=_range(angles))),
+        rrb.TimeSeriesView(name="torques: servo, and the pushes (red) [N m]", origin="/torque", plot_legend=legend,
+                           axis_x=whole, axis_y=rrb.ScalarAxis(range=_range(torques))),
+        rrb.Tabs(rrb.TimeSeriesView(name="energy: kinetic, potential, total [J]", origin="/energy", plot_legend=legend,
+                                    axis_x=whole, axis_y=rrb.ScalarAxis(range=_range(energy))),
+                 _matrix_views("C", "C", tr.C, legend, whole),
+                 _matrix_views("Ĉ", "C_hat", tr.C_hat, legend, whole), active_tab=0),
+        rrb.Tabs(rrb.TextLogView(name="events (pushes)", origin="/events"),
+                 rrb.TextDocumentView(name="description", origin="/description"), active_tab=0),
+        row_shares=[1.5, 2.2, 1.8, 2.0, 1.2],
+    )
+    return rrb.Blueprint(
+        rrb.Horizontal(rrb.Vertical(arm, path, row_shares=[3, 1.3]), series, column_shares=[3, 2]),
+        # Playing in a loop on simulated time: the file opens as the arm moving, at 1× speed.
+        rrb.TimePanel(timeline=TIME, state="collapsed", play_state="playing", loop_mode="all"),
+        rrb.BlueprintPanel(state="hidden"),
+        rrb.SelectionPanel(state="hidden"),
+    )
