@@ -191,10 +191,10 @@ def test_each_push_is_an_event_a_plot_marker_and_an_arrow_on_the_pushed_link_whi
 def test_the_headline_says_the_mode_and_how_each_push_ended(recorded):
     result, out = recorded
     text = document(out, "/headline")
-    assert text.startswith("**MODE: OSCILLATION**") and result.mode in MODES
+    assert text.startswith("**OSCILLATION**") and result.mode in MODES
     assert "κ = 2" in text and "vertical x–z plane, gravity acting" in text
-    assert "✔ push 1 at t = 2 s: +3 N m on joint 0" in text and "back in oscillation 1.25 s after it" in text
-    assert "⚠ push 2 at t = 4.5 s: -2 N m on joint 1" in text and "new mode: oscillation → rotation" in text
+    assert "✔ push 1 at t = 2 s, +3 N m on joint1 for 0.05 s: recovered, back in oscillation 1.25 s after it" in text
+    assert "⚠ push 2 at t = 4.5 s, -2 N m on joint2 for 0.1 s: new mode: oscillation → rotation" in text
     description = document(out, "/description")
     assert "| options.plane | xz |" in description and "rerun-sdk" in description
 

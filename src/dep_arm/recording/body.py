@@ -170,7 +170,7 @@ def _log_pushes(rec, result: BodyResult, arm: Arm, rotation: np.ndarray) -> None
             arrow_origins.append(origin)
             vectors.append(vector)
             rings.append(origins[r, push.joint])
-            labels.append(f"push {k + 1}: {push.torque:+g} N m")
+            labels.append(f"push {k + 1}: {push.torque:+g} N m on {result.joint_names[push.joint]}")
         lengths.append(len(active))
     # Rows with no arrow just after each window clear it; rerun keeps the latest value otherwise.
     ends = np.setdiff1d(np.clip(rows + 1, 0, n - 1), rows)
@@ -185,14 +185,14 @@ def _log_pushes(rec, result: BodyResult, arm: Arm, rotation: np.ndarray) -> None
     rec.log("world/push/joint", rr.Points3D.from_fields(radii=_ui(9.0), colors=[_PUSH]), static=True)
     rec.send_columns("world/push/joint", indexes=ticks(tr.time, every[order]),
                      columns=rr.Points3D.columns(positions=np.reshape(rings, (-1, 3))).partition(lengths=lengths))
-    texts = [push_text(k, o) for k, o in enumerate(outcomes)]
+    texts = [push_text(result, k) for k in range(len(outcomes))]
     levels = ["INFO" if o.outcome == "recovered" else "WARN" for o in outcomes]
     event_rows = list(starts)
     for k, o in enumerate(outcomes):
         if o.recovery_s is not None:
             back = o.push.time + o.push.duration + o.recovery_s
             event_rows.append(min(int(np.searchsorted(tr.time, back - 1e-9)), n - 1))
-            texts.append(recovery_text(k, o))
+            texts.append(recovery_text(result, k))
             levels.append("INFO")
     order = np.argsort(event_rows, kind="stable")
     rec.send_columns("events", indexes=ticks(tr.time, np.asarray(event_rows)[order]),

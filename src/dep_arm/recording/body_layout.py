@@ -13,7 +13,7 @@ from dep_arm.recording.style import STEP, TIME
 if TYPE_CHECKING:
     import rerun.blueprint as rrb
 
-    from dep_arm.body.result import BodyResult, PushOutcome
+    from dep_arm.body.result import BodyResult
 
 #: Seconds of end-effector trail in the arm view.
 TRAIL_S = 2.0
@@ -26,37 +26,42 @@ def _plane_text(result: BodyResult) -> str:
     return "horizontal x–y plane" + (" (gravity along the joint axes: no work)" if o.gravity else ", gravity off")
 
 
-def push_text(k: int, o: PushOutcome) -> str:
-    """One push and how it ended, in one line."""
+def _joint(result: BodyResult, joint: int) -> str:
+    names = result.joint_names
+    return names[joint] if 0 <= joint < len(names) else f"joint {joint}"
+
+
+def push_text(result: BodyResult, k: int) -> str:
+    """Push k and how it ended, in one line (the joint by its URDF name, as the plots name it)."""
+    o = result.pushes[k]
     p = o.push
     if o.outcome == "recovered":
-        end = (f"recovered: back in {o.mode_before} {o.recovery_s:.2f} s after it" if o.recovery_s is not None
+        end = (f"recovered, back in {o.mode_before} {o.recovery_s:.2f} s after it" if o.recovery_s is not None
                else f"recovered ({o.mode_before})")
     else:
         end = f"new mode: {o.mode_before} → {o.mode_after}"
-    return (f"push {k + 1} at t = {p.time:g} s: {p.torque:+g} N m on joint {p.joint} for {p.duration:g} s "
-            f"(impulse {p.torque * p.duration:+.3g} N m s); {end}")
+    return (f"push {k + 1} at t = {p.time:g} s, {p.torque:+g} N m on {_joint(result, p.joint)} for "
+            f"{p.duration:g} s: {end}")
 
 
-def recovery_text(k: int, o: PushOutcome) -> str:
+def recovery_text(result: BodyResult, k: int) -> str:
+    o = result.pushes[k]
     return f"push {k + 1}: back in {o.mode_before} ({o.recovery_s:.2f} s after the push ended)"
 
 
 def body_headline(result: BodyResult) -> str:
-    """The run in one Markdown paragraph: the mode, the joints' motion, each push's outcome."""
+    """The run in one Markdown paragraph: the mode, each push's outcome, the joints' motion."""
     p, o = result.params, result.options
-    lines = [f"**MODE: {result.mode.upper()}** (classic DEP through the body)",
-             f"κ = {p.kappa:g}, τ = {p.tau:g}, ρ = {p.rho:g}, h = {p.h:g}; {_plane_text(result)}; "
-             f"{result.sim_seconds:g} s simulated ({o.control_hz:g} Hz control, {o.physics_hz:g} Hz physics), "
-             f"seed {o.seed}."]
+    lines = [f"**{result.mode.upper()}**: classic DEP through the body, κ = {p.kappa:g} (τ = {p.tau:g}), "
+             f"{_plane_text(result)}, {result.sim_seconds:g} s, seed {o.seed}."]
+    for k, outcome in enumerate(result.pushes):
+        lines.append(f"{'✔' if outcome.outcome == 'recovered' else '⚠'} {push_text(result, k)}.")
     joints = "; ".join(f"{j.name} ±{j.amplitude:.2f} rad at {j.frequency:.2f} Hz" for j in result.joints)
     if joints:
         lines.append(f"Last 10 s: {joints}.")
-    for k, outcome in enumerate(result.pushes):
-        lines.append(f"{'✔' if outcome.outcome == 'recovered' else '⚠'} {push_text(k, outcome)}.")
-    lines.append(f"Energy at the end {result.energy_end:.3g} J. Simulated in {result.wall_s:.2f} s "
-                 f"({result.realtime_factor:.3g}× real time).")
-    return lines[0] + "\n\n" + " ".join(lines[1:])
+    lines.append(f"Energy at the end {result.energy_end:.3g} J; simulated at {result.realtime_factor:.3g}× real time "
+                 f"({o.control_hz:g} Hz control, {o.physics_hz:g} Hz physics).")
+    return lines[0] + "\n\n" + "  \n".join(lines[1:])
 
 
 def body_description(result: BodyResult):
@@ -75,6 +80,8 @@ def body_description(result: BodyResult):
     full = json.dumps({**result.to_json(), "versions": versions}, indent=2, ensure_ascii=False)
     text = "\n".join([
         "# dep_arm: classic DEP through a simulated body", "", body_headline(result), "",
+        f"Parameters: κ = {result.params.kappa:g}, τ = {result.params.tau:g}, ρ = {result.params.rho:g}, "
+        f"h = {result.params.h:g}.", "",
         f"Timelines: `{TIME}` is simulated time [s] (play at 1× to see the arm move as it would); `{STEP}` "
         f"is the control tick ({result.options.control_hz:g} Hz), row i of the trajectory. A push shows as a red "
         "arrow on the link it turns (from its start, for at least half a second so the eye finds it), a red ring "
@@ -113,6 +120,14 @@ def _eye(result: BodyResult):
                              look_target=tuple(float(c) for c in centre), eye_up=(0.0, 1.0, 0.0))
 
 
+def _grid(result: BodyResult):
+    """The viewer's floor grid lies in x–y: seen edge on, in the x–z view, it is a bundle of lines
+    through the base, so that view has none."""
+    import rerun.blueprint as rrb
+
+    return rrb.LineGrid3D(visible=result.options.plane != "xz")
+
+
 def body_blueprint(result: BodyResult) -> rrb.Blueprint:
     """The default layout: the arm (seen square on to its plane, with a trail of TRAIL_S) and the
     whole path on the left; headline, joint angles and targets, torques, energy, C and Ĉ, the
@@ -132,9 +147,10 @@ def body_blueprint(result: BodyResult) -> rrb.Blueprint:
         overrides={"/world/ee/trail": rrb.VisibleTimeRanges([rrb.VisibleTimeRange(
             TIME, start=rrb.TimeRangeBoundary.cursor_relative(seconds=-TRAIL_S),
             end=rrb.TimeRangeBoundary.cursor_relative())])},
-        eye_controls=_eye(result))
+        eye_controls=_eye(result), line_grid=_grid(result))
     path = rrb.Spatial3DView(name="end-effector path, whole run (dark → bright over time)", origin="/world",
-                             contents=["+ /world/ee/path", "+ /world/ee/point"], eye_controls=_eye(result))
+                             contents=["+ /world/ee/path", "+ /world/ee/point"], eye_controls=_eye(result),
+                             line_grid=_grid(result))
     angles = np.concatenate([tr.q.ravel(), tr.target.ravel()])
     torques = np.concatenate([tr.torque.ravel(), tr.external.ravel(), [0.0]])
     energy = np.concatenate([tr.kinetic, tr.potential, tr.kinetic + tr.potential, [0.0]])
@@ -151,7 +167,7 @@ def body_blueprint(result: BodyResult) -> rrb.Blueprint:
                  _matrix_views("Ĉ", "C_hat", tr.C_hat, legend, whole), active_tab=0),
         rrb.Tabs(rrb.TextLogView(name="events (pushes)", origin="/events"),
                  rrb.TextDocumentView(name="description", origin="/description"), active_tab=0),
-        row_shares=[1.5, 2.2, 1.8, 2.0, 1.2],
+        row_shares=[2.3, 2.2, 1.8, 2.0, 1.1],
     )
     return rrb.Blueprint(
         rrb.Horizontal(rrb.Vertical(arm, path, row_shares=[3, 1.3]), series, column_shares=[3, 2]),
