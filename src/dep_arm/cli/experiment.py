@@ -49,7 +49,8 @@ def _finish(study, as_json: bool) -> None:
 
         typer.echo(strict_json(study.to_json()))
     else:
-        typer.echo(f"{study.experiment}: {study.successes}/{study.total} succeeded ({study.elapsed_s:.1f} s)")
+        word = getattr(study, "success_word", "succeeded")
+        typer.echo(f"{study.experiment}: {study.successes}/{study.total} {word} ({study.elapsed_s:.1f} s)")
         for line in _summary_lines(study):
             typer.echo(f"  {line}")
         shown = [f for f in study.files if not f.endswith(".rrd")]
@@ -67,6 +68,8 @@ def _summary_lines(study) -> list[str]:
 
     if getattr(study, "experiment", "") == "all":
         return [f"{s.experiment}: {s.successes}/{s.total}" for s in study.studies]
+    if hasattr(study, "summary_lines"):
+        return study.summary_lines()
     lines = []
     if isinstance(study, SearchStudy):
         s = summary(study.trials)
@@ -194,6 +197,26 @@ def limit_cycles(seed: Seed = 0, out: Out = Path("results"), no_record: NoRecord
 
     _finish(run_limit_cycles(seed=seed, params=dep_params(tau, kappa), steps=steps, out=out, progress=to_stderr),
             as_json)
+
+
+@experiment_app.command("body")
+def body(out: Out = Path("results"), no_record: NoRecord = False, as_json: Json = False,
+         seeds: Annotated[Optional[int], typer.Option(help="Runs per κ × plane, seeds 0 … N−1 of the initial "
+                                                       "offsets (default 20).", show_default=False)] = None,
+         kappas: Annotated[Optional[str], typer.Option(help="κ values, comma-separated (default 1,2,3).",
+                                                       show_default=False)] = None,
+         seconds: Annotated[Optional[float], typer.Option(help="Simulated time per run [s] (default 30); the push "
+                                                          "comes at half time.", show_default=False)] = None,
+         push_torque: Annotated[Optional[float], typer.Option(help="The push's torque on joint 0 [N m] for 0.05 s "
+                                                              "(default 10).", show_default=False)] = None,
+         ) -> None:
+    """Classic DEP through the simulated arm, vertical (x–z) and horizontal (x–y): modes per κ, one push per run."""
+    from dep_arm.experiments.body import run_body_experiment
+    from dep_arm.experiments.study import to_stderr
+
+    parsed = None if kappas is None else parse_floats("--kappas", kappas, example="1,2,3")
+    _finish(run_body_experiment(_arm(), **given(kappas=parsed, seeds=seeds, seconds=seconds, push_torque=push_torque),
+                                out=out, record=not no_record, progress=to_stderr), as_json)
 
 
 @experiment_app.command("all")

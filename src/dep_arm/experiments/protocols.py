@@ -24,6 +24,8 @@ if TYPE_CHECKING:
 
 #: Stream ids of :func:`rng`: one per kind of random quantity.
 STARTS, TARGETS, RADII, CIRCLE_STARTS = 0, 1, 2, 3
+#: The random x0 of the body experiment's short-circuit contrast (:mod:`.body`).
+SHORT_CIRCUIT_STARTS = 4
 #: Radii are drawn from the traceable range shrunk by this fraction of its span at each end:
 #: [0.1, 0.9] m for the paper's arm (0 … 1 m). A circle at the very edge is degenerate (r = 0
 #: is a point, r = l1 + l2 needs θ2 = 0 exactly).

@@ -1,0 +1,286 @@
+"""Classic DEP through a simulated body (DESIGN.md §7): which modes emerge, how they answer a push,
+and what short-circuit DEP does with the same κ (paper §4.2: body or rule?).
+
+Protocol: the paper's arm (urdf/planar_2dof) in the vertical x–z plane, where gravity acts, and in
+its own horizontal x–y plane; κ ∈ {1, 2, 3} (τ, ρ, h at their defaults); 20 seeds each (a seed
+sets the small initial joint offsets, the only randomness). One run of 30 s per (plane, κ, seed),
+pushed once at half time: PUSH_TORQUE on joint 0 for PUSH_DURATION.
+
+Per run: the mode that emerged (over the 5 s before the push: the pre-push window of
+:func:`dep_arm.body.modes.recovery`), how the push ended (recovered, after how long, or a new
+mode) and the mode at the end (last 10 s).
+
+The contrast, short-circuit DEP (no body) with the same κ, τ, ρ, h, classified by the attractor
+classifier (:mod:`.attractors`: zero, period-2, rotation, read as rest, oscillation, rotation):
+(a) from the closed loop's own start (its first sensor values, C0 = 0, zero velocities) and
+(b) from the attractor map's start (C0 = I) at 20 seeded random x0 ∈ [−1, 1]²; each for the
+attractor map's 5,000 DEP steps, so that it is classified on the attractor it settles in.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from dep_arm.body.result import MODES, BodyOptions, Push
+from dep_arm.errors import ParameterError
+from dep_arm.experiments import protocols
+from dep_arm.params import DepParams
+
+if TYPE_CHECKING:
+    from dep_arm.body.result import BodyResult
+    from dep_arm.experiments.study import Progress
+    from dep_arm.kinematics import Arm
+
+PLANES = ("xz", "xy")
+DEFAULT_KAPPAS = (1.0, 2.0, 3.0)
+DEFAULT_SEEDS = 20
+DEFAULT_SECONDS = 30.0
+#: The push: as strong as the paper arm's servo limit (10 N m), for the contract's default 0.05 s
+#: (an impulse of 0.5 N m s: ~0.7 rad/s on the outstretched arm's first joint).
+PUSH_TORQUE = 10.0
+PUSH_DURATION = 0.05
+PUSH_JOINT = 0
+#: Short-circuit DEP's kinds, read as the body's modes.
+SHORT_CIRCUIT_MODES = {"zero": "rest", "period-2": "oscillation", "rotation": "rotation"}
+
+
+@dataclass
+class BodyStudy:
+    """The runs of the body experiment, plane-major, then κ, then seed.
+
+    ``total`` counts runs and ``successes`` those that ran to the end with finite results (a
+    recovery is an outcome, not a success); ``short_circuit`` holds the contrast per κ.
+    """
+
+    runs: list[BodyResult]
+    labels: list[dict]
+    kappas: tuple[float, ...]
+    seeds: int
+    seconds: float
+    push: Push
+    short_circuit: list[dict]
+    elapsed_s: float
+    files: list[str] = field(default_factory=list)
+    experiment: str = "body"
+    seed: int = 0
+
+    #: What ``successes`` counts, for the command's first line.
+    success_word = "ran to the end"
+
+    @property
+    def total(self) -> int:
+        return len(self.runs)
+
+    @property
+    def successes(self) -> int:
+        return sum(1 for r in self.runs if _finite(r))
+
+    @property
+    def all_found(self) -> bool:
+        return self.successes == self.total
+
+    def rows(self) -> list[dict]:
+        """One CSV row per run."""
+        return [run_row(label, r) for label, r in zip(self.labels, self.runs)]
+
+    def summary_rows(self) -> list[dict]:
+        """Per (plane, κ): how often each mode emerged, how the push ended, the mode at the end."""
+        out = []
+        for plane in PLANES:
+            for kappa in self.kappas:
+                runs = [r for r, label in zip(self.runs, self.labels) if label["plane"] == plane
+                        and label["kappa"] == kappa]
+                if not runs:
+                    continue
+                outcomes = [r.pushes[0] for r in runs if r.pushes]
+                recovered = [o.recovery_s for o in outcomes if o.outcome == "recovered" and o.recovery_s is not None]
+                out.append({
+                    "plane": plane, "kappa": kappa, "runs": len(runs),
+                    "emerged": _counts(o.mode_before for o in outcomes),
+                    "end": _counts(r.mode for r in runs),
+                    "pushed": len(outcomes), "recovered": len(recovered),
+                    "fraction_recovered": len(recovered) / len(outcomes) if outcomes else None,
+                    "median_recovery_s": float(np.median(recovered)) if recovered else None,
+                    "max_recovery_s": float(np.max(recovered)) if recovered else None,
+                    "new_mode": sum(1 for o in outcomes if o.outcome == "new mode"),
+                    "fraction_new_mode": (sum(1 for o in outcomes if o.outcome == "new mode") / len(outcomes)
+                                          if outcomes else None),
+                    "transitions": _tally(f"{o.mode_before} → {o.mode_after}" for o in outcomes
+                                          if o.outcome == "new mode"),
+                })
+        return out
+
+    def contrast(self) -> list[dict]:
+        """Per κ: the modes the body's runs settled in (both planes) beside short-circuit DEP's."""
+        rows = {row["kappa"]: row for row in self.short_circuit}
+        out = []
+        for kappa in self.kappas:
+            entry = {"kappa": kappa}
+            for plane in PLANES:
+                runs = [r for r, label in zip(self.runs, self.labels) if label["plane"] == plane
+                        and label["kappa"] == kappa]
+                entry[f"body_{plane}"] = _counts(r.pushes[0].mode_before for r in runs if r.pushes)
+            entry.update({k: v for k, v in rows.get(kappa, {}).items() if k != "kappa"})
+            out.append(entry)
+        return out
+
+    def summary_lines(self) -> list[str]:
+        """The command's lines: per plane × κ, the modes that emerged and how the push ended."""
+        lines = []
+        for row in self.summary_rows():
+            emerged = ", ".join(f"{m} {n}" for m, n in row["emerged"].items() if n)
+            median = "–" if row["median_recovery_s"] is None else f"{row['median_recovery_s']:.2f} s"
+            lines.append(f"{row['plane']} κ {row['kappa']:g}: {emerged}; push: {row['recovered']}/{row['pushed']} "
+                         f"recovered (median {median}), {row['new_mode']} new mode")
+        for row in self.contrast():
+            rule = ", ".join(f"{m} {n}" for m, n in row.get("short_circuit_identity", {}).items() if n)
+            lines.append(f"short-circuit DEP κ {row['kappa']:g} (C0 = I, random x0): {rule}")
+        return lines
+
+    def to_json(self) -> dict:
+        return {"experiment": self.experiment, "total": self.total, "successes": self.successes,
+                "protocol": {"planes": list(PLANES), "kappas": list(self.kappas), "seeds": self.seeds,
+                             "seconds": self.seconds, "push": vars(self.push),
+                             "params": {k: v for k, v in DepParams().to_dict().items() if k != "kappa"},
+                             "modes": list(MODES)},
+                "summary": self.summary_rows(), "contrast": self.contrast(),
+                "trials": [dict(r.to_json(), protocol=label) for label, r in zip(self.labels, self.runs)],
+                "elapsed_s": self.elapsed_s, "files": self.files}
+
+
+def _counts(values) -> dict[str, int]:
+    """How often each mode occurs: every mode of MODES, in that order (0 when absent)."""
+    values = list(values)
+    return {m: values.count(m) for m in MODES}
+
+
+def _tally(values) -> dict[str, int]:
+    """How often each value occurs, most frequent first."""
+    values = list(values)
+    return dict(sorted(((v, values.count(v)) for v in set(values)), key=lambda kv: (-kv[1], kv[0])))
+
+
+def _finite(r: BodyResult) -> bool:
+    tr = r.trajectory
+    return bool(np.isfinite(r.energy_end) and all(np.isfinite(getattr(tr, name)).all() for name in
+                                                  ("q", "qd", "torque", "C", "kinetic", "potential")))
+
+
+def _params(kappa: float) -> DepParams:
+    return DepParams(kappa=kappa)
+
+
+def run_row(label: dict, r: BodyResult) -> dict:
+    """The CSV columns of one run."""
+    o = r.pushes[0] if r.pushes else None
+    row = dict(label, mode_before=o.mode_before if o else "", outcome=o.outcome if o else "",
+               recovery_s="" if o is None or o.recovery_s is None else o.recovery_s,
+               mode_after=o.mode_after if o else "", mode_end=r.mode,
+               push_time=o.push.time if o else "", push_joint=o.push.joint if o else "",
+               push_torque=o.push.torque if o else "", push_duration=o.push.duration if o else "",
+               energy_end=r.energy_end)
+    for j in r.joints:
+        row[f"{j.name}_amplitude"], row[f"{j.name}_frequency"] = j.amplitude, j.frequency
+    row.update(realtime_factor=r.realtime_factor, wall_s=r.wall_s, recording=r.recording or "")
+    return row
+
+
+def check_protocol(kappas, seeds, seconds, push_torque) -> tuple[tuple[float, ...], int, float, float]:
+    """The protocol's numbers, or a ParameterError that says what would be valid."""
+    kappas = protocols.distinct_positive("kappas", kappas)
+    seeds = protocols.check_count("seeds", seeds)
+    if isinstance(seconds, bool) or not isinstance(seconds, (int, float)) or not np.isfinite(seconds) \
+            or seconds < 2 * PUSH_DURATION + 0.2:
+        raise ParameterError("seconds", seconds, "must be a finite number of seconds ≥ 0.3 (the push comes at half "
+                             "time, and the recovery needs time after it), e.g. 30")
+    if isinstance(push_torque, bool) or not isinstance(push_torque, (int, float)) or not np.isfinite(push_torque):
+        raise ParameterError("push_torque", push_torque, "must be a finite torque [N m], e.g. 10")
+    return kappas, seeds, float(seconds), float(push_torque)
+
+
+def short_circuit_contrast(kappa: float, starts: np.ndarray, seeds: int, steps: int) -> dict:
+    """Short-circuit DEP at κ: (a) from the closed loop's starts (x0 rows of ``starts``, C0 = 0),
+    (b) from ``seeds`` random x0 ∈ [−1, 1]² with C0 = I; each run ``steps`` DEP steps, classified
+    by :func:`.attractors.classify`, counted as the body's mode names."""
+    from dep_arm.experiments.attractors import CLASS_NAMES, DEFAULT_KEEP, DEFAULT_MAP_C0, classify, dep_tails
+
+    params = _params(kappa)
+    window = max(1, min(100, steps // 2))
+    random_x0 = protocols.rng(0, protocols.SHORT_CIRCUIT_STARTS).uniform(-1.0, 1.0, size=(seeds, 2))
+    out = {"kappa": kappa, "steps": steps}
+    for key, x0s, C0 in (("short_circuit_body_start", starts, np.zeros((2, 2))),
+                         ("short_circuit_identity", random_x0, np.asarray(DEFAULT_MAP_C0, dtype=float))):
+        tails = dep_tails(np.ascontiguousarray(x0s[:, :2]), C0, params, steps, min(DEFAULT_KEEP, steps + 1), window)
+        labels = classify(tails, params).label
+        out[key] = _counts(SHORT_CIRCUIT_MODES[CLASS_NAMES[int(k)]] for k in labels)
+    return out
+
+
+def run_body_experiment(
+    arm: Arm | None = None,
+    *,
+    kappas=DEFAULT_KAPPAS,
+    seeds: int = DEFAULT_SEEDS,
+    seconds: float = DEFAULT_SECONDS,
+    push_torque: float = PUSH_TORQUE,
+    out: Path | str | None = None,
+    record: bool = True,
+    progress: Progress | None = None,
+) -> BodyStudy:
+    """Run the protocol (module docstring) and write ``body.csv`` (one row per run), ``body.json``,
+    ``body-modes.png`` and, with ``record``, one recording per run under ``recordings/`` in ``out``."""
+    import dataclasses
+
+    from dep_arm.body import simulate
+    from dep_arm.experiments.reach import default_arm
+    from dep_arm.experiments.study import ensure_out, prepare_out, quiet, write_csv, write_json
+
+    kappas, seeds, seconds, push_torque = check_protocol(kappas, seeds, seconds, push_torque)
+    if arm is not None and arm.n_joints != 2:
+        raise ParameterError("arm", arm.urdf_path.name, "must have 2 joints: the contrast is with the paper's "
+                             "two-neuron short-circuit DEP")
+    out = prepare_out(out) if out is not None else None
+    progress = progress or quiet
+    arm = arm or default_arm()
+    push = Push(time=seconds / 2, joint=PUSH_JOINT, torque=push_torque, duration=PUSH_DURATION)
+    t0 = time.perf_counter()
+    runs, labels = [], []
+    total = len(PLANES) * len(kappas) * seeds
+    for plane in PLANES:
+        for kappa in kappas:
+            for seed in range(seeds):
+                options = BodyOptions(seconds=seconds, plane=plane, pushes=(push,), seed=seed)
+                result = simulate(arm, _params(kappa), options)
+                name = f"body-{plane}-k{kappa:g}-s{seed}"
+                if out is not None and record:
+                    from dep_arm.recording.body import record_body
+
+                    written = record_body(result, ensure_out(out) / "recordings" / f"{name}.rrd", arm)
+                    result = dataclasses.replace(result, recording=str(written))
+                runs.append(result)
+                labels.append({"run": name, "plane": plane, "kappa": kappa, "seed": seed})
+                o = result.pushes[0]
+                ending = (f"recovered in {o.recovery_s:.2f} s" if o.outcome == "recovered" and o.recovery_s is not None
+                          else f"{o.outcome} ({o.mode_after})")
+                progress(f"body {len(runs):>{len(str(total))}}/{total} {name}: {o.mode_before}, push {ending}, "
+                         f"end {result.mode} ({result.wall_s:.2f} s)")
+    from dep_arm.experiments.attractors import DEFAULT_MAP_STEPS
+
+    contrast = []
+    for kappa in kappas:
+        starts = np.array([r.trajectory.x[0] for r, label in zip(runs, labels) if label["kappa"] == kappa])
+        contrast.append(short_circuit_contrast(kappa, starts, seeds, DEFAULT_MAP_STEPS))
+    study = BodyStudy(runs, labels, kappas, seeds, seconds, push, contrast, time.perf_counter() - t0)
+    if out is not None:
+        from dep_arm.experiments.body_figures import body_figure
+
+        ensure_out(out)
+        files = [write_csv(out / "body.csv", study.rows()), body_figure(study, out / "body-modes.png")]
+        study.files = [str(f) for f in [*files, out / "body.json"]] + [r.recording for r in runs if r.recording]
+        write_json(out / "body.json", study.to_json())
+    return study
