@@ -45,7 +45,7 @@ def test_the_experiment_writes_one_row_per_run_a_summary_a_figure_and_a_recordin
         assert row["mode_before"] in MODES and row["mode_after"] in MODES and row["mode_end"] in MODES
         assert row["outcome"] in ("recovered", "new mode")
         assert (row["recovery_s"] != "") == (row["outcome"] == "recovered")
-        assert float(row["push_time"]) == 2.0 and int(row["push_joint"]) == 0 and float(row["push_torque"]) == 10.0
+        assert float(row["push_time"]) == 2.0 and int(row["push_joint"]) == 0 and float(row["push_torque"]) == 20.0
         assert math.isfinite(float(row["energy_end"])) and math.isfinite(float(row["joint1_amplitude"]))
         assert "/recordings/" not in row["recording"] and row["recording"].startswith("recordings/")  # portable
         assert (out / row["recording"]).is_file() and "/world/push/arrow" in read_summary(out / row["recording"])
@@ -70,6 +70,8 @@ def test_the_summary_counts_are_those_of_the_table(study_out):
         assert s["end"] == {m: sum(r["mode_end"] == m for r in mine) for m in MODES}
         recovered = [float(r["recovery_s"]) for r in mine if r["outcome"] == "recovered"]
         assert s["recovered"] == len(recovered) and s["new_mode"] == len(mine) - len(recovered)
+        assert s["new_mode_same_name"] == sum(r["outcome"] == "new mode" and r["mode_after"] == r["mode_before"]
+                                              for r in mine)
         assert s["fraction_recovered"] == len(recovered) / len(mine)
         assert s["median_recovery_s"] == (float(np.median(recovered)) if recovered else None)
 

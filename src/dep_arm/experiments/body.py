@@ -40,10 +40,11 @@ PLANES = ("xz", "xy")
 DEFAULT_KAPPAS = (1.0, 2.0, 3.0)
 DEFAULT_SEEDS = 20
 DEFAULT_SECONDS = 30.0
-#: The push: as strong as the paper arm's servo limit (10 N m), for the contract's default 0.05 s
-#: (an impulse of 0.5 N m s: ~0.7 rad/s on the outstretched arm's first joint).
-PUSH_TORQUE = 10.0
-PUSH_DURATION = 0.05
+#: The push: twice the paper arm's servo limit (10 N m) for 0.1 s, an impulse of 2 N m s. Measured
+#: on the resting horizontal arm (κ = 2, seed 0): 10 N m for 0.05 s moved it by 0.006 rad (the servo
+#: absorbs it, nothing to recover from); 20 N m for 0.1 s by 0.45 rad.
+PUSH_TORQUE = 20.0
+PUSH_DURATION = 0.1
 PUSH_JOINT = 0
 #: Short-circuit DEP's kinds, read as the body's modes.
 SHORT_CIRCUIT_MODES = {"zero": "rest", "period-2": "oscillation", "rotation": "rotation"}
@@ -108,6 +109,9 @@ class BodyStudy:
                     "median_recovery_s": float(np.median(recovered)) if recovered else None,
                     "max_recovery_s": float(np.max(recovered)) if recovered else None,
                     "new_mode": sum(1 for o in outcomes if o.outcome == "new mode"),
+                    # "new mode" also when the mode's name stayed but its amplitude or frequency moved by > 10 %
+                    "new_mode_same_name": sum(1 for o in outcomes if o.outcome == "new mode"
+                                              and o.mode_after == o.mode_before),
                     "fraction_new_mode": (sum(1 for o in outcomes if o.outcome == "new mode") / len(outcomes)
                                           if outcomes else None),
                     "transitions": _tally(f"{o.mode_before} → {o.mode_after}" for o in outcomes
@@ -136,7 +140,8 @@ class BodyStudy:
             emerged = ", ".join(f"{m} {n}" for m, n in row["emerged"].items() if n)
             median = "–" if row["median_recovery_s"] is None else f"{row['median_recovery_s']:.2f} s"
             lines.append(f"{row['plane']} κ {row['kappa']:g}: {emerged}; push: {row['recovered']}/{row['pushed']} "
-                         f"recovered (median {median}), {row['new_mode']} new mode")
+                         f"recovered (median {median}), {row['new_mode']} new mode "
+                         f"({row['new_mode_same_name']} of them the same mode, other amplitude or frequency)")
         for row in self.contrast():
             rule = ", ".join(f"{m} {n}" for m, n in row.get("short_circuit_identity", {}).items() if n)
             lines.append(f"short-circuit DEP κ {row['kappa']:g} (C0 = I, random x0): {rule}")

@@ -74,7 +74,8 @@ def _recoveries(ax, study: BodyStudy) -> None:
     ax.set_ylim(bottom=0)
     ax.set_ylabel("recovery time after the push's end [s]")
     push = study.push
-    ax.set_title(f"Recovery from a push of {push.torque:g} N m on joint {push.joint} for {push.duration:g} s "
+    joint = study.runs[0].joint_names[push.joint] if study.runs else f"joint {push.joint}"
+    ax.set_title(f"Recovery from a push of {push.torque:g} N m on {joint} for {push.duration:g} s "
                  f"at t = {push.time:g} s\n(dots: runs back in their mode; bar: median)", fontsize=9, pad=26)
 
 

@@ -19,7 +19,7 @@ from dep_arm.body.result import PLANE_ROTATIONS
 from dep_arm.errors import RecordingError
 from dep_arm.recording.body_layout import body_blueprint, body_description, body_headline, push_text, recovery_text
 from dep_arm.recording.files import prepare_path, write_recording
-from dep_arm.recording.style import _CURRENT, _PALETTE, _PATH, _TARGET, SERIES_AGGREGATION, STEP, TIME
+from dep_arm.recording.style import _CURRENT, _PALETTE, _PATH, SERIES_AGGREGATION, STEP, TIME
 from dep_arm.recording.urdf import log_posed_urdf
 
 if TYPE_CHECKING:
@@ -230,7 +230,7 @@ def _log_series(rec, result: BodyResult) -> None:
         series(rec, f"joints/target/{name}", tr.target[:, j], t, name=f"{name} servo target [rad]",
                color=_faint(colour))
         series(rec, f"torque/servo/{name}", tr.torque[:, j], t, name=f"{name} servo [N m]", color=colour)
-        series(rec, f"torque/external/{name}", tr.external[:, j], t, name=f"{name} push [N m]", color=_TARGET)
+        series(rec, f"torque/external/{name}", tr.external[:, j], t, name=f"{name} push [N m]", color=_PUSH)
     n = tr.C.shape[1]
     for symbol, entity, matrices in (("C", "C", tr.C), ("Ĉ", "C_hat", tr.C_hat)):
         for i in range(n):

@@ -167,7 +167,7 @@ def body_blueprint(result: BodyResult) -> rrb.Blueprint:
                  _matrix_views("Ĉ", "C_hat", tr.C_hat, legend, whole), active_tab=0),
         rrb.Tabs(rrb.TextLogView(name="events (pushes)", origin="/events"),
                  rrb.TextDocumentView(name="description", origin="/description"), active_tab=0),
-        row_shares=[2.3, 2.2, 1.8, 2.0, 1.1],
+        row_shares=[1.7, 2.2, 2.2, 2.0, 1.0],
     )
     return rrb.Blueprint(
         rrb.Horizontal(rrb.Vertical(arm, path, row_shares=[3, 1.3]), series, column_shares=[3, 2]),
