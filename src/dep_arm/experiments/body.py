@@ -2,7 +2,8 @@
 and what short-circuit DEP does with the same κ (paper §4.2: body or rule?).
 
 Protocol: the paper's arm (urdf/planar_2dof) in the vertical x–z plane, where gravity acts, and in
-its own horizontal x–y plane; κ ∈ {1, 2, 3} (τ, ρ, h at their defaults); 20 seeds each (a seed
+its own horizontal x–y plane; κ ∈ {1, 2, 3} (τ, ρ, h at the body's defaults: dep.cpp's τ = 10
+ticks, ρ = 1e-12, h = 0); 20 seeds each (a seed
 sets the small initial joint offsets, the only randomness). One run of 30 s per (plane, κ, seed),
 pushed once at half time: PUSH_TORQUE on joint 0 for PUSH_DURATION.
 
@@ -10,7 +11,7 @@ Per run: the mode that emerged (over the 5 s before the push: the pre-push windo
 :func:`dep_arm.body.modes.recovery`), how the push ended (recovered, after how long, or a new
 mode) and the mode at the end (last 10 s).
 
-The contrast, short-circuit DEP (no body) with the same κ, τ, ρ, h, classified by the attractor
+The contrast, short-circuit DEP (no body) with the same κ, τ, ρ, h (one DEP step per tick), classified by the attractor
 classifier (:mod:`.attractors`: zero, period-2, rotation, read as rest, oscillation, rotation):
 (a) from the closed loop's own start (its first sensor values, C0 = 0, zero velocities) and
 (b) from the attractor map's start (C0 = I) at 20 seeded random x0 ∈ [−1, 1]²; each for the
@@ -151,7 +152,7 @@ class BodyStudy:
         return {"experiment": self.experiment, "total": self.total, "successes": self.successes,
                 "protocol": {"planes": list(PLANES), "kappas": list(self.kappas), "seeds": self.seeds,
                              "seconds": self.seconds, "push": vars(self.push),
-                             "params": {k: v for k, v in DepParams().to_dict().items() if k != "kappa"},
+                             "params": {k: v for k, v in _params(1.0).to_dict().items() if k != "kappa"},
                              "modes": list(MODES)},
                 "summary": self.summary_rows(), "contrast": self.contrast(),
                 "trials": [dict(r.to_json(), protocol=label) for label, r in zip(self.labels, self.runs)],
@@ -177,7 +178,12 @@ def _finite(r: BodyResult) -> bool:
 
 
 def _params(kappa: float) -> DepParams:
-    return DepParams(kappa=kappa)
+    """The rule's parameters at κ: the body's defaults for the rest (dep.cpp's τ and ρ,
+    :func:`dep_arm.body.controller.body_params`), for the closed loop and the short-circuit alike, so
+    the two differ only in what closes the loop."""
+    from dep_arm.body.controller import body_params
+
+    return body_params(kappa=kappa)
 
 
 def run_row(label: dict, r: BodyResult) -> dict:
