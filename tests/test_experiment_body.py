@@ -55,6 +55,8 @@ def test_the_experiment_writes_one_row_per_run_a_summary_a_figure_and_a_recordin
     assert "NaN" not in text and "Infinity" not in text
     saved = json.loads(text)
     assert saved["total"] == len(rows) and len(saved["trials"]) == len(rows)
+    for row in saved["contrast"]:  # the rule alone: one run per seed from each start
+        assert sum(row["short_circuit_body_start"].values()) == sum(row["short_circuit_identity"].values()) == 2
     assert set(saved["files"]) == {"body.csv", "body-modes.png", "body.json", *[r["recording"] for r in rows]}
 
 

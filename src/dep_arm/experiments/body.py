@@ -284,7 +284,9 @@ def run_body_experiment(
 
     contrast = []
     for kappa in kappas:
-        starts = np.array([r.trajectory.x[0] for r, label in zip(runs, labels) if label["kappa"] == kappa])
+        # One start per seed: the seed alone sets the initial angles, the same in both planes.
+        starts = np.array([r.trajectory.x[0] for r, label in zip(runs, labels)
+                           if label["kappa"] == kappa and label["plane"] == PLANES[0]])
         contrast.append(short_circuit_contrast(kappa, starts, seeds, DEFAULT_MAP_STEPS))
     study = BodyStudy(runs, labels, kappas, seeds, seconds, push, contrast, time.perf_counter() - t0)
     if out is not None:
