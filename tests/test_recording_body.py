@@ -172,6 +172,7 @@ def test_each_push_is_an_event_a_plot_marker_and_an_arrow_on_the_pushed_link_whi
     origins = column(out, "/world/push/arrow", "Arrows3D:origins")
     at = seconds(out, "/world/push/arrow", "Arrows3D:vectors")
     drawn = np.array([len(a) for a in arrows])
+    assert at[0] == 0.0 and drawn[0] == 0  # present, empty, from the first tick: the viewer draws it then
     for push in result.options.pushes:
         inside = (at >= push.time - 1e-9) & (at < push.time + PUSH_SHOWN_S)
         assert inside.sum() == round(PUSH_SHOWN_S * CONTROL_HZ) and np.all(drawn[inside] == 1)

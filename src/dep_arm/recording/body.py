@@ -172,8 +172,10 @@ def _log_pushes(rec, result: BodyResult, arm: Arm, rotation: np.ndarray) -> None
             rings.append(origins[r, push.joint])
             labels.append(f"push {k + 1}: {push.torque:+g} N m on {result.joint_names[push.joint]}")
         lengths.append(len(active))
-    # Rows with no arrow just after each window clear it; rerun keeps the latest value otherwise.
-    ends = np.setdiff1d(np.clip(rows + 1, 0, n - 1), rows)
+    # Rows with no arrow just after each window clear it (rerun keeps the latest value otherwise),
+    # and one at tick 0: the viewer (0.41) never drew an entity whose first row came after the
+    # cursor had started playing (seen under Xvfb: no arrow at the push).
+    ends = np.setdiff1d(np.union1d(np.clip(rows + 1, 0, n - 1), [0]), rows)
     every = np.concatenate([rows, ends])
     order = np.argsort(every, kind="stable")
     lengths = np.concatenate([lengths, np.zeros(len(ends), dtype=int)])[order]

@@ -128,10 +128,11 @@ def _grid(result: BodyResult):
     return rrb.LineGrid3D(visible=result.options.plane != "xz")
 
 
-def body_blueprint(result: BodyResult) -> rrb.Blueprint:
+def body_blueprint(result: BodyResult, time_panel=None) -> rrb.Blueprint:
     """The default layout: the arm (seen square on to its plane, with a trail of TRAIL_S) and the
     whole path on the left; headline, joint angles and targets, torques, energy, C and Ĉ, the
-    events and the description on the right."""
+    events and the description on the right. ``time_panel`` replaces the default (playing in a
+    loop on ``time``), e.g. to loop over a selection for a picture."""
     import rerun.blueprint as rrb
 
     from dep_arm.recording.blueprint import _matrix_views, _range
@@ -172,7 +173,7 @@ def body_blueprint(result: BodyResult) -> rrb.Blueprint:
     return rrb.Blueprint(
         rrb.Horizontal(rrb.Vertical(arm, path, row_shares=[3, 1.3]), series, column_shares=[3, 2]),
         # Playing in a loop on simulated time: the file opens as the arm moving, at 1× speed.
-        rrb.TimePanel(timeline=TIME, state="collapsed", play_state="playing", loop_mode="all"),
+        time_panel or rrb.TimePanel(timeline=TIME, state="collapsed", play_state="playing", loop_mode="all"),
         rrb.BlueprintPanel(state="hidden"),
         rrb.SelectionPanel(state="hidden"),
     )
