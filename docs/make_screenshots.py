@@ -4,7 +4,7 @@
 
 Each kind runs its ``dep-arm`` command (writing an ``.rrd`` into ``--work``), then opens it in the
 rerun viewer under a virtual X display with software Vulkan and saves what a user sees on open as
-``docs/recording-<kind>.png`` (1600×900). Needs the Debian packages ``xvfb`` and
+``docs/recording-<kind>.png`` (1600×900; the body recording at its push, see SHOT_AT). Needs the Debian packages ``xvfb`` and
 ``mesa-vulkan-drivers`` (``apt-get install -y xvfb mesa-vulkan-drivers xdotool``; the GL renderer
 fails under Xvfb; xdotool parks the pointer so no hover tooltip is shot). Also prints each
 recording's size and the time its command took.
@@ -22,6 +22,8 @@ from pathlib import Path
 DOCS = Path(__file__).resolve().parent
 REPO = DOCS.parent
 WINDOW = (1600, 900)
+#: The seed of the body recording's run (its initial joint offsets).
+BODY_SEED = 5
 
 #: kind → (dep-arm arguments, the recording it writes relative to the work folder)
 KINDS = {
@@ -38,6 +40,38 @@ KINDS = {
                       "--sigma", "1e-3"], "reach-robust.rrd"),
 }
 
+#: The body recording's run: the paper's arm in the vertical plane, pushed once (the body experiment's push).
+BODY = dict(plane="xz", kappa=2.0, seed=BODY_SEED, push=(15.0, 0, 20.0, 0.1))
+KINDS["body"] = (["body", "--plane", BODY["plane"], "--kappa", f"{BODY['kappa']:g}", "--seed", str(BODY["seed"]),
+                  "--push", "{:g}:{}:{:g}".format(*BODY["push"][:3]), "--push-duration", f"{BODY['push'][3]:g}"],
+                 "body.rrd")
+#: Kinds shown at a later moment than the one they open at, and that moment [s of their `time` timeline]:
+#: the body recording opens playing from 0, and its picture shows the push. The viewer under
+#: --screenshot-to shoots after a fixed VIEWER_SHOT_S of playback (measured: 0.700 s, rerun 0.41, in
+#: every run), so the picture plays the recording faster, through a blueprint file of its own.
+SHOT_AT = {"body": 15.3}
+VIEWER_SHOT_S = 0.7
+
+
+def shot_blueprint(kind: str, work: Path) -> Path:
+    """``kind``'s own layout, playing at the speed that puts SHOT_AT[kind] on screen, as an .rbl."""
+    import rerun.blueprint as rrb
+
+    from dep_arm.body import simulate
+    from dep_arm.body.result import BodyOptions, Push
+    from dep_arm.experiments.body import _params
+    from dep_arm.kinematics import Arm, default_urdf_path
+    from dep_arm.recording.body_layout import body_blueprint
+    from dep_arm.recording.files import APPLICATION_ID
+
+    result = simulate(Arm.from_urdf(default_urdf_path()), _params(BODY["kappa"]),
+                      BodyOptions(plane=BODY["plane"], seed=BODY["seed"], pushes=(Push(*BODY["push"]),)))
+    panel = rrb.TimePanel(timeline="time", state="collapsed", play_state="playing",
+                          playback_speed=SHOT_AT[kind] / VIEWER_SHOT_S)
+    path = work / f"{kind}.rbl"
+    body_blueprint(result, panel).save(APPLICATION_ID, path)
+    return path
+
 
 def record(kind: str, work: Path) -> tuple[Path, float]:
     """Run ``kind``'s command; return its recording and the command's wall time [s]."""
@@ -52,12 +86,14 @@ def record(kind: str, work: Path) -> tuple[Path, float]:
     return out, took
 
 
-def screenshot(rrd: Path, png: Path) -> None:
-    """What the viewer shows on opening ``rrd``, saved as ``png`` at WINDOW size."""
+def screenshot(rrd: Path, png: Path, blueprint: Path | None = None) -> None:
+    """What the viewer shows on opening ``rrd`` (with ``blueprint``, an .rbl, in place of its own
+    layout), saved as ``png`` at WINDOW size."""
     if shutil.which("xvfb-run") is None:
         raise SystemExit("xvfb-run not found: apt-get install -y xvfb mesa-vulkan-drivers")
     raw = png.with_suffix(".raw.png")
-    viewer = [sys.executable, "-m", "rerun", str(rrd), "--renderer", "vulkan", "--screenshot-to", str(raw),
+    viewer = [sys.executable, "-m", "rerun", str(rrd), *([str(blueprint)] if blueprint else []),
+              "--renderer", "vulkan", "--screenshot-to", str(raw),
               "--window-size", f"{WINDOW[0]}x{WINDOW[1]}", "--new"]
     # Xvfb's pointer sits over the 3D view and the viewer draws a hover tooltip there: keep it parked
     # in the top-left corner (xdotool, the Debian package of that name) while the viewer starts.
@@ -92,7 +128,7 @@ def main() -> None:
     for kind in kinds:
         rrd, took = record(kind, options.work)
         png = options.out / f"recording-{kind}.png"
-        screenshot(rrd, png)
+        screenshot(rrd, png, shot_blueprint(kind, options.work) if kind in SHOT_AT else None)
         print(f"{kind}: {rrd} {rrd.stat().st_size / 1e6:.2f} MB, command {took:.1f} s -> {png}")
 
 

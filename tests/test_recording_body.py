@@ -25,6 +25,8 @@ from dep_arm.recording.body import PUSH_SHOWN_S, joint_frames, record_body  # no
 
 CONTROL_HZ = 50.0
 PUSHES = (Push(time=2.0, joint=0, torque=3.0), Push(time=4.5, joint=1, torque=-2.0, duration=0.1))
+#: A push after which the mode kept its name but not its amplitude or frequency.
+SAME_NAME = Push(time=1.0, joint=0, torque=1.0)
 
 
 def make_body_result(arm, plane: str = "xz", seconds: float = 6.0, pushes=PUSHES) -> BodyResult:
@@ -198,6 +200,18 @@ def test_the_headline_says_the_mode_and_how_each_push_ended(recorded):
     assert "⚠ push 2 at t = 4.5 s, -2 N m on joint2 for 0.1 s: new mode: oscillation → rotation" in text
     description = document(out, "/description")
     assert "| options.plane | xz |" in description and "rerun-sdk" in description
+
+
+def test_a_new_mode_that_kept_its_name_is_said_as_such(arm, tmp_path):
+    import dataclasses
+
+    result = make_body_result(arm, seconds=2.0, pushes=(SAME_NAME,))
+    (outcome,) = result.pushes
+    result = dataclasses.replace(result, pushes=(dataclasses.replace(outcome, mode_after="oscillation",
+                                                                     recovery_s=None, outcome="new mode"),))
+    text = document(record_body(result, tmp_path / "b.rrd", arm), "/headline")
+    assert "did not come back: still oscillation, but never again within 10 % of its amplitude" in text
+    assert "→" not in text
 
 
 def test_an_arm_other_than_the_simulated_one_is_refused_before_anything_is_written(arm, tmp_path):

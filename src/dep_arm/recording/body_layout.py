@@ -8,6 +8,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from dep_arm.body.modes import RECOVERY_TOLERANCE
 from dep_arm.recording.style import STEP, TIME
 
 if TYPE_CHECKING:
@@ -38,6 +39,10 @@ def push_text(result: BodyResult, k: int) -> str:
     if o.outcome == "recovered":
         end = (f"recovered, back in {o.mode_before} {o.recovery_s:.2f} s after it" if o.recovery_s is not None
                else f"recovered ({o.mode_before})")
+    elif o.mode_after == o.mode_before:
+        # The classifier's "new mode" also covers the same name at another amplitude or frequency.
+        end = (f"did not come back: still {o.mode_after}, but never again within "
+               f"{100 * RECOVERY_TOLERANCE:g} % of its amplitude and frequency before")
     else:
         end = f"new mode: {o.mode_before} → {o.mode_after}"
     return (f"push {k + 1} at t = {p.time:g} s, {p.torque:+g} N m on {_joint(result, p.joint)} for "
@@ -168,7 +173,7 @@ def body_blueprint(result: BodyResult, time_panel=None) -> rrb.Blueprint:
                  _matrix_views("Ĉ", "C_hat", tr.C_hat, legend, whole), active_tab=0),
         rrb.Tabs(rrb.TextLogView(name="events (pushes)", origin="/events"),
                  rrb.TextDocumentView(name="description", origin="/description"), active_tab=0),
-        row_shares=[1.7, 2.2, 2.2, 2.0, 1.0],
+        row_shares=[1.5, 2.2, 2.2, 2.0, 1.4],
     )
     return rrb.Blueprint(
         rrb.Horizontal(rrb.Vertical(arm, path, row_shares=[3, 1.3]), series, column_shares=[3, 2]),
