@@ -210,7 +210,7 @@ def test_a_new_mode_that_kept_its_name_is_said_as_such(arm, tmp_path):
     result = dataclasses.replace(result, pushes=(dataclasses.replace(outcome, mode_after="oscillation",
                                                                      recovery_s=None, outcome="new mode"),))
     text = document(record_body(result, tmp_path / "b.rrd", arm), "/headline")
-    assert "did not come back: still oscillation, but never again within 10 % of its amplitude" in text
+    assert "not back (still oscillation, but never again within 10 % of its amplitude and frequency)" in text
     assert "→" not in text
 
 

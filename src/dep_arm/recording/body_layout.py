@@ -41,8 +41,8 @@ def push_text(result: BodyResult, k: int) -> str:
                else f"recovered ({o.mode_before})")
     elif o.mode_after == o.mode_before:
         # The classifier's "new mode" also covers the same name at another amplitude or frequency.
-        end = (f"did not come back: still {o.mode_after}, but never again within "
-               f"{100 * RECOVERY_TOLERANCE:g} % of its amplitude and frequency before")
+        end = (f"not back (still {o.mode_after}, but never again within {100 * RECOVERY_TOLERANCE:g} % of "
+               "its amplitude and frequency)")
     else:
         end = f"new mode: {o.mode_before} → {o.mode_after}"
     return (f"push {k + 1} at t = {p.time:g} s, {p.torque:+g} N m on {_joint(result, p.joint)} for "
@@ -62,10 +62,8 @@ def body_headline(result: BodyResult) -> str:
     for k, outcome in enumerate(result.pushes):
         lines.append(f"{'✔' if outcome.outcome == 'recovered' else '⚠'} {push_text(result, k)}.")
     joints = "; ".join(f"{j.name} ±{j.amplitude:.2f} rad at {j.frequency:.2f} Hz" for j in result.joints)
-    if joints:
-        lines.append(f"Last 10 s: {joints}.")
-    lines.append(f"Energy at the end {result.energy_end:.3g} J; simulated at {result.realtime_factor:.3g}× real time "
-                 f"({o.control_hz:g} Hz control, {o.physics_hz:g} Hz physics).")
+    lines.append((f"Last 10 s: {joints}. " if joints else "") + f"Energy at the end {result.energy_end:.3g} J; "
+                 f"{result.realtime_factor:.3g}× real time ({o.control_hz:g} Hz control, {o.physics_hz:g} Hz physics).")
     return lines[0] + "\n\n" + "  \n".join(lines[1:])
 
 
