@@ -42,7 +42,7 @@ def test_the_experiment_writes_one_row_per_run_a_summary_a_figure_and_a_recordin
     assert [(r["plane"], float(r["kappa"]), int(r["seed"])) for r in rows] == [
         (p, 2.0, s) for p in PLANES for s in range(2)]
     for row in rows:
-        assert row["mode_before"] in MODES and row["mode_after"] in MODES and row["mode_end"] in MODES
+        assert {row["mode_emerged"], row["mode_before"], row["mode_after"], row["mode_end"]} <= set(MODES)
         assert row["outcome"] in ("recovered", "new mode")
         assert (row["recovery_s"] != "") == (row["outcome"] == "recovered")
         assert float(row["push_time"]) == 2.0 and int(row["push_joint"]) == 0 and float(row["push_torque"]) == 20.0
@@ -68,7 +68,7 @@ def test_the_summary_counts_are_those_of_the_table(study_out):
     for s in summary:
         mine = [r for r in rows if r["plane"] == s["plane"]]
         assert list(s["emerged"]) == list(MODES)
-        assert s["emerged"] == {m: sum(r["mode_before"] == m for r in mine) for m in MODES}
+        assert s["emerged"] == {m: sum(r["mode_emerged"] == m for r in mine) for m in MODES}
         assert s["end"] == {m: sum(r["mode_end"] == m for r in mine) for m in MODES}
         recovered = [float(r["recovery_s"]) for r in mine if r["outcome"] == "recovered"]
         assert s["recovered"] == len(recovered) and s["new_mode"] == len(mine) - len(recovered)
@@ -112,3 +112,21 @@ def test_bad_protocol_numbers_are_parameter_errors_before_anything_runs(tmp_path
     with pytest.raises(ParameterError, match="seconds"):
         run_body_experiment(seconds=math.inf, out=tmp_path / "out")
     assert not (tmp_path / "out").exists()
+
+
+def test_the_emerged_mode_is_judged_on_the_ten_seconds_before_the_push(study_out):
+    import dataclasses
+
+    from dep_arm.experiments.body import emerged_mode
+
+    run = study_out[0].runs[0]
+    tr = run.trajectory
+    push = run.pushes[0].push.time
+    swing = np.where(tr.time[:, None] < push, 0.5 * np.sin(2 * math.pi * 1.0 * tr.time)[:, None], 0.0)
+    swinging = dataclasses.replace(run, trajectory=dataclasses.replace(tr, q=np.repeat(swing, 2, axis=1)),
+                                   mode="rest")
+    assert emerged_mode(swinging) == "oscillation"  # the run's end (rest) does not count
+    wave = 0.5 * np.sin(2 * math.pi * 1.0 * tr.time)[:, None]
+    moving_after = np.where(tr.time[:, None] < push, 0.2, 0.2 + wave).repeat(2, axis=1)
+    resting = dataclasses.replace(run, trajectory=dataclasses.replace(tr, q=moving_after), mode="oscillation")
+    assert emerged_mode(resting) == "rest"  # the motion after the push does not count either

@@ -7,9 +7,9 @@ ticks, ρ = 1e-12, h = 0); 20 seeds each (a seed
 sets the small initial joint offsets, the only randomness). One run of 30 s per (plane, κ, seed),
 pushed once at half time: PUSH_TORQUE on joint 0 for PUSH_DURATION.
 
-Per run: the mode that emerged (over the 5 s before the push: the pre-push window of
-:func:`dep_arm.body.modes.recovery`), how the push ended (recovered, after how long, or a new
-mode) and the mode at the end (last 10 s).
+Per run: the mode that emerged (over the 10 s before the push, :func:`emerged_mode`), how the
+push ended (:func:`dep_arm.body.modes.recovery`: back in its pre-push mode, after how long, or
+not) and the mode at the end (last 10 s).
 
 The contrast, short-circuit DEP (no body) with the same κ, τ, ρ, h (one DEP step per tick), classified by the attractor
 classifier (:mod:`.attractors`: zero, period-2, rotation, read as rest, oscillation, rotation):
@@ -103,7 +103,7 @@ class BodyStudy:
                 recovered = [o.recovery_s for o in outcomes if o.outcome == "recovered" and o.recovery_s is not None]
                 out.append({
                     "plane": plane, "kappa": kappa, "runs": len(runs),
-                    "emerged": _counts(o.mode_before for o in outcomes),
+                    "emerged": _counts(emerged_mode(r) for r in runs),
                     "end": _counts(r.mode for r in runs),
                     "pushed": len(outcomes), "recovered": len(recovered),
                     "fraction_recovered": len(recovered) / len(outcomes) if outcomes else None,
@@ -129,7 +129,7 @@ class BodyStudy:
             for plane in PLANES:
                 runs = [r for r, label in zip(self.runs, self.labels) if label["plane"] == plane
                         and label["kappa"] == kappa]
-                entry[f"body_{plane}"] = _counts(r.pushes[0].mode_before for r in runs if r.pushes)
+                entry[f"body_{plane}"] = _counts(emerged_mode(r) for r in runs)
             entry.update({k: v for k, v in rows.get(kappa, {}).items() if k != "kappa"})
             out.append(entry)
         return out
@@ -171,6 +171,20 @@ def _tally(values) -> dict[str, int]:
     return dict(sorted(((v, values.count(v)) for v in set(values)), key=lambda kv: (-kv[1], kv[0])))
 
 
+def emerged_mode(r: BodyResult) -> str:
+    """The mode over the SUMMARY_SECONDS (10 s) before the first push, or the run's last 10 s
+    without one: the window the run's own mode is judged on. (The 5 s pre-push window of the
+    recovery holds less than one period of the arm's slowest swings, ~0.1 Hz, and called most
+    of them irregular where 10 s called them oscillations.)"""
+    from dep_arm.body import modes
+
+    if not r.pushes:
+        return r.mode
+    tr = r.trajectory
+    window = tr.q[(tr.time >= r.pushes[0].push.time - modes.SUMMARY_SECONDS) & (tr.time < r.pushes[0].push.time)]
+    return modes.classify(window, 1.0 / r.options.control_hz) if len(window) >= 2 else r.mode
+
+
 def _finite(r: BodyResult) -> bool:
     tr = r.trajectory
     return bool(np.isfinite(r.energy_end) and all(np.isfinite(getattr(tr, name)).all() for name in
@@ -189,7 +203,8 @@ def _params(kappa: float) -> DepParams:
 def run_row(label: dict, r: BodyResult) -> dict:
     """The CSV columns of one run."""
     o = r.pushes[0] if r.pushes else None
-    row = dict(label, mode_before=o.mode_before if o else "", outcome=o.outcome if o else "",
+    row = dict(label, mode_emerged=emerged_mode(r), mode_before=o.mode_before if o else "",
+               outcome=o.outcome if o else "",
                recovery_s="" if o is None or o.recovery_s is None else o.recovery_s,
                mode_after=o.mode_after if o else "", mode_end=r.mode,
                push_time=o.push.time if o else "", push_joint=o.push.joint if o else "",
@@ -278,7 +293,7 @@ def run_body_experiment(
                 o = result.pushes[0]
                 ending = (f"recovered in {o.recovery_s:.2f} s" if o.outcome == "recovered" and o.recovery_s is not None
                           else f"{o.outcome} ({o.mode_after})")
-                progress(f"body {len(runs):>{len(str(total))}}/{total} {name}: {o.mode_before}, push {ending}, "
+                progress(f"body {len(runs):>{len(str(total))}}/{total} {name}: {emerged_mode(result)}, push {ending}, "
                          f"end {result.mode} ({result.wall_s:.2f} s)")
     from dep_arm.experiments.attractors import DEFAULT_MAP_STEPS
 

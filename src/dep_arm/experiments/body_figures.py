@@ -50,7 +50,8 @@ def _bars(ax, study: BodyStudy) -> None:
 
     ax.legend(handles=[Patch(color=MODE_COLOURS[m], label=m) for m in MODES], loc="upper center",
               bbox_to_anchor=(0.5, -0.24), ncol=len(MODES), fontsize=8, frameon=False)
-    ax.set_title("Mode before the push: classic DEP through the body vs short-circuit DEP, the rule alone\n"
+    ax.set_title("Mode over the 10 s before the push: classic DEP through the body vs short-circuit DEP, the rule "
+                 "alone\n"
                  "(C0 = I: random x0; C0 = 0: the body's start; zero → rest, period-2 → oscillation)", fontsize=9)
 
 
