@@ -41,9 +41,10 @@ KINDS = {
 }
 
 #: The body recording's run: the paper's arm in the vertical plane, pushed once (the body experiment's push).
-BODY = dict(plane="xz", kappa=2.0, seed=BODY_SEED, push=(15.0, 0, 20.0, 0.1))
+BODY = dict(plane="xz", kappa=2.0, seed=BODY_SEED, push=(15.0, 0, 60.0, 0.1), effort=30.0)
 KINDS["body"] = (["body", "--plane", BODY["plane"], "--kappa", f"{BODY['kappa']:g}", "--seed", str(BODY["seed"]),
-                  "--push", "{:g}:{}:{:g}".format(*BODY["push"][:3]), "--push-duration", f"{BODY['push'][3]:g}"],
+                  "--push", "{:g}:{}:{:g}".format(*BODY["push"][:3]), "--push-duration", f"{BODY['push'][3]:g}",
+                  "--effort", f"{BODY['effort']:g}"],
                  "body.rrd")
 #: Kinds shown at a later moment than the one they open at, and that moment [s of their `time` timeline]:
 #: the body recording opens playing from 0, and its picture shows the push. The viewer under
@@ -65,7 +66,8 @@ def shot_blueprint(kind: str, work: Path) -> Path:
     from dep_arm.recording.files import APPLICATION_ID
 
     result = simulate(Arm.from_urdf(default_urdf_path()), _params(BODY["kappa"]),
-                      BodyOptions(plane=BODY["plane"], seed=BODY["seed"], pushes=(Push(*BODY["push"]),)))
+                      BodyOptions(plane=BODY["plane"], seed=BODY["seed"], pushes=(Push(*BODY["push"]),),
+                                  effort=BODY["effort"]))
     panel = rrb.TimePanel(timeline="time", state="collapsed", play_state="playing",
                           playback_speed=SHOT_AT[kind] / VIEWER_SHOT_S)
     path = work / f"{kind}.rbl"

@@ -45,7 +45,7 @@ def test_the_experiment_writes_one_row_per_run_a_summary_a_figure_and_a_recordin
         assert {row["mode_emerged"], row["mode_before"], row["mode_after"], row["mode_end"]} <= set(MODES)
         assert row["outcome"] in ("recovered", "new mode")
         assert (row["recovery_s"] != "") == (row["outcome"] == "recovered")
-        assert float(row["push_time"]) == 2.0 and int(row["push_joint"]) == 0 and float(row["push_torque"]) == 20.0
+        assert float(row["push_time"]) == 2.0 and int(row["push_joint"]) == 0 and float(row["push_torque"]) == 60.0
         assert math.isfinite(float(row["energy_end"])) and math.isfinite(float(row["joint1_amplitude"]))
         assert "/recordings/" not in row["recording"] and row["recording"].startswith("recordings/")  # portable
         assert (out / row["recording"]).is_file() and "/world/push/arrow" in read_summary(out / row["recording"])

@@ -208,7 +208,8 @@ def body(out: Out = Path("results"), no_record: NoRecord = False, as_json: Json 
          seconds: Annotated[Optional[float], typer.Option(help="Simulated time per run [s] (default 30); the push "
                                                           "comes at half time.", show_default=False)] = None,
          push_torque: Annotated[Optional[float], typer.Option(help="The push's torque on joint 0 [N m] for 0.1 s "
-                                                              "(default 20).", show_default=False)] = None,
+                                                              "(default 60: twice the 30 N m servos).",
+                                                              show_default=False)] = None,
          ) -> None:
     """Classic DEP through the simulated arm, vertical (x–z) and horizontal (x–y): modes per κ, one push per run."""
     from dep_arm.experiments.body import run_body_experiment

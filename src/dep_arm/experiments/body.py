@@ -5,7 +5,8 @@ Protocol: the paper's arm (urdf/planar_2dof) in the vertical x–z plane, where 
 its own horizontal x–y plane; κ ∈ {1, 2, 3} (τ, ρ, h at the body's defaults: dep.cpp's τ = 10
 ticks, ρ = 1e-12, h = 0); 20 seeds each (a seed
 sets the small initial joint offsets, the only randomness). One run of 30 s per (plane, κ, seed),
-pushed once at half time: PUSH_TORQUE on joint 0 for PUSH_DURATION.
+pushed once at half time: PUSH_TORQUE on joint 0 for PUSH_DURATION; servos limited to
+SERVO_EFFORT.
 
 Per run: the mode that emerged (over the 10 s before the push, :func:`emerged_mode`), how the
 push ended (:func:`dep_arm.body.modes.recovery`: back in its pre-push mode, after how long, or
@@ -41,10 +42,14 @@ PLANES = ("xz", "xy")
 DEFAULT_KAPPAS = (1.0, 2.0, 3.0)
 DEFAULT_SEEDS = 20
 DEFAULT_SECONDS = 30.0
-#: The push: twice the paper arm's servo limit (10 N m) for 0.1 s, an impulse of 2 N m s. Measured
-#: on the resting horizontal arm (κ = 2, seed 0): 10 N m for 0.05 s moved it by 0.006 rad (the servo
-#: absorbs it, nothing to recover from); 20 N m for 0.1 s by 0.45 rad.
-PUSH_TORQUE = 20.0
+#: The servos' torque limit [N m]: the URDF's 10 N m is a placeholder (urdf/planar_2dof/README.md,
+#: item 5) below the 11.5 N m that holds the arm horizontal against gravity, so a saturated servo
+#: lets it swing as a pendulum; 30 N m is what README "Classic DEP through a body" measured with.
+SERVO_EFFORT = 30.0
+#: The push: twice the servo limit for 0.1 s, an impulse of 6 N m s. Measured on the resting
+#: horizontal arm (κ = 1, seed 0): 20 N m for 0.1 s moved it by 0.03 rad (the servo absorbs it,
+#: nothing to recover from), 60 N m by 0.35 rad.
+PUSH_TORQUE = 60.0
 PUSH_DURATION = 0.1
 PUSH_JOINT = 0
 #: Short-circuit DEP's kinds, read as the body's modes.
@@ -151,7 +156,7 @@ class BodyStudy:
     def to_json(self) -> dict:
         return {"experiment": self.experiment, "total": self.total, "successes": self.successes,
                 "protocol": {"planes": list(PLANES), "kappas": list(self.kappas), "seeds": self.seeds,
-                             "seconds": self.seconds, "push": vars(self.push),
+                             "seconds": self.seconds, "push": vars(self.push), "effort": SERVO_EFFORT,
                              "params": {k: v for k, v in _params(1.0).to_dict().items() if k != "kappa"},
                              "modes": list(MODES)},
                 "summary": self.summary_rows(), "contrast": self.contrast(),
@@ -280,7 +285,7 @@ def run_body_experiment(
     for plane in PLANES:
         for kappa in kappas:
             for seed in range(seeds):
-                options = BodyOptions(seconds=seconds, plane=plane, pushes=(push,), seed=seed)
+                options = BodyOptions(seconds=seconds, plane=plane, pushes=(push,), seed=seed, effort=SERVO_EFFORT)
                 result = simulate(arm, _params(kappa), options)
                 name = f"body-{plane}-k{kappa:g}-s{seed}"
                 if out is not None and record:

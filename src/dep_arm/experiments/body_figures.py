@@ -86,6 +86,8 @@ def body_figure(study: BodyStudy, path: Path) -> Path:
     left, right = fig.subplots(1, 2, width_ratios=[1.35, 1])
     _bars(left, study)
     _recoveries(right, study)
-    fig.suptitle(f"Classic DEP through a simulated body: the paper's arm, {study.seeds} seeds per κ × plane, "
-                 f"{study.seconds:g} s runs", fontsize=11)
+    from dep_arm.experiments.body import SERVO_EFFORT
+
+    fig.suptitle(f"Classic DEP through a simulated body: the paper's arm with {SERVO_EFFORT:g} N m servos, "
+                 f"{study.seeds} seeds per κ × plane, {study.seconds:g} s runs", fontsize=11)
     return save(fig, path)
