@@ -133,6 +133,8 @@ def test_the_series_are_the_trajectory(recorded):
         np.testing.assert_array_equal(scalars(out, f"/torque/servo/{name}"), tr.torque[:, j])
         np.testing.assert_array_equal(scalars(out, f"/torque/external/{name}"), tr.external[:, j])
     np.testing.assert_array_equal(scalars(out, "/dep/C_hat/10"), tr.C_hat[:, 1, 0])
+    np.testing.assert_array_equal(scalars(out, "/dep/x/joint2"), tr.x[:, 1])
+    np.testing.assert_array_equal(scalars(out, "/dep/y/joint1"), tr.y[:, 0])
     np.testing.assert_array_equal(scalars(out, "/energy/kinetic"), tr.kinetic)
     np.testing.assert_allclose(scalars(out, "/energy/total"), tr.kinetic + tr.potential, rtol=1e-15)
     ee = np.array([p[0] for p in column(out, "/world/ee/point", "Points3D:positions")])
@@ -237,3 +239,18 @@ def test_a_failure_mid_write_leaves_neither_the_file_nor_a_temporary_and_keeps_a
         record_body(result, target, arm)
     assert target.read_bytes() == before
     assert [p.name for p in target.parent.iterdir()] == ["b.rrd"]
+
+
+def test_a_simulated_run_is_recorded_tick_for_tick(arm, tmp_path):
+    from dep_arm.body import simulate
+
+    options = BodyOptions(seconds=2.0, plane="xz", pushes=(Push(time=1.0, joint=1, torque=20.0, duration=0.1),))
+    result = simulate(arm, DepParams(kappa=2.0, tau=10.0, rho=1e-12), options)
+    out = record_body(result, tmp_path / "sim.rrd", arm)
+    tr = result.trajectory
+    assert rows(out, "/world/ee/point", "Points3D:positions") == len(tr.time) == 100
+    np.testing.assert_array_equal(scalars(out, "/joints/q/joint2"), tr.q[:, 1])
+    np.testing.assert_allclose(seconds(out, "/joints/pushes", "Scalars:scalars"), [1.0], atol=1e-9)
+    # the simulator's own end effector lies on the tip of the links the recording draws
+    frames, _ = joint_frames(arm, tr.q, np.asarray(PLANE_ROTATIONS["xz"]))
+    np.testing.assert_allclose(frames[:, -1], tr.ee, atol=1e-9)

@@ -64,6 +64,7 @@ tick, row i of the trajectory; it opens playing on ``time``)::
     world/push/arrow, …/joint  while a push acts (≥ 0.5 s): an arrow on the pushed link, a ring on its joint
     joints/q/<j>, …/target/<j> joint angles and servo targets [rad]; joints/pushes: a point at each push
     torque/servo/<j>, torque/external/<j>  servo and push torques [N m]
+    dep/x/<j>, dep/y/<j>       DEP's sensors (joint angles scaled to [-1, 1]) and motors
     dep/C/<ij>, dep/C_hat/<ij> DEP's C and Ĉ
     energy/kinetic, …/potential, …/total   [J]
     description, meta/complete as in a search recording

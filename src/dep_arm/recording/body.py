@@ -233,6 +233,9 @@ def _log_series(rec, result: BodyResult) -> None:
                color=_faint(colour))
         series(rec, f"torque/servo/{name}", tr.torque[:, j], t, name=f"{name} servo [N m]", color=colour)
         series(rec, f"torque/external/{name}", tr.external[:, j], t, name=f"{name} push [N m]", color=_PUSH)
+        # DEP's own view of the joint: its sensor x (the angle scaled to [-1, 1]) and motor y.
+        series(rec, f"dep/x/{name}", tr.x[:, j], t, name=f"x {name} (sensor)", color=colour)
+        series(rec, f"dep/y/{name}", tr.y[:, j], t, name=f"y {name} (motor)", color=_faint(colour))
     n = tr.C.shape[1]
     for symbol, entity, matrices in (("C", "C", tr.C), ("Ĉ", "C_hat", tr.C_hat)):
         for i in range(n):
