@@ -309,3 +309,37 @@ def test_a_pushed_arm_at_rest_comes_back_to_rest(arm):
     outcome = result.pushes[0]
     assert outcome.mode_before == outcome.mode_after == "rest" and outcome.outcome == "recovered"
     assert 0 < outcome.recovery_s < 2.0
+
+
+def test_the_kernels_dep_is_the_reference_rule_bit_for_bit(arm):
+    """Replaying the sensors the compiled run read through controller.control_tick (dep.dep_step)
+    gives its C and motors to the last bit: the body's DEP is the paper's rule, not a copy of it."""
+    from dep_arm.body.controller import control_tick
+    from dep_arm.dep import initial_state
+
+    result = simulate(arm, body_params(kappa=2.0), BodyOptions(seconds=4.0, plane="xz", sensor_noise=1e-3))
+    t = result.trajectory
+    state = initial_state(t.x[0], np.zeros((2, 2)))
+    for i in range(t.x.shape[0]):
+        state = control_tick(state, t.x[i], result.params)
+        assert np.array_equal(state.C, t.C[i]) and np.array_equal(state.x_next, t.y[i])
+
+
+def test_the_compiled_run_is_found_in_the_cache_after_a_run(arm):
+    from dep_arm.body import kernel_cached
+
+    simulate(arm, None, BodyOptions(seconds=0.1))
+    assert kernel_cached()
+
+
+def test_urdf_damping_and_friction_are_read_and_only_take_energy_out(tmp_path):
+    path = _urdf(tmp_path, "damped", [_link("bar", 2.0, "0.3 0 0", izz=0.02)],
+                 [_joint("pivot", "base", "bar", extra='<dynamics damping="0.4" friction="0.2"/>')])
+    pendulum = Arm.from_urdf(path)
+    body = _passive(pendulum, BodyOptions(plane="xz"))
+    assert body.damping.tolist() == [0.4] and body.friction.tolist() == [0.2]
+    assert body_arrays(pendulum, BodyOptions(damping=0.0, friction=0.0)).damping.tolist() == [0.0]
+    q, qd, _ = _hold(body, np.array([-0.5]), np.zeros(1), [0.0], 1e-3, 5000)
+    s = dynamics.scratch(1)
+    energy = np.array([sum(dynamics.energies(body, a, b, s)) for a, b in zip(q, qd)])
+    assert np.all(np.diff(energy) <= 1e-12) and energy[-1] < energy[0] - 0.5  # [J]
