@@ -4,10 +4,10 @@
 
 Each kind runs its ``dep-arm`` command (writing an ``.rrd`` into ``--work``), then opens it in the
 rerun viewer under a virtual X display with software Vulkan and saves what a user sees on open as
-``docs/recording-<kind>.png`` (1600×900; the body recording at its push, see SHOT_AT). Needs the Debian packages ``xvfb`` and
-``mesa-vulkan-drivers`` (``apt-get install -y xvfb mesa-vulkan-drivers xdotool``; the GL renderer
-fails under Xvfb; xdotool parks the pointer so no hover tooltip is shot). Also prints each
-recording's size and the time its command took.
+``docs/recording-<kind>.png`` (1600×900; the body recording at its push, see SHOT_AT). Needs the
+Debian packages ``xvfb`` and ``mesa-vulkan-drivers`` (``apt-get install -y xvfb mesa-vulkan-drivers
+xdotool``; the GL renderer fails under Xvfb; xdotool parks the pointer so no hover tooltip is shot).
+Also prints each recording's size and the time its command took.
 """
 
 from __future__ import annotations
@@ -19,11 +19,13 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
+
 DOCS = Path(__file__).resolve().parent
 REPO = DOCS.parent
 WINDOW = (1600, 900)
 #: The seed of the body recording's run (its initial joint offsets).
-BODY_SEED = 5
+BODY_SEED = 13
 
 #: kind → (dep-arm arguments, the recording it writes relative to the work folder)
 KINDS = {
@@ -48,31 +50,50 @@ KINDS["body"] = (["body", "--plane", BODY["plane"], "--kappa", f"{BODY['kappa']:
                  "body.rrd")
 #: Kinds shown at a later moment than the one they open at, and that moment [s of their `time` timeline]:
 #: the body recording opens playing from 0, and its picture shows the push. The viewer under
-#: --screenshot-to shoots after a fixed VIEWER_SHOT_S of playback (measured: 0.700 s, rerun 0.41, in
-#: every run), so the picture plays the recording faster, through a blueprint file of its own.
+#: --screenshot-to shoots after 0.7 or 0.8 s of playback (measured, rerun 0.41; a blueprint cannot place
+#: the cursor), so the picture is of the same run recorded again with a faster playback speed, tried at
+#: each of those until the push's red arrow is on screen.
 SHOT_AT = {"body": 15.3}
-VIEWER_SHOT_S = 0.7
+VIEWER_SHOT_S = (0.7, 0.8, 0.75)
 
 
-def shot_blueprint(kind: str, work: Path) -> Path:
-    """``kind``'s own layout, playing at the speed that puts SHOT_AT[kind] on screen, as an .rbl."""
+def shot_recording(kind: str, work: Path, viewer_s: float) -> Path:
+    """``kind``'s run recorded again, playing at the speed that puts SHOT_AT[kind] on screen after
+    ``viewer_s`` of playback."""
     import rerun.blueprint as rrb
 
     from dep_arm.body import simulate
     from dep_arm.body.result import BodyOptions, Push
     from dep_arm.experiments.body import _params
     from dep_arm.kinematics import Arm, default_urdf_path
-    from dep_arm.recording.body_layout import body_blueprint
-    from dep_arm.recording.files import APPLICATION_ID
+    from dep_arm.recording.body import record_body
 
-    result = simulate(Arm.from_urdf(default_urdf_path()), _params(BODY["kappa"]),
+    arm = Arm.from_urdf(default_urdf_path())
+    result = simulate(arm, _params(BODY["kappa"]),
                       BodyOptions(plane=BODY["plane"], seed=BODY["seed"], pushes=(Push(*BODY["push"]),),
                                   effort=BODY["effort"]))
     panel = rrb.TimePanel(timeline="time", state="collapsed", play_state="playing",
-                          playback_speed=SHOT_AT[kind] / VIEWER_SHOT_S)
-    path = work / f"{kind}.rbl"
-    body_blueprint(result, panel).save(APPLICATION_ID, path)
-    return path
+                          playback_speed=SHOT_AT[kind] / viewer_s)
+    return record_body(result, work / f"{kind}-shot.rrd", arm, time_panel=panel)
+
+
+def shows_push(png: Path) -> bool:
+    """Whether the arm view (the left 60 %, below the title bar) holds the push's red arrow."""
+    from PIL import Image
+
+    with Image.open(png) as image:
+        w, h = image.size
+        view = np.asarray(image.convert("RGB").crop((0, int(0.06 * h), int(0.6 * w), int(0.68 * h))), dtype=int)
+    red = (view[..., 0] > 200) & (view[..., 1] < 110) & (view[..., 2] < 110)
+    return int(red.sum()) > 200
+
+
+def shoot_at(kind: str, work: Path, png: Path) -> None:
+    for viewer_s in VIEWER_SHOT_S:
+        screenshot(shot_recording(kind, work, viewer_s), png)
+        if shows_push(png):
+            return
+    raise SystemExit(f"{kind}: no picture showed the push at t = {SHOT_AT[kind]} s; see {png}")
 
 
 def record(kind: str, work: Path) -> tuple[Path, float]:
@@ -88,14 +109,12 @@ def record(kind: str, work: Path) -> tuple[Path, float]:
     return out, took
 
 
-def screenshot(rrd: Path, png: Path, blueprint: Path | None = None) -> None:
-    """What the viewer shows on opening ``rrd`` (with ``blueprint``, an .rbl, in place of its own
-    layout), saved as ``png`` at WINDOW size."""
+def screenshot(rrd: Path, png: Path) -> None:
+    """What the viewer shows on opening ``rrd``, saved as ``png`` at WINDOW size."""
     if shutil.which("xvfb-run") is None:
         raise SystemExit("xvfb-run not found: apt-get install -y xvfb mesa-vulkan-drivers")
     raw = png.with_suffix(".raw.png")
-    viewer = [sys.executable, "-m", "rerun", str(rrd), *([str(blueprint)] if blueprint else []),
-              "--renderer", "vulkan", "--screenshot-to", str(raw),
+    viewer = [sys.executable, "-m", "rerun", str(rrd), "--renderer", "vulkan", "--screenshot-to", str(raw),
               "--window-size", f"{WINDOW[0]}x{WINDOW[1]}", "--new"]
     # Xvfb's pointer sits over the 3D view and the viewer draws a hover tooltip there: keep it parked
     # in the top-left corner (xdotool, the Debian package of that name) while the viewer starts.
@@ -130,7 +149,10 @@ def main() -> None:
     for kind in kinds:
         rrd, took = record(kind, options.work)
         png = options.out / f"recording-{kind}.png"
-        screenshot(rrd, png, shot_blueprint(kind, options.work) if kind in SHOT_AT else None)
+        if kind in SHOT_AT:
+            shoot_at(kind, options.work, png)
+        else:
+            screenshot(rrd, png)
         print(f"{kind}: {rrd} {rrd.stat().st_size / 1e6:.2f} MB, command {took:.1f} s -> {png}")
 
 

@@ -35,13 +35,15 @@ _PUSH = (255, 70, 70)
 _ENERGY = ((80, 170, 255), (250, 160, 40), (235, 235, 235))
 
 
-def record_body(result: BodyResult, path: Path | str, arm: Arm) -> Path:
+def record_body(result: BodyResult, path: Path | str, arm: Arm, time_panel=None) -> Path:
     """Write one ``.rrd`` recording of ``result`` to ``path`` and return the absolute path.
 
     Args:
         result: a finished body run (:func:`dep_arm.body.simulate`).
         path: where to write (``.rrd``); an existing file is replaced once the new one is complete.
         arm: the arm that was simulated (its URDF, joint names in trajectory column order, meshes).
+        time_panel: a ``rerun.blueprint.TimePanel`` in place of the default one (playing in a loop
+            from t = 0), e.g. to show a later moment in a picture.
 
     Raises:
         RecordingError: the path cannot be written, the URDF cannot be read by rerun, or the arm's
@@ -61,7 +63,7 @@ def record_body(result: BodyResult, path: Path | str, arm: Arm) -> Path:
         raise RecordingError(f"plane {result.options.plane!r} is not one of {', '.join(PLANE_ROTATIONS)}")
     if not Path(result.urdf).is_file():
         raise RecordingError(f"cannot record the arm: URDF {result.urdf!r} does not exist")
-    return write_recording(path, body_blueprint(result), lambda rec: _log_recording(rec, result, arm))
+    return write_recording(path, body_blueprint(result, time_panel), lambda rec: _log_recording(rec, result, arm))
 
 
 def _log_recording(rec, result: BodyResult, arm: Arm) -> None:

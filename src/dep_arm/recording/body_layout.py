@@ -62,8 +62,8 @@ def body_headline(result: BodyResult) -> str:
     for k, outcome in enumerate(result.pushes):
         lines.append(f"{'✔' if outcome.outcome == 'recovered' else '⚠'} {push_text(result, k)}.")
     joints = "; ".join(f"{j.name} ±{j.amplitude:.2f} rad at {j.frequency:.2f} Hz" for j in result.joints)
-    lines.append((f"Last 10 s: {joints}. " if joints else "") + f"Energy at the end {result.energy_end:.3g} J; "
-                 f"{result.realtime_factor:.3g}× real time ({o.control_hz:g} Hz control, {o.physics_hz:g} Hz physics).")
+    # The rates, the speed and every other number are in the description: the headline must fit its panel.
+    lines.append((f"Last 10 s: {joints}. " if joints else "") + f"Energy at the end {result.energy_end:.3g} J.")
     return lines[0] + "\n\n" + "  \n".join(lines[1:])
 
 
