@@ -166,9 +166,9 @@ def test_each_push_is_an_event_a_plot_marker_and_an_arrow_on_the_pushed_link_whi
     times = seconds(out, "/events", "TextLog:text")
     # the two pushes, and the first push's recovery 1.25 s after it ended
     np.testing.assert_allclose(times, [2.0, 2.0 + 0.05 + 1.25, 4.5], atol=0.5 / CONTROL_HZ)
-    assert "push 1 at t = 2 s" in events[0][0] and "recovered" in events[0][0]
+    assert "push 1 (t = 2 s" in events[0][0] and "back in oscillation after 1.25 s" in events[0][0]
     assert "back in oscillation" in events[1][0]
-    assert "new mode: oscillation → rotation" in events[2][0]
+    assert "new mode, oscillation → rotation" in events[2][0]
     np.testing.assert_allclose(seconds(out, "/joints/pushes", "Scalars:scalars"), [2.0, 4.5], atol=1e-9)
     np.testing.assert_allclose(scalars(out, "/joints/pushes"), [tr.q[100, 0], tr.q[225, 1]])
 
@@ -198,8 +198,8 @@ def test_the_headline_says_the_mode_and_how_each_push_ended(recorded):
     text = document(out, "/headline")
     assert text.startswith("**OSCILLATION**") and result.mode in MODES
     assert "κ = 2" in text and "vertical x–z plane, gravity acting" in text
-    assert "✔ push 1 at t = 2 s, +3 N m on joint1 for 0.05 s: recovered, back in oscillation 1.25 s after it" in text
-    assert "⚠ push 2 at t = 4.5 s, -2 N m on joint2 for 0.1 s: new mode: oscillation → rotation" in text
+    assert "✔ push 1 (t = 2 s, +3 N m on joint1, 0.05 s): back in oscillation after 1.25 s" in text
+    assert "⚠ push 2 (t = 4.5 s, -2 N m on joint2, 0.1 s): new mode, oscillation → rotation" in text
     description = document(out, "/description")
     assert "| options.plane | xz |" in description and "rerun-sdk" in description
 
@@ -212,7 +212,7 @@ def test_a_new_mode_that_kept_its_name_is_said_as_such(arm, tmp_path):
     result = dataclasses.replace(result, pushes=(dataclasses.replace(outcome, mode_after="oscillation",
                                                                      recovery_s=None, outcome="new mode"),))
     text = document(record_body(result, tmp_path / "b.rrd", arm), "/headline")
-    assert "not back (still oscillation, but never again within 10 % of its amplitude and frequency)" in text
+    assert "not back (still oscillation, amplitude or frequency > 10 % off)" in text
     assert "→" not in text
 
 

@@ -37,16 +37,14 @@ def push_text(result: BodyResult, k: int) -> str:
     o = result.pushes[k]
     p = o.push
     if o.outcome == "recovered":
-        end = (f"recovered, back in {o.mode_before} {o.recovery_s:.2f} s after it" if o.recovery_s is not None
-               else f"recovered ({o.mode_before})")
+        end = (f"back in {o.mode_before} after {o.recovery_s:.2f} s" if o.recovery_s is not None
+               else f"back in {o.mode_before}")
     elif o.mode_after == o.mode_before:
         # The classifier's "new mode" also covers the same name at another amplitude or frequency.
-        end = (f"not back (still {o.mode_after}, but never again within {100 * RECOVERY_TOLERANCE:g} % of "
-               "its amplitude and frequency)")
+        end = f"not back (still {o.mode_after}, amplitude or frequency > {100 * RECOVERY_TOLERANCE:g} % off)"
     else:
-        end = f"new mode: {o.mode_before} → {o.mode_after}"
-    return (f"push {k + 1} at t = {p.time:g} s, {p.torque:+g} N m on {_joint(result, p.joint)} for "
-            f"{p.duration:g} s: {end}")
+        end = f"new mode, {o.mode_before} → {o.mode_after}"
+    return f"push {k + 1} (t = {p.time:g} s, {p.torque:+g} N m on {_joint(result, p.joint)}, {p.duration:g} s): {end}"
 
 
 def recovery_text(result: BodyResult, k: int) -> str:
