@@ -154,7 +154,10 @@ def body_blueprint(result: BodyResult, time_panel=None) -> rrb.Blueprint:
                              contents=["+ /world/ee/path", "+ /world/ee/point"], eye_controls=_eye(result),
                              line_grid=_grid(result))
     angles = np.concatenate([tr.q.ravel(), tr.target.ravel()])
-    torques = np.concatenate([tr.torque.ravel(), tr.external.ravel(), [0.0]])
+    # The servo torques set the scale; a push far beyond them (twice the limit, say) runs off the top
+    # rather than squashing them to a line.
+    servo = float(np.max(np.abs(tr.torque))) if tr.torque.size else 1.0
+    torques = np.concatenate([tr.torque.ravel(), np.clip(tr.external.ravel(), -1.5 * servo, 1.5 * servo), [0.0]])
     energy = np.concatenate([tr.kinetic, tr.potential, tr.kinetic + tr.potential, [0.0]])
     series = rrb.Vertical(
         rrb.TextDocumentView(name="result", origin="/headline"),
