@@ -130,3 +130,17 @@ def test_the_emerged_mode_is_judged_on_the_ten_seconds_before_the_push(study_out
     moving_after = np.where(tr.time[:, None] < push, 0.2, 0.2 + wave).repeat(2, axis=1)
     resting = dataclasses.replace(run, trajectory=dataclasses.replace(tr, q=moving_after), mode="oscillation")
     assert emerged_mode(resting) == "rest"  # the motion after the push does not count either
+
+
+def test_all_with_the_body_puts_its_modes_and_the_rule_alone_in_the_summary_table(study_out):
+    from dep_arm.experiments.suite import Suite, summary_markdown
+
+    study, _ = study_out
+    suite = Suite(0, [study], 1.0)
+    entry = suite.summary()["body"]
+    assert entry["total"] == study.total and entry["rows"] == study.summary_rows()
+    (row,) = [line for line in summary_markdown(suite).splitlines() if line.startswith("| classic DEP through a body")]
+    for r in study.summary_rows():
+        modes = ", ".join(f"{m} {n}" for m, n in r["emerged"].items() if n)
+        assert f"{r['plane']} κ 2: {modes}, push recovered {r['recovered']}/{r['pushed']}" in row
+    assert "short-circuit DEP alone (C0 = I): κ 2: " in row

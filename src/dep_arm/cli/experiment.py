@@ -226,13 +226,16 @@ def all_experiments(seed: Seed = 0, out: Out = Path("results"), no_record: NoRec
                     with_sensitivity: Annotated[bool, typer.Option("--with-sensitivity",
                                                                    help="Also run the κ × τ study "
                                                                         "(300 more searches).")] = False,
+                    with_body: Annotated[bool, typer.Option("--with-body",
+                                                            help="Also run classic DEP through the body "
+                                                                 "(experiment body: 120 runs, 20-55 s).")] = False,
                     no_robust: NoRobust = False) -> None:
     """Every experiment above on the paper's protocols, into one folder (with summary.md)."""
     from dep_arm.experiments.study import to_stderr
     from dep_arm.experiments.suite import run_all
 
     _finish(run_all(_arm(), seed=seed, out=out, record=not no_record, engine=engine, sensitivity=with_sensitivity,
-                    robust=not no_robust, progress=to_stderr), as_json)
+                    body=with_body, robust=not no_robust, progress=to_stderr), as_json)
 
 
 @experiment_app.command("coverage")

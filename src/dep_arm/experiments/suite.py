@@ -60,6 +60,9 @@ class Suite:
                 entry["reduction_0.01_to_0.025"] = s.reduction()
             if s.experiment == "sensitivity":
                 entry["rows"] = s.summary_rows()
+            if s.experiment == "body":
+                entry["rows"] = s.summary_rows()
+                entry["contrast"] = s.contrast()
             if s.experiment == "attractors":
                 entry["maps"] = [{"variant": m.variant, "C0": m.C0.tolist(), "counts": m.counts(),
                                   "attractors": m.attractors()} for m in s.maps]
@@ -83,16 +86,18 @@ def run_all(
     engine: str = "simd",
     params: DepParams | None = None,
     sensitivity: bool = False,
+    body: bool = False,
     robust: bool = True,
     progress: Progress | None = to_stderr,
     sizes: dict | None = None,
 ) -> Suite:
     """Reach, circle, tolerance, attractors and limit cycles (and, with ``sensitivity``, the
-    kappa × tau study) on their paper-sized protocols, all written into ``out``.
+    kappa × tau study; with ``body``, classic DEP through the body, :mod:`.body`) on their
+    paper-sized protocols, all written into ``out``.
 
     The tolerance study's pairs at ε = 0.01 m are reach trials already run: they are reused.
     ``sizes`` overrides protocol sizes for a quick run (keys: reach, circle, tolerance,
-    sensitivity: (starts, targets or radii); steps [DEP steps]; grid (a Grid); resolution;
+    sensitivity: (starts, targets or radii); body: (seeds, seconds); steps [DEP steps]; grid (a Grid); resolution;
     map_steps; cycle_steps).
     """
     from dep_arm.experiments.attractors import DEFAULT_MAP_STEPS, DEFAULT_RESOLUTION, DEFAULT_WINDOW, run_attractors
@@ -128,6 +133,12 @@ def run_all(
     if sensitivity:
         n, m = z.get("sensitivity", (5, 5))
         studies.append(run_sensitivity(arm, n_starts=n, n_targets=m, **common))
+    if body:
+        from dep_arm.experiments.body import DEFAULT_SECONDS, DEFAULT_SEEDS, run_body_experiment
+
+        seeds, seconds = z.get("body", (DEFAULT_SEEDS, DEFAULT_SECONDS))
+        studies.append(run_body_experiment(arm, seeds=seeds, seconds=seconds, out=out, record=record,
+                                           progress=progress))
     by_name = {s.experiment: s for s in studies}
     chaos = None
     if robust:
@@ -161,6 +172,11 @@ def _robust_cell(entry: dict) -> str:
         return ""
     return (f"; robust (all {entry['robust_K']} perturbed rollouts succeed): "
             f"{entry['robust_successes']}/{entry['successes']}")
+
+
+def _modes(counts: dict) -> str:
+    """Mode counts as "rest 3, oscillation 17", leaving out modes no run was in."""
+    return ", ".join(f"{mode} {n}" for mode, n in counts.items() if n) or "–"
 
 
 def _attractor_name(a: dict) -> str:
@@ -226,6 +242,13 @@ def summary_markdown(suite: Suite) -> str:
         cells = "; ".join(f"κ {row['kappa']:g} τ {row['tau']:g}: {row['successes']}/{row['trials']}, "
                           f"median {_fmt(row['median_search_steps'])}" for row in rows)
         lines.append(f"| sensitivity (reach, 25 pairs) | – | {cells} |")
+    if "body" in s:
+        cells = "; ".join(f"{row['plane']} κ {row['kappa']:g}: {_modes(row['emerged'])}, push recovered "
+                          f"{row['recovered']}/{row['pushed']}" for row in s["body"]["rows"])
+        rule = "; ".join(f"κ {row['kappa']:g}: {_modes(row['short_circuit_identity'])}"
+                         for row in s["body"]["contrast"])
+        lines.append(f"| classic DEP through a body (modes before the push) | – (the paper's DEP is open loop) | "
+                     f"{cells}; short-circuit DEP alone (C0 = I): {rule} |")
     return "\n".join(lines) + "\n"
 
 
