@@ -12,6 +12,8 @@ command                     module                     library call
 ``arm``, ``urdf planar``    :mod:`.arm`                ``Arm.describe``, ``write_planar_arm``
 ``view``                    :mod:`.view`               the rerun viewer
 ``experiment …``            :mod:`.experiment`         :mod:`dep_arm.experiments`
+``sweep``, ``sweep status``  :mod:`.sweep`              :func:`dep_arm.sweep.runner.run_sweep`
+``atlas``                   :mod:`.sweep`              :mod:`dep_arm.sweep.atlas`, ``run_sweep``
 ==========================  =========================  ==========================================
 
 Options parsed the same way everywhere are :mod:`.common`'s.
@@ -21,7 +23,7 @@ from __future__ import annotations
 
 import typer
 
-from dep_arm.cli import arm, search, view
+from dep_arm.cli import arm, search, sweep, view
 from dep_arm.cli.experiment import experiment_app
 from dep_arm.cli.guard import GuardedGroup
 
@@ -48,6 +50,8 @@ app.command()(arm.arm)
 app.add_typer(arm.urdf_app, name="urdf")
 app.command()(view.view)
 app.add_typer(experiment_app, name="experiment")
+app.command()(sweep.sweep)
+app.command()(sweep.atlas)
 
 
 def main() -> None:

@@ -1,0 +1,217 @@
+"""Running a sweep's tasks on Ray: local by default, a cluster with an address; resumable.
+
+The driver (this process) keeps a bounded window of tasks in flight, and writes each finished task's
+part itself (:mod:`.store`): the workers need no access to the sweep folder, so a cluster needs no
+shared file system, and a part is written by one process, whole or not at all. A task that raises is
+recorded as failed with its message: a dep_arm error (bad input for that task, e.g. a start out of
+reach) is deterministic and is not retried; any other exception is retried up to ``retries`` times;
+a worker lost (killed, out of memory) is retried by Ray (``max_retries``). The other tasks go on.
+On SIGINT or SIGTERM the tasks in flight are cancelled, the manifest is written, Ray shuts down and
+the exception goes on to the CLI (exit 130 / 143): only complete parts exist, and re-running the same
+command resumes. Each task's numba kernels run on as many threads as the CPUs Ray gives it.
+"""
+
+from __future__ import annotations
+
+import os
+import platform
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from dep_arm.errors import DepArmError
+
+#: Ray's own retries of a task whose worker died (system failures, not exceptions).
+WORKER_RETRIES = 2
+#: Retries of a task that raised an unexpected exception (dep_arm errors are not retried).
+DEFAULT_RETRIES = 2
+#: Seconds between manifest rewrites while the sweep runs (the parts are the truth meanwhile).
+MANIFEST_EVERY_S = 5.0
+INSTALL_HINT = "pip install 'dep_arm[distributed]'"
+
+
+class DistributedMissing(DepArmError):
+    """Ray or pyarrow is not installed."""
+
+
+@dataclass
+class SweepOutcome:
+    """What a run of a sweep did: task counts after it, how many it ran, its wall time [s], the CPUs it
+    used, and the failures (task key, message)."""
+
+    total: int
+    done: int
+    failed: int
+    ran: int
+    wall_s: float
+    cpus: int
+    failures: list = field(default_factory=list)
+
+    @property
+    def pending(self) -> int:
+        return self.total - self.done - self.failed
+
+
+def require_distributed() -> None:
+    """DistributedMissing, with the install command, when Ray or pyarrow cannot be imported."""
+    for module in ("ray", "pyarrow"):
+        try:
+            __import__(module)
+        except ImportError:
+            raise DistributedMissing(f"dep-arm sweep needs Ray and pyarrow ({module} is not installed): "
+                                     f"{INSTALL_HINT}") from None
+
+
+def execute(task, threads: int) -> dict:
+    """Run one task here with ``threads`` numba threads: its table and timing, or why it failed."""
+    import numba
+
+    from dep_arm.sweep.tasks import run_task
+
+    numba.set_num_threads(max(1, min(int(threads), numba.config.NUMBA_NUM_THREADS)))
+    t0 = time.perf_counter()
+    where = {"node": platform.node(), "pid": os.getpid(), "threads": numba.get_num_threads()}
+    try:
+        table = run_task(task)
+    except DepArmError as error:
+        return {"ok": False, "error": str(error), "retry": False, **where}
+    except Exception as error:  # recorded and retried; the sweep goes on
+        return {"ok": False, "error": f"{type(error).__name__}: {error}", "retry": True, **where}
+    return {"ok": True, "table": table, "elapsed_s": round(time.perf_counter() - t0, 4), **where}
+
+
+def start_ray(address: str | None, workers: int | None):
+    """``ray`` initialised: a local Ray inside this process with ``workers`` CPUs (default: all), or the
+    cluster at ``address`` ("auto", "ray://host:port")."""
+    import logging
+
+    import ray
+
+    options = dict(include_dashboard=False, log_to_driver=False, logging_level=logging.WARNING)
+    if address is None:
+        ray.init(num_cpus=workers or os.cpu_count() or 1, **options)
+    else:
+        ray.init(address=address, **options)
+    return ray
+
+
+def run_sweep(spec, out: Path | str, *, address: str | None = None, workers: int | None = None, threads: int = 1,
+              retries: int = DEFAULT_RETRIES, bar: bool | None = None,
+              notice: Callable[[str], None] | None = None) -> SweepOutcome:
+    """Run the tasks of ``spec`` not yet done in folder ``out``.
+
+    Args:
+        workers: CPUs of the local Ray (default: all); with ``address``, the most tasks × threads in
+            flight (default: the cluster's CPUs).
+        threads: numba threads per task, and the CPUs Ray reserves for it.
+        retries: re-runs of a task that raised an unexpected exception.
+        bar: a progress bar (None: when stderr is a terminal; else a line a minute).
+        notice: told what happens (the CLI prints it on stderr).
+    """
+    from dep_arm.experiments.study import ensure_out, prepare_out
+    from dep_arm.sweep.expand import expand_tasks
+    from dep_arm.sweep.progress import SweepProgress
+    from dep_arm.sweep.store import counts, open_sweep, utc_now
+
+    notice = notice or (lambda line: None)
+    require_distributed()
+    out = prepare_out(out)
+    tasks = expand_tasks(spec)
+    store, manifest = open_sweep(out, spec, tasks)
+    entries = manifest["tasks"]
+    todo = [t for t in tasks if entries[t.key]["status"] != "done"]
+    ensure_out(store.parts)
+    run = {"started": utc_now(), "address": address or "local", "threads_per_task": threads, "ran": 0}
+    manifest.setdefault("runs", []).append(run)
+    store.write_manifest(manifest)
+    t0 = time.perf_counter()
+    done_before = counts(manifest)["done"]
+    notice(f"sweep: {len(tasks)} tasks, {done_before} already done, {len(todo)} to run")
+    cpus, failures = 0, []
+    if todo:
+        progress = SweepProgress(len(tasks), done_before, bar=bar)
+        try:
+            cpus = _run_on_ray(todo, entries, store, manifest, address, workers, threads, retries, progress,
+                               failures, run, notice)
+        finally:
+            progress.close()
+            run.update(finished=utc_now(), wall_s=round(time.perf_counter() - t0, 3), cpus=cpus)
+            store.write_manifest(manifest)
+    c = counts(manifest)
+    return SweepOutcome(len(tasks), c["done"], c["failed"], run["ran"], time.perf_counter() - t0, cpus, failures)
+
+
+def _run_on_ray(todo, entries, store, manifest, address, workers, threads, retries, progress, failures, run,
+                notice) -> int:
+    from dep_arm.sweep.store import counts, utc_now
+
+    ray = start_ray(address, workers)
+    inflight: dict = {}
+    try:
+        cpus = int(ray.cluster_resources().get("CPU", 1))
+        if address is not None and workers:
+            cpus = min(cpus, workers)
+        slots = max(1, cpus // threads)
+        notice(f"sweep: running on {'a local Ray' if address is None else address} with {cpus} CPUs, "
+               f"{slots} tasks at a time × {threads} numba thread(s)")
+        remote = ray.remote(num_cpus=threads, max_retries=WORKER_RETRIES)(execute)
+        queue, attempts = list(todo), {}
+        last_manifest = time.monotonic()
+
+        def submit():
+            while queue and len(inflight) < 2 * slots:  # two per slot: a worker never waits for the driver
+                task = queue.pop(0)
+                attempts[task.key] = attempts.get(task.key, 0) + 1
+                entries[task.key].update(status="running")
+                inflight[remote.remote(task, threads)] = task
+
+        submit()
+        while inflight:
+            ready, _ = ray.wait(list(inflight), num_returns=1, timeout=1.0)
+            for ref in ready:
+                task = inflight.pop(ref)
+                entry = entries[task.key]
+                entry["attempts"] = entry.get("attempts", 0) + 1
+                try:
+                    result = ray.get(ref)
+                except ray.exceptions.RayError as error:  # the worker was lost after Ray's own retries
+                    result = {"ok": False, "error": f"worker lost: {type(error).__name__}: {error}", "retry": False}
+                if result["ok"]:
+                    record = {"elapsed_s": result["elapsed_s"], "node": result["node"],
+                              "threads": result["threads"], "rows": result["table"].num_rows, "finished": utc_now()}
+                    store.write_part(task.key, result["table"], record)
+                    entry.update(record, status="done")
+                    entry.pop("error", None)
+                    run["ran"] += 1
+                elif result["retry"] and attempts[task.key] <= retries:
+                    entry.update(status="pending", error=result["error"])
+                    queue.append(task)
+                else:
+                    entry.update(status="failed", error=result["error"])
+                    failures.append((task.key, result["error"]))
+                    run["ran"] += 1
+            submit()
+            c = counts(manifest)
+            progress.update(c["done"], c["failed"])
+            if time.monotonic() - last_manifest >= MANIFEST_EVERY_S:
+                store.write_manifest(manifest)
+                last_manifest = time.monotonic()
+        return cpus
+    except BaseException:
+        for ref, task in inflight.items():
+            entries[task.key].update(status="pending")
+            try:
+                ray.cancel(ref, force=True)
+            except Exception:  # already finished or its worker gone: nothing to stop
+                pass
+        c = counts(manifest)
+        run.update(outcome="interrupted")
+        notice(f"sweep: stopped with {c['done']} of {len(entries)} tasks done ({len(inflight)} in flight lost); "
+               "re-running the same command resumes")
+        raise
+    finally:
+        for entry in entries.values():
+            if entry.get("status") == "running":
+                entry["status"] = "pending"
+        ray.shutdown()

@@ -1,0 +1,263 @@
+"""The task kinds of a sweep: one pure function per kind, task fields → rows, no Ray.
+
+The same function runs in the one-process reference (:func:`run_tasks_here`) and in a Ray worker
+(:mod:`.runner`), so a sweep's table equals the one-process table row for row. A kind is registered
+in :data:`KINDS` with its options, the axes it crosses and its columns; a new kind (``body``, once the
+body exists) is one more entry. Rows carry everything needed to re-simulate them (parameters, arm,
+start, target, rollout length, C0 sampler) and nothing that varies between runs (no timings: those
+go to the manifest); "not found" is a null, never NaN.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+from dep_arm.params import DEFAULT_STEPS, DepParams
+from dep_arm.sweep.checks import (
+    check_bool, check_count, check_finite, check_length, check_lengths, check_positive, check_text, check_whole,
+    choice,
+)
+
+#: The arm axis' name for the paper's 2-link planar arm (the bundled URDF).
+PAPER_ARM = "paper"
+_DEP = DepParams()
+#: The axes every kind crosses, with their defaults (one value each when a spec leaves them out).
+COMMON_AXES = {
+    "arm": (PAPER_ARM, check_text),
+    "kappa": (_DEP.kappa, check_positive),
+    "tau": (_DEP.tau, check_positive),
+    "rho": (_DEP.rho, check_positive),
+    "h": (_DEP.h, check_finite),
+    "c_reset": (_DEP.c_reset, check_bool),
+    "seed": (0, check_whole),
+}
+_SEARCH_OPTIONS = {
+    "steps": (DEFAULT_STEPS, check_count),
+    "grid_size": (8, check_count),
+    "grid_low": (-1.0, check_finite),
+    "grid_high": (1.0, check_finite),
+}
+
+
+@dataclass(frozen=True)
+class Kind:
+    """A task kind.
+
+    Attributes:
+        name: the spec's ``kind``.
+        run: task fields → columns (a dict of equal-length lists, in :attr:`columns` order).
+        options: option → (default, check), the same for every task of a sweep.
+        axes: axis → (default, check): the values crossed.
+        columns: the kind's own columns and their Arrow types ("int64", "float64", "bool", "string"),
+            after :data:`TASK_COLUMNS`.
+        own_starts: whether the kind draws its own random starts when the spec gives none.
+        protocol_starts: (count option, random stream) of those starts.
+    """
+
+    name: str
+    run: Callable[[dict], dict]
+    options: dict
+    axes: dict
+    columns: dict
+    own_starts: bool = False
+    protocol_starts: tuple[str, int] | None = None
+
+
+@dataclass(frozen=True)
+class Task:
+    """One task: ``key`` (stable: a hash of the fields), its ``kind`` and ``fields`` (JSON values: arm,
+    params, seed, start [m], start_index, start_cell, options and the kind's own axes)."""
+
+    key: str
+    kind: str
+    fields: dict
+
+
+#: The columns every row starts with: which task, and the task's parameters, arm and start.
+TASK_COLUMNS = {
+    "task": "string", "arm": "string", "kappa": "float64", "tau": "float64", "rho": "float64", "h": "float64",
+    "c_reset": "bool", "seed": "int64", "steps": "int64", "grid": "string", "start_index": "int64",
+    "start_u": "int64", "start_v": "int64", "start_x": "float64", "start_y": "float64", "start_z": "float64",
+}
+
+
+@functools.lru_cache(maxsize=8)
+def load_arm(name: str):
+    """The arm of an ``arm`` axis value: the paper's, a robot name or a URDF path (absolute)."""
+    from dep_arm.kinematics import Arm, default_urdf_path
+
+    if name == PAPER_ARM:
+        return Arm.from_urdf(default_urdf_path())
+    from dep_arm.kinematics.robots import ROBOTS, resolve_robot
+
+    if name in ROBOTS:
+        description = resolve_robot(name)
+        return Arm.from_urdf(description.urdf_path, ee_frame=description.ee_frame,
+                             package_dirs=list(description.package_dirs), lock_off_chain=True)
+    return Arm.from_urdf(name)
+
+
+def _grid(arm, fields: dict):
+    from dep_arm.search.samplers import make_sampler
+
+    o = fields["options"]
+    return make_sampler(o.get("sampler", "grid"), arm.n_joints, candidates=o.get("candidates"), seed=fields["seed"],
+                        grid_size=o["grid_size"], low=o["grid_low"], high=o["grid_high"])
+
+
+def task_row(fields: dict, grid) -> dict:
+    """The :data:`TASK_COLUMNS` of a task's rows."""
+    from dep_arm.sweep.spec import canonical
+
+    p, start, cell = fields["params"], fields["start"], fields["start_cell"] or (None, None)
+    return {"task": fields["key"], "arm": fields["arm"], **{k: p[k] for k in ("kappa", "tau", "rho", "h")},
+            "c_reset": p["c_reset"], "seed": fields["seed"], "steps": fields["options"]["steps"],
+            "grid": canonical(grid.describe()), "start_index": fields["start_index"], "start_u": cell[0],
+            "start_v": cell[1], "start_x": start[0], "start_y": start[1], "start_z": start[2]}
+
+
+def _columns(rows: list[dict], kind: Kind) -> dict:
+    names = [*TASK_COLUMNS, *kind.columns]
+    return {name: [row[name] for row in rows] for name in names}
+
+
+def _or_none(value: int, none: int) -> int | None:
+    return None if value == none else int(value)
+
+
+def run_coverage(fields: dict) -> dict:
+    """One coverage map per tolerance from the task's start: a row per reachable target cell."""
+    import numpy as np
+
+    from dep_arm.coverage import coverage_map
+
+    arm, o = load_arm(fields["arm"]), fields["options"]
+    grid = _grid(arm, fields)
+    base = task_row(fields, grid)
+    rows = []
+    for tolerance in o["tolerances"]:
+        cov = coverage_map(arm, fields["start"], DepParams(**fields["params"]), resolution=o["resolution"],
+                           tolerance=tolerance, steps=o["steps"], grid=grid)
+        N = cov.half_cells
+        for i, j in np.argwhere(cov.reachable):
+            target = cov.centre(i, j)
+            rows.append({**base, "resolution": cov.resolution, "tolerance": cov.tolerance, "cell_u": int(i - N),
+                         "cell_v": int(j - N), "target_x": float(target[0]), "target_y": float(target[1]),
+                         "target_z": float(target[2]),
+                         "first_candidate": _or_none(cov.first_candidate[i, j], 0),
+                         "first_step": _or_none(cov.first_step[i, j], -1),
+                         "fastest_candidate": _or_none(cov.fastest_candidate[i, j], 0),
+                         "fastest_step": _or_none(cov.fastest_step[i, j], -1)})
+    return _columns(rows, COVERAGE)
+
+
+def _search_columns(result) -> dict:
+    """A search's outcome (the protocols' per-trial fields, as study.trial_row without the timing)."""
+    found = result.found
+    row = {"found": found, "search_steps": result.search_steps if found else None,
+           "hit_step": result.hit_step if found else None, "candidates_tried": int(result.candidates_tried),
+           "error_at_hit": None if result.error_at_hit is None else float(result.error_at_hit),
+           "best_error": float(result.rollout.best)}
+    for i in range(2):
+        for j in range(2):
+            n = result.C0.shape[0]
+            row[f"C0_{i}{j}"] = float(result.C0[i, j]) if i < n and j < n else None
+    return row
+
+
+def run_reach_protocol(fields: dict) -> dict:
+    """The reach protocol's targets (paper §2.4, seeded) searched from the task's start: a row per target."""
+    from dep_arm.experiments import protocols
+    from dep_arm.search.search import search
+    from dep_arm.tasks import ReachTask
+
+    arm, o = load_arm(fields["arm"]), fields["options"]
+    grid = _grid(arm, fields)
+    base = task_row(fields, grid)
+    rows = []
+    for j, target in enumerate(protocols.random_positions(arm, o["targets"], fields["seed"], protocols.TARGETS)):
+        result = search(arm, ReachTask(target=target, tolerance=o["tolerance"]), fields["start"],
+                        DepParams(**fields["params"]), steps=o["steps"], grid=grid)
+        rows.append({**base, "target_index": j, "target_x": float(target[0]), "target_y": float(target[1]),
+                     "target_z": float(target[2]), "tolerance": o["tolerance"], **_search_columns(result)})
+    return _columns(rows, REACH_PROTOCOL)
+
+
+def run_circle_protocol(fields: dict) -> dict:
+    """The circle protocol's radii (paper §2.4, seeded) traced from the task's start: a row per radius."""
+    from dep_arm.experiments import protocols
+    from dep_arm.search.search import make_circle_task, search, start_pose
+
+    arm, o = load_arm(fields["arm"]), fields["options"]
+    grid = _grid(arm, fields)
+    base = task_row(fields, grid)
+    radii = protocols.circle_protocol(arm, fields["seed"], o["starts"], o["radii"]).radii
+    q_start = start_pose(arm, fields["start"])
+    rows = []
+    for j, radius in enumerate(radii):
+        task = make_circle_task(arm, q_start, float(radius), fields["omega"], o["tolerance"], fields["degenerate"])
+        result = search(arm, task, fields["start"], DepParams(**fields["params"]), steps=o["steps"], grid=grid)
+        rows.append({**base, "radius_index": j, "radius": float(radius), "omega": fields["omega"],
+                     "degenerate": fields["degenerate"], "tolerance": o["tolerance"], **_search_columns(result)})
+    return _columns(rows, CIRCLE_PROTOCOL)
+
+
+_OUTCOME = {"found": "bool", "search_steps": "int64", "hit_step": "int64", "candidates_tried": "int64",
+            "error_at_hit": "float64", "best_error": "float64", "C0_00": "float64", "C0_01": "float64",
+            "C0_10": "float64", "C0_11": "float64"}
+
+COVERAGE = Kind(
+    "coverage", run_coverage,
+    options={"resolution": (0.02, check_length), "tolerances": ([0.01], check_lengths),
+             "sampler": ("grid", choice("grid", "random", "sobol")), "candidates": (None, check_count),
+             **_SEARCH_OPTIONS},
+    axes=COMMON_AXES,
+    columns={"resolution": "float64", "tolerance": "float64", "cell_u": "int64", "cell_v": "int64",
+             "target_x": "float64", "target_y": "float64", "target_z": "float64", "first_candidate": "int64",
+             "first_step": "int64", "fastest_candidate": "int64", "fastest_step": "int64"})
+REACH_PROTOCOL = Kind(
+    "reach-protocol", run_reach_protocol,
+    options={"tolerance": (0.01, check_length), "targets": (10, check_count), "starts": (10, check_count),
+             **_SEARCH_OPTIONS},
+    axes=COMMON_AXES,
+    columns={"target_index": "int64", "target_x": "float64", "target_y": "float64", "target_z": "float64",
+             "tolerance": "float64", **_OUTCOME},
+    own_starts=True, protocol_starts=("starts", 0))
+CIRCLE_PROTOCOL = Kind(
+    "circle-protocol", run_circle_protocol,
+    options={"tolerance": (0.01, check_positive), "radii": (5, check_count), "starts": (5, check_count),
+             **_SEARCH_OPTIONS},
+    axes={**COMMON_AXES, "omega": (2 * math.pi / 100, check_positive),
+          "degenerate": ("miss", choice("miss", "hold"))},
+    columns={"radius_index": "int64", "radius": "float64", "omega": "float64", "degenerate": "string",
+             "tolerance": "float64", **_OUTCOME},
+    own_starts=True, protocol_starts=("starts", 3))
+
+#: Every task kind by its spec name. ``body`` (DEP closed through the arm's dynamics) joins when it exists.
+KINDS: dict[str, Kind] = {k.name: k for k in (COVERAGE, REACH_PROTOCOL, CIRCLE_PROTOCOL)}
+
+
+def schema(kind: Kind):
+    """The Arrow schema of a kind's parts: :data:`TASK_COLUMNS` then the kind's columns."""
+    import pyarrow as pa
+
+    types = {"int64": pa.int64(), "float64": pa.float64(), "bool": pa.bool_(), "string": pa.string()}
+    return pa.schema([(name, types[t]) for name, t in {**TASK_COLUMNS, **kind.columns}.items()])
+
+
+def run_task(task: Task):
+    """The rows of ``task`` as an Arrow table (the kind's :func:`schema`)."""
+    import pyarrow as pa
+
+    kind = KINDS[task.kind]
+    return pa.Table.from_pydict(kind.run({**task.fields, "key": task.key}), schema=schema(kind))
+
+
+def run_tasks_here(tasks) -> object:
+    """Every task in this process, in order, as one table: the reference a sweep must equal."""
+    import pyarrow as pa
+
+    return pa.concat_tables([run_task(t) for t in tasks])
