@@ -82,18 +82,21 @@ def execute(task, threads: int) -> dict:
 
 
 def start_ray(address: str | None, workers: int | None):
-    """``ray`` initialised: a local Ray inside this process with ``workers`` CPUs (default: all), or the
-    cluster at ``address`` ("auto", "ray://host:port")."""
+    """``(ray, owned)``: ray initialised here, a local Ray inside this process with ``workers`` CPUs
+    (default: all) or the cluster at ``address`` ("auto", "ray://host:port"); or, when this process
+    already runs Ray (a notebook, the tests), that one, which the sweep then leaves running."""
     import logging
 
     import ray
 
+    if ray.is_initialized():
+        return ray, False
     options = dict(include_dashboard=False, log_to_driver=False, logging_level=logging.WARNING)
     if address is None:
         ray.init(num_cpus=workers or os.cpu_count() or 1, **options)
     else:
         ray.init(address=address, **options)
-    return ray
+    return ray, True
 
 
 def run_sweep(spec, out: Path | str, *, address: str | None = None, workers: int | None = None, threads: int = 1,
@@ -146,7 +149,7 @@ def _run_on_ray(todo, entries, store, manifest, address, workers, threads, retri
                 notice) -> int:
     from dep_arm.sweep.store import counts, utc_now
 
-    ray = start_ray(address, workers)
+    ray, owned = start_ray(address, workers)
     inflight: dict = {}
     try:
         cpus = int(ray.cluster_resources().get("CPU", 1))
@@ -214,4 +217,5 @@ def _run_on_ray(todo, entries, store, manifest, address, workers, threads, retri
         for entry in entries.values():
             if entry.get("status") == "running":
                 entry["status"] = "pending"
-        ray.shutdown()
+        if owned:
+            ray.shutdown()

@@ -1,0 +1,184 @@
+"""Sweeps on a local Ray: the table equals the one-process run row for row, resumes after SIGINT, and a
+failing task is recorded without stopping the others."""
+
+import json
+import signal
+import subprocess
+import sys
+import time
+
+import pyarrow as pa
+import pyarrow.dataset as ds
+import pyarrow.parquet as pq
+import pytest
+from typer.testing import CliRunner
+
+from dep_arm.cli import app
+from dep_arm.errors import ParameterError
+from dep_arm.sweep.expand import expand_tasks
+from dep_arm.sweep.runner import execute, run_sweep
+from dep_arm.sweep.spec import load_spec, parse_spec
+from dep_arm.sweep.store import SweepFolderError, SweepStore
+from dep_arm.sweep.tasks import run_tasks_here
+
+ray = pytest.importorskip("ray")
+
+COVERAGE = """kind = "coverage"
+[options]
+resolution = 0.2
+tolerances = [0.05, 0.1]
+steps = 300
+grid_size = 3
+[axes]
+kappa = [2.0, 2.5]
+[starts]
+list = [[0.6, 0.3], [0.2, -0.5]]
+"""
+REACH = """kind = "reach-protocol"
+[options]
+targets = 2
+starts = 2
+steps = 300
+grid_size = 3
+tolerance = 0.05
+"""
+
+
+@pytest.fixture(scope="module", autouse=True)
+def local_ray():
+    """One local Ray for the module: the sweeps reuse it (and leave it running) instead of starting their own."""
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    yield
+    ray.shutdown()
+
+
+def write(tmp_path, text, name="spec.toml"):
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+def table_by_key(folder, keys):
+    """The parts in key order, as one table without the parts' metadata."""
+    store = SweepStore(folder)
+    return pa.concat_tables([pq.read_table(store.part_path(k)) for k in keys]).replace_schema_metadata(None)
+
+
+@pytest.mark.parametrize("text", [COVERAGE, REACH], ids=["coverage", "reach-protocol"])
+def test_a_sweep_table_equals_the_same_tasks_run_in_one_process_row_for_row(tmp_path, text):
+    spec = load_spec(write(tmp_path, text))
+    tasks = expand_tasks(spec)
+    outcome = run_sweep(spec, tmp_path / "out", workers=2)
+    assert (outcome.done, outcome.failed, outcome.total) == (len(tasks), 0, len(tasks))
+    keys = sorted(t.key for t in tasks)
+    reference = run_tasks_here(sorted(tasks, key=lambda t: t.key))
+    assert table_by_key(tmp_path / "out", keys).equals(reference)
+    # The folder opens as one table, as polars or duckdb open it.
+    assert ds.dataset(tmp_path / "out" / "parts").to_table().num_rows == reference.num_rows
+
+
+def test_resuming_a_finished_sweep_runs_nothing_and_a_changed_spec_is_refused_with_what_changed(tmp_path):
+    path = write(tmp_path, COVERAGE)
+    first = run_sweep(load_spec(path), tmp_path / "out")
+    again = run_sweep(load_spec(path), tmp_path / "out")
+    assert first.ran == 4 and again.ran == 0 and again.done == 4
+    changed = write(tmp_path, COVERAGE.replace("kappa = [2.0, 2.5]", "kappa = [2.0, 3.0]"))
+    with pytest.raises(SweepFolderError, match=r"another spec.*axes\.kappa: \[2\.0, 2\.5\] → \[2\.0, 3\.0\]"):
+        run_sweep(load_spec(changed), tmp_path / "out")
+
+
+def test_a_failing_task_is_recorded_with_its_message_and_the_others_finish(tmp_path):
+    path = write(tmp_path, COVERAGE.replace("[0.2, -0.5]]", "[0.2, -0.5], [2.0, 0.0]]"))
+    result = CliRunner().invoke(app, ["sweep", str(path), "--out", str(tmp_path / "out")])
+    assert result.exit_code == 1
+    assert "4/6 tasks done, 2 failed" in result.stdout and "2 of 6 tasks failed" in result.output
+    manifest = json.loads((tmp_path / "out" / "manifest.json").read_text())
+    failed = [e for e in manifest["tasks"].values() if e["status"] == "failed"]
+    assert len(failed) == 2 and all("out of reach" in e["error"] and e["attempts"] == 1 for e in failed)
+    assert all(e["threads"] == 1 for e in manifest["tasks"].values() if e["status"] == "done")
+    status = CliRunner().invoke(app, ["sweep", "status", str(tmp_path / "out")])
+    assert status.exit_code == 0 and "6 tasks: 4 done, 2 failed, 0 pending" in status.stdout
+    assert "start position (2, 0, 0) m is out of reach" in status.stdout
+
+
+@pytest.mark.parametrize("change, message", [
+    ('kind = "coverage"', 'kind = "body"'),
+    ("resolution = 0.2", "resolution = -1"),
+    ("kappa = [2.0, 2.5]", "kappa = []"),
+    ("kappa = [2.0, 2.5]", "kapa = [2.0]"),
+    ("kappa = [2.0, 2.5]", "tau = [0.5]"),
+    ("list = [[0.6, 0.3], [0.2, -0.5]]", "list = [[0.6]]"),
+    ("list = [[0.6, 0.3], [0.2, -0.5]]", "random = 3\nevery_cell = 0.1"),
+])
+def test_a_bad_spec_is_refused_naming_the_key_the_value_and_what_is_valid(tmp_path, change, message):
+    expected = {'kind = "body"': "kind = 'body' is invalid: must be one of coverage, reach-protocol, circle-protocol",
+                "resolution = -1": "options.resolution = -1 is invalid: must be a finite length > 0 [m]",
+                "kappa = []": "axes.kappa = [] is invalid: must list at least one value",
+                "kapa = [2.0]": "axes.kapa = [2.0] is invalid: is not a key of axes; valid: arm, kappa",
+                "tau = [0.5]": "axes.tau = 0.5 is invalid",
+                "list = [[0.6]]": "starts.list[0] = [0.6] is invalid: must be a position [x, y] or [x, y, z] [m]",
+                "random = 3\nevery_cell = 0.1": "gives every_cell and random: give one of every_cell, list, random"}
+    spec_path = write(tmp_path, COVERAGE.replace(change, message))
+    result = CliRunner().invoke(app, ["sweep", str(spec_path), "--out", str(tmp_path / "out")])
+    assert result.exit_code == 2 and expected[message] in result.output, result.output
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_task_runs_with_the_numba_threads_it_is_given():
+    task = expand_tasks(parse_spec({"kind": "coverage", "options": {"resolution": 0.3, "steps": 50, "grid_size": 2},
+                                    "starts": {"list": [[0.6, 0.3]]}}))[0]
+    assert execute(task, 1)["threads"] == 1
+
+
+def test_without_ray_the_sweep_says_how_to_install_it(tmp_path, monkeypatch):
+    monkeypatch.setitem(sys.modules, "ray", None)
+    result = CliRunner().invoke(app, ["sweep", str(write(tmp_path, COVERAGE)), "--out", str(tmp_path / "out")])
+    assert result.exit_code == 2 and "pip install 'dep_arm[distributed]'" in result.output
+
+
+def test_an_interrupted_sweep_resumes_to_the_one_shot_table_without_duplicates(tmp_path):
+    # 40 tasks of ~0.1 s: a SIGINT sent as soon as the first part exists finds most still to run.
+    spec_text = ('kind = "coverage"\n[options]\nresolution = 0.1\ntolerances = [0.05]\nsteps = 3000\ngrid_size = 4\n'
+                 "[axes]\nkappa = [2.0, 2.5]\n[starts]\nrandom = 20\nseed = 1\n")
+    path, out = write(tmp_path, spec_text), tmp_path / "out"
+    command = [sys.executable, "-m", "dep_arm", "sweep", str(path), "--out", str(out), "--workers", "2"]
+    proc = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 120
+    while not SweepStore(out).done_keys() and proc.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.02)
+    proc.send_signal(signal.SIGINT)
+    _, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == 130, stderr
+    assert "re-running the same command resumes" in stderr
+    tasks = expand_tasks(load_spec(path))
+    done = SweepStore(out).done_keys()
+    assert 0 < len(done) < len(tasks)
+    assert not [p for p in (out / "parts").iterdir() if p.name.startswith(".")]  # no partial part left
+    resumed = subprocess.run(command, capture_output=True, text=True, timeout=120)
+    assert resumed.returncode == 0, resumed.stderr
+    assert f"{len(done)} already done, {len(tasks) - len(done)} to run" in resumed.stderr
+    keys = sorted(t.key for t in tasks)
+    assert sorted(SweepStore(out).done_keys()) == keys
+    reference = run_tasks_here(sorted(tasks, key=lambda t: t.key))
+    assert table_by_key(out, keys).equals(reference)
+    assert ds.dataset(out / "parts").to_table().num_rows == reference.num_rows  # no duplicate rows
+
+
+def test_the_atlas_summarises_each_start_as_its_coverage_map(tmp_path):
+    from dep_arm.coverage import coverage_map
+    from dep_arm.kinematics import Arm, default_urdf_path
+    from dep_arm.search.grid import Grid
+
+    result = CliRunner().invoke(app, ["atlas", "--resolution", "0.25", "--steps", "200", "--grid-size", "3",
+                                      "--out", str(tmp_path / "atlas"), "--json"])
+    assert result.exit_code == 0, result.output
+    out = json.loads(result.stdout)
+    assert out["failed"] == 0 and (tmp_path / "atlas" / "atlas-blind-spots.png").stat().st_size > 10_000
+    rows = (tmp_path / "atlas" / "atlas.csv").read_text().splitlines()
+    header, first = rows[0].split(","), dict(zip(rows[0].split(","), rows[1].split(",")))
+    assert header[:4] == ["start_u", "start_v", "start_x", "start_y"] and len(rows) - 1 == out["tasks"]
+    cov = coverage_map(Arm.from_urdf(default_urdf_path()), [float(first["start_x"]), float(first["start_y"])],
+                       resolution=0.25, tolerance=0.01, steps=200, grid=Grid(2, size=3))
+    assert float(first["fraction_0.01"]) == pytest.approx(cov.fraction, abs=1e-12)
+    with pytest.raises(ParameterError, match="starts.every_cell"):
+        parse_spec({"kind": "coverage", "starts": {"every_cell": 0}})
