@@ -26,14 +26,14 @@ def atlas_spec(resolution: float = DEFAULT_RESOLUTION, steps: int = DEFAULT_STEP
 
     return parse_spec({"kind": "coverage", "starts": {"every_cell": resolution},
                        "options": {"resolution": resolution, "tolerances": list(TOLERANCES), "steps": steps,
-                                   "grid_size": grid_size}})
+                                   "grid_size": grid_size, "sampler": "grid"}})
 
 
 def atlas_spec_toml(resolution: float, steps: int, grid_size: int) -> str:
     """The same spec as a TOML file, for ``dep-arm sweep`` (the atlas folder keeps it)."""
     return (f'# dep-arm atlas --resolution {resolution}: resume with dep-arm sweep THIS_FILE --out THIS_FOLDER\n'
             f'kind = "coverage"\n\n[options]\nresolution = {resolution!r}\ntolerances = {list(TOLERANCES)!r}\n'
-            f'steps = {steps}\ngrid_size = {grid_size}\n\n[starts]\nevery_cell = {resolution!r}\n')
+            f'steps = {steps}\ngrid_size = {grid_size}\nsampler = "grid"\n\n[starts]\nevery_cell = {resolution!r}\n')
 
 
 @dataclass

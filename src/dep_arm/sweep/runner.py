@@ -115,7 +115,7 @@ def run_sweep(spec, out: Path | str, *, address: str | None = None, workers: int
     from dep_arm.experiments.study import ensure_out, prepare_out
     from dep_arm.sweep.expand import expand_tasks
     from dep_arm.sweep.progress import SweepProgress
-    from dep_arm.sweep.store import counts, open_sweep, utc_now
+    from dep_arm.sweep.store import counts, open_sweep, utc_now, versions
 
     notice = notice or (lambda line: None)
     require_distributed()
@@ -125,7 +125,11 @@ def run_sweep(spec, out: Path | str, *, address: str | None = None, workers: int
     entries = manifest["tasks"]
     todo = [t for t in tasks if entries[t.key]["status"] != "done"]
     ensure_out(store.parts)
-    run = {"started": utc_now(), "address": address or "local", "threads_per_task": threads, "ran": 0}
+    run = {"started": utc_now(), "address": address or "local", "threads_per_task": threads, "ran": 0,
+           "versions": versions()}
+    if run["versions"] != manifest["versions"]:  # the same spec, other code: say so, the parts keep their run
+        notice(f"sweep: note: the versions differ from those the sweep began with ({manifest['versions']}); "
+               "each run's are in manifest.json")
     manifest.setdefault("runs", []).append(run)
     store.write_manifest(manifest)
     t0 = time.perf_counter()

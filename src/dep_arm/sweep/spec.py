@@ -95,6 +95,9 @@ def parse_spec(data: dict, base: Path | None = None) -> SweepSpec:
     arms, digests = _arms(axes["arm"], base or Path.cwd())
     axes["arm"] = arms
     starts = _starts(kind, _table(data, "starts"))
+    if options.get("sampler") == "grid" and options.get("candidates") is not None:
+        raise ParameterError("options.candidates", options["candidates"], "sets the budget of the random and sobol "
+                             "samplers; the grid has grid_size ** (n*n) candidates: leave it out or set sampler")
     if options.get("sampler") == "grid" and name == "coverage" and len(axes["seed"]) > 1:
         raise ParameterError("axes.seed", list(axes["seed"]), "seeds the random and sobol C0 samplers; the grid has "
                              "no seed, so every seed would repeat the same maps: give one seed or options.sampler")

@@ -197,7 +197,6 @@ def open_sweep(out: Path, spec, tasks) -> tuple[SweepStore, dict]:
             entry.update(store.part_record(key), status="done")
         elif key not in done and entry.get("status") == "done":  # a part removed by hand: run it again
             entry.update(status="pending")
-    manifest["versions"] = versions()
     return store, manifest
 
 

@@ -104,8 +104,9 @@ def _grid(arm, fields: dict):
     from dep_arm.search.samplers import make_sampler
 
     o = fields["options"]
-    return make_sampler(o.get("sampler", "grid"), arm.n_joints, candidates=o.get("candidates"), seed=fields["seed"],
-                        grid_size=o["grid_size"], low=o["grid_low"], high=o["grid_high"])
+    sampler = o.get("sampler", "auto")
+    return make_sampler(None if sampler == "auto" else sampler, arm.n_joints, candidates=o.get("candidates"),
+                        seed=fields["seed"], grid_size=o["grid_size"], low=o["grid_low"], high=o["grid_high"])
 
 
 def task_row(fields: dict, grid) -> dict:
@@ -212,7 +213,8 @@ _OUTCOME = {"found": "bool", "search_steps": "int64", "hit_step": "int64", "cand
 COVERAGE = Kind(
     "coverage", run_coverage,
     options={"resolution": (0.02, check_length), "tolerances": ([0.01], check_lengths),
-             "sampler": ("grid", choice("grid", "random", "sobol")), "candidates": (None, check_count),
+             # auto: as dep-arm coverage, the paper's grid up to 2 joints, Sobol beyond (8^9 grid candidates for 3)
+             "sampler": ("auto", choice("auto", "grid", "random", "sobol")), "candidates": (None, check_count),
              **_SEARCH_OPTIONS},
     axes=COMMON_AXES,
     columns={"resolution": "float64", "tolerance": "float64", "cell_u": "int64", "cell_v": "int64",
