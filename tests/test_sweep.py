@@ -136,24 +136,39 @@ def test_without_ray_the_sweep_says_how_to_install_it(tmp_path, monkeypatch):
     assert result.exit_code == 2 and "pip install 'dep_arm[distributed]'" in result.output
 
 
-def test_an_interrupted_sweep_resumes_to_the_one_shot_table_without_duplicates(tmp_path):
-    # 40 tasks of ~0.1 s: a SIGINT sent as soon as the first part exists finds most still to run.
-    spec_text = ('kind = "coverage"\n[options]\nresolution = 0.1\ntolerances = [0.05]\nsteps = 3000\ngrid_size = 4\n'
+# 40 tasks of ~0.1 s: a signal sent as soon as the first part exists finds most still to run.
+INTERRUPTIBLE = ('kind = "coverage"\n[options]\nresolution = 0.1\ntolerances = [0.05]\nsteps = 3000\ngrid_size = 4\n'
                  "[axes]\nkappa = [2.0, 2.5]\n[starts]\nrandom = 20\nseed = 1\n")
-    path, out = write(tmp_path, spec_text), tmp_path / "out"
+
+
+def interrupt(path, out, signum, code):
+    """Start dep-arm sweep, send ``signum`` once a part exists; check the exit and that only whole parts remain."""
     command = [sys.executable, "-m", "dep_arm", "sweep", str(path), "--out", str(out), "--workers", "2"]
     proc = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 120
     while not SweepStore(out).done_keys() and proc.poll() is None and time.monotonic() < deadline:
         time.sleep(0.02)
-    proc.send_signal(signal.SIGINT)
+    proc.send_signal(signum)
     _, stderr = proc.communicate(timeout=60)
-    assert proc.returncode == 130, stderr
+    assert proc.returncode == code, stderr
     assert "re-running the same command resumes" in stderr
-    tasks = expand_tasks(load_spec(path))
     done = SweepStore(out).done_keys()
-    assert 0 < len(done) < len(tasks)
+    assert 0 < len(done) < len(expand_tasks(load_spec(path)))
     assert not [p for p in (out / "parts").iterdir() if p.name.startswith(".")]  # no partial part left
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert {k for k, e in manifest["tasks"].items() if e["status"] == "done"} <= done
+    assert manifest["runs"][-1]["outcome"] == "interrupted"
+    return command, done
+
+
+def test_a_terminated_sweep_exits_143_leaving_only_whole_parts(tmp_path):
+    interrupt(write(tmp_path, INTERRUPTIBLE), tmp_path / "out", signal.SIGTERM, 143)
+
+
+def test_an_interrupted_sweep_resumes_to_the_one_shot_table_without_duplicates(tmp_path):
+    path, out = write(tmp_path, INTERRUPTIBLE), tmp_path / "out"
+    command, done = interrupt(path, out, signal.SIGINT, 130)
+    tasks = expand_tasks(load_spec(path))
     resumed = subprocess.run(command, capture_output=True, text=True, timeout=120)
     assert resumed.returncode == 0, resumed.stderr
     assert f"{len(done)} already done, {len(tasks) - len(done)} to run" in resumed.stderr

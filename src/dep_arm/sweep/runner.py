@@ -15,6 +15,8 @@ from __future__ import annotations
 
 import os
 import platform
+import signal
+import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -92,10 +94,15 @@ def start_ray(address: str | None, workers: int | None):
     if ray.is_initialized():
         return ray, False
     options = dict(include_dashboard=False, log_to_driver=False, logging_level=logging.WARNING)
+    # ray.init installs its own SIGTERM handlers (exit 1 at once, with a stack dump); the caller's (the
+    # CLI's: cancel, write the manifest, exit 143) is put back, so a terminated sweep stops as an interrupted one.
+    previous = signal.getsignal(signal.SIGTERM) if threading.current_thread() is threading.main_thread() else None
     if address is None:
         ray.init(num_cpus=workers or os.cpu_count() or 1, **options)
     else:
         ray.init(address=address, **options)
+    if previous is not None:
+        signal.signal(signal.SIGTERM, previous)
     return ray, True
 
 
@@ -204,6 +211,7 @@ def _run_on_ray(todo, entries, store, manifest, address, workers, threads, retri
             if time.monotonic() - last_manifest >= MANIFEST_EVERY_S:
                 store.write_manifest(manifest)
                 last_manifest = time.monotonic()
+        run.update(outcome="complete")
         return cpus
     except BaseException:
         for ref, task in inflight.items():
