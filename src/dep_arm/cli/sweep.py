@@ -130,7 +130,12 @@ def atlas(
     spec = atlas_lib.atlas_spec(resolution, steps, grid_size)
     out = prepare_out(out)
     outcome = run_sweep(spec, out, address=address, workers=workers, threads=threads, notice=_notice)
-    extra = {"wall_s": round(outcome.wall_s, 1), "cpus": outcome.cpus, "tasks": outcome.total}
+    from dep_arm.sweep.store import SweepStore
+
+    # Every run that built this atlas (a resumed one has several): when, how long, on how many CPUs.
+    runs = [{k: r.get(k) for k in ("started", "wall_s", "cpus", "ran", "threads_per_task", "address")}
+            for r in (SweepStore(out).read_manifest() or {}).get("runs", []) if r.get("ran")]
+    extra = {"wall_s": round(outcome.wall_s, 1), "cpus": outcome.cpus, "tasks": outcome.total, "runs": runs}
     if outcome.done:
         from dep_arm._files import atomic_write
 

@@ -63,7 +63,8 @@ class AtlasSummary:
             steps = np.array([s[f"median_steps_{tol}"] for s in self.starts if s[f"median_steps_{tol}"] is not None])
             out[f"eps_{tol}"] = {
                 "fraction_mean": float(fractions.mean()), "fraction_min": float(fractions.min()),
-                "fraction_max": float(fractions.max()), "median_of_median_steps": float(np.median(steps)),
+                "fraction_max": float(fractions.max()),
+                "median_of_median_steps": float(np.median(steps)) if steps.size else None,
                 "blind_spots": self.blind_spots(tol),
                 "target_cells": int(np.count_nonzero(self.coverage_counts[tol] >= 0))}
         return out
@@ -196,6 +197,7 @@ def write_atlas_files(summary: AtlasSummary, out: Path, extra: dict) -> list[str
     files = [atomic_write(out / "atlas.csv", lambda tmp: tmp.write_text(text.getvalue())),
              atomic_write(out / "atlas-coverage.png", lambda tmp: plot_atlas(summary, tmp)),
              atomic_write(out / "atlas-blind-spots.png", lambda tmp: plot_blind_spots(summary, tmp))]
-    body = strict_json({**summary.to_json(), **extra, "files": [str(f) for f in files]}, indent=1)
+    # Names relative to the folder: the JSON names no machine (it is copied into docs/).
+    body = strict_json({**summary.to_json(), **extra, "files": [f.name for f in files] + ["atlas.json"]}, indent=1)
     files.append(atomic_write(out / "atlas.json", lambda tmp: tmp.write_text(body + "\n")))
     return [str(f) for f in files]
