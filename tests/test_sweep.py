@@ -197,3 +197,17 @@ def test_the_atlas_summarises_each_start_as_its_coverage_map(tmp_path):
     assert float(first["fraction_0.01"]) == pytest.approx(cov.fraction, abs=1e-12)
     with pytest.raises(ParameterError, match="starts.every_cell"):
         parse_spec({"kind": "coverage", "starts": {"every_cell": 0}})
+
+
+def test_a_full_disk_stops_the_sweep_with_exit_74_and_leaves_no_part(tmp_path, monkeypatch):
+    import errno
+
+    def half_then_full(table, where, **options):
+        open(where, "wb").write(b"PAR1 half a part")
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(pq, "write_table", half_then_full)
+    result = CliRunner().invoke(app, ["sweep", str(write(tmp_path, COVERAGE)), "--out", str(tmp_path / "out")])
+    assert result.exit_code == 74 and "no space left on device" in result.output
+    assert list((tmp_path / "out" / "parts").iterdir()) == []
+    assert "re-running the same command resumes" in result.output
