@@ -211,3 +211,14 @@ def test_a_full_disk_stops_the_sweep_with_exit_74_and_leaves_no_part(tmp_path, m
     assert result.exit_code == 74 and "no space left on device" in result.output
     assert list((tmp_path / "out" / "parts").iterdir()) == []
     assert "re-running the same command resumes" in result.output
+
+
+def test_every_cell_leaves_out_only_the_start_where_dep_cannot_move():
+    from dep_arm.sweep.expand import every_cell
+    from dep_arm.sweep.tasks import load_arm
+
+    arm = load_arm("paper")
+    still, moving = every_cell(arm, 0.25), every_cell(arm, 0.25, h=0.1)
+    # Outstretched along x (1, 0): the pose at the centre of both joints' ranges, x0 = 0, DEP's fixed point.
+    assert [c for _, c in moving if c not in [c for _, c in still]] == [[4, 0]]
+    assert len(moving) == len(still) + 1 and all(u * u + v * v <= 16 for _, (u, v) in moving)
