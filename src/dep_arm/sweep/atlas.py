@@ -163,14 +163,18 @@ def plot_blind_spots(summary: AtlasSummary, path: Path) -> Path:
     for ax, tol in zip(np.atleast_1d(axes), tols):
         counts = summary.coverage_counts[tol]
         share = np.where(counts >= 0, 100 * counts / max(1, summary.n_starts), np.nan)
-        image = ax.imshow(share.T, origin="lower", extent=extent, cmap="Greens", vmin=0, vmax=100,
+        # The scale starts at the least-covered cell, so that differences between cells show.
+        low = float(np.floor(np.nanmin(share))) if np.isfinite(share).any() else 0.0
+        image = ax.imshow(share.T, origin="lower", extent=extent, cmap="Greens", vmin=min(low, 99.0), vmax=100,
                           interpolation="nearest")
         blind = np.argwhere(counts == 0) - summary.half_cells
         if len(blind):
             ax.plot(blind[:, 0] * summary.resolution, blind[:, 1] * summary.resolution, "s", color="#d62728",
                     markersize=4, label=f"blind spot: no start reaches it ({len(blind)})")
             ax.legend(loc="lower left", fontsize=8)
-        ax.set_title(f"starts from which the target cell is covered [%], ε = {tol} m", fontsize=10)
+        ax.set_title(f"starts from which the target cell is covered [%], ε = {tol} m\n"
+                     f"{len(blind) or 'no'} blind spot{'' if len(blind) == 1 else 's'}, least-covered cell "
+                     f"{np.nanmin(share):.1f} % of starts", fontsize=10)
         ax.set_xlabel("target u [m]")
         ax.set_ylabel("target v [m]")
         ax.set_aspect("equal")
