@@ -12,7 +12,9 @@ imports, loading the cached kernels, Ray's start and shutdown, writing the parts
 Then the same sweeps inside this process with Ray already started (the tasks alone: what the
 scheduling costs once Ray runs).
 
-Then, with ``--project``, the per-task cost at 0.02 and 0.01 m (a few start cells, one thread) and the
+Then the machine's own ceiling: 16 of the tasks in one one-thread process against two such processes
+side by side (no Ray): on a shared machine the second core may not be all ours, and no scheduler
+scales past that. Then, with ``--project``, the per-task cost at 0.02 and 0.01 m (a few start cells, one thread) and the
 projected atlas wall time on 64 cores. Ratios come from one run; the machine may be shared: the load
 average is printed before and after. ``python bench/bench_sweep.py [--tasks 64] [--project]``.
 """
@@ -84,6 +86,24 @@ PLAIN = ("import sys; from dep_arm.sweep.spec import load_spec; from dep_arm.swe
          "from dep_arm.sweep.tasks import run_tasks_here; run_tasks_here(expand_tasks(load_spec(sys.argv[1])))")
 
 
+ONE_THREAD = ("import sys, numba; numba.set_num_threads(1); from dep_arm.sweep.spec import load_spec; "
+              "from dep_arm.sweep.expand import expand_tasks; from dep_arm.sweep.tasks import run_tasks_here; "
+              "run_tasks_here(expand_tasks(load_spec(sys.argv[1]))[int(sys.argv[2])::int(sys.argv[3])])")
+
+
+def machine_ceiling(starts, folder: Path) -> float:
+    """What two cores give two one-thread processes of the same tasks, without Ray: the time of all the
+    tasks in one process over that of two processes taking every other task, side by side. It is the
+    most any scheduler can get from the second core of this machine at this moment."""
+    spec = folder / "ceiling.toml"
+    spec.write_text(spec_toml(starts))
+    one = timed_command([sys.executable, "-c", ONE_THREAD, str(spec), "0", "1"])
+    t0 = time.perf_counter()
+    both = [subprocess.Popen([sys.executable, "-c", ONE_THREAD, str(spec), str(k), "2"]) for k in (0, 1)]
+    assert all(p.wait() == 0 for p in both)
+    return one / (time.perf_counter() - t0)
+
+
 def commands_in_total(starts, folder: Path) -> dict:
     """Wall times [s] of the plain loop and of dep-arm sweep with 2 and 1 workers, each a fresh process."""
     spec = folder / "spec.toml"
@@ -124,6 +144,13 @@ def main() -> None:
           f"{total['sweep_2']:.2f} s (/ plain: {total['sweep_2'] / total['plain']:.3f}); --workers 1 "
           f"{total['sweep_1']:.2f} s (1 -> 2 workers: {total['sweep_1'] / total['sweep_2']:.2f}x)")
     print(f"load average: {', '.join(f'{v:.2f}' for v in os.getloadavg())}")
+    folder = Path(tempfile.mkdtemp(prefix="bench-sweep-"))
+    try:
+        ceiling = machine_ceiling(starts[:16], folder)
+    finally:
+        shutil.rmtree(folder, ignore_errors=True)
+    print(f"the machine's own 1 -> 2 core scaling (16 of the tasks, two one-thread processes, no Ray): {ceiling:.2f}x; "
+          f"load average: {', '.join(f'{v:.2f}' for v in os.getloadavg())}")
     spec = spec_for(starts)
     tasks = expand_tasks(spec)
     run_task(expand_tasks(spec_for(spread_starts(1, 0.3), 0.3))[0])  # compile or load the kernels

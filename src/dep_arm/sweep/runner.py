@@ -33,6 +33,43 @@ MANIFEST_EVERY_S = 5.0
 INSTALL_HINT = "pip install 'dep_arm[distributed]'"
 
 
+#: Seconds the driver waits for a finished task before it looks at the signals again.
+WAIT_S = 0.25
+
+
+class _Stop(BaseException):
+    """A deferred SIGINT or SIGTERM, raised between Ray calls (:class:`_DeferredSignals`)."""
+
+
+class _DeferredSignals:
+    """SIGINT and SIGTERM noted while the driver waits in Ray, acted on between Ray calls.
+
+    An exception raised by a signal handler inside Ray's native wait came back as a SystemError
+    ("returned a result with an exception set") instead of the interrupt, and one inside a part's write
+    would cut it short: so the handlers only note the signal; :meth:`check` stops the loop between
+    calls, and :meth:`restore` puts the caller's handlers back and re-raises the signal to them (the
+    CLI's: KeyboardInterrupt, SIGTERM's exit 143), once the tasks in flight are cancelled.
+    """
+
+    def __init__(self):
+        self.received: list[int] = []
+        self.previous = {}
+        if threading.current_thread() is threading.main_thread():
+            for signum in (signal.SIGINT, signal.SIGTERM):
+                self.previous[signum] = signal.signal(signum, lambda number, frame: self.received.append(number))
+
+    def check(self) -> None:
+        if self.received:
+            raise _Stop(self.received[0])
+
+    def restore(self) -> None:
+        for signum, handler in self.previous.items():
+            signal.signal(signum, handler)
+        self.previous = {}
+        if self.received:
+            signal.raise_signal(self.received[0])
+
+
 class DistributedMissing(DepArmError):
     """Ray or pyarrow is not installed."""
 
@@ -162,6 +199,7 @@ def _run_on_ray(todo, entries, store, manifest, address, workers, threads, retri
 
     ray, owned = start_ray(address, workers)
     inflight: dict = {}
+    signals = _DeferredSignals()
     try:
         cpus = int(ray.cluster_resources().get("CPU", 1))
         if address is not None and workers:
@@ -182,7 +220,8 @@ def _run_on_ray(todo, entries, store, manifest, address, workers, threads, retri
 
         submit()
         while inflight:
-            ready, _ = ray.wait(list(inflight), num_returns=1, timeout=1.0)
+            ready, _ = ray.wait(list(inflight), num_returns=1, timeout=WAIT_S)
+            signals.check()
             for ref in ready:
                 task = inflight.pop(ref)
                 entry = entries[task.key]
@@ -205,6 +244,7 @@ def _run_on_ray(todo, entries, store, manifest, address, workers, threads, retri
                     entry.update(status="failed", error=result["error"])
                     failures.append((task.key, result["error"]))
                     run["ran"] += 1
+                signals.check()
             submit()
             c = counts(manifest)
             progress.update(c["done"], c["failed"])
@@ -231,3 +271,4 @@ def _run_on_ray(todo, entries, store, manifest, address, workers, threads, retri
                 entry["status"] = "pending"
         if owned:
             ray.shutdown()
+        signals.restore()  # and a signal that stopped the loop goes on to the caller's handler (exit 130 / 143)
