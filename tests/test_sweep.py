@@ -141,9 +141,9 @@ INTERRUPTIBLE = ('kind = "coverage"\n[options]\nresolution = 0.1\ntolerances = [
                  "[axes]\nkappa = [2.0, 2.5]\n[starts]\nrandom = 20\nseed = 1\n")
 
 
-def interrupt(path, out, signum, code):
+def interrupt(path, out, signum, code, *where):
     """Start dep-arm sweep, send ``signum`` once a part exists; check the exit and that only whole parts remain."""
-    command = [sys.executable, "-m", "dep_arm", "sweep", str(path), "--out", str(out), "--workers", "2"]
+    command = [sys.executable, "-m", "dep_arm", "sweep", str(path), "--out", str(out), *where]
     proc = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 120
     while not SweepStore(out).done_keys() and proc.poll() is None and time.monotonic() < deadline:
@@ -162,12 +162,15 @@ def interrupt(path, out, signum, code):
 
 
 def test_a_terminated_sweep_exits_143_leaving_only_whole_parts(tmp_path):
-    interrupt(write(tmp_path, INTERRUPTIBLE), tmp_path / "out", signal.SIGTERM, 143)
+    # The command's own local Ray.
+    interrupt(write(tmp_path, INTERRUPTIBLE), tmp_path / "out", signal.SIGTERM, 143, "--workers", "2")
 
 
 def test_an_interrupted_sweep_resumes_to_the_one_shot_table_without_duplicates(tmp_path):
     path, out = write(tmp_path, INTERRUPTIBLE), tmp_path / "out"
-    command, done = interrupt(path, out, signal.SIGINT, 130)
+    # Joining a running Ray (the module's) by its address, as on a cluster: both runs share its workers.
+    address = ray.get_runtime_context().gcs_address
+    command, done = interrupt(path, out, signal.SIGINT, 130, "--address", address)
     tasks = expand_tasks(load_spec(path))
     resumed = subprocess.run(command, capture_output=True, text=True, timeout=120)
     assert resumed.returncode == 0, resumed.stderr
