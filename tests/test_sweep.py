@@ -64,7 +64,18 @@ def table_by_key(folder, keys):
     return pa.concat_tables([pq.read_table(store.part_path(k)) for k in keys]).replace_schema_metadata(None)
 
 
-@pytest.mark.parametrize("text", [COVERAGE, REACH], ids=["coverage", "reach-protocol"])
+CIRCLE = """kind = "circle-protocol"
+[options]
+radii = 2
+starts = 2
+steps = 500
+grid_size = 3
+[axes]
+degenerate = ["miss", "hold"]
+"""
+
+
+@pytest.mark.parametrize("text", [COVERAGE, REACH, CIRCLE], ids=["coverage", "reach-protocol", "circle-protocol"])
 def test_a_sweep_table_equals_the_same_tasks_run_in_one_process_row_for_row(tmp_path, text):
     spec = load_spec(write(tmp_path, text))
     tasks = expand_tasks(spec)

@@ -51,8 +51,8 @@ class Kind:
         run: task fields → columns (a dict of equal-length lists, in :attr:`columns` order).
         options: option → (default, check), the same for every task of a sweep.
         axes: axis → (default, check): the values crossed.
-        columns: the kind's own columns and their Arrow types ("int64", "float64", "bool", "string"),
-            after :data:`TASK_COLUMNS`.
+        columns: the kind's own columns and their Arrow types ("int64", "float64", "bool", "string",
+            "list<float64>"), after :data:`TASK_COLUMNS`.
         own_starts: whether the kind draws its own random starts when the spec gives none.
         protocol_starts: (count option, random stream) of those starts.
     """
@@ -161,11 +161,9 @@ def _search_columns(result) -> dict:
     row = {"found": found, "search_steps": result.search_steps if found else None,
            "hit_step": result.hit_step if found else None, "candidates_tried": int(result.candidates_tried),
            "error_at_hit": None if result.error_at_hit is None else float(result.error_at_hit),
-           "best_error": float(result.rollout.best)}
-    for i in range(2):
-        for j in range(2):
-            n = result.C0.shape[0]
-            row[f"C0_{i}{j}"] = float(result.C0[i, j]) if i < n and j < n else None
+           "best_error": float(result.rollout.best),
+           # The solution's C0 (or the best candidate's), n×n row-major: any arm's, re-runnable as it is.
+           "C0": [float(v) for v in result.C0.ravel()]}
     return row
 
 
@@ -207,8 +205,7 @@ def run_circle_protocol(fields: dict) -> dict:
 
 
 _OUTCOME = {"found": "bool", "search_steps": "int64", "hit_step": "int64", "candidates_tried": "int64",
-            "error_at_hit": "float64", "best_error": "float64", "C0_00": "float64", "C0_01": "float64",
-            "C0_10": "float64", "C0_11": "float64"}
+            "error_at_hit": "float64", "best_error": "float64", "C0": "list<float64>"}
 
 COVERAGE = Kind(
     "coverage", run_coverage,
@@ -246,7 +243,8 @@ def schema(kind: Kind):
     """The Arrow schema of a kind's parts: :data:`TASK_COLUMNS` then the kind's columns."""
     import pyarrow as pa
 
-    types = {"int64": pa.int64(), "float64": pa.float64(), "bool": pa.bool_(), "string": pa.string()}
+    types = {"int64": pa.int64(), "float64": pa.float64(), "bool": pa.bool_(), "string": pa.string(),
+             "list<float64>": pa.list_(pa.float64())}
     return pa.schema([(name, types[t]) for name, t in {**TASK_COLUMNS, **kind.columns}.items()])
 
 
