@@ -19,8 +19,9 @@ from dep_arm.cli.guard import fail, strict_json
 EXIT_SOME_FAILED = 1
 
 Address = Annotated[Optional[str], typer.Option(help="Join a Ray cluster: auto (the one `ray start` began on this "
-                                                     "machine) or ray://HOST:PORT (default: a local Ray inside "
-                                                     "this command).", show_default=False)]
+                                                     "machine), HOST:PORT of its head, or ray://HOST:PORT (Ray "
+                                                     "client; default: a local Ray inside this command).",
+                                                show_default=False)]
 Workers = Annotated[Optional[int], typer.Option(help="CPUs of the local Ray (default: all); with --address, the "
                                                      "most CPUs the sweep's tasks take.", min=1, show_default=False)]
 Threads = Annotated[int, typer.Option(help="numba threads per task (Ray reserves as many CPUs for it).", min=1)]
@@ -50,8 +51,8 @@ def _report(outcome, out: Path, as_json: bool, extra: dict | None = None) -> Non
 
 def sweep(
     spec: Annotated[str, typer.Argument(help="The sweep's TOML spec, or `status` followed by a sweep folder.",
-                                        metavar="SPEC | status DIR")],
-    folder: Annotated[Optional[Path], typer.Argument(help="With `status`: the sweep folder.", metavar="[DIR]",
+                                        metavar="SPEC|status")],
+    folder: Annotated[Optional[Path], typer.Argument(help="With `status`: the sweep folder.", metavar="DIR",
                                                      show_default=False)] = None,
     out: Annotated[Optional[Path], typer.Option(help="The sweep folder: parts/ (one Parquet part per task) and "
                                                      "manifest.json; re-running resumes there.",
