@@ -10,7 +10,7 @@ from dep_arm.body import dynamics, kernel, modes, simulate
 from dep_arm.body.controller import body_params, initial_angles, sensor_noise
 from dep_arm.body.model import body_arrays, pinocchio_model
 from dep_arm.body.reference import reference_run
-from dep_arm.body.result import MODES, BodyOptions, Obstacle, Push
+from dep_arm.body.result import MODES, OUTCOMES, BodyOptions, Obstacle, Push
 from dep_arm.body.simulator import push_steps
 from dep_arm.errors import ParameterError, SimulationError, UrdfError
 from dep_arm.kinematics import Arm
@@ -207,7 +207,7 @@ def test_a_result_is_finite_and_complete(arm):
     assert t.q.shape == (600, 2) and t.C.shape == (600, 2, 2) and t.ee.shape == (600, 3)
     assert all(np.all(np.isfinite(getattr(t, f))) for f in ("q", "qd", "C", "C_hat", "kinetic", "ee"))
     assert result.mode in MODES and result.sim_seconds == 12.0 and result.realtime_factor > 0
-    assert len(result.pushes) == 1 and result.pushes[0].outcome in ("recovered", "new mode")
+    assert len(result.pushes) == 1 and result.pushes[0].outcome in OUTCOMES
     assert result.energy_end == pytest.approx(t.kinetic[-1] + t.potential[-1])
     # every ee is at the tip of the arm in the world's x–z plane
     assert np.all(np.abs(t.ee[:, 1]) < 1e-12)
@@ -270,6 +270,46 @@ def test_recovery_is_the_first_window_back_in_the_pre_push_mode(rng):
     faster = np.where(t < 10.05, sine, 0.5 * np.sin(2 * math.pi * 1.6 * t))
     outcome = modes.recovery(faster[:, None], DT, Push(10.0, 0, 1.0, 0.05), None)
     assert outcome.outcome == "new mode" and outcome.recovery_s is None
+    assert outcome.window_s == outcome.needed_s == modes.RECOVERY_WINDOW  # 0.8 Hz: two periods fit in 5 s
+
+
+SLOW_HZ = 0.15  # the body's swings: 0.1-0.2 Hz, a period longer than the 5 s floor's window
+
+
+def _slow_sine(seconds: float) -> tuple[np.ndarray, np.ndarray]:
+    t = np.arange(int(round(seconds / DT))) * DT
+    return t, 0.5 * np.sin(2 * math.pi * SLOW_HZ * t)
+
+
+def test_a_slow_swing_knocked_and_back_is_judged_on_two_of_its_periods_and_recovers(rng):
+    t, sine = _slow_sine(60.0)
+    knocked = sine.copy()
+    knocked[1500:1600] += rng.normal(0, 0.6, 100)  # 30-32 s: disturbed
+    outcome = modes.recovery(knocked[:, None], DT, Push(30.0, 0, 1.0, 0.05), None)
+    assert outcome.outcome == "recovered" and outcome.mode_before == outcome.mode_after == "oscillation"
+    # the disturbance ends 1.95 s after the push's end; windows slide by RECOVERY_HOP = 0.1 s
+    assert 1.9 <= outcome.recovery_s <= 1.95 + modes.RECOVERY_HOP + 1e-9
+    assert outcome.needed_s == pytest.approx(modes.RECOVERY_PERIODS / SLOW_HZ, rel=0.02) and outcome.needed_s > 5
+    assert outcome.window_s == pytest.approx(outcome.needed_s, abs=DT)
+
+
+def test_a_slow_swing_thirty_percent_faster_after_the_push_is_a_new_mode():
+    t, sine = _slow_sine(60.0)
+    faster = np.where(t < 30.05, sine, 0.5 * np.sin(2 * math.pi * 1.3 * SLOW_HZ * t))
+    outcome = modes.recovery(faster[:, None], DT, Push(30.0, 0, 1.0, 0.05), None)
+    assert outcome.outcome == "new mode" and outcome.recovery_s is None
+    assert outcome.window_s == pytest.approx(outcome.needed_s, abs=DT)  # judged, not undecided
+    unchanged = modes.recovery(sine[:, None], DT, Push(30.0, 0, 1.0, 0.05), None)
+    assert unchanged.outcome == "recovered" and unchanged.recovery_s == 0.0  # the criterion's own false alarm: none
+
+
+def test_a_slow_swing_with_less_than_two_periods_before_the_push_is_undecided():
+    _, sine = _slow_sine(30.0)
+    outcome = modes.recovery(sine[:, None], DT, Push(10.0, 0, 1.0, 0.05), None)  # 10 s < two periods, 13.3 s
+    assert outcome.outcome == "undecided" and outcome.recovery_s is None
+    assert outcome.window_s == pytest.approx(10.0, abs=DT) and outcome.window_s < outcome.needed_s
+    after = modes.recovery(sine[:, None], DT, Push(25.0, 0, 1.0, 0.05), None)  # 13.3 s before, 4.95 s after
+    assert after.outcome == "undecided" and after.window_s == pytest.approx(4.95, abs=DT)
 
 
 def test_the_compiled_run_of_a_3d_chain_equals_the_python_pinocchio_loop(tilted):

@@ -7,6 +7,7 @@ import types
 import pytest
 from typer.testing import CliRunner
 
+from dep_arm.body.result import OUTCOMES
 from dep_arm.cli import app
 from dep_arm.errors import RecordingWriteError
 
@@ -32,7 +33,7 @@ def test_body_json_has_the_summary_pushes_and_parameters():
     assert all(j["amplitude"] >= 0 and j["frequency"] >= 0 for j in out["joints"])
     # pushes in time order, joints by name or index
     assert [(p["push"]["time"], p["push"]["joint"]) for p in out["pushes"]] == [(1.0, 0), (1.5, 1)]
-    assert all(p["outcome"] in ("recovered", "new mode") for p in out["pushes"])
+    assert all(p["outcome"] in OUTCOMES for p in out["pushes"])
     assert out["params"]["tau"] == 10.0 and out["params"]["rho"] == 1e-12 and out["params"]["kappa"] == 2.0
     assert out["options"]["obstacles"] == [{"joint": 0, "angle": 0.5, "side": "above"}]
 

@@ -216,6 +216,17 @@ def test_a_new_mode_that_kept_its_name_is_said_as_such(arm, tmp_path):
     assert "→" not in text
 
 
+def test_an_undecided_push_says_the_window_was_too_short_for_the_motion(arm, tmp_path):
+    import dataclasses
+
+    result = make_body_result(arm, seconds=2.0, pushes=(SAME_NAME,))
+    (outcome,) = result.pushes
+    undecided = dataclasses.replace(outcome, recovery_s=None, outcome="undecided", window_s=1.0, needed_s=13.3)
+    text = document(record_body(dataclasses.replace(result, pushes=(undecided,)), tmp_path / "b.rrd", arm),
+                    "/headline")
+    assert "? push 1" in text and "undecided (a 1.0 s window fits, the motion needs 13.3 s" in text
+
+
 def test_an_arm_other_than_the_simulated_one_is_refused_before_anything_is_written(arm, tmp_path):
     result = make_body_result(arm, seconds=1.0)
     import dataclasses

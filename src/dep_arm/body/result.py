@@ -16,6 +16,8 @@ from dep_arm.params import DepParams
 
 #: The mode names of the classifier (:func:`dep_arm.body.modes.classify`), in the order figures use.
 MODES = ("rest", "oscillation", "rotation", "irregular")
+#: How a push can end (:func:`dep_arm.body.modes.recovery`), in the order tables use.
+OUTCOMES = ("recovered", "new mode", "undecided")
 
 
 @dataclass(frozen=True)
@@ -137,8 +139,14 @@ class PushOutcome:
         mode_before, mode_after: the mode over the window before the push, and over the last
             window before the next push starts (or the run ends): where this push left it.
         recovery_s: seconds from the push's end until the motion is back in its pre-push mode
-            (:mod:`dep_arm.body.modes` defines "back"), or None when it never came back.
-        outcome: "recovered" or "new mode".
+            (:mod:`dep_arm.body.modes` defines "back"), or None when it did not come back or
+            was not judged.
+        outcome: one of :data:`OUTCOMES`: "recovered"; "new mode" (not back within 10 %, a new
+            mode's name or the same at another amplitude or frequency); "undecided" (the run has
+            too little time before or after the push for a window of two periods of its motion).
+        window_s: length of the windows compared [s], the same before and after the push.
+        needed_s: the window the motion needs [s] (two periods of its slowest joint, ≥ 5 s);
+            "undecided" exactly when window_s falls short of it.
     """
 
     push: Push
@@ -146,6 +154,8 @@ class PushOutcome:
     mode_after: str
     recovery_s: float | None
     outcome: str
+    window_s: float = 0.0
+    needed_s: float = 0.0
 
 
 @dataclass(frozen=True)

@@ -205,7 +205,7 @@ def body(out: Out = Path("results"), no_record: NoRecord = False, as_json: Json 
                                                        "offsets (default 20).", show_default=False)] = None,
          kappas: Annotated[Optional[str], typer.Option(help="κ values, comma-separated (default 1,2,3).",
                                                        show_default=False)] = None,
-         seconds: Annotated[Optional[float], typer.Option(help="Simulated time per run [s] (default 30); the push "
+         seconds: Annotated[Optional[float], typer.Option(help="Simulated time per run [s] (default 60); the push "
                                                           "comes at half time.", show_default=False)] = None,
          push_torque: Annotated[Optional[float], typer.Option(help="The push's torque on joint 0 [N m] for 0.1 s "
                                                               "(default 60: twice the 30 N m servos).",
@@ -228,7 +228,8 @@ def all_experiments(seed: Seed = 0, out: Out = Path("results"), no_record: NoRec
                                                                         "(300 more searches).")] = False,
                     with_body: Annotated[bool, typer.Option("--with-body",
                                                             help="Also run classic DEP through the body "
-                                                                 "(experiment body: 120 runs, 20-55 s).")] = False,
+                                                                 "(experiment body: 120 runs, each with its "
+                                                                 "unpushed control).")] = False,
                     no_robust: NoRobust = False) -> None:
     """Every experiment above on the paper's protocols, into one folder (with summary.md)."""
     from dep_arm.experiments.study import to_stderr

@@ -4,13 +4,20 @@ and what short-circuit DEP does with the same κ (paper §4.2: body or rule?).
 Protocol: the paper's arm (urdf/planar_2dof) in the vertical x–z plane, where gravity acts, and in
 its own horizontal x–y plane; κ ∈ {1, 2, 3} (τ, ρ, h at the body's defaults: dep.cpp's τ = 10
 ticks, ρ = 1e-12, h = 0); 20 seeds each (a seed
-sets the small initial joint offsets, the only randomness). One run of 30 s per (plane, κ, seed),
+sets the small initial joint offsets, the only randomness). One run of 60 s per (plane, κ, seed),
 pushed once at half time: PUSH_TORQUE on joint 0 for PUSH_DURATION; servos limited to
-SERVO_EFFORT.
+SERVO_EFFORT. 60 s, not 30: the recovery's windows hold two periods of the motion
+(:mod:`dep_arm.body.modes`), and with 15 s on each side of the push every moving run sampled
+(8 of 8 at κ = 2) was undecided.
 
 Per run: the mode that emerged (over the 10 s before the push, :func:`emerged_mode`), how the
-push ended (:func:`dep_arm.body.modes.recovery`: back in its pre-push mode, after how long, or
-not) and the mode at the end (last 10 s).
+push ended (:func:`dep_arm.body.modes.recovery`: back in its pre-push mode, after how long, not
+back, or undecided) and the mode at the end (last 10 s).
+
+The control: each (plane, κ, seed) is run again with the push's torque set to 0 N m, which
+changes nothing in the trajectory (tested bit for bit), and judged by the same criterion at the
+same time. Chaotic motion drifts by itself, so the control's "recovered" is the criterion's base
+rate: what the push causes is the difference between the pushed runs and their controls.
 
 The contrast, short-circuit DEP (no body) with the same κ, τ, ρ, h (one DEP step per tick), classified by the attractor
 classifier (:mod:`.attractors`: zero, period-2, rotation, read as rest, oscillation, rotation):
@@ -28,7 +35,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from dep_arm.body.result import MODES, BodyOptions, Push
+from dep_arm.body.result import MODES, OUTCOMES, BodyOptions, Push
 from dep_arm.errors import ParameterError
 from dep_arm.experiments import protocols
 from dep_arm.params import DepParams
@@ -41,7 +48,7 @@ if TYPE_CHECKING:
 PLANES = ("xz", "xy")
 DEFAULT_KAPPAS = (1.0, 2.0, 3.0)
 DEFAULT_SEEDS = 20
-DEFAULT_SECONDS = 30.0
+DEFAULT_SECONDS = 60.0
 #: The servos' torque limit [N m]: the URDF's 10 N m is a placeholder (urdf/planar_2dof/README.md,
 #: item 5) below the 11.5 N m that holds the arm horizontal against gravity, so a saturated servo
 #: lets it swing as a pendulum; 30 N m is what README "Classic DEP through a body" measured with.
@@ -61,10 +68,12 @@ class BodyStudy:
     """The runs of the body experiment, plane-major, then κ, then seed.
 
     ``total`` counts runs and ``successes`` those that ran to the end with finite results (a
-    recovery is an outcome, not a success); ``short_circuit`` holds the contrast per κ.
+    recovery is an outcome, not a success); ``controls[i]`` is ``runs[i]`` with a push of 0 N m
+    (module docstring); ``short_circuit`` holds the contrast per κ.
     """
 
     runs: list[BodyResult]
+    controls: list[BodyResult]
     labels: list[dict]
     kappas: tuple[float, ...]
     seeds: int
@@ -85,7 +94,7 @@ class BodyStudy:
 
     @property
     def successes(self) -> int:
-        return sum(1 for r in self.runs if _finite(r))
+        return sum(1 for r, c in zip(self.runs, self.controls) if _finite(r) and _finite(c))
 
     @property
     def all_found(self) -> bool:
@@ -93,19 +102,23 @@ class BodyStudy:
 
     def rows(self) -> list[dict]:
         """One CSV row per run."""
-        return [run_row(label, r) for label, r in zip(self.labels, self.runs)]
+        return [run_row(label, r, c) for label, r, c in zip(self.labels, self.runs, self.controls)]
 
     def summary_rows(self) -> list[dict]:
         """Per (plane, κ): how often each mode emerged, how the push ended, the mode at the end."""
         out = []
         for plane in PLANES:
             for kappa in self.kappas:
-                runs = [r for r, label in zip(self.runs, self.labels) if label["plane"] == plane
+                mine = [k for k, label in enumerate(self.labels) if label["plane"] == plane
                         and label["kappa"] == kappa]
-                if not runs:
+                if not mine:
                     continue
+                runs = [self.runs[k] for k in mine]
                 outcomes = [r.pushes[0] for r in runs if r.pushes]
+                controls = [self.controls[k].pushes[0] for k in mine if self.controls[k].pushes]
                 recovered = [o.recovery_s for o in outcomes if o.outcome == "recovered" and o.recovery_s is not None]
+                control_recovered = [o.recovery_s for o in controls if o.outcome == "recovered"
+                                     and o.recovery_s is not None]
                 out.append({
                     "plane": plane, "kappa": kappa, "runs": len(runs),
                     "emerged": _counts(emerged_mode(r) for r in runs),
@@ -122,6 +135,14 @@ class BodyStudy:
                                           if outcomes else None),
                     "transitions": _tally(f"{o.mode_before} → {o.mode_after}" for o in outcomes
                                           if o.outcome == "new mode"),
+                    "undecided": sum(1 for o in outcomes if o.outcome == "undecided"),
+                    "median_window_s": float(np.median([o.window_s for o in outcomes])) if outcomes else None,
+                    # the same criterion on the unpushed run: how often it says "back" without a push
+                    "control": _counts([o.outcome for o in controls], OUTCOMES),
+                    "control_median_recovery_s": float(np.median(control_recovered)) if control_recovered else None,
+                    # both judged (neither undecided): pushed and control outcome side by side
+                    "paired": _tally(f"{o.outcome} / {c.outcome}" for o, c in zip(outcomes, controls)
+                                     if "undecided" not in (o.outcome, c.outcome)),
                 })
         return out
 
@@ -145,9 +166,12 @@ class BodyStudy:
         for row in self.summary_rows():
             emerged = ", ".join(f"{m} {n}" for m, n in row["emerged"].items() if n)
             median = "–" if row["median_recovery_s"] is None else f"{row['median_recovery_s']:.2f} s"
+            control = row["control"]
             lines.append(f"{row['plane']} κ {row['kappa']:g}: {emerged}; push: {row['recovered']}/{row['pushed']} "
                          f"recovered (median {median}), {row['new_mode']} new mode "
-                         f"({row['new_mode_same_name']} of them the same mode, other amplitude or frequency)")
+                         f"({row['new_mode_same_name']} of them the same mode, other amplitude or frequency), "
+                         f"{row['undecided']} undecided; without the push: {control['recovered']} recovered, "
+                         f"{control['new mode']} new mode, {control['undecided']} undecided")
         for row in self.contrast():
             rule = ", ".join(f"{m} {n}" for m, n in row.get("short_circuit_identity", {}).items() if n)
             lines.append(f"short-circuit DEP κ {row['kappa']:g} (C0 = I, random x0): {rule}")
@@ -160,14 +184,15 @@ class BodyStudy:
                              "params": {k: v for k, v in _params(1.0).to_dict().items() if k != "kappa"},
                              "modes": list(MODES)},
                 "summary": self.summary_rows(), "contrast": self.contrast(),
-                "trials": [dict(r.to_json(), protocol=label) for label, r in zip(self.labels, self.runs)],
+                "trials": [dict(r.to_json(), protocol=label, control={"pushes": c.to_json()["pushes"], "mode": c.mode})
+                           for label, r, c in zip(self.labels, self.runs, self.controls)],
                 "elapsed_s": self.elapsed_s, "files": self.files}
 
 
-def _counts(values) -> dict[str, int]:
-    """How often each mode occurs: every mode of MODES, in that order (0 when absent)."""
+def _counts(values, names=MODES) -> dict[str, int]:
+    """How often each of ``names`` occurs (every one, in that order, 0 when absent)."""
     values = list(values)
-    return {m: values.count(m) for m in MODES}
+    return {m: values.count(m) for m in names}
 
 
 def _tally(values) -> dict[str, int]:
@@ -178,9 +203,9 @@ def _tally(values) -> dict[str, int]:
 
 def emerged_mode(r: BodyResult) -> str:
     """The mode over the SUMMARY_SECONDS (10 s) before the first push, or the run's last 10 s
-    without one: the window the run's own mode is judged on. (The recovery's 5 s pre-push window
-    holds at most one period of the arm's slowest swings, 0.1–0.2 Hz: on the full protocol the two
-    windows disagreed on 27 of 120 runs, 19 of them oscillations over 10 s that 5 s called irregular.)"""
+    without one: the window the run's own mode is judged on. (The recovery judges on its own window,
+    two periods of the motion; a 5 s window held at most one period of the arm's slowest swings,
+    0.1–0.2 Hz: on the 30 s protocol it disagreed with 10 s on 27 of 120 runs.)"""
     from dep_arm.body import modes
 
     if not r.pushes:
@@ -205,12 +230,17 @@ def _params(kappa: float) -> DepParams:
     return body_params(kappa=kappa)
 
 
-def run_row(label: dict, r: BodyResult) -> dict:
-    """The CSV columns of one run."""
+def run_row(label: dict, r: BodyResult, control: BodyResult) -> dict:
+    """The CSV columns of one run and its control (the same run pushed with 0 N m)."""
     o = r.pushes[0] if r.pushes else None
+    c = control.pushes[0] if control.pushes else None
     row = dict(label, mode_emerged=emerged_mode(r), mode_before=o.mode_before if o else "",
                outcome=o.outcome if o else "",
                recovery_s="" if o is None or o.recovery_s is None else o.recovery_s,
+               window_s=o.window_s if o else "", needed_s=o.needed_s if o else "",
+               control_outcome=c.outcome if c else "",
+               control_recovery_s="" if c is None or c.recovery_s is None else c.recovery_s,
+               control_window_s=c.window_s if c else "",
                mode_after=o.mode_after if o else "", mode_end=r.mode,
                push_time=o.push.time if o else "", push_joint=o.push.joint if o else "",
                push_torque=o.push.torque if o else "", push_duration=o.push.duration if o else "",
@@ -281,7 +311,8 @@ def run_body_experiment(
     arm = arm or default_arm()
     push = Push(time=seconds / 2, joint=PUSH_JOINT, torque=push_torque, duration=PUSH_DURATION)
     t0 = time.perf_counter()
-    runs, labels = [], []
+    runs, controls, labels = [], [], []
+    control_push = dataclasses.replace(push, torque=0.0)
     total = len(PLANES) * len(kappas) * seeds
     for plane in PLANES:
         for kappa in kappas:
@@ -295,12 +326,13 @@ def run_body_experiment(
                     written = record_body(result, ensure_out(out) / "recordings" / f"{name}.rrd", arm)
                     result = dataclasses.replace(result, recording=str(written))
                 runs.append(result)
+                controls.append(simulate(arm, _params(kappa), dataclasses.replace(options, pushes=(control_push,))))
                 labels.append({"run": name, "plane": plane, "kappa": kappa, "seed": seed})
                 o = result.pushes[0]
                 ending = (f"recovered in {o.recovery_s:.2f} s" if o.outcome == "recovered" and o.recovery_s is not None
                           else f"{o.outcome} ({o.mode_after})")
                 progress(f"body {len(runs):>{len(str(total))}}/{total} {name}: {emerged_mode(result)}, push {ending}, "
-                         f"end {result.mode} ({result.wall_s:.2f} s)")
+                         f"control {controls[-1].pushes[0].outcome}, end {result.mode} ({result.wall_s:.2f} s)")
     from dep_arm.experiments.attractors import DEFAULT_MAP_STEPS
 
     contrast = []
@@ -309,7 +341,7 @@ def run_body_experiment(
         starts = np.array([r.trajectory.x[0] for r, label in zip(runs, labels)
                            if label["kappa"] == kappa and label["plane"] == PLANES[0]])
         contrast.append(short_circuit_contrast(kappa, starts, seeds, DEFAULT_MAP_STEPS))
-    study = BodyStudy(runs, labels, kappas, seeds, seconds, push, contrast, time.perf_counter() - t0)
+    study = BodyStudy(runs, controls, labels, kappas, seeds, seconds, push, contrast, time.perf_counter() - t0)
     if out is not None:
         from dep_arm.experiments.body_figures import body_figure
 

@@ -1,5 +1,5 @@
 """The body experiment's figure: which modes emerged per κ × plane beside short-circuit DEP's,
-and how long the recoveries from the push took."""
+and how long the recoveries from the push took, beside the same runs without it."""
 
 from __future__ import annotations
 
@@ -55,20 +55,29 @@ def _bars(ax, study: BodyStudy) -> None:
                  "(C0 = I: random x0; C0 = 0: the body's start; zero → rest, period-2 → oscillation)", fontsize=9)
 
 
+def _times(study: BodyStudy, runs, row: dict) -> list[float]:
+    return [r.pushes[0].recovery_s for r, label in zip(runs, study.labels)
+            if label["plane"] == row["plane"] and label["kappa"] == row["kappa"] and r.pushes
+            and r.pushes[0].recovery_s is not None]
+
+
 def _recoveries(ax, study: BodyStudy) -> None:
-    """Each run's recovery time [s] as a dot, the median as a bar; below, recovered / new mode."""
+    """Each run's recovery time [s]: pushed runs as filled dots left, their unpushed controls
+    hollow right, medians as bars; above, the counts of both."""
     rows = study.summary_rows()
     rng = np.random.default_rng(0)  # horizontal jitter of the dots only
     for k, row in enumerate(rows):
-        times = [r.pushes[0].recovery_s for r, label in zip(study.runs, study.labels)
-                 if label["plane"] == row["plane"] and label["kappa"] == row["kappa"] and r.pushes
-                 and r.pushes[0].recovery_s is not None]
         colour = "#08519c" if row["plane"] == "xz" else "#e6550d"
-        if times:
-            ax.plot(k + rng.uniform(-0.18, 0.18, len(times)), times, "o", color=colour, markersize=3.5, alpha=0.75)
-            ax.plot([k - 0.3, k + 0.3], [row["median_recovery_s"]] * 2, color="black", linewidth=1.5)
-        ax.text(k, 1.0, f"{row['recovered']}/{row['pushed']} rec.\n{row['new_mode']} new", ha="center", va="bottom",
-                fontsize=7, transform=ax.get_xaxis_transform())
+        for times, centre, face in ((_times(study, study.runs, row), k - 0.18, colour),
+                                    (_times(study, study.controls, row), k + 0.18, "none")):
+            if times:
+                ax.plot(centre + rng.uniform(-0.1, 0.1, len(times)), times, "o", color=colour, markerfacecolor=face,
+                        markersize=3.5, alpha=0.75)
+                ax.plot([centre - 0.14, centre + 0.14], [float(np.median(times))] * 2, color="black", linewidth=1.5)
+        control = row["control"]
+        ax.text(k, 1.0, f"push: {row['recovered']} rec.\n{row['new_mode']} new, {row['undecided']} und.\n"
+                f"none: {control['recovered']} rec.\n{control['new mode']} new, {control['undecided']} und.",
+                ha="center", va="bottom", fontsize=6, transform=ax.get_xaxis_transform())
     ax.set_xticks(range(len(rows)), [f"{'x–z' if r['plane'] == 'xz' else 'x–y'}\nκ = {r['kappa']:g}" for r in rows],
                   fontsize=8)
     ax.set_xlim(-0.6, len(rows) - 0.4)
@@ -77,7 +86,8 @@ def _recoveries(ax, study: BodyStudy) -> None:
     push = study.push
     joint = study.runs[0].joint_names[push.joint] if study.runs else f"joint {push.joint}"
     ax.set_title(f"Recovery from a push of {push.torque:g} N m on {joint} for {push.duration:g} s "
-                 f"at t = {push.time:g} s\n(dots: runs back in their mode; bar: median)", fontsize=9, pad=26)
+                 f"at t = {push.time:g} s, of {study.seeds} runs each\n(filled: pushed runs back in their mode; "
+                 f"hollow: the same runs unpushed, judged alike; bar: median)", fontsize=9, pad=48)
 
 
 def body_figure(study: BodyStudy, path: Path) -> Path:

@@ -39,6 +39,10 @@ def push_text(result: BodyResult, k: int) -> str:
     if o.outcome == "recovered":
         end = (f"back in {o.mode_before} after {o.recovery_s:.2f} s" if o.recovery_s is not None
                else f"back in {o.mode_before}")
+    elif o.outcome == "undecided":
+        # Fewer than two periods of the motion fit on one side of the push: no verdict rather than a guess.
+        end = (f"undecided (a {o.window_s:.1f} s window fits, the motion needs {o.needed_s:.1f} s: "
+               f"{o.mode_before} → {o.mode_after})")
     elif o.mode_after == o.mode_before:
         # The classifier's "new mode" also covers the same name at another amplitude or frequency.
         end = f"not back (still {o.mode_after}, amplitude or frequency > {100 * RECOVERY_TOLERANCE:g} % off)"
@@ -58,7 +62,8 @@ def body_headline(result: BodyResult) -> str:
     lines = [f"**{result.mode.upper()}**: classic DEP through the body, κ = {p.kappa:g} (τ = {p.tau:g}), "
              f"{_plane_text(result)}, {result.sim_seconds:g} s, seed {o.seed}."]
     for k, outcome in enumerate(result.pushes):
-        lines.append(f"{'✔' if outcome.outcome == 'recovered' else '⚠'} {push_text(result, k)}.")
+        mark = {"recovered": "✔", "undecided": "?"}.get(outcome.outcome, "⚠")
+        lines.append(f"{mark} {push_text(result, k)}.")
     joints = "; ".join(f"{j.name} ±{j.amplitude:.2f} rad at {j.frequency:.2f} Hz" for j in result.joints)
     # The rates, the speed and every other number are in the description: the headline must fit its panel.
     lines.append((f"Last 10 s: {joints}. " if joints else "") + f"Energy at the end {result.energy_end:.3g} J.")
