@@ -1,6 +1,6 @@
 """The body experiment on a reduced protocol (2 seeds, 1 κ, 4 s runs): the table, the JSON summary
-and the figure agree with each other and with the runs; the short-circuit contrast; bad input at
-the command line."""
+and the figure agree with each other and with the runs; each run's control is the same run
+unpushed; the short-circuit contrast; bad input at the command line."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from dep_arm.body.result import MODES
+from dep_arm.body.result import MODES, OUTCOMES
 from dep_arm.cli.experiment import experiment_app
 from dep_arm.errors import ParameterError
 from dep_arm.experiments.body import PLANES, run_body_experiment, short_circuit_contrast
@@ -43,8 +43,12 @@ def test_the_experiment_writes_one_row_per_run_a_summary_a_figure_and_a_recordin
         (p, 2.0, s) for p in PLANES for s in range(2)]
     for row in rows:
         assert {row["mode_emerged"], row["mode_before"], row["mode_after"], row["mode_end"]} <= set(MODES)
-        assert row["outcome"] in ("recovered", "new mode")
+        assert row["outcome"] in OUTCOMES and row["control_outcome"] in OUTCOMES
         assert (row["recovery_s"] != "") == (row["outcome"] == "recovered")
+        assert (row["control_recovery_s"] != "") == (row["control_outcome"] == "recovered")
+        # 2 s before the push: no window of two periods (≥ 5 s) fits, and the outcome says so
+        assert float(row["window_s"]) < float(row["needed_s"]) and row["outcome"] == "undecided"
+        assert float(row["control_window_s"]) == float(row["window_s"])
         assert float(row["push_time"]) == 2.0 and int(row["push_joint"]) == 0 and float(row["push_torque"]) == 60.0
         assert math.isfinite(float(row["energy_end"])) and math.isfinite(float(row["joint1_amplitude"]))
         assert "/recordings/" not in row["recording"] and row["recording"].startswith("recordings/")  # portable
@@ -71,11 +75,36 @@ def test_the_summary_counts_are_those_of_the_table(study_out):
         assert s["emerged"] == {m: sum(r["mode_emerged"] == m for r in mine) for m in MODES}
         assert s["end"] == {m: sum(r["mode_end"] == m for r in mine) for m in MODES}
         recovered = [float(r["recovery_s"]) for r in mine if r["outcome"] == "recovered"]
-        assert s["recovered"] == len(recovered) and s["new_mode"] == len(mine) - len(recovered)
+        assert s["recovered"] == len(recovered) and s["new_mode"] == sum(r["outcome"] == "new mode" for r in mine)
+        assert s["undecided"] == sum(r["outcome"] == "undecided" for r in mine)
+        assert s["control"] == {o: sum(r["control_outcome"] == o for r in mine) for o in OUTCOMES}
+        assert sum(s["paired"].values()) == sum("undecided" not in (r["outcome"], r["control_outcome"])
+                                                for r in mine)
         assert s["new_mode_same_name"] == sum(r["outcome"] == "new mode" and r["mode_after"] == r["mode_before"]
                                               for r in mine)
         assert s["fraction_recovered"] == len(recovered) / len(mine)
         assert s["median_recovery_s"] == (float(np.median(recovered)) if recovered else None)
+
+
+def test_each_control_is_its_run_unpushed_bit_for_bit_and_judged_at_the_push(study_out, arm):
+    import dataclasses
+
+    from dep_arm.body import modes, simulate
+    from dep_arm.experiments.body import _params
+
+    study, _ = study_out
+    for run, control, label in zip(study.runs, study.controls, study.labels):
+        assert control.options == dataclasses.replace(run.options, pushes=(dataclasses.replace(study.push,
+                                                                                               torque=0.0),))
+        assert not np.array_equal(run.trajectory.q, control.trajectory.q)  # the push does move the arm
+    run, control = study.runs[0], study.controls[0]
+    unpushed = simulate(arm, _params(study.labels[0]["kappa"]), dataclasses.replace(run.options, pushes=()))
+    for name in ("q", "qd", "torque", "C", "y", "kinetic", "ee"):  # a push of 0 N m changes nothing
+        assert np.array_equal(getattr(unpushed.trajectory, name), getattr(control.trajectory, name)), name
+    assert not control.trajectory.external.any()
+    dt = 1.0 / run.options.control_hz
+    judged = modes.recovery(unpushed.trajectory.q, dt, study.push, None)  # the criterion on the unpushed q
+    assert dataclasses.replace(control.pushes[0], push=study.push) == judged
 
 
 def test_short_circuit_dep_from_the_bodys_start_rests_and_below_root_two_cannot_rotate():
@@ -142,5 +171,6 @@ def test_all_with_the_body_puts_its_modes_and_the_rule_alone_in_the_summary_tabl
     (row,) = [line for line in summary_markdown(suite).splitlines() if line.startswith("| classic DEP through a body")]
     for r in study.summary_rows():
         modes = ", ".join(f"{m} {n}" for m, n in r["emerged"].items() if n)
-        assert f"{r['plane']} κ 2: {modes}, push recovered {r['recovered']}/{r['pushed']}" in row
+        assert (f"{r['plane']} κ 2: {modes}, push recovered {r['recovered']}/{r['pushed']} "
+                f"(unpushed {r['control']['recovered']}, undecided {r['undecided']})") in row
     assert "short-circuit DEP alone (C0 = I): κ 2: " in row

@@ -244,7 +244,8 @@ def summary_markdown(suite: Suite) -> str:
         lines.append(f"| sensitivity (reach, 25 pairs) | – | {cells} |")
     if "body" in s:
         cells = "; ".join(f"{row['plane']} κ {row['kappa']:g}: {_modes(row['emerged'])}, push recovered "
-                          f"{row['recovered']}/{row['pushed']}" for row in s["body"]["rows"])
+                          f"{row['recovered']}/{row['pushed']} (unpushed {row['control']['recovered']}, "
+                          f"undecided {row['undecided']})" for row in s["body"]["rows"])
         rule = "; ".join(f"κ {row['kappa']:g}: {_modes(row['short_circuit_identity'])}"
                          for row in s["body"]["contrast"])
         lines.append(f"| classic DEP through a body (modes before the push) | – (the paper's DEP is open loop) | "
