@@ -20,7 +20,7 @@ Recovery from a push (:func:`recovery`), judged on windows long enough to resolv
    the push starts (its longest view: 0.1 Hz needs ≥ 10 s to show at all), of the joints moving
    (amplitude ≥ REST_AMPLITUDE) in the RECOVERY_WINDOW = 5 s before it: the motion as it is at
    the push, not the start's transient of an arm that has come to rest.
-2. **The window.** The motion needs W = max(RECOVERY_WINDOW, RECOVERY_PERIODS = 2 / f_slow)
+2. **The window.** The motion needs W = max(RECOVERY_WINDOW, RECOVERY_PERIODS / f_slow), RECOVERY_PERIODS = 2
    (5 s when nothing moves): two periods of its slowest joint, so that a window's amplitude and
    frequency do not depend on where in a period it starts. It is judged on W capped by what the run
    has before the push and after the push's end (until the next push starts, or the run ends).

@@ -141,7 +141,7 @@ class BodyStudy:
                     "control": _counts([o.outcome for o in controls], OUTCOMES),
                     "control_median_recovery_s": float(np.median(control_recovered)) if control_recovered else None,
                     # both judged (neither undecided): pushed and control outcome side by side
-                    "paired": _tally(f"{o.outcome} / {c.outcome}" for o, c in zip(outcomes, controls)
+                    "paired": _tally(f"pushed {o.outcome} / control {c.outcome}" for o, c in zip(outcomes, controls)
                                      if "undecided" not in (o.outcome, c.outcome)),
                 })
         return out
