@@ -81,7 +81,10 @@ def _report(result, as_json: bool, recording_error: str | None) -> None:
     typer.echo(f"  energy at the end: {result.energy_end:.4g} J (kinetic + potential)")
     for outcome in result.pushes:
         push = outcome.push
-        after = ("never returned" if outcome.recovery_s is None else f"back after {outcome.recovery_s:.2f} s")
+        if outcome.outcome == "undecided":
+            after = f"a {outcome.window_s:.1f} s window fits, the motion needs {outcome.needed_s:.1f} s"
+        else:
+            after = ("never returned" if outcome.recovery_s is None else f"back after {outcome.recovery_s:.2f} s")
         typer.echo(f"  push at {push.time:g} s on {result.joint_names[push.joint]} ({push.torque:g} N m for "
                    f"{push.duration:g} s): {outcome.outcome}, {after} ({outcome.mode_before} -> {outcome.mode_after})")
     if result.recording:
