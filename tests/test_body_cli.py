@@ -7,6 +7,7 @@ import types
 import pytest
 from typer.testing import CliRunner
 
+from dep_arm.body.result import OUTCOMES
 from dep_arm.cli import app
 from dep_arm.errors import RecordingWriteError
 
@@ -32,7 +33,7 @@ def test_body_json_has_the_summary_pushes_and_parameters():
     assert all(j["amplitude"] >= 0 and j["frequency"] >= 0 for j in out["joints"])
     # pushes in time order, joints by name or index
     assert [(p["push"]["time"], p["push"]["joint"]) for p in out["pushes"]] == [(1.0, 0), (1.5, 1)]
-    assert all(p["outcome"] in ("recovered", "new mode") for p in out["pushes"])
+    assert all(p["outcome"] in OUTCOMES for p in out["pushes"])
     assert out["params"]["tau"] == 10.0 and out["params"]["rho"] == 1e-12 and out["params"]["kappa"] == 2.0
     assert out["options"]["obstacles"] == [{"joint": 0, "angle": 0.5, "side": "above"}]
 
@@ -42,6 +43,8 @@ def test_body_prints_a_readable_summary():
     assert result.exit_code == 0, result.output
     for text in ("real time", "joint1: amplitude", "push at 1 s on joint1"):
         assert text in result.stdout
+    # 1 s before the push holds no 5 s window: the push is not judged, and the line says why
+    assert "undecided, a 1.0 s window fits, the motion needs 5.0 s" in result.stdout
 
 
 @pytest.mark.parametrize("args, message", [
