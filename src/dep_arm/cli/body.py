@@ -12,7 +12,9 @@ from typing import Annotated, Optional
 
 import typer
 
-from dep_arm.cli.common import Bias, EeFrame, Json, Kappa, NoRecord, Robot, Urdf, dep_params, finite, load_arm
+from dep_arm.cli.common import (
+    Bias, EeFrame, Json, Kappa, NoRecord, Robot, Urdf, dep_params, echo_recording, finite, load_arm,
+)
 from dep_arm.cli.guard import EXIT_OUTPUT, fail, strict_json
 from dep_arm.errors import ParameterError
 
@@ -87,10 +89,7 @@ def _report(result, as_json: bool, recording_error: str | None) -> None:
             after = ("never returned" if outcome.recovery_s is None else f"back after {outcome.recovery_s:.2f} s")
         typer.echo(f"  push at {push.time:g} s on {result.joint_names[push.joint]} ({push.torque:g} N m for "
                    f"{push.duration:g} s): {outcome.outcome}, {after} ({outcome.mode_before} -> {outcome.mode_after})")
-    if result.recording:
-        typer.echo(f"  recording: {result.recording}  (open it: dep-arm view {result.recording})")
-    elif recording_error:
-        typer.echo("  recording: none written (see the error below)")
+    echo_recording(result.recording, recording_error)
 
 
 def body(

@@ -165,3 +165,11 @@ Candidates = Annotated[Optional[int], typer.Option("--candidates",
 Seed = Annotated[int, typer.Option("--seed", help="Seed of the random and sobol samplers.", min=0)]
 Engine = Annotated[str, typer.Option(help="Search kernel: simd (fast, SIMD lanes) or scalar "
                                           "(one candidate per thread); both bit-identical to the reference.")]
+
+
+def echo_recording(recording: str | None, recording_error: str | None) -> None:
+    """The human summary's last line: where the recording is and how to open it, or that none was written."""
+    if recording:
+        typer.echo(f"  recording: {recording}  (open it: dep-arm view {recording})")
+    elif recording_error:
+        typer.echo("  recording: none written (see the error below)")

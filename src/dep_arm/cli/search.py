@@ -17,7 +17,7 @@ import typer
 from dep_arm.cli.common import (
     Bias, Candidates, CReset, Delta, EeFrame, Engine, GridHigh, GridLow, GridSize, Json, Kappa, NoRecord, Objective,
     Perturb, Record, RecordCandidates, Rho, Robot, Robust, Sampler, Seed, Sigma, Start, Steps, Tau, Tolerance, Urdf,
-    dep_params, finite, given, load_arm, parse_point, robust_options,
+    dep_params, echo_recording, finite, given, load_arm, parse_point, robust_options,
 )
 from dep_arm.cli.guard import EXIT_NOT_FOUND, EXIT_OUTPUT, fail, strict_json
 
@@ -84,10 +84,7 @@ def _report(result, as_json: bool, recording_error: str | None = None) -> None:
         typer.echo(f"{result.task}: no C0 in {result.candidates_tried} candidates succeeded{robustly} within "
                    f"{result.rollout_steps} steps; best was candidate {result.best_candidate} "
                    f"with error {result.rollout.best:.4g} ({result.elapsed_s:.2f} s)")
-    if result.recording:
-        typer.echo(f"  recording: {result.recording}  (open it: dep-arm view {result.recording})")
-    elif recording_error:
-        typer.echo("  recording: none written (see the error below)")
+    echo_recording(result.recording, recording_error)
 
 
 def reach(
