@@ -230,25 +230,43 @@ def _params(kappa: float) -> DepParams:
     return body_params(kappa=kappa)
 
 
-def run_row(label: dict, r: BodyResult, control: BodyResult) -> dict:
-    """The CSV columns of one run and its control (the same run pushed with 0 N m)."""
+def run_columns(r: BodyResult, control: BodyResult | None) -> dict:
+    """What one run did and how its control (the same run pushed with 0 N m) judged the same moment, as
+    typed values: None where there is no push (and so no control) or no recovery time."""
     o = r.pushes[0] if r.pushes else None
-    c = control.pushes[0] if control.pushes else None
-    row = dict(label, mode_emerged=emerged_mode(r), mode_before=o.mode_before if o else "",
-               outcome=o.outcome if o else "",
-               recovery_s="" if o is None or o.recovery_s is None else o.recovery_s,
-               window_s=o.window_s if o else "", needed_s=o.needed_s if o else "",
-               control_outcome=c.outcome if c else "",
-               control_recovery_s="" if c is None or c.recovery_s is None else c.recovery_s,
-               control_window_s=c.window_s if c else "",
-               mode_after=o.mode_after if o else "", mode_end=r.mode,
-               push_time=o.push.time if o else "", push_joint=o.push.joint if o else "",
-               push_torque=o.push.torque if o else "", push_duration=o.push.duration if o else "",
-               energy_end=r.energy_end)
+    c = control.pushes[0] if control is not None and control.pushes else None
+    return {"mode_emerged": emerged_mode(r), "mode_before": o.mode_before if o else None,
+            "outcome": o.outcome if o else None, "recovery_s": o.recovery_s if o else None,
+            "window_s": o.window_s if o else None, "needed_s": o.needed_s if o else None,
+            "control_outcome": c.outcome if c else None, "control_recovery_s": c.recovery_s if c else None,
+            "control_window_s": c.window_s if c else None,
+            "mode_after": o.mode_after if o else None, "mode_end": r.mode,
+            "push_time": o.push.time if o else None, "push_joint": o.push.joint if o else None,
+            "push_torque": o.push.torque if o else None, "push_duration": o.push.duration if o else None,
+            "energy_end": r.energy_end}
+
+
+def run_row(label: dict, r: BodyResult, control: BodyResult | None) -> dict:
+    """The CSV columns of one run and its control (:func:`run_columns`, "" for None), its joints and timing."""
+    row = dict(label, **{k: "" if v is None else v for k, v in run_columns(r, control).items()})
     for j in r.joints:
         row[f"{j.name}_amplitude"], row[f"{j.name}_frequency"] = j.amplitude, j.frequency
     row.update(realtime_factor=r.realtime_factor, wall_s=r.wall_s, recording=r.recording or "")
     return row
+
+
+def run_with_control(arm: Arm, params: DepParams, options: BodyOptions) -> tuple[BodyResult, BodyResult | None]:
+    """The run of ``options`` and its control: the same run with every push at 0 N m (module docstring),
+    None without a push."""
+    import dataclasses
+
+    from dep_arm.body import simulate
+
+    result = simulate(arm, params, options)
+    if not options.pushes:
+        return result, None
+    unpushed = tuple(dataclasses.replace(p, torque=0.0) for p in options.pushes)
+    return result, simulate(arm, params, dataclasses.replace(options, pushes=unpushed))
 
 
 def check_protocol(kappas, seeds, seconds, push_torque) -> tuple[tuple[float, ...], int, float, float]:
@@ -298,7 +316,6 @@ def run_body_experiment(
     ``body-modes.png`` and, with ``record``, one recording per run under ``recordings/`` in ``out``."""
     import dataclasses
 
-    from dep_arm.body import simulate
     from dep_arm.experiments.reach import default_arm
     from dep_arm.experiments.study import ensure_out, prepare_out, quiet, write_csv, write_json
 
@@ -312,13 +329,12 @@ def run_body_experiment(
     push = Push(time=seconds / 2, joint=PUSH_JOINT, torque=push_torque, duration=PUSH_DURATION)
     t0 = time.perf_counter()
     runs, controls, labels = [], [], []
-    control_push = dataclasses.replace(push, torque=0.0)
     total = len(PLANES) * len(kappas) * seeds
     for plane in PLANES:
         for kappa in kappas:
             for seed in range(seeds):
                 options = BodyOptions(seconds=seconds, plane=plane, pushes=(push,), seed=seed, effort=SERVO_EFFORT)
-                result = simulate(arm, _params(kappa), options)
+                result, control = run_with_control(arm, _params(kappa), options)
                 name = f"body-{plane}-k{kappa:g}-s{seed}"
                 if out is not None and record:
                     from dep_arm.recording.body import record_body
@@ -326,7 +342,7 @@ def run_body_experiment(
                     written = record_body(result, ensure_out(out) / "recordings" / f"{name}.rrd", arm)
                     result = dataclasses.replace(result, recording=str(written))
                 runs.append(result)
-                controls.append(simulate(arm, _params(kappa), dataclasses.replace(options, pushes=(control_push,))))
+                controls.append(control)
                 labels.append({"run": name, "plane": plane, "kappa": kappa, "seed": seed})
                 o = result.pushes[0]
                 ending = (f"recovered in {o.recovery_s:.2f} s" if o.outcome == "recovered" and o.recovery_s is not None
