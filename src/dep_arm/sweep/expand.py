@@ -26,24 +26,35 @@ def expand_tasks(spec: SweepSpec) -> list[Task]:
     """The tasks of ``spec``: arm × the other axes × seed × start, in that order."""
     from dep_arm.params import DepParams
 
+    kind = KINDS[spec.kind]
+    names = [a for a in _PARAMS if a in spec.axes]  # the body has no c_reset
     own = [a for a in spec.axes if a not in ("arm", "seed", *_PARAMS)]
     tasks: list[Task] = []
     for arm_name in spec.axes["arm"]:
         arm = load_arm(arm_name)
-        for values in itertools.product(*(spec.axes[a] for a in _PARAMS)):
-            params = dict(zip(_PARAMS, values))
+        for values in itertools.product(*(spec.axes[a] for a in names)):
+            params = dict(zip(names, values))
             try:
                 DepParams(**params)
             except ParameterError as error:
                 raise ParameterError(f"axes.{error.name}", error.value, error.valid) from None
             for extra in itertools.product(*(spec.axes[a] for a in own)):
                 for seed in spec.axes["seed"]:
-                    for index, (start, cell) in enumerate(task_starts(spec, arm, seed, params["h"])):
-                        fields = {"arm": arm_name, "params": params, "seed": seed, "start": start,
-                                  "start_index": index, "start_cell": cell, "options": spec.options,
+                    for start in _start_fields(spec, kind, arm, seed, params["h"]):
+                        fields = {"arm": arm_name, "params": params, "seed": seed, **start, "options": spec.options,
                                   **dict(zip(own, extra))}
+                        if kind.check_task is not None:
+                            kind.check_task(arm, fields)
                         tasks.append(Task(task_key(spec.kind, fields), spec.kind, fields))
     return tasks
+
+
+def _start_fields(spec: SweepSpec, kind, arm, seed: int, h: float) -> list[dict]:
+    """Per start, the task's start fields; one task without any for a kind that takes no starts."""
+    if not kind.takes_starts:
+        return [{}]
+    return [{"start": start, "start_index": index, "start_cell": cell}
+            for index, (start, cell) in enumerate(task_starts(spec, arm, seed, h))]
 
 
 def task_starts(spec: SweepSpec, arm, seed: int, h: float) -> list[tuple[list, list | None]]:

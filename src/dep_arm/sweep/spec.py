@@ -2,7 +2,7 @@
 
 ::
 
-    kind = "coverage"              # coverage | reach-protocol | circle-protocol (dep_arm.sweep.tasks.KINDS)
+    kind = "coverage"              # coverage | reach-protocol | circle-protocol | body (dep_arm.sweep.tasks.KINDS)
 
     [options]                      # the kind's options, the same for every task
     resolution = 0.05              # coverage: target cell size [m]
@@ -20,7 +20,24 @@
     # random = 100                 #   random positions (joint angles uniform, then FK), with
     # seed = 0                     #   numpy default_rng([seed, 0]) as the reach protocol's starts
 
-A missing axis takes the library's default (one value); a scalar stands for a one-element list.
+A ``body`` spec (classic DEP through the simulated body, one run per task) has no ``[starts]``::
+
+    kind = "body"
+    [options]                      # defaults: dep-arm experiment body's
+    seconds = 60.0                 # simulated time per run [s]
+    physics_hz = 1000.0            # physics step rate [Hz], a whole multiple of control_hz
+    control_hz = 50.0              # DEP and servo-target rate [Hz]
+    gravity = true
+    effort = "auto"                # servo limit [N m]: a number, "urdf" (each URDF's), or "auto" (the
+                                   #   paper's arm 30 N m as the experiment, another arm its URDF's)
+    push = {time = 30.0, joint = 0, torque = 60.0, duration = 0.1}   # once, [s], index or name, [N m],
+                                   #   [s]; missing keys as the experiment (time: half the run); or "none"
+                                   #   (no push, no control run)
+    [axes]                         # arm, kappa, tau, rho, h, plane ("xy", "xz"), seed
+    kappa = [1.0, 2.0, 3.0]
+
+A missing axis takes the library's default (one value; for ``body``, dep-arm experiment body's: κ 1, 2,
+3, both planes, seeds 0-19, τ = 10, ρ = 1e-12); a scalar stands for a one-element list.
 Every key and value is checked here, before Ray starts or a file is written: a ParameterError names
 the key, the value and what is valid. The digest of the normalised spec (defaults filled in, each
 URDF's content hashed) is what a resumed sweep must match.
@@ -131,7 +148,7 @@ def _axes(kind: Kind, table: dict) -> dict:
     _no_unknown("axes", table, kind.axes)
     out = {}
     for key, (default, check) in kind.axes.items():
-        values = table.get(key, [default])
+        values = table.get(key, list(default) if isinstance(default, tuple) else [default])
         if not isinstance(values, list):
             values = [values]
         if not values:
@@ -163,6 +180,11 @@ def _arms(names, base: Path) -> tuple[tuple, dict]:
 
 
 def _starts(kind: Kind, table: dict) -> dict:
+    if not kind.takes_starts:
+        if table:
+            raise ParameterError("starts", table, f"{kind.name} tasks have no starts (each run starts at its joints' "
+                                 "range centre plus the seed's small offset): leave out [starts]")
+        return {}
     _no_unknown("starts", table, (*START_FORMS, "seed"))
     forms = [f for f in START_FORMS if f in table]
     if not forms:
