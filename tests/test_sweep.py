@@ -74,8 +74,20 @@ grid_size = 3
 degenerate = ["miss", "hold"]
 """
 
+# 2 seeds × 2 κ in the vertical plane, 4 s runs pushed at 2 s: 4 tasks, each a pushed run and its control.
+BODY = """kind = "body"
+[options]
+seconds = 4.0
+push = {time = 2.0, torque = 40.0}
+[axes]
+kappa = [1.0, 2.0]
+plane = "xz"
+seed = [0, 1]
+"""
 
-@pytest.mark.parametrize("text", [COVERAGE, REACH, CIRCLE], ids=["coverage", "reach-protocol", "circle-protocol"])
+
+@pytest.mark.parametrize("text", [COVERAGE, REACH, CIRCLE, BODY],
+                         ids=["coverage", "reach-protocol", "circle-protocol", "body"])
 def test_a_sweep_table_equals_the_same_tasks_run_in_one_process_row_for_row(tmp_path, text):
     spec = load_spec(write(tmp_path, text))
     tasks = expand_tasks(spec)
@@ -113,7 +125,7 @@ def test_a_failing_task_is_recorded_with_its_message_and_the_others_finish(tmp_p
 
 
 @pytest.mark.parametrize("change, message", [
-    ('kind = "coverage"', 'kind = "body"'),
+    ('kind = "coverage"', 'kind = "reach"'),
     ("resolution = 0.2", "resolution = -1"),
     ("kappa = [2.0, 2.5]", "kappa = []"),
     ("kappa = [2.0, 2.5]", "kapa = [2.0]"),
@@ -122,7 +134,8 @@ def test_a_failing_task_is_recorded_with_its_message_and_the_others_finish(tmp_p
     ("list = [[0.6, 0.3], [0.2, -0.5]]", "random = 3\nevery_cell = 0.1"),
 ])
 def test_a_bad_spec_is_refused_naming_the_key_the_value_and_what_is_valid(tmp_path, change, message):
-    expected = {'kind = "body"': "kind = 'body' is invalid: must be one of coverage, reach-protocol, circle-protocol",
+    expected = {'kind = "reach"': "kind = 'reach' is invalid: must be one of coverage, reach-protocol, "
+                                  "circle-protocol, body",
                 "resolution = -1": "options.resolution = -1 is invalid: must be a finite length > 0 [m]",
                 "kappa = []": "axes.kappa = [] is invalid: must list at least one value",
                 "kapa = [2.0]": "axes.kapa = [2.0] is invalid: is not a key of axes; valid: arm, kappa",
@@ -133,6 +146,74 @@ def test_a_bad_spec_is_refused_naming_the_key_the_value_and_what_is_valid(tmp_pa
     result = CliRunner().invoke(app, ["sweep", str(spec_path), "--out", str(tmp_path / "out")])
     assert result.exit_code == 2 and expected[message] in result.output, result.output
     assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("change, message", [
+    ("seconds = 4.0", "seconds = -4.0"),
+    ("seconds = 4.0", "seconds = 4.0\nphysics_hz = 1010.0"),
+    ("seconds = 4.0", "seconds = 4.0\neffort = \"max\""),
+    ("torque = 40.0}", "torque = 40.0, joint = 2}"),
+    ("torque = 40.0}", "torque = 40.0, where = 1}"),
+    ("time = 2.0", "time = 5.0"),
+    ('plane = "xz"', 'plane = ["xz", "yz"]'),
+    ('plane = "xz"', 'plane = "xz"\nc_reset = [true]'),
+    ('seed = [0, 1]', 'seed = [0, 1]\n[starts]\nlist = [[0.6, 0.3]]'),
+])
+def test_a_bad_body_spec_is_refused_naming_the_key_the_value_and_what_is_valid(tmp_path, change, message):
+    expected = {"seconds = -4.0": "options.seconds = -4.0 is invalid: must be a finite number > 0",
+                "physics_hz = 1010.0": "options.physics_hz = 1010.0 is invalid: must be a whole multiple of "
+                                       "control_hz = 50 Hz",
+                'effort = "max"': "options.effort = 'max' is invalid: must be a servo torque limit > 0 [N m], \"auto\"",
+                "joint = 2}": "options.push.joint = 2 is invalid: must be a joint index 0-1 or a name (joint1, joint2)",
+                "where = 1}": "options.push.where = 1 is invalid: is not a key of options.push; valid: time, joint, "
+                              "torque, duration",
+                "time = 5.0": "options.push.time = 5.0 is invalid: must be within [0, 4) s, the run",
+                '"yz"]': "axes.plane = 'yz' is invalid: must be one of xy, xz",
+                "c_reset = [true]": "axes.c_reset = [True] is invalid: is not a key of axes; valid: arm, kappa, tau, "
+                                    "rho, h, plane, seed",
+                "list = [[0.6, 0.3]]": "body tasks have no starts (each run starts at its joints' range centre plus "
+                                       "the seed's small offset): leave out [starts]"}
+    spec_path = write(tmp_path, BODY.replace(change, message))
+    result = CliRunner().invoke(app, ["sweep", str(spec_path), "--out", str(tmp_path / "out")])
+    key = next(k for k in expected if k in message)
+    assert result.exit_code == 2 and expected[key] in result.output, result.output
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_body_row_is_what_the_simulator_reports_for_the_same_run_and_null_where_there_is_no_push():
+    import dataclasses
+    import math
+
+    from dep_arm.body import simulate
+    from dep_arm.body.controller import body_params
+    from dep_arm.body.result import BodyOptions, Push
+    from dep_arm.experiments.body import SERVO_EFFORT, emerged_mode
+    from dep_arm.sweep.tasks import load_arm
+
+    def body_row(push):
+        spec = parse_spec({"kind": "body", "options": {"seconds": 4.0, "push": push},
+                           "axes": {"kappa": 2.0, "plane": "xz", "seed": 1}})
+        return run_tasks_here(expand_tasks(spec)).to_pylist()[0]
+
+    row = body_row({"time": 2.0})
+    push = Push(time=2.0, joint=0, torque=60.0, duration=0.1)  # the experiment's push, given its time
+    options = BodyOptions(seconds=4.0, plane="xz", seed=1, effort=SERVO_EFFORT, pushes=(push,))
+    arm = load_arm("paper")
+    pushed = simulate(arm, body_params(kappa=2.0), options)
+    control = simulate(arm, body_params(kappa=2.0), dataclasses.replace(options, pushes=(dataclasses.replace(
+        push, torque=0.0),)))
+    assert (row["mode_end"], row["mode_emerged"]) == (pushed.mode, emerged_mode(pushed))
+    assert row["amplitude"] == [j.amplitude for j in pushed.joints]
+    assert row["frequency"] == [j.frequency for j in pushed.joints]
+    assert (row["outcome"], row["control_outcome"]) == (pushed.pushes[0].outcome, control.pushes[0].outcome)
+    assert (row["effort"], row["energy_end"], row["push_torque"]) == (SERVO_EFFORT, pushed.energy_end, 60.0)
+    assert (row["tau"], row["rho"], row["joint_names"]) == (10.0, 1e-12, ["joint1", "joint2"])
+
+    still = body_row("none")
+    assert still["mode_end"] == simulate(arm, body_params(kappa=2.0), dataclasses.replace(options, pushes=())).mode
+    for name in ("outcome", "recovery_s", "control_outcome", "control_recovery_s", "push_time", "push_joint"):
+        assert still[name] is None, name
+    assert all(not isinstance(v, float) or math.isfinite(v) for r in (row, still) for v in r.values())
 
 
 def test_a_task_runs_with_the_numba_threads_it_is_given():

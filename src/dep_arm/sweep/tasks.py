@@ -283,8 +283,8 @@ def check_push(name: str, value) -> dict | None:
 
 
 def check_effort(name: str, value) -> float | str:
-    if isinstance(value, str):
-        return choice(*EFFORT_WORDS)(name, value)
+    if value in EFFORT_WORDS:
+        return value
     if not isinstance(value, (int, float)) or isinstance(value, bool) or not math.isfinite(value) or value <= 0:
         raise ParameterError(name, value, "must be a servo torque limit > 0 [N m], \"auto\" (the paper's arm "
                              f"{body_experiment.SERVO_EFFORT:g} N m as dep-arm experiment body, any other its URDF's) "
