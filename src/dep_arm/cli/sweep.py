@@ -63,7 +63,7 @@ def sweep(
     retries: Retries = 2,
     as_json: Json = False,
 ) -> None:
-    """Run a sweep (coverage maps or protocols crossed over parameters, arms, starts, seeds) on Ray, or
+    """Run a sweep (coverage maps, protocols or body runs crossed over parameters, arms, starts, seeds) on Ray, or
     with `status DIR` say how far one is."""
     if spec == "status":
         if folder is None or out is not None:

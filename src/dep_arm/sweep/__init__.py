@@ -1,4 +1,4 @@
-"""Sweeps: many coverage maps or protocols, crossed over parameters, arms, starts and seeds, run on Ray.
+"""Sweeps: many coverage maps, protocols or body runs, crossed over parameters, arms, starts and seeds, on Ray.
 
 A sweep is a TOML spec (:mod:`.spec`) expanded into tasks with stable keys; each task is one pure
 function call of its kind (:mod:`.tasks`, no Ray) that returns rows; the runner (:mod:`.runner`)

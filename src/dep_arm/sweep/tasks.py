@@ -260,8 +260,9 @@ PUSH_KEYS = {"time": None, "joint": body_experiment.PUSH_JOINT, "torque": body_e
              "duration": body_experiment.PUSH_DURATION}
 #: What ``options.effort`` may be besides a torque [N m].
 EFFORT_WORDS = ("auto", "urdf")
-_PUSH_FORMAT = ('a table {time = T [s], joint = J (index or name), torque = NM [N m], duration = D [s]} '
-                '(missing keys: half the run, joint 0 and dep-arm experiment body\'s 60 N m for 0.1 s) or "none"')
+_PUSH_FORMAT = ("a table {time = T [s], joint = J (index or name), torque = NM [N m], duration = D [s]} (missing "
+                f"keys: half the run, joint {PUSH_KEYS['joint']}, {PUSH_KEYS['torque']:g} N m for "
+                f"{PUSH_KEYS['duration']:g} s, as dep-arm experiment body) or \"none\" (no push, no control run)")
 
 
 def check_push(name: str, value) -> dict | None:
@@ -274,10 +275,9 @@ def check_push(name: str, value) -> dict | None:
         if key not in PUSH_KEYS:
             raise ParameterError(f"{name}.{key}", value[key], f"is not a key of {name}; valid: {', '.join(PUSH_KEYS)}")
     push = {**PUSH_KEYS, **value}
-    joint = push["joint"]
+    check_joint = check_text if isinstance(push["joint"], str) else check_whole  # a joint's name or its index
     return {"time": None if push["time"] is None else check_finite(f"{name}.time", push["time"]),
-            "joint": check_text(f"{name}.joint", joint) if isinstance(joint, str) else check_whole(f"{name}.joint",
-                                                                                                     joint),
+            "joint": check_joint(f"{name}.joint", push["joint"]),
             "torque": check_finite(f"{name}.torque", push["torque"]),
             "duration": check_positive(f"{name}.duration", push["duration"])}
 
