@@ -35,7 +35,8 @@ import numba
 from dep_arm.sweep.expand import every_cell, expand_tasks
 from dep_arm.sweep.runner import run_sweep, start_ray
 from dep_arm.sweep.spec import parse_spec
-from dep_arm.sweep.tasks import load_arm, run_task, run_tasks_here
+from dep_arm.sweep.kinds import run_task, run_tasks_here
+from dep_arm.sweep.tasks import load_arm
 
 RESOLUTION = 0.05
 
@@ -83,11 +84,11 @@ def timed_command(command: list[str]) -> float:
 
 
 PLAIN = ("import sys; from dep_arm.sweep.spec import load_spec; from dep_arm.sweep.expand import expand_tasks; "
-         "from dep_arm.sweep.tasks import run_tasks_here; run_tasks_here(expand_tasks(load_spec(sys.argv[1])))")
+         "from dep_arm.sweep.kinds import run_tasks_here; run_tasks_here(expand_tasks(load_spec(sys.argv[1])))")
 
 
 ONE_THREAD = ("import sys, numba; numba.set_num_threads(1); from dep_arm.sweep.spec import load_spec; "
-              "from dep_arm.sweep.expand import expand_tasks; from dep_arm.sweep.tasks import run_tasks_here; "
+              "from dep_arm.sweep.expand import expand_tasks; from dep_arm.sweep.kinds import run_tasks_here; "
               "run_tasks_here(expand_tasks(load_spec(sys.argv[1]))[int(sys.argv[2])::int(sys.argv[3])])")
 
 

@@ -19,7 +19,7 @@ from dep_arm.sweep.expand import expand_tasks
 from dep_arm.sweep.runner import execute, run_sweep
 from dep_arm.sweep.spec import load_spec, parse_spec
 from dep_arm.sweep.store import SweepFolderError, SweepStore
-from dep_arm.sweep.tasks import run_tasks_here
+from dep_arm.sweep.kinds import run_tasks_here
 
 ray = pytest.importorskip("ray")
 

@@ -13,7 +13,8 @@ import numpy as np
 
 from dep_arm.errors import ParameterError
 from dep_arm.sweep.spec import SweepSpec, canonical
-from dep_arm.sweep.tasks import KINDS, Task, load_arm
+from dep_arm.sweep.kinds import KINDS
+from dep_arm.sweep.tasks import Task, load_arm
 
 _PARAMS = ("tau", "kappa", "rho", "h", "c_reset")
 

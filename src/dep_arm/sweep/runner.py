@@ -106,7 +106,7 @@ def execute(task, threads: int) -> dict:
     """Run one task here with ``threads`` numba threads: its table and timing, or why it failed."""
     import numba
 
-    from dep_arm.sweep.tasks import run_task
+    from dep_arm.sweep.kinds import run_task
 
     numba.set_num_threads(max(1, min(int(threads), numba.config.NUMBA_NUM_THREADS)))
     t0 = time.perf_counter()

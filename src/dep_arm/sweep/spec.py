@@ -2,7 +2,7 @@
 
 ::
 
-    kind = "coverage"              # coverage | reach-protocol | circle-protocol | body (dep_arm.sweep.tasks.KINDS)
+    kind = "coverage"              # coverage | reach-protocol | circle-protocol | body (dep_arm.sweep.kinds.KINDS)
 
     [options]                      # the kind's options, the same for every task
     resolution = 0.05              # coverage: target cell size [m]
@@ -53,7 +53,8 @@ from pathlib import Path
 
 from dep_arm.errors import ParameterError
 from dep_arm.sweep.checks import check_count, check_length, check_point, check_whole
-from dep_arm.sweep.tasks import KINDS, PAPER_ARM, Kind
+from dep_arm.sweep.kinds import KINDS
+from dep_arm.sweep.tasks import PAPER_ARM, Kind
 
 TOP_LEVEL = ("kind", "options", "axes", "starts")
 START_FORMS = ("every_cell", "list", "random")

@@ -1,11 +1,12 @@
-"""The task kinds of a sweep: one pure function per kind, task fields → rows, no Ray.
+"""A sweep's task, what a task kind is, and the short-circuit kinds: one pure function per kind, task
+fields → rows, no Ray.
 
-The same function runs in the one-process reference (:func:`run_tasks_here`) and in a Ray worker
-(:mod:`.runner`), so a sweep's table equals the one-process table row for row. A kind is registered
-in :data:`KINDS` with its options, the axes it crosses and its columns; a new kind is one more entry.
-The kinds: ``coverage``, ``reach-protocol`` and ``circle-protocol`` (short-circuit DEP, one task per
-start) and ``body`` (classic DEP through the simulated body, :mod:`dep_arm.body`: one task per run,
-with no starts, as ``dep-arm experiment body`` runs them). Rows carry everything needed to
+The same function runs in the one-process reference (:func:`dep_arm.sweep.kinds.run_tasks_here`) and
+in a Ray worker (:mod:`.runner`), so a sweep's table equals the one-process table row for row. A kind
+is a :class:`Kind` with its options, the axes it crosses and its columns, registered in
+:data:`dep_arm.sweep.kinds.KINDS`; a new kind is one more entry. Here: ``coverage``,
+``reach-protocol`` and ``circle-protocol`` (short-circuit DEP, one task per start); ``body`` (classic
+DEP through the simulated body) is :mod:`.body_task`'s. Rows carry everything needed to
 re-simulate them (parameters, arm, start, target, rollout length, C0 sampler; for the body its
 options and plane) and nothing that varies between runs (no timings: those go to the manifest);
 "not found", "no push" are nulls, never NaN.
@@ -19,10 +20,6 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from dep_arm.body.controller import body_params
-from dep_arm.body.result import PLANE_ROTATIONS, BodyOptions, Push
-from dep_arm.errors import ParameterError
-from dep_arm.experiments import body as body_experiment
 from dep_arm.params import DEFAULT_STEPS, DepParams
 from dep_arm.sweep.checks import (
     check_bool, check_count, check_finite, check_length, check_lengths, check_positive, check_text, check_whole,
@@ -135,7 +132,8 @@ def task_row(fields: dict, grid) -> dict:
             "start_v": cell[1], "start_x": start[0], "start_y": start[1], "start_z": start[2]}
 
 
-def _columns(rows: list[dict], kind: Kind) -> dict:
+def typed_columns(rows: list[dict], kind: Kind) -> dict:
+    """Rows → {column: values} in the kind's column order (its task columns, then its own)."""
     names = [*kind.task_columns, *kind.columns]
     return {name: [row[name] for row in rows] for name in names}
 
@@ -167,7 +165,7 @@ def run_coverage(fields: dict) -> dict:
                          "first_step": _or_none(cov.first_step[i, j], -1),
                          "fastest_candidate": _or_none(cov.fastest_candidate[i, j], 0),
                          "fastest_step": _or_none(cov.fastest_step[i, j], -1)})
-    return _columns(rows, COVERAGE)
+    return typed_columns(rows, COVERAGE)
 
 
 def _search_columns(result) -> dict:
@@ -197,7 +195,7 @@ def run_reach_protocol(fields: dict) -> dict:
                         DepParams(**fields["params"]), steps=o["steps"], grid=grid)
         rows.append({**base, "target_index": j, "target_x": float(target[0]), "target_y": float(target[1]),
                      "target_z": float(target[2]), "tolerance": o["tolerance"], **_search_columns(result)})
-    return _columns(rows, REACH_PROTOCOL)
+    return typed_columns(rows, REACH_PROTOCOL)
 
 
 def run_circle_protocol(fields: dict) -> dict:
@@ -216,7 +214,7 @@ def run_circle_protocol(fields: dict) -> dict:
         result = search(arm, task, fields["start"], DepParams(**fields["params"]), steps=o["steps"], grid=grid)
         rows.append({**base, "radius_index": j, "radius": float(radius), "omega": fields["omega"],
                      "degenerate": fields["degenerate"], "tolerance": o["tolerance"], **_search_columns(result)})
-    return _columns(rows, CIRCLE_PROTOCOL)
+    return typed_columns(rows, CIRCLE_PROTOCOL)
 
 
 _OUTCOME = {"found": "bool", "search_steps": "int64", "hit_step": "int64", "candidates_tried": "int64",
@@ -249,145 +247,3 @@ CIRCLE_PROTOCOL = Kind(
     columns={"radius_index": "int64", "radius": "float64", "omega": "float64", "degenerate": "string",
              "tolerance": "float64", **_OUTCOME},
     own_starts=True, protocol_starts=("starts", 3))
-
-
-
-# The body kind: one run of classic DEP through the simulated body per task (dep-arm experiment body's
-# protocol, module docstring there), pushed once and beside its unpushed control when a push is given.
-_BODY_OPTIONS, _BODY_DEP = BodyOptions(), body_params()
-#: The push's keys, and their defaults (the experiment's; time None: half the run).
-PUSH_KEYS = {"time": None, "joint": body_experiment.PUSH_JOINT, "torque": body_experiment.PUSH_TORQUE,
-             "duration": body_experiment.PUSH_DURATION}
-#: What ``options.effort`` may be besides a torque [N m].
-EFFORT_WORDS = ("auto", "urdf")
-_PUSH_FORMAT = ("a table {time = T [s], joint = J (index or name), torque = NM [N m], duration = D [s]} (missing "
-                f"keys: half the run, joint {PUSH_KEYS['joint']}, {PUSH_KEYS['torque']:g} N m for "
-                f"{PUSH_KEYS['duration']:g} s, as dep-arm experiment body) or \"none\" (no push, no control run)")
-
-
-def check_push(name: str, value) -> dict | None:
-    """The push option: "none" → None, a table → its four keys (missing: :data:`PUSH_KEYS`' defaults)."""
-    if value == "none":
-        return None
-    if not isinstance(value, dict):
-        raise ParameterError(name, value, f"must be {_PUSH_FORMAT}")
-    for key in value:
-        if key not in PUSH_KEYS:
-            raise ParameterError(f"{name}.{key}", value[key], f"is not a key of {name}; valid: {', '.join(PUSH_KEYS)}")
-    push = {**PUSH_KEYS, **value}
-    check_joint = check_text if isinstance(push["joint"], str) else check_whole  # a joint's name or its index
-    return {"time": None if push["time"] is None else check_finite(f"{name}.time", push["time"]),
-            "joint": check_joint(f"{name}.joint", push["joint"]),
-            "torque": check_finite(f"{name}.torque", push["torque"]),
-            "duration": check_positive(f"{name}.duration", push["duration"])}
-
-
-def check_effort(name: str, value) -> float | str:
-    if value in EFFORT_WORDS:
-        return value
-    if not isinstance(value, (int, float)) or isinstance(value, bool) or not math.isfinite(value) or value <= 0:
-        raise ParameterError(name, value, "must be a servo torque limit > 0 [N m], \"auto\" (the paper's arm "
-                             f"{body_experiment.SERVO_EFFORT:g} N m as dep-arm experiment body, any other its URDF's) "
-                             "or \"urdf\" (every arm its URDF's <limit effort>)")
-    return float(value)
-
-
-def servo_effort(arm_name: str, effort: float | str) -> float | None:
-    """The servos' torque limit [N m] of ``options.effort`` on the arm; None: the URDF's."""
-    if effort == "auto":
-        # The paper's URDF's 10 N m is a placeholder below what holds the arm against gravity
-        # (experiments.body.SERVO_EFFORT); a real robot's URDF limits are its own.
-        return body_experiment.SERVO_EFFORT if arm_name == PAPER_ARM else None
-    return None if effort == "urdf" else float(effort)
-
-
-def body_options(arm, fields: dict) -> BodyOptions:
-    """The :class:`~dep_arm.body.result.BodyOptions` of a body task on ``arm``."""
-    o, push = fields["options"], fields["options"]["push"]
-    pushes = ()
-    if push is not None:
-        joint = push["joint"]
-        joint = arm.joint_names.index(joint) if isinstance(joint, str) and joint in arm.joint_names else joint
-        pushes = (Push(time=o["seconds"] / 2 if push["time"] is None else push["time"], joint=joint,
-                       torque=push["torque"], duration=push["duration"]),)
-    return BodyOptions(seconds=o["seconds"], physics_hz=o["physics_hz"], control_hz=o["control_hz"],
-                       gravity=o["gravity"], plane=fields["plane"], pushes=pushes, seed=fields["seed"],
-                       effort=servo_effort(fields["arm"], o["effort"]))
-
-
-def check_body_task(arm, fields: dict) -> None:
-    """The simulator's own checks (:func:`dep_arm.body.check_options`) on a task, named as the spec's keys."""
-    from dep_arm.body import check_options
-
-    try:
-        check_options(arm, DepParams(**fields["params"]), body_options(arm, fields))
-    except ParameterError as error:
-        where = {"plane": "axes.plane"}.get(error.name) or f"options.{error.name.replace('push ', 'push.')}"
-        raise ParameterError(where, error.value, error.valid) from None
-
-
-def run_body(fields: dict) -> dict:
-    """One body run (and its unpushed control when pushed): a row with its mode, joints and push outcome."""
-    arm = load_arm(fields["arm"])
-    options = body_options(arm, fields)
-    result, control = body_experiment.run_with_control(arm, DepParams(**fields["params"]), options)
-    p = fields["params"]
-    row = {"task": fields["key"], "arm": fields["arm"], **{k: p[k] for k in ("kappa", "tau", "rho", "h")},
-           "seed": fields["seed"], "plane": options.plane, "seconds": options.seconds,
-           "physics_hz": options.physics_hz, "control_hz": options.control_hz, "gravity": options.gravity,
-           "effort": options.effort, **body_experiment.run_columns(result, control),
-           "joint_names": list(result.joint_names), "amplitude": [j.amplitude for j in result.joints],
-           "frequency": [j.frequency for j in result.joints], "sim_seconds": result.sim_seconds}
-    return _columns([row], BODY)
-
-
-BODY = Kind(
-    "body", run_body,
-    options={"seconds": (body_experiment.DEFAULT_SECONDS, check_positive),
-             "physics_hz": (_BODY_OPTIONS.physics_hz, check_positive),
-             "control_hz": (_BODY_OPTIONS.control_hz, check_positive),
-             "gravity": (_BODY_OPTIONS.gravity, check_bool), "effort": ("auto", check_effort),
-             "push": (dict(PUSH_KEYS), check_push)},
-    # Left out, an axis takes dep-arm experiment body's values: κ 1, 2, 3, both planes, 20 seeds.
-    axes={"arm": COMMON_AXES["arm"], "kappa": (body_experiment.DEFAULT_KAPPAS, check_positive),
-          "tau": (_BODY_DEP.tau, check_positive), "rho": (_BODY_DEP.rho, check_positive),
-          "h": (_BODY_DEP.h, check_finite), "plane": (body_experiment.PLANES, choice(*PLANE_ROTATIONS)),
-          "seed": (tuple(range(body_experiment.DEFAULT_SEEDS)), check_whole)},
-    columns={"seconds": "float64", "physics_hz": "float64", "control_hz": "float64", "gravity": "bool",
-             "effort": "float64", "mode_emerged": "string", "mode_before": "string", "outcome": "string",
-             "recovery_s": "float64", "window_s": "float64", "needed_s": "float64", "control_outcome": "string",
-             "control_recovery_s": "float64", "control_window_s": "float64", "mode_after": "string",
-             "mode_end": "string", "push_time": "float64", "push_joint": "int64", "push_torque": "float64",
-             "push_duration": "float64", "energy_end": "float64", "joint_names": "list<string>",
-             "amplitude": "list<float64>", "frequency": "list<float64>", "sim_seconds": "float64"},
-    takes_starts=False,
-    task_columns={"task": "string", "arm": "string", "kappa": "float64", "tau": "float64", "rho": "float64",
-                  "h": "float64", "seed": "int64", "plane": "string"},
-    check_task=check_body_task)
-
-#: Every task kind by its spec name.
-KINDS: dict[str, Kind] = {k.name: k for k in (COVERAGE, REACH_PROTOCOL, CIRCLE_PROTOCOL, BODY)}
-
-
-def schema(kind: Kind):
-    """The Arrow schema of a kind's parts: its :attr:`~Kind.task_columns` then its own columns."""
-    import pyarrow as pa
-
-    types = {"int64": pa.int64(), "float64": pa.float64(), "bool": pa.bool_(), "string": pa.string(),
-             "list<float64>": pa.list_(pa.float64()), "list<string>": pa.list_(pa.string())}
-    return pa.schema([(name, types[t]) for name, t in {**kind.task_columns, **kind.columns}.items()])
-
-
-def run_task(task: Task):
-    """The rows of ``task`` as an Arrow table (the kind's :func:`schema`)."""
-    import pyarrow as pa
-
-    kind = KINDS[task.kind]
-    return pa.Table.from_pydict(kind.run({**task.fields, "key": task.key}), schema=schema(kind))
-
-
-def run_tasks_here(tasks) -> object:
-    """Every task in this process, in order, as one table: the reference a sweep must equal."""
-    import pyarrow as pa
-
-    return pa.concat_tables([run_task(t) for t in tasks])
