@@ -13,9 +13,9 @@ from typing import Annotated, Optional
 import typer
 
 from dep_arm.cli.common import (
-    Bias, EeFrame, Json, Kappa, NoRecord, Robot, Urdf, dep_params, echo_recording, finite, load_arm,
+    Bias, EeFrame, Json, Kappa, NoRecord, Robot, Urdf, dep_params, echo_json, echo_recording, finite, load_arm,
 )
-from dep_arm.cli.guard import EXIT_OUTPUT, fail, strict_json
+from dep_arm.cli.guard import EXIT_OUTPUT, fail
 from dep_arm.errors import ParameterError
 
 _PUSH_FORMAT = "T:JOINT:NM: time [s], a joint index (0-based) or name, torque [N m], e.g. 5:joint1:3"
@@ -71,10 +71,7 @@ def parse_obstacle(text: str, names):
 
 def _report(result, as_json: bool, recording_error: str | None) -> None:
     if as_json:
-        out = result.to_json()
-        if recording_error:
-            out["recording"], out["recording_error"] = None, recording_error
-        typer.echo(strict_json(out))
+        echo_json(result, recording_error)
         return
     typer.echo(f"body: {result.sim_seconds:g} s simulated in {result.wall_s:.3f} s "
                f"({result.realtime_factor:.0f}x real time); mode over the last 10 s: {result.mode}")

@@ -15,6 +15,7 @@ import typer
 
 from dep_arm.errors import ParameterError
 from dep_arm.params import DEFAULT_STEPS, DepParams  # light: the defaults the options show
+from dep_arm.strict_json import strict_json
 
 
 def parse_point(text: str, option: str = "--start") -> tuple[float, ...]:
@@ -165,6 +166,15 @@ Candidates = Annotated[Optional[int], typer.Option("--candidates",
 Seed = Annotated[int, typer.Option("--seed", help="Seed of the random and sobol samplers.", min=0)]
 Engine = Annotated[str, typer.Option(help="Search kernel: simd (fast, SIMD lanes) or scalar "
                                           "(one candidate per thread); both bit-identical to the reference.")]
+
+
+def echo_json(result, recording_error: str | None) -> None:
+    """The command's one JSON object (``result.to_json()``); a recording that could not be written is
+    null there, with the reason beside it."""
+    out = result.to_json()
+    if recording_error:
+        out["recording"], out["recording_error"] = None, recording_error
+    typer.echo(strict_json(out))
 
 
 def echo_recording(recording: str | None, recording_error: str | None) -> None:

@@ -17,7 +17,7 @@ import typer
 from dep_arm.cli.common import (
     Bias, Candidates, CReset, Delta, EeFrame, Engine, GridHigh, GridLow, GridSize, Json, Kappa, NoRecord, Objective,
     Perturb, Record, RecordCandidates, Rho, Robot, Robust, Sampler, Seed, Sigma, Start, Steps, Tau, Tolerance, Urdf,
-    dep_params, echo_recording, finite, given, load_arm, parse_point, robust_options,
+    dep_params, echo_json, echo_recording, finite, given, load_arm, parse_point, robust_options,
 )
 from dep_arm.cli.guard import EXIT_NOT_FOUND, EXIT_OUTPUT, fail, strict_json
 
@@ -63,10 +63,7 @@ def _run(task_name: str, *, start, urdf, ee_frame, robot, steps, params, grid_ar
 
 def _report(result, as_json: bool, recording_error: str | None = None) -> None:
     if as_json:
-        out = result.to_json()
-        if recording_error:
-            out["recording"], out["recording_error"] = None, recording_error
-        typer.echo(strict_json(out))
+        echo_json(result, recording_error)
         return
     if result.found:
         typer.echo(f"{result.task}: found C0 at search step {result.search_steps} of {len(result.grid)}, "
