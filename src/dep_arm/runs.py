@@ -232,21 +232,13 @@ def run_body(
     check_body(arm)
     check_stability(arm, options)
     record_path = _recording_path(record, "body")
-    if record_path is not None:
-        try:  # before the run: a recording asked for and impossible costs no simulation
-            from dep_arm.recording.body import record_body
-        except ModuleNotFoundError as error:
-            if error.name != "dep_arm.recording.body":
-                raise
-            from dep_arm.errors import RecordingError
-
-            raise RecordingError("this build cannot record body runs (no dep_arm.recording.body): "
-                                 "add --no-record (record=False)") from None
     if notice is not None and not kernel_cached():
         notice("compiling the body's simulation kernel (once, about 10-30 s)...")
     result = simulate(arm, params, options)
     if record_path is None:
         return BodyRun(result)
+    from dep_arm.recording.body import record_body
+
     try:
         written = record_body(result, record_path, arm)
     except OutputError as error:  # a fault never costs the result: report it, then say why
