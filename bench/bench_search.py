@@ -313,7 +313,7 @@ def cli_worst_case(repeat: int = 2):
         for objective in ("first", "robust"):
             for _ in range(repeat):
                 began = time.perf_counter()
-                done = subprocess.run([sys.executable, "-m", "dep_arm", "reach", "--start", start,
+                done = subprocess.run([sys.executable, "-m", "dep_arm_cli", "reach", "--start", start,
                                        f"--target={CLI_TARGET}", "--tolerance", "1e-9", "--no-record", "--json",
                                        "--objective", objective], capture_output=True, text=True)
                 wall = time.perf_counter() - began

@@ -111,7 +111,7 @@ def commands_in_total(starts, folder: Path) -> dict:
     spec.write_text(spec_toml(starts))
     out = {"plain": timed_command([sys.executable, "-c", PLAIN, str(spec)])}
     for workers in (2, 1):
-        out[f"sweep_{workers}"] = timed_command([sys.executable, "-m", "dep_arm", "sweep", str(spec), "--out",
+        out[f"sweep_{workers}"] = timed_command([sys.executable, "-m", "dep_arm_cli", "sweep", str(spec), "--out",
                                                  str(folder / f"out{workers}"), "--workers", str(workers)])
     return out
 

@@ -8,7 +8,7 @@ import pytest
 from typer.testing import CliRunner
 
 from dep_arm.body.result import OUTCOMES
-from dep_arm.cli import app
+from dep_arm_cli import app
 from dep_arm.errors import RecordingWriteError
 
 runner = CliRunner()
@@ -99,7 +99,7 @@ def test_any_push_or_obstacle_text_parses_or_says_why(parse):
     from hypothesis import given, settings
     from hypothesis import strategies as st
 
-    from dep_arm.cli.body import parse_obstacle, parse_push
+    from dep_arm_cli.body import parse_obstacle, parse_push
     from dep_arm.errors import ParameterError
 
     names = ["joint1", "joint2"]

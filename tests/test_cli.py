@@ -8,7 +8,7 @@ import sys
 import pytest
 from typer.testing import CliRunner
 
-from dep_arm.cli import app
+from dep_arm_cli import app
 
 runner = CliRunner()
 # small, quick, succeeds (its own DEP params)
@@ -135,11 +135,11 @@ def test_view_without_a_display_says_how_to_view_instead(tmp_path, monkeypatch):
 
 
 def test_help_and_import_stay_light():
-    code = ("import sys, dep_arm, dep_arm.cli; heavy = {'pinocchio', 'rerun', 'yourdfpy', 'numba', 'ray', "
+    code = ("import sys, dep_arm, dep_arm_cli; heavy = {'pinocchio', 'rerun', 'yourdfpy', 'numba', 'ray', "
             "'pyarrow'} & set(sys.modules);"
             "print(sorted(heavy))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]"
     env = dict(os.environ)
-    help_run = subprocess.run([sys.executable, "-m", "dep_arm", "--help"], capture_output=True, text=True, env=env)
+    help_run = subprocess.run([sys.executable, "-m", "dep_arm_cli", "--help"], capture_output=True, text=True, env=env)
     assert help_run.returncode == 0 and "reach" in help_run.stdout and "sweep" in help_run.stdout

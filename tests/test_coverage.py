@@ -51,7 +51,7 @@ def test_the_map_reports_a_fraction_of_reachable_cells_and_serialises(coarse):
 def test_coverage_cli_writes_json_and_maps(tmp_path):
     from typer.testing import CliRunner
 
-    from dep_arm.cli import app
+    from dep_arm_cli import app
 
     result = CliRunner().invoke(app, ["coverage", "--start", "0.6,0.3", "--resolution", "0.1", "--steps", "100",
                                       "--grid-size", "3", "--out", str(tmp_path), "--json", "--no-record"])
@@ -133,7 +133,7 @@ def test_the_coverage_recording_draws_the_arm_at_its_start_pose(arm, tmp_path):
     from rerun.chunk import RrdReader
     from typer.testing import CliRunner
 
-    from dep_arm.cli import app
+    from dep_arm_cli import app
     from dep_arm.search.search import start_pose
 
     result = CliRunner().invoke(app, ["coverage", "--start", "0.6,0.3", "--resolution", "0.1", "--steps", "30",

@@ -13,7 +13,7 @@ import pytest
 from typer.testing import CliRunner
 
 from dep_arm.body.result import MODES, OUTCOMES
-from dep_arm.cli.experiment import experiment_app
+from dep_arm_cli.experiment import experiment_app
 from dep_arm.errors import ParameterError
 from dep_arm.experiments.body import PLANES, run_body_experiment, short_circuit_contrast
 from dep_arm.experiments.study import quiet

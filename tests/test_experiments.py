@@ -16,7 +16,7 @@ from dep_arm.errors import DepArmError, ParameterError
 from dep_arm.experiments import protocols
 from dep_arm.experiments.attractors import (PERIOD2, ROTATION, ZERO, Tails, attractor_map, classify, dep_tails,
                                             run_attractors)
-from dep_arm.cli.experiment import experiment_app
+from dep_arm_cli.experiment import experiment_app
 from dep_arm.experiments.limit_cycles import run_limit_cycles
 from dep_arm.experiments.study import OutputFolderError, quiet
 from dep_arm.params import DepParams

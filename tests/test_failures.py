@@ -23,7 +23,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from typer.testing import CliRunner
 
-from dep_arm.cli import app
+from dep_arm_cli import app
 
 runner = CliRunner()
 REPO = Path(__file__).resolve().parents[1]
@@ -116,7 +116,7 @@ def test_a_urdf_that_cannot_be_written_is_an_output_error_with_nothing_left(tmp_
 @pytest.mark.skipif(not Path("/dev/full").exists(), reason="needs /dev/full")
 def test_stdout_on_a_full_device_is_exit_74_with_one_line():
     with open("/dev/full", "w") as full:
-        done = subprocess.run([sys.executable, "-m", "dep_arm", "arm", "--json"], stdout=full,
+        done = subprocess.run([sys.executable, "-m", "dep_arm_cli", "arm", "--json"], stdout=full,
                               stderr=subprocess.PIPE, text=True, timeout=120)
     assert done.returncode == 74, done.stderr
     assert done.stderr.strip() == "error: cannot write to standard output: no space left on device"
@@ -155,7 +155,7 @@ def test_absurd_costs_are_refused_up_front_with_the_estimate(tmp_path, args, say
 
 
 def _start(*args, **kwargs):
-    return subprocess.Popen([sys.executable, "-m", "dep_arm", *map(str, args)], stdout=subprocess.PIPE,
+    return subprocess.Popen([sys.executable, "-m", "dep_arm_cli", *map(str, args)], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, **kwargs)
 
 

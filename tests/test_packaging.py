@@ -20,8 +20,11 @@ def test_the_explicit_package_list_names_every_package():
     config = tomllib.loads((REPO / "pyproject.toml").read_text())["tool"]["setuptools"]
     source = REPO / "src"
     found = {".".join(p.parent.relative_to(source).parts) for p in (source / "dep_arm").rglob("__init__.py")}
-    assert set(config["packages"]) == found | {"dep_arm.urdf"}
+    assert set(config["packages"]) == found | {"dep_arm.urdf", "dep_arm_cli"}
     assert config["package-dir"]["dep_arm.urdf"] == "urdf"
+    # The application is its own top-level folder, a package of its own with nothing nested.
+    assert config["package-dir"]["dep_arm_cli"] == "cli"
+    assert [p.parent for p in (REPO / "cli").rglob("__init__.py")] == [REPO / "cli"]
 
 
 @pytest.fixture(scope="module")
@@ -55,7 +58,7 @@ def test_the_wheel_holds_the_bundled_urdfs(installed):
     _, wheel = installed
     names = set(zipfile.ZipFile(wheel).namelist())
     assert {"dep_arm/urdf/planar_2dof/planar_2dof.urdf", "dep_arm/urdf/planar_3dof/planar_3dof.urdf",
-            "dep_arm/cli/__init__.py", "dep_arm/engine/simd/reach.py"} <= names
+            "dep_arm_cli/__init__.py", "dep_arm_cli/__main__.py", "dep_arm/engine/simd/reach.py"} <= names
 
 
 def test_the_installed_command_finds_the_papers_arm_outside_the_checkout(installed, tmp_path):

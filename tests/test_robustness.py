@@ -203,7 +203,7 @@ def test_the_robust_objective_returns_the_first_success_that_survives_every_pert
 def test_robust_reports_the_solutions_robustness_and_perturb_alone_is_refused():
     from typer.testing import CliRunner
 
-    from dep_arm.cli import app
+    from dep_arm_cli import app
 
     runner = CliRunner()
     base = ["reach", "--start", "0.6,0.3", "--target", "-0.5,0.5", "--no-record", "--json"]
@@ -222,7 +222,7 @@ def test_a_robust_recording_draws_the_perturbed_rollouts_on_the_solutions_timeli
     pytest.importorskip("rerun")
     from typer.testing import CliRunner
 
-    from dep_arm.cli import app
+    from dep_arm_cli import app
     from dep_arm.recording import read_summary
 
     out = tmp_path / "r.rrd"

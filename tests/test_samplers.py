@@ -63,7 +63,7 @@ def test_cli_reach_on_the_three_joint_arm_uses_a_sobol_budget(tmp_path):
 
     from typer.testing import CliRunner
 
-    from dep_arm.cli import app
+    from dep_arm_cli import app
 
     urdf = Path(__file__).parents[1] / "urdf" / "planar_3dof" / "planar_3dof.urdf"
     result = CliRunner().invoke(app, ["reach", "--urdf", str(urdf), "--start", "0.5,0.3", "--target", "-0.3,0.4",

@@ -13,7 +13,7 @@ import pyarrow.parquet as pq
 import pytest
 from typer.testing import CliRunner
 
-from dep_arm.cli import app
+from dep_arm_cli import app
 from dep_arm.errors import ParameterError
 from dep_arm.sweep.expand import expand_tasks
 from dep_arm.sweep.runner import execute, run_sweep
@@ -235,7 +235,7 @@ INTERRUPTIBLE = ('kind = "coverage"\n[options]\nresolution = 0.1\ntolerances = [
 
 def interrupt(path, out, signum, code, *where):
     """Start dep-arm sweep, send ``signum`` once a part exists; check the exit and that only whole parts remain."""
-    command = [sys.executable, "-m", "dep_arm", "sweep", str(path), "--out", str(out), *where]
+    command = [sys.executable, "-m", "dep_arm_cli", "sweep", str(path), "--out", str(out), *where]
     proc = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 120
     while not SweepStore(out).done_keys() and proc.poll() is None and time.monotonic() < deadline:

@@ -13,7 +13,7 @@ this list (enforced by import-linter, README "Layout"):
 - :mod:`dep_arm.search`, :mod:`dep_arm.coverage` — the C0 search (Fig. 3B) and reach-space maps;
 - :mod:`dep_arm.recording` — rerun recordings of every search and map;
 - :mod:`dep_arm.runs`, :mod:`dep_arm.experiments` — one call per job; the paper's experiments;
-- :mod:`dep_arm.cli` — the ``dep-arm`` command.
+- :mod:`dep_arm_cli` — the ``dep-arm`` command.
 
 Importing this package is light: Pinocchio, numba and rerun load where they are used.
 """

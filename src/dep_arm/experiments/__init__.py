@@ -16,7 +16,7 @@ all                    :func:`suite.run_all`                        all of the a
 Random starts, targets and radii come from :mod:`protocols` (seeded, reproducible); each
 experiment module draws its own figures with :mod:`plotting`'s helpers (matplotlib, imported
 lazily); what every search experiment shares (trials, tables, outputs) is :mod:`study`; the
-command line is :mod:`dep_arm.cli.experiment`. Nothing heavy is imported here.
+command line is :mod:`dep_arm_cli.experiment`. Nothing heavy is imported here.
 """
 
 from __future__ import annotations

@@ -13,8 +13,8 @@ from typing import Annotated, Optional
 
 import typer
 
-from dep_arm.cli.common import Json
-from dep_arm.cli.guard import fail, strict_json
+from dep_arm_cli.common import Json
+from dep_arm_cli.guard import fail, strict_json
 
 EXIT_SOME_FAILED = 1
 

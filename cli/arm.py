@@ -7,8 +7,8 @@ from typing import Annotated, Optional
 
 import typer
 
-from dep_arm.cli.common import EeFrame, Json, Robot, Urdf, load_arm, parse_floats
-from dep_arm.cli.guard import GuardedGroup, strict_json
+from dep_arm_cli.common import EeFrame, Json, Robot, Urdf, load_arm, parse_floats
+from dep_arm_cli.guard import GuardedGroup, strict_json
 
 
 def arm(

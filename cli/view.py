@@ -10,7 +10,7 @@ from typing import Annotated
 
 import typer
 
-from dep_arm.cli.guard import fail
+from dep_arm_cli.guard import fail
 
 
 def view(

@@ -2,7 +2,7 @@
 
 Heavy libraries (Pinocchio, numba, rerun) are imported inside the commands, so ``dep-arm
 --help`` stays fast. What happens on bad input, faults and signals (one-line errors, exit codes,
-strict JSON) is :mod:`dep_arm.cli.guard`'s.
+strict JSON) is :mod:`dep_arm_cli.guard`'s.
 
 ==========================  =========================  ==========================================
 command                     module                     library call
@@ -24,9 +24,9 @@ from __future__ import annotations
 
 import typer
 
-from dep_arm.cli import arm, body, search, sweep, view
-from dep_arm.cli.experiment import experiment_app
-from dep_arm.cli.guard import GuardedGroup
+from dep_arm_cli import arm, body, search, sweep, view
+from dep_arm_cli.experiment import experiment_app
+from dep_arm_cli.guard import GuardedGroup
 
 app = typer.Typer(
     name="dep-arm",

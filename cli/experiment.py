@@ -3,7 +3,7 @@
 Each command parses, calls one library function, prints (``--json``: one object on stdout;
 progress: one line per trial on stderr). Exit codes: 0 when every trial succeeded, 1 when
 some did not, 2 on bad input (a one-line message, no traceback), and the other codes of
-:mod:`dep_arm.cli.guard`.
+:mod:`dep_arm_cli.guard`.
 """
 
 from __future__ import annotations
@@ -14,8 +14,8 @@ from typing import Annotated, Optional
 
 import typer
 
-from dep_arm.cli.common import Engine, GridSize, Json, Kappa, Steps, Tau, dep_params, given, parse_floats
-from dep_arm.cli.guard import GuardedGroup
+from dep_arm_cli.common import Engine, GridSize, Json, Kappa, Steps, Tau, dep_params, given, parse_floats
+from dep_arm_cli.guard import GuardedGroup
 
 # GuardedGroup: one-line errors and exit codes also when this group is invoked on its own (tests).
 experiment_app = typer.Typer(

@@ -14,12 +14,12 @@ from typing import Annotated, Optional
 
 import typer
 
-from dep_arm.cli.common import (
+from dep_arm_cli.common import (
     Bias, Candidates, CReset, Delta, EeFrame, Engine, GridHigh, GridLow, GridSize, Json, Kappa, NoRecord, Objective,
     Perturb, Record, RecordCandidates, Rho, Robot, Robust, Sampler, Seed, Sigma, Start, Steps, Tau, Tolerance, Urdf,
     dep_params, echo_json, echo_recording, finite, given, load_arm, parse_point, robust_options,
 )
-from dep_arm.cli.guard import EXIT_NOT_FOUND, EXIT_OUTPUT, fail, strict_json
+from dep_arm_cli.guard import EXIT_NOT_FOUND, EXIT_OUTPUT, fail, strict_json
 
 
 def _progress_bar(json_mode: bool):

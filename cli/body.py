@@ -12,10 +12,10 @@ from typing import Annotated, Optional
 
 import typer
 
-from dep_arm.cli.common import (
+from dep_arm_cli.common import (
     Bias, EeFrame, Json, Kappa, NoRecord, Robot, Urdf, dep_params, echo_json, echo_recording, finite, load_arm,
 )
-from dep_arm.cli.guard import EXIT_OUTPUT, fail
+from dep_arm_cli.guard import EXIT_OUTPUT, fail
 from dep_arm.errors import ParameterError
 
 _PUSH_FORMAT = "T:JOINT:NM: time [s], a joint index (0-based) or name, torque [N m], e.g. 5:joint1:3"

@@ -1,3 +1,0 @@
-from dep_arm.cli import main
-
-main()
