@@ -13,7 +13,7 @@ from dep_arm.body.result import PLANE_ROTATIONS, BodyOptions, Push
 from dep_arm.errors import ParameterError
 from dep_arm.experiments import body as body_experiment
 from dep_arm.params import DepParams
-from dep_arm.sweep.checks import check_bool, check_finite, check_positive, check_text, check_whole, choice
+from dep_arm.checks import check_bool, check_finite, check_positive, check_text, check_whole, choice
 from dep_arm.sweep.tasks import COMMON_AXES, PAPER_ARM, Kind, load_arm, typed_columns
 
 _BODY_OPTIONS, _BODY_DEP = BodyOptions(), body_params()

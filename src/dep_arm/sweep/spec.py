@@ -52,7 +52,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from dep_arm.errors import ParameterError
-from dep_arm.sweep.checks import check_count, check_length, check_point, check_whole
+from dep_arm.checks import check_count, check_length, check_point, check_whole
 from dep_arm.sweep.kinds import KINDS
 from dep_arm.sweep.tasks import PAPER_ARM, Kind
 

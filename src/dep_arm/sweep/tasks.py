@@ -21,7 +21,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from dep_arm.params import DEFAULT_STEPS, DepParams
-from dep_arm.sweep.checks import (
+from dep_arm.checks import (
     check_bool, check_count, check_finite, check_length, check_lengths, check_positive, check_text, check_whole,
     choice,
 )
