@@ -1,5 +1,5 @@
-"""Checks of user-given values (spec keys, options, arguments): each returns the value normalised or raises a ParameterError
-that names the key, the value and what is valid."""
+"""Checks of user-given values (spec keys, options, arguments): each returns the value normalised or
+raises a ParameterError that names the key, the value and what is valid."""
 
 from __future__ import annotations
 
