@@ -255,17 +255,15 @@ def test_a_folder_as_path_is_refused(tmp_path):
         write_planar_arm([0.4], tmp_path)
 
 
-# --- the `dep-arm urdf planar` command (runs once cli.py has it) ----------------------------
+# --- the `dep-arm urdf planar` command ---------------------------------------------------------
 
 
 def urdf_command():
-    from dep_arm import cli
-
-    if "urdf" not in [group.name for group in cli.app.registered_groups]:
-        pytest.skip("cli.py has no `dep-arm urdf` command yet")
     from typer.testing import CliRunner
 
-    return lambda *args: CliRunner().invoke(cli.app, ["urdf", "planar", *args])
+    from dep_arm_cli import app
+
+    return lambda *args: CliRunner().invoke(app, ["urdf", "planar", *args])
 
 
 def test_the_urdf_planar_command_writes_the_shipped_planar_3dof(tmp_path):
