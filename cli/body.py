@@ -73,19 +73,22 @@ def _report(result, as_json: bool, recording_error: str | None) -> None:
     if as_json:
         echo_json(result, recording_error)
         return
-    typer.echo(f"body: {result.sim_seconds:g} s simulated in {result.wall_s:.3f} s "
+    typer.echo(f"body ({result.options.rule}): {result.sim_seconds:g} s simulated in {result.wall_s:.3f} s "
                f"({result.realtime_factor:.0f}x real time); mode over the last 10 s: {result.mode}")
     for joint in result.joints:
         typer.echo(f"  {joint.name}: amplitude {joint.amplitude:.3f} rad, dominant frequency {joint.frequency:.3f} Hz")
     typer.echo(f"  energy at the end: {result.energy_end:.4g} J (kinetic + potential)")
     for outcome in result.pushes:
         push = outcome.push
-        if outcome.outcome == "undecided":
-            after = f"a {outcome.window_s:.1f} s window fits, the motion needs {outcome.needed_s:.1f} s"
+        if outcome.outcome == "rejoined":
+            after = f"back on the unpushed twin's trajectory after {outcome.rejoin_s:.2f} s"
+        elif outcome.outcome == "recovered":
+            after = f"back in the twin's mode after {outcome.recovery_s:.2f} s, off its trajectory"
         else:
-            after = ("never returned" if outcome.recovery_s is None else f"back after {outcome.recovery_s:.2f} s")
+            after = f"{outcome.mode_after} where the unpushed twin is {outcome.twin_mode}"
         typer.echo(f"  push at {push.time:g} s on {result.joint_names[push.joint]} ({push.torque:g} N m for "
-                   f"{push.duration:g} s): {outcome.outcome}, {after} ({outcome.mode_before} -> {outcome.mode_after})")
+                   f"{push.duration:g} s): {outcome.outcome}, {after}; divergence from the twin: peak "
+                   f"{outcome.peak_q_divergence:.3f} rad, end {outcome.end_q_divergence:.3f} rad")
     echo_recording(result.recording, recording_error)
 
 
@@ -136,6 +139,10 @@ def body(
                                             callback=finite("servo-hz"))] = 5.0,
     noise: Annotated[float, typer.Option(help="Sensor noise σ [sensor units: 1 = half a joint's range].",
                                          callback=finite("noise", positive=False))] = 0.0,
+    rule: Annotated[str, typer.Option("--rule", help="Plasticity rule: dep (eqs 6-8, global norm; default), "
+                                                     "depcpp (dep.cpp: per-motor norm, learnt bias), frozen (C "
+                                                     "fixed at I), hebbian (Table 1: C ← x yᵀ), none (κ = 0: "
+                                                     "the servos alone).")] = "dep",
     seed: Annotated[int, typer.Option("--seed", help="Seeds the initial joint offsets and the sensor noise.",
                                       min=0)] = 0,
     record: Annotated[Optional[Path], typer.Option("--record", help="Recording path (default: "
@@ -144,8 +151,8 @@ def body(
     no_record: NoRecord = False,
     as_json: Json = False,
 ) -> None:
-    """Run classic DEP (lpzrobots dep.cpp's rule) closed through the arm's simulated body: Pinocchio
-    dynamics, servo motors, gravity, pushes; report the motion's mode and its recovery from each push."""
+    """Run a plasticity rule (classic DEP by default) closed through the arm's simulated body: Pinocchio
+    dynamics, servo motors, gravity, pushes; report the motion's mode and each push against its unpushed twin."""
     from dep_arm.body.controller import BODY_RHO, BODY_TAU
     from dep_arm.body.result import BodyOptions
     from dep_arm.runs import check_record_options, run_body
@@ -158,7 +165,7 @@ def body(
     options = BodyOptions(seconds=seconds, physics_hz=physics_hz, control_hz=control_hz, gravity=not no_gravity,
                           plane=plane, pushes=pushes, obstacles=tuple(parse_obstacle(t, names) for t in obstacle or ()),
                           seed=seed, damping=damping, friction=friction, effort=effort, servo_hz=servo_hz,
-                          sensor_noise=noise)
+                          sensor_noise=noise, rule=rule)
     run = run_body(arm, params, options, record=record if record is not None else not no_record,
                    notice=lambda text: typer.echo(text, err=True))
     _report(run.result, as_json, run.recording_error)

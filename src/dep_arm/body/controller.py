@@ -1,45 +1,47 @@
-"""Classic DEP closed through the body (Der & Martius 2015; lpzrobots ``selforg/controller/dep.cpp``).
+"""The body's controller: sensors, motors, servo targets, defaults (Der & Martius 2015; lpzrobots
+``selforg/controller/dep.cpp``). The rules themselves, named, are :mod:`.rules`'.
 
 Sensors and motors, one of each per actuated joint, at every control tick t::
 
     x_t    = (q_t − centre) / half_range                  joint angles scaled to [−1, 1] by the range
-    y_t    = tanh(Ĉ_t x_t + h)                            motors
+                                                          (a continuous joint's wrapped into [−1, 1))
+    y_t    = tanh(Ĉ_t x_t + h)                            motors (the rule's Ĉ and h)
     target = centre + (1 − TARGET_MARGIN) half_range y_t  the servos' set points [rad]
 
-The learning step, as dep.cpp's ``learnController`` does it with its defaults (DEPRule,
-timedist = 1, no sensor smoothing, extended model S = 0, model A = I): at tick t, after storing
-the newest sensor value x_t and before acting,
-
-    χ = x_t − x_{t−1}        (newest sensor velocity: C's row, the motor index)
-    v = x_{t−1} − x_{t−2}    (the one before: C's column, the sensor index)
-    C ← C + (M χ vᵀ − C) / τ,   Ĉ = κ C / (‖C‖_F + ρ),   y_t = tanh(Ĉ x_t + h)
-
-with the inverse model M = Aᵀ = I: motor i drives the joint whose angle sensor i reads, so a
+The rule's inverse model is M = I: motor i drives the joint whose angle sensor i reads, so a
 motor's effect shows up in its own sensor. The time delay is one control tick (20 ms at 50 Hz):
 the command of tick t−1 moves the servo during the tick, and its effect is χ at tick t,
-correlated with the velocity that caused the command. That is eqs 6-8 of the paper with
-x^{t+1} the measured x_t instead of y^{t−1}, so :func:`dep_arm.dep.dep_step` is the rule here,
-unchanged (the reference loop calls it; the kernel repeats its operations and is tested equal).
-The sensor velocity is measured from the sampled angles, as in dep.cpp (no differentiator).
+correlated with the velocity that caused the command. For rule "dep" that is eqs 6-8 of the
+paper with x^{t+1} the measured x_t instead of y^{t−1} (:func:`dep_arm.dep.dep_step` on the
+measured sensors, tested bit for bit). The sensor velocity is measured from the sampled angles,
+as in dep.cpp (no differentiator).
 
-Where this departs from dep.cpp, and why: the normalisation is the paper's global Frobenius norm
-(dep.cpp's default normalises each motor's row to 0.3·synboost and its global variant clips Ĉ to
-±5); h stays the given constant (dep.cpp adapts it, h ← h − clip(0.1 y_{t−1}, ±0.05) − 0.001 h),
-so κ, τ, h mean what they mean in the short-circuit runs; the motors are servo targets through
-TARGET_MARGIN rather than dep.cpp's raw motor values. Initialisation as dep.cpp's defaults:
-C0 = 0 (``initFeedbackStrength = 0``), so the first two ticks (no velocity product yet) command
-y = tanh(h), the centre for h = 0; the body starts at rest at the range's centre plus seeded
-offsets (:func:`initial_angles`), and x_{−1} = x_0. Defaults: dep.cpp's τ and ρ (BODY_TAU,
-BODY_RHO, :func:`body_params`), not the short-circuit ones; sensor noise (``sensor_noise``,
-seeded, added to x before the rule sees it) is off unless asked for.
+The default rule is "dep" (:data:`DEFAULT_RULE`): the paper's global Frobenius normalisation and
+a constant h, so κ, τ, ρ, h mean in the body what they mean in the short circuit and the two can
+be compared; "depcpp" is dep.cpp as its defaults run it (per-motor normalisation, learnt bias,
+time distance and smoothing). The motors are servo targets through TARGET_MARGIN rather than
+dep.cpp's raw motor values. Initialisation as dep.cpp's defaults: C0 = 0
+(``initFeedbackStrength = 0``) for the learning rules, so the first two ticks (no velocity product
+yet) command y = tanh(h), the centre for h = 0; the body starts at rest at the range's centre plus
+seeded offsets (:func:`initial_angles`). Defaults: dep.cpp's τ and ρ (BODY_TAU, BODY_RHO,
+:func:`body_params`), not the short-circuit ones; sensor noise (``sensor_noise``, seeded, added to
+x before the rule sees it) is off unless asked for.
+
+Time scales, stated: τ = 10 ticks is 0.2 s at 50 Hz, about the 5 Hz servo's settling time
+(0.19 s), so C forgets as fast as the servo settles; the body study varies the servo's bandwidth
+(``servo_hz``) against it.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from dep_arm.body.rules import wrap_unit
 from dep_arm.dep import DepState, dep_step
 from dep_arm.params import DepParams
+
+#: The rule a body runs unless told (module docstring: why "dep").
+DEFAULT_RULE = "dep"
 
 #: The body's τ [control ticks], dep.cpp's default (``urate`` = 0.1). Measured on the paper's arm in
 #: the x–z plane (30 N m servos, κ = 2, seeds 0-3, 30-60 s): with τ = 10 every 5 s window after the
@@ -79,6 +81,14 @@ def sensor_noise(sigma: float, ticks: int, n: int, seed: int) -> np.ndarray:
 def sensors(q: np.ndarray, centre: np.ndarray, half_range: np.ndarray) -> np.ndarray:
     """x (n,): the joint angles q (n,) [rad] scaled by the range (beyond ±1 only inside a stop)."""
     return (q - centre) / half_range
+
+
+def sensor_reading(q: np.ndarray, centre: np.ndarray, half_range: np.ndarray, noise: np.ndarray,
+                   continuous: np.ndarray) -> np.ndarray:
+    """x (n,) the rule reads: :func:`sensors` plus noise (n,), wrapped into [−1, 1) on a continuous joint
+    (the kernel's operations, in its order)."""
+    x = (np.asarray(q, dtype=float) - centre) / half_range + noise
+    return np.array([wrap_unit(float(v)) if c else float(v) for v, c in zip(x, continuous)])
 
 
 def targets(y: np.ndarray, centre: np.ndarray, half_range: np.ndarray) -> np.ndarray:

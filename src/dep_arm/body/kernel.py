@@ -8,9 +8,11 @@ semi-implicit Euler: the test on the pendulum measures RK4's energy drift over 1
 1e-4 allowed). Pushes are resolved to whole physics steps: push p acts on steps
 k_start ≤ k < k_end (:func:`dep_arm.body.simulator.push_steps`).
 
-Every control tick (physics_hz/control_hz steps) the controller reads the joint angles, updates
-C and sets the servo targets (:mod:`.controller` states the rule); the tick's row of the
-trajectory is written after that update, before the tick's physics steps.
+Every control tick (physics_hz/control_hz steps) the controller reads the joint angles, runs one
+tick of its rule (:func:`rule_tick`, :mod:`.rules`' reference operation for operation) and sets
+the servo targets; the tick's row of the trajectory is written after that update, before the
+tick's physics steps. A continuous joint's sensor is its angle wrapped into [−π, π) and its servo
+error the short way round, so it can turn for ever; its trajectory angle q is not wrapped.
 """
 
 from __future__ import annotations
@@ -22,8 +24,14 @@ import numpy as np
 
 from dep_arm.body.dynamics import accelerations, ee_position, energies
 from dep_arm.body.model import FRICTION_SPEED
+from dep_arm.body.rules import BIAS_DECAY, BIAS_RATE, BIAS_STEP, RULES
 from dep_arm.numerics.fastmath import fast_tanh
 from dep_arm.numerics.jit import jit
+
+
+TWO_PI = 2.0 * math.pi
+#: The rules' codes (their index in :data:`dep_arm.body.rules.RULES`).
+DEP, DEPCPP, FROZEN, HEBBIAN, NONE = (RULES.index(name) for name in ("dep", "depcpp", "frozen", "hebbian", "none"))
 
 
 class Stages(NamedTuple):
@@ -54,13 +62,31 @@ def stop_torque(q, qd, stop, side, stiffness, damping):
 
 
 @jit(forceinline=True, cache=False)
+def wrap_unit(u):
+    """u wrapped into [−1, 1) (:func:`dep_arm.body.rules.wrap_unit`)."""
+    return u - 2.0 * math.floor((u + 1.0) / 2.0)
+
+
+@jit(forceinline=True, cache=False)
+def servo_error(body, i, target, q):
+    """target − q [rad], the short way round (into [−π, π)) on a continuous joint."""
+    e = target - q
+    if body.continuous[i] > 0.5:
+        e = e - TWO_PI * math.floor((e + math.pi) / TWO_PI)
+    return e
+
+
+@jit(forceinline=True, cache=False)
 def applied_torques(body, q, qd, target, external, obstacle_joint, obstacle_angle, obstacle_side, servo, out):
     """Joint torques (n,) [N m] besides gravity into out, the servos' alone into servo
-    (:mod:`.model`'s docstring has the terms)."""
+    (:mod:`.model`'s docstring has the terms). The motor's torque-speed line: at q̇ = ±v_max it can
+    no longer drive the joint that way, only brake it (v_max = inf: q̇/v_max = 0, the plain clip)."""
     for i in range(q.shape[0]):
-        u = body.kp[i] * (target[i] - q[i]) - body.kd[i] * qd[i]
-        limit = body.effort[i]
-        u = limit if u > limit else (-limit if u < -limit else u)
+        u = body.kp[i] * servo_error(body, i, target[i], q[i]) - body.kd[i] * qd[i]
+        ratio = qd[i] / body.velocity[i]
+        hi = body.effort[i] * min(1.0, max(0.0, 1.0 - ratio))
+        lo = -body.effort[i] * min(1.0, max(0.0, 1.0 + ratio))
+        u = hi if u > hi else (lo if u < lo else u)
         servo[i] = u
         tau = u + external[i]
         tau -= body.damping[i] * qd[i]
@@ -110,45 +136,95 @@ def hold(body, q, qd, target, external, obstacle_joint, obstacle_angle, obstacle
 
 
 @jit(forceinline=True, cache=False)
-def _dep_update(C, C_hat, x_prev, x, x_new, y, tau, kappa, rho, h):
-    """dep.dep_step's arithmetic, operation for operation: C += (ẋ_new ⊗ ẋ_old − C)/τ, Ĉ = κC/(‖C‖_F + ρ),
-    y = tanh(Ĉ x_new + h)."""
+def _velocity(a, b, continuous):
+    d = a - b
+    return wrap_unit(d) if continuous > 0.5 else d
+
+
+@jit(forceinline=True, cache=False)
+def rule_tick(rule, tau, kappa, rho, timedist, smoothing, continuous, history, x_smooth, y_prev, h, C, C_hat,
+              x, chi, v):
+    """:func:`dep_arm.body.rules.rule_tick`, operation for operation, in place: the motors into y_prev."""
     n = x.shape[0]
-    total = 0.0
     for i in range(n):
-        for j in range(n):
-            C[i, j] = C[i, j] + ((x_new[i] - x[i]) * (x[j] - x_prev[j]) - C[i, j]) / tau
-            total += C[i, j] * C[i, j]
-    norm = math.sqrt(total) + rho
+        if rule == DEPCPP and smoothing > 1.0:
+            if continuous[i] > 0.5:
+                x_smooth[i] = wrap_unit(x_smooth[i] + _velocity(x[i], x_smooth[i], 1.0) / smoothing)
+            else:
+                x_smooth[i] = x_smooth[i] + (x[i] - x_smooth[i]) / smoothing
+        else:
+            x_smooth[i] = x[i]
+        for k in range(history.shape[0] - 1, 0, -1):
+            history[k, i] = history[k - 1, i]
+        history[0, i] = x_smooth[i]
+    if rule == DEP or rule == DEPCPP:
+        d = 1 if rule == DEP else timedist
+        for i in range(n):
+            chi[i] = _velocity(history[0, i], history[1, i], continuous[i])
+            v[i] = _velocity(history[d, i], history[d + 1, i], continuous[i])
+        for i in range(n):
+            for j in range(n):
+                C[i, j] = C[i, j] + (chi[i] * v[j] - C[i, j]) / tau
+    elif rule == HEBBIAN:
+        for i in range(n):
+            for j in range(n):
+                C[i, j] = C[i, j] + (x_smooth[i] * y_prev[j] - C[i, j]) / tau
+    if rule == DEPCPP:
+        row_kappa = kappa / math.sqrt(n)
+        for i in range(n):
+            total = 0.0
+            for j in range(n):
+                total += C[i, j] * C[i, j]
+            norm = math.sqrt(total) + rho
+            for j in range(n):
+                C_hat[i, j] = (row_kappa * C[i, j]) / norm
+    elif rule == NONE:
+        for i in range(n):
+            for j in range(n):
+                C_hat[i, j] = 0.0
+    else:
+        total = 0.0
+        for i in range(n):
+            for j in range(n):
+                total += C[i, j] * C[i, j]
+        norm = math.sqrt(total) + rho
+        for i in range(n):
+            for j in range(n):
+                C_hat[i, j] = (kappa * C[i, j]) / norm
+    if rule == DEPCPP:
+        for i in range(n):
+            step = BIAS_RATE * y_prev[i]
+            step = BIAS_STEP if step > BIAS_STEP else (-BIAS_STEP if step < -BIAS_STEP else step)
+            h[i] = h[i] - (step + BIAS_DECAY * h[i])
     for i in range(n):
         z = 0.0
         for j in range(n):
-            C_hat[i, j] = (kappa * C[i, j]) / norm
-            z = z + C_hat[i, j] * x_new[j]
-        y[i] = fast_tanh(z + h)
+            z = z + C_hat[i, j] * x_smooth[j]
+        y_prev[i] = fast_tanh(z + h[i])
 
 
 @jit
-def run(body, q, C, tau, kappa, rho, h, centre, half, reach, noise, dt, steps_per_tick, push_start, push_end,
-        push_joint, push_torque, obstacle_joint, obstacle_angle, obstacle_side, s, w, out_q, out_qd, out_target,
-        out_torque, out_external, out_x, out_y, out_C, out_C_hat, out_kinetic, out_potential, out_ee):
-    """The whole run from joint angles q (n,) at rest and C (n, n) (both advanced in place); one row of the
-    outputs per control tick, whose sensors read the angles plus noise[tick] (ticks, n). Returns 0, or the
-    1-based tick after which the state stopped being finite."""
+def run(body, q, rule, tau, kappa, rho, timedist, smoothing, history, x_smooth, y, h, C, centre, half, reach,
+        noise, dt, steps_per_tick, push_start, push_end, push_joint, push_torque, obstacle_joint, obstacle_angle,
+        obstacle_side, s, w, out_q, out_qd, out_target, out_torque, out_external, out_x, out_y, out_C, out_C_hat,
+        out_h, out_kinetic, out_potential, out_ee):
+    """The whole run from joint angles q (n,) at rest and the rule's initial state (history (d + 2, n),
+    x_smooth, y (the last motors), h (n,), C (n, n): :func:`dep_arm.body.rules.initial_rule_state`, all
+    advanced in place); one row of the outputs per control tick, whose sensors read the angles plus
+    noise[tick] (ticks, n). Returns 0, or the 1-based tick after which the state stopped being finite."""
     n = q.shape[0]
     qd = np.zeros(n)
-    x_prev, x, x_new = np.empty(n), np.empty(n), np.empty(n)
-    y, target, external = np.zeros(n), np.zeros(n), np.zeros(n)
-    for i in range(n):
-        x[i] = (q[i] - centre[i]) / half[i] + noise[0, i]
-        x_prev[i] = x[i]
+    x_new, chi, v, C_hat = np.empty(n), np.empty(n), np.empty(n), np.zeros((n, n))
+    target, external = np.zeros(n), np.zeros(n)
     step = 0
     for tick in range(out_q.shape[0]):
         for i in range(n):
             x_new[i] = (q[i] - centre[i]) / half[i] + noise[tick, i]
-        _dep_update(C, out_C_hat[tick], x_prev, x, x_new, y, tau, kappa, rho, h)
+            if body.continuous[i] > 0.5:
+                x_new[i] = wrap_unit(x_new[i])
+        rule_tick(rule, tau, kappa, rho, timedist, smoothing, body.continuous, history, x_smooth, y, h, C, C_hat,
+                  x_new, chi, v)
         for i in range(n):
-            x_prev[i], x[i] = x[i], x_new[i]
             target[i] = centre[i] + reach[i] * y[i]
         for k in range(steps_per_tick):
             for i in range(n):
@@ -162,9 +238,10 @@ def run(body, q, C, tau, kappa, rho, h, centre, half, reach, noise, dt, steps_pe
                 for i in range(n):
                     out_q[tick, i], out_qd[tick, i], out_target[tick, i] = q[i], qd[i], target[i]
                     out_torque[tick, i], out_external[tick, i] = w.servo[i], external[i]
-                    out_x[tick, i], out_y[tick, i] = x_new[i], y[i]
+                    out_x[tick, i], out_y[tick, i], out_h[tick, i] = x_new[i], y[i], h[i]
                     for j in range(n):
                         out_C[tick, i, j] = C[i, j]
+                        out_C_hat[tick, i, j] = C_hat[i, j]
                 out_kinetic[tick], out_potential[tick] = energies(body, q, qd, s)
                 ee_position(body, s, out_ee, tick)
             rk4_step(body, q, qd, target, external, obstacle_joint, obstacle_angle, obstacle_side, dt, s, w)

@@ -6,7 +6,10 @@ joint i-1's frame, its unit axis, and the inertia of the body it moves (mass, ce
 rotational inertia about it, in joint i's frame). The forces on joint i besides gravity
 (:func:`dep_arm.body.dynamics.applied_torques`)::
 
-    servo     τ_s = clip(kp (target − q) − kd q̇, ±effort)            PD position servo
+    servo     τ_s = clip(kp e − kd q̇, [−E·s(−q̇), E·s(q̇)]),  s(w) = clip(1 − w/v_max, 0, 1)
+              e = target − q (wrapped into [−π, π) on a continuous joint); a PD position servo
+              whose DC motor has stall torque E = effort and no-load speed v_max = the URDF's
+              <limit velocity>: it cannot drive the joint faster than v_max, only brake it
     damping   −b q̇                     friction  −f tanh(q̇ / FRICTION_SPEED)
     stops     −s·max(0, k_stop δ + d_stop s q̇)  while δ = s (q − stop) > 0   (limits, obstacles)
     push      the scheduled external torque
@@ -54,7 +57,9 @@ class BodyArrays(NamedTuple):
     [m] and inertia (n, 3, 3) [kg m²] of the body it moves (rotational inertia about the centre of
     mass, joint i's frame); gravity (3,) [m/s²] in the base frame; damping [N m s/rad], friction,
     effort [N m], lower, upper [rad], kp [N m/rad], kd [N m s/rad], stop_k, stop_d: (n,) per joint;
-    ee_joint: the joint whose frame carries the end effector, at ee_offset (3,) [m] in it.
+    ee_joint: the joint whose frame carries the end effector, at ee_offset (3,) [m] in it;
+    velocity (n,) [rad/s]: the URDF's ``<limit velocity>``, the motor's no-load speed (inf: none);
+    continuous (n,) 1.0 for a continuous joint (no stops; its sensor and servo error wrap), else 0.0.
     """
 
     joint_origin: np.ndarray
@@ -75,6 +80,8 @@ class BodyArrays(NamedTuple):
     stop_d: np.ndarray
     ee_joint: int
     ee_offset: np.ndarray
+    velocity: np.ndarray
+    continuous: np.ndarray
 
 
 def gravity_in_base(options: BodyOptions) -> np.ndarray:
@@ -86,12 +93,15 @@ def gravity_in_base(options: BodyOptions) -> np.ndarray:
 
 
 def check_body(arm) -> None:
-    """UrdfError unless the arm is a chain of revolute joints with limits the body can simulate."""
-    for name, kind, continuous in zip(arm.joint_names, arm.joint_types, arm.continuous):
-        if continuous:
-            raise UrdfError(f"URDF {arm.urdf_path}: joint {name!r} is {kind!r}; the body simulator drives revolute "
-                            "joints with limits (its sensors scale the angle by the joint's range, its stops are the "
-                            "limits): give the joint type=\"revolute\" and a <limit lower upper>")
+    """UrdfError for a joint the body cannot simulate. Revolute joints with limits and continuous
+    joints (no stops; a wrapped sensor and servo error, :mod:`.kernel`) are both simulated; a
+    ``<limit velocity>`` (the servo motor's no-load speed) must not be negative (0: no limit)."""
+    model = arm.model
+    for name, j in zip(arm.joint_names, range(1, model.njoints)):
+        speed = float(model.velocityLimit[model.joints[j].idx_v])
+        if math.isnan(speed) or speed < 0:
+            raise UrdfError(f"URDF {arm.urdf_path}: joint {name!r} has <limit velocity> = {speed:g} rad/s; the "
+                            "servo's no-load speed must be ≥ 0 (0: no limit)")
 
 
 def pinocchio_model(arm, options: BodyOptions):
@@ -141,7 +151,7 @@ def body_arrays(arm, options: BodyOptions) -> BodyArrays:
     """The kernel's arrays for ``arm`` under ``options`` (already checked by the simulator).
 
     Raises:
-        UrdfError: a joint the simulator cannot drive (see :func:`check_body`) or with effort ≤ 0.
+        UrdfError: a joint with effort ≤ 0.
         ParameterError: a physics rate too low for the stiffest term (module docstring).
     """
     check_body(arm)
@@ -157,6 +167,10 @@ def body_arrays(arm, options: BodyOptions) -> BodyArrays:
             raise UrdfError(f"URDF {arm.urdf_path}: joint {name!r} has effort = {value:g} N m; its servo needs a "
                             "torque limit > 0: give <limit effort=\"...\"> or --effort")
     frame, zeros = model.frames[arm.ee_frame_id], np.zeros(n)
+    continuous = np.asarray(arm.continuous, dtype=bool)
+    # The URDF's velocity is the servo motor's no-load speed; 0 or absent means none was given.
+    speed = np.array([model.velocityLimit[model.joints[j].idx_v] for j in joints], dtype=float)
+    speed = np.where(np.isfinite(speed) & (speed > 0), speed, np.inf)
     body = BodyArrays(
         joint_origin=np.array([model.jointPlacements[j].translation for j in joints]).reshape(n, 3),
         joint_rot=np.array([model.jointPlacements[j].rotation for j in joints]).reshape(n, 3, 3),
@@ -166,10 +180,12 @@ def body_arrays(arm, options: BodyOptions) -> BodyArrays:
         inertia=np.array([model.inertias[j].inertia for j in joints]).reshape(n, 3, 3),
         gravity=gravity_in_base(options),
         damping=damping, friction=friction, effort=effort,
-        lower=np.array(arm.lower, dtype=float), upper=np.array(arm.upper, dtype=float),
+        lower=np.where(continuous, -np.inf, np.array(arm.lower, dtype=float)),
+        upper=np.where(continuous, np.inf, np.array(arm.upper, dtype=float)),
         kp=zeros, kd=zeros, stop_k=zeros, stop_d=zeros,
         ee_joint=int(frame.parentJoint - 1),
         ee_offset=np.array(frame.placement.translation, dtype=float),
+        velocity=speed, continuous=continuous.astype(float),
     )
     from dep_arm.body.dynamics import joint_inertias
 

@@ -12,12 +12,13 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
+from dep_arm.body.rules import DEFAULT_C0
 from dep_arm.params import DepParams
 
 #: The mode names of the classifier (:func:`dep_arm.body.modes.classify`), in the order figures use.
 MODES = ("rest", "oscillation", "rotation", "irregular")
-#: How a push can end (:func:`dep_arm.body.modes.recovery`), in the order tables use.
-OUTCOMES = ("recovered", "new mode", "undecided")
+#: How a push can end (:func:`dep_arm.body.twin.judge_push`), in the order tables use: always decided.
+OUTCOMES = ("rejoined", "recovered", "new mode")
 
 
 @dataclass(frozen=True)
@@ -63,6 +64,15 @@ class BodyOptions:
             (:mod:`dep_arm.body.model` derives its gains from it).
         sensor_noise: standard deviation of the Gaussian noise added to every sensor reading
             [sensor units: 1 = half the joint's range], seeded by ``seed``.
+        rule: the plasticity rule, one of :data:`dep_arm.body.rules.RULES` (dep, depcpp, frozen,
+            hebbian, none); "dep" the default (:mod:`dep_arm.body.controller` says why).
+        c0: the initial C, "zero" or "identity"; None: the rule's default
+            (:data:`dep_arm.body.rules.DEFAULT_C0`: zero for dep and depcpp, identity for frozen,
+            whose fixed matrix it is, and hebbian, which cannot start from zero).
+        timedist, smoothing: depcpp's time distance of the velocity product [ticks] and its sensor
+            averaging [ticks] (dep.cpp's ``timedist``, ``s4avg``; 1 and 1 by default).
+        mass_scale: every link's mass and rotational inertia times this (the servo gains follow,
+            so ``servo_hz`` stays the bandwidth): the body's weight against its servos and gravity.
     """
 
     seconds: float = 30.0
@@ -78,6 +88,11 @@ class BodyOptions:
     effort: float | None = None
     servo_hz: float = 5.0
     sensor_noise: float = 0.0
+    rule: str = "dep"
+    c0: str | None = None
+    timedist: int = 1
+    smoothing: int = 1
+    mass_scale: float = 1.0
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -96,6 +111,7 @@ class BodyTrajectory:
         external: (n, nj) push torque acting at that tick [N m] (0 between pushes).
         x, y: (n, nj) DEP sensors (joint angles scaled to [-1, 1]) and motors tanh(Ĉx + h).
         C, C_hat: (n, nj, nj) DEP's C and its normalised Ĉ.
+        h: (n, nj) the bias (constant but for rule depcpp, which learns it).
         kinetic, potential: (n,) energies [J] (potential 0 without gravity).
         ee: (n, 3) end-effector position in the world frame [m] (after ``plane``'s turn).
     """
@@ -110,6 +126,7 @@ class BodyTrajectory:
     y: np.ndarray
     C: np.ndarray
     C_hat: np.ndarray
+    h: np.ndarray
     kinetic: np.ndarray
     potential: np.ndarray
     ee: np.ndarray
@@ -132,30 +149,38 @@ class JointSummary:
 
 @dataclass(frozen=True)
 class PushOutcome:
-    """How the motion answered one push.
+    """How the motion answered one push, judged against its unpushed twin (:mod:`dep_arm.body.twin`):
+    the same run without this push (and without any later one), bit-identical until it starts.
 
     Attributes:
         push: the push.
-        mode_before, mode_after: the mode over the window before the push, and over the last
-            window before the next push starts (or the run ends): where this push left it.
-        recovery_s: seconds from the push's end until the motion is back in its pre-push mode
-            (:mod:`dep_arm.body.modes` defines "back"), or None when it did not come back or
-            was not judged.
-        outcome: one of :data:`OUTCOMES`: "recovered"; "new mode" (not back within 10 %, a new
-            mode's name or the same at another amplitude or frequency); "undecided" (the run has
-            too little time before or after the push for a window of two periods of its motion).
-        window_s: length of the windows compared [s], the same before and after the push.
-        needed_s: the window the motion needs [s] (two periods of its slowest joint, ≥ 5 s);
-            "undecided" exactly when window_s falls short of it.
+        mode_before: the mode over the window before the push (the twin's and the run's alike).
+        twin_mode, mode_after: the twin's mode and the pushed run's over the last window before the
+            next push starts (or the run ends), the same window for both.
+        outcome: one of :data:`OUTCOMES`: "rejoined" (the pushed run came back onto its twin's
+            trajectory: joint angles and Ĉ within the rejoin bands, and stayed); "recovered" (not
+            onto the trajectory, but into the twin's mode, and stayed in it); "new mode".
+        recovery_s: seconds from the push's end until every window from then on is in the twin's
+            mode (None: not back by the last window).
+        rejoin_s: seconds from the push's end until the divergences stay within the bands (None: never).
+        peak_q_divergence, end_q_divergence: max over joints of |q − q_twin| [rad], its peak from the
+            push's start and its value at the end of the judged span.
+        peak_c_divergence, end_c_divergence: ‖Ĉ − Ĉ_twin‖_F, the same two.
+        window_s: the length of the windows classified [s].
     """
 
     push: Push
     mode_before: str
+    twin_mode: str
     mode_after: str
-    recovery_s: float | None
     outcome: str
-    window_s: float = 0.0
-    needed_s: float = 0.0
+    recovery_s: float | None
+    rejoin_s: float | None
+    peak_q_divergence: float
+    end_q_divergence: float
+    peak_c_divergence: float
+    end_c_divergence: float
+    window_s: float
 
 
 @dataclass(frozen=True)
@@ -164,7 +189,8 @@ class BodyResult:
 
     Attributes:
         urdf: the arm's URDF path; joint_names its actuated joints in order.
-        params: the DEP rule's parameters (κ, τ, ρ, h; c_reset is not used by classic DEP).
+        params: the DEP rule's parameters (κ, τ, ρ, h; c_reset is not used by classic DEP); the
+            rule that ran is ``options.rule`` (the JSON names it, and the C0 it started from).
         options: how the body was simulated.
         trajectory: the control-rate samples.
         joints: per joint summary over the last 10 s.
@@ -194,6 +220,8 @@ class BodyResult:
         """The command's JSON object: everything but the trajectory's arrays."""
         return {
             "urdf": self.urdf,
+            "rule": self.options.rule,
+            "c0": self.options.c0 or DEFAULT_C0[self.options.rule],
             "joint_names": list(self.joint_names),
             "sim_seconds": self.sim_seconds,
             "wall_s": self.wall_s,

@@ -243,13 +243,12 @@ def summary_markdown(suite: Suite) -> str:
                           f"median {_fmt(row['median_search_steps'])}" for row in rows)
         lines.append(f"| sensitivity (reach, 25 pairs) | – | {cells} |")
     if "body" in s:
-        cells = "; ".join(f"{row['plane']} κ {row['kappa']:g}: {_modes(row['emerged'])}, push recovered "
-                          f"{row['recovered']}/{row['pushed']} (unpushed {row['control']['recovered']}, "
-                          f"undecided {row['undecided']})" for row in s["body"]["rows"])
-        rule = "; ".join(f"κ {row['kappa']:g}: {_modes(row['short_circuit_identity'])}"
+        cells = "; ".join(f"{row['rule']} {row['plane']} κ {row['kappa']:g}: {_modes(row['emerged'])}, push back in "
+                          f"the unpushed twin's mode {row['recovered']}/{row['pushed']}" for row in s["body"]["rows"])
+        rule = "; ".join(f"{row['rule']} κ {row['kappa']:g}: {_modes(row['short_circuit_body_start'])}"
                          for row in s["body"]["contrast"])
-        lines.append(f"| classic DEP through a body (modes before the push) | – (the paper's DEP is open loop) | "
-                     f"{cells}; short-circuit DEP alone (C0 = I): {rule} |")
+        lines.append(f"| a rule through a body (modes before the push) | – (the paper's DEP is open loop) | "
+                     f"{cells}; the same rule without the body, from the body's start: {rule} |")
     return "\n".join(lines) + "\n"
 
 

@@ -190,7 +190,7 @@ def _log_pushes(rec, result: BodyResult, arm: Arm, rotation: np.ndarray) -> None
     rec.send_columns("world/push/joint", indexes=ticks(tr.time, every[order]),
                      columns=rr.Points3D.columns(positions=np.reshape(rings, (-1, 3))).partition(lengths=lengths))
     texts = [push_text(result, k) for k in range(len(outcomes))]
-    levels = ["INFO" if o.outcome == "recovered" else "WARN" for o in outcomes]
+    levels = ["INFO" if o.outcome in ("rejoined", "recovered") else "WARN" for o in outcomes]
     event_rows = list(starts)
     for k, o in enumerate(outcomes):
         if o.recovery_s is not None:

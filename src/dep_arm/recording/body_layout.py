@@ -8,7 +8,6 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from dep_arm.body.modes import RECOVERY_TOLERANCE
 from dep_arm.recording.style import STEP, TIME
 
 if TYPE_CHECKING:
@@ -33,36 +32,31 @@ def _joint(result: BodyResult, joint: int) -> str:
 
 
 def push_text(result: BodyResult, k: int) -> str:
-    """Push k and how it ended, in one line (the joint by its URDF name, as the plots name it)."""
+    """Push k and how it ended against its unpushed twin, in one line (the joint by its URDF name)."""
     o = result.pushes[k]
     p = o.push
-    if o.outcome == "recovered":
-        end = (f"back in {o.mode_before} after {o.recovery_s:.2f} s" if o.recovery_s is not None
-               else f"back in {o.mode_before}")
-    elif o.outcome == "undecided":
-        # Fewer than two periods of the motion fit on one side of the push: no verdict rather than a guess.
-        end = (f"undecided (a {o.window_s:.1f} s window fits, the motion needs {o.needed_s:.1f} s: "
-               f"{o.mode_before} → {o.mode_after})")
-    elif o.mode_after == o.mode_before:
-        # The classifier's "new mode" also covers the same name at another amplitude or frequency.
-        end = f"not back (still {o.mode_after}, amplitude or frequency > {100 * RECOVERY_TOLERANCE:g} % off)"
+    if o.outcome == "rejoined":
+        end = f"back on its twin's trajectory after {o.rejoin_s:.2f} s (peak divergence {o.peak_q_divergence:.2f} rad)"
+    elif o.outcome == "recovered":
+        end = (f"back in its twin's mode, {o.twin_mode}, after {o.recovery_s:.2f} s, off its trajectory by "
+               f"{o.end_q_divergence:.2f} rad at the end")
     else:
-        end = f"new mode, {o.mode_before} → {o.mode_after}"
+        end = f"new mode: {o.mode_after} where its unpushed twin is {o.twin_mode}"
     return f"push {k + 1} (t = {p.time:g} s, {p.torque:+g} N m on {_joint(result, p.joint)}, {p.duration:g} s): {end}"
 
 
 def recovery_text(result: BodyResult, k: int) -> str:
     o = result.pushes[k]
-    return f"push {k + 1}: back in {o.mode_before} ({o.recovery_s:.2f} s after the push ended)"
+    return f"push {k + 1}: back in its twin's mode, {o.twin_mode} ({o.recovery_s:.2f} s after the push ended)"
 
 
 def body_headline(result: BodyResult) -> str:
     """The run in one Markdown paragraph: the mode, each push's outcome, the joints' motion."""
     p, o = result.params, result.options
-    lines = [f"**{result.mode.upper()}**: classic DEP through the body, κ = {p.kappa:g} (τ = {p.tau:g}), "
+    lines = [f"**{result.mode.upper()}**: rule {o.rule} through the body, κ = {p.kappa:g} (τ = {p.tau:g}), "
              f"{_plane_text(result)}, {result.sim_seconds:g} s, seed {o.seed}."]
     for k, outcome in enumerate(result.pushes):
-        mark = {"recovered": "✔", "undecided": "?"}.get(outcome.outcome, "⚠")
+        mark = {"rejoined": "✔", "recovered": "✔"}.get(outcome.outcome, "⚠")
         lines.append(f"{mark} {push_text(result, k)}.")
     joints = "; ".join(f"{j.name} ±{j.amplitude:.2f} rad at {j.frequency:.2f} Hz" for j in result.joints)
     # The rates, the speed and every other number are in the description: the headline must fit its panel.

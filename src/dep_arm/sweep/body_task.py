@@ -1,7 +1,9 @@
-"""The ``body`` task kind of a sweep: one run of classic DEP through the simulated body per task
+"""The ``body`` task kind of a sweep: one run of a plasticity rule through the simulated body per task
 (:mod:`dep_arm.body`; ``dep-arm experiment body``'s protocol, module docstring there), pushed once and
-beside its unpushed control when a push is given. No starts: each run starts at its joints' range
-centre plus the seed's small offset.
+judged against its unpushed twin when a push is given. No starts: each run starts at its joints'
+range centre plus the seed's small offset. Besides the rule's parameters it crosses the rule and the
+body: ``rule``, ``servo_hz`` (the servos' bandwidth), ``effort`` (their torque limit), ``mass_scale``
+(the links' masses), ``gravity`` and ``plane`` (the factorial study of docs/body-study.md).
 """
 
 from __future__ import annotations
@@ -10,6 +12,7 @@ import math
 
 from dep_arm.body.controller import body_params
 from dep_arm.body.result import PLANE_ROTATIONS, BodyOptions, Push
+from dep_arm.body.rules import C0_CHOICES, RULES
 from dep_arm.errors import ParameterError
 from dep_arm.experiments import body as body_experiment
 from dep_arm.params import DepParams
@@ -63,6 +66,12 @@ def servo_effort(arm_name: str, effort: float | str) -> float | None:
     return None if effort == "urdf" else float(effort)
 
 
+def check_c0(name: str, value) -> str:
+    if value not in ("rule", *C0_CHOICES):
+        raise ParameterError(name, value, f"must be \"rule\" (each rule's own C0) or one of {', '.join(C0_CHOICES)}")
+    return value
+
+
 def body_options(arm, fields: dict) -> BodyOptions:
     """The :class:`~dep_arm.body.result.BodyOptions` of a body task on ``arm``."""
     o, push = fields["options"], fields["options"]["push"]
@@ -73,8 +82,10 @@ def body_options(arm, fields: dict) -> BodyOptions:
         pushes = (Push(time=o["seconds"] / 2 if push["time"] is None else push["time"], joint=joint,
                        torque=push["torque"], duration=push["duration"]),)
     return BodyOptions(seconds=o["seconds"], physics_hz=o["physics_hz"], control_hz=o["control_hz"],
-                       gravity=o["gravity"], plane=fields["plane"], pushes=pushes, seed=fields["seed"],
-                       effort=servo_effort(fields["arm"], o["effort"]))
+                       gravity=fields["gravity"], plane=fields["plane"], pushes=pushes, seed=fields["seed"],
+                       effort=servo_effort(fields["arm"], fields["effort"]), rule=fields["rule"],
+                       servo_hz=fields["servo_hz"], mass_scale=fields["mass_scale"],
+                       c0=None if o["c0"] == "rule" else o["c0"])
 
 
 def check_body_task(arm, fields: dict) -> None:
@@ -84,7 +95,8 @@ def check_body_task(arm, fields: dict) -> None:
     try:
         check_options(arm, DepParams(**fields["params"]), body_options(arm, fields))
     except ParameterError as error:
-        where = {"plane": "axes.plane"}.get(error.name) or f"options.{error.name.replace('push ', 'push.')}"
+        axes = ("plane", "rule", "servo_hz", "mass_scale", "effort", "gravity")
+        where = f"axes.{error.name}" if error.name in axes else f"options.{error.name.replace('push ', 'push.')}"
         raise ParameterError(where, error.value, error.valid) from None
 
 
@@ -92,12 +104,16 @@ def run_body(fields: dict) -> dict:
     """One body run (and its unpushed control when pushed): a row with its mode, joints and push outcome."""
     arm = load_arm(fields["arm"])
     options = body_options(arm, fields)
-    result, control = body_experiment.run_with_control(arm, DepParams(**fields["params"]), options)
+    from dep_arm.body import simulate
+    from dep_arm.body.rules import DEFAULT_C0
+
+    result = simulate(arm, DepParams(**fields["params"]), options)
     p = fields["params"]
     row = {"task": fields["key"], "arm": fields["arm"], **{k: p[k] for k in ("kappa", "tau", "rho", "h")},
            "seed": fields["seed"], "plane": options.plane, "seconds": options.seconds,
            "physics_hz": options.physics_hz, "control_hz": options.control_hz, "gravity": options.gravity,
-           "effort": options.effort, **body_experiment.run_columns(result, control),
+           "effort": options.effort, "servo_hz": options.servo_hz, "mass_scale": options.mass_scale,
+           "c0": options.c0 or DEFAULT_C0[options.rule], **body_experiment.run_columns(result),
            "joint_names": list(result.joint_names), "amplitude": [j.amplitude for j in result.joints],
            "frequency": [j.frequency for j in result.joints], "sim_seconds": result.sim_seconds}
     return typed_columns([row], BODY)
@@ -108,20 +124,24 @@ BODY = Kind(
     options={"seconds": (body_experiment.DEFAULT_SECONDS, check_positive),
              "physics_hz": (_BODY_OPTIONS.physics_hz, check_positive),
              "control_hz": (_BODY_OPTIONS.control_hz, check_positive),
-             "gravity": (_BODY_OPTIONS.gravity, check_bool), "effort": ("auto", check_effort),
-             "push": (dict(PUSH_KEYS), check_push)},
+             "c0": ("rule", check_c0), "push": (dict(PUSH_KEYS), check_push)},
     # Left out, an axis takes dep-arm experiment body's values: κ 1, 2, 3, both planes, 20 seeds.
     axes={"arm": COMMON_AXES["arm"], "kappa": (body_experiment.DEFAULT_KAPPAS, check_positive),
           "tau": (_BODY_DEP.tau, check_positive), "rho": (_BODY_DEP.rho, check_positive),
           "h": (_BODY_DEP.h, check_finite), "plane": (body_experiment.PLANES, choice(*PLANE_ROTATIONS)),
+          "rule": ("dep", choice(*RULES)), "servo_hz": (_BODY_OPTIONS.servo_hz, check_positive),
+          "effort": ("auto", check_effort), "mass_scale": (_BODY_OPTIONS.mass_scale, check_positive),
+          "gravity": (_BODY_OPTIONS.gravity, check_bool),
           "seed": (tuple(range(body_experiment.DEFAULT_SEEDS)), check_whole)},
     columns={"seconds": "float64", "physics_hz": "float64", "control_hz": "float64", "gravity": "bool",
-             "effort": "float64", "mode_emerged": "string", "mode_before": "string", "outcome": "string",
-             "recovery_s": "float64", "window_s": "float64", "needed_s": "float64", "control_outcome": "string",
-             "control_recovery_s": "float64", "control_window_s": "float64", "mode_after": "string",
-             "mode_end": "string", "push_time": "float64", "push_joint": "int64", "push_torque": "float64",
-             "push_duration": "float64", "energy_end": "float64", "joint_names": "list<string>",
-             "amplitude": "list<float64>", "frequency": "list<float64>", "sim_seconds": "float64"},
+             "effort": "float64", "servo_hz": "float64", "mass_scale": "float64", "c0": "string", "rule": "string",
+             "mode_emerged": "string", "mode_end": "string", "mode_before": "string", "twin_mode": "string",
+             "mode_after": "string", "outcome": "string", "recovery_s": "float64", "rejoin_s": "float64",
+             "peak_q_divergence": "float64", "end_q_divergence": "float64", "peak_c_divergence": "float64",
+             "end_c_divergence": "float64", "window_s": "float64", "push_time": "float64", "push_joint": "int64",
+             "push_torque": "float64", "push_duration": "float64", "energy_end": "float64", "max_speed": "float64",
+             "amplitude_mean": "float64", "joint_names": "list<string>", "amplitude": "list<float64>",
+             "frequency": "list<float64>", "sim_seconds": "float64"},
     takes_starts=False,
     task_columns={"task": "string", "arm": "string", "kappa": "float64", "tau": "float64", "rho": "float64",
                   "h": "float64", "seed": "int64", "plane": "string"},

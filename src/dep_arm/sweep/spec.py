@@ -27,14 +27,15 @@ A ``body`` spec (classic DEP through the simulated body, one run per task) has n
     seconds = 60.0                 # simulated time per run [s]
     physics_hz = 1000.0            # physics step rate [Hz], a whole multiple of control_hz
     control_hz = 50.0              # DEP and servo-target rate [Hz]
-    gravity = true
-    effort = "auto"                # servo limit [N m]: a number, "urdf" (each URDF's), or "auto" (the
-                                   #   paper's arm 30 N m as the experiment, another arm its URDF's)
+    c0 = "rule"                    # the initial C: "rule" (each rule's own), "zero" or "identity"
     push = {time = 30.0, joint = 0, torque = 60.0, duration = 0.1}   # once, [s], index or name, [N m],
                                    #   [s]; missing keys as the experiment (time: half the run); or "none"
-                                   #   (no push, no control run)
-    [axes]                         # arm, kappa, tau, rho, h, plane ("xy", "xz"), seed
-    kappa = [1.0, 2.0, 3.0]
+                                   #   (no push, no twin run)
+    [axes]                         # arm, kappa, tau, rho, h, plane ("xy", "xz"), rule, servo_hz,
+    kappa = [1.0, 2.0, 3.0]        #   effort, mass_scale, gravity, seed
+    rule = ["dep", "depcpp"]       # dep, depcpp, frozen, hebbian, none
+    effort = "auto"                # servo limit [N m]: a number, "urdf" (each URDF's), or "auto" (the
+                                   #   paper's arm 30 N m as the experiment, another arm its URDF's)
 
 A missing axis takes the library's default (one value; for ``body``, dep-arm experiment body's: κ 1, 2,
 3, both planes, seeds 0-19, τ = 10, ρ = 1e-12); a scalar stands for a one-element list.
