@@ -12,7 +12,7 @@ from dep_arm.body.model import body_arrays, pinocchio_model
 from dep_arm.body.reference import reference_run
 from dep_arm.body.result import MODES, OUTCOMES, BodyOptions, Obstacle, Push
 from dep_arm.body.simulator import push_steps
-from dep_arm.errors import ParameterError, SimulationError, UrdfError
+from dep_arm.errors import ParameterError, SimulationError
 from dep_arm.kinematics import Arm
 from dep_arm.params import DepParams
 
@@ -183,8 +183,10 @@ def test_the_compiled_run_equals_the_python_pinocchio_loop(arm):
     reference = reference_run(model, body, q0, params, arm.joint_centre, arm.joint_half_range, 75, 20, 1e-3,
                               pushes, [(0, -0.05, -1.0)], arm.ee_frame_id, sensor_noise(1e-3, 75, 2, options.seed))
     trajectory = result.trajectory
+    # rtol 1e-8: the servo's torque-speed line (a kink where it saturates) and the obstacle's contact grow
+    # the last-bit difference between pin.aba and the kernel's CRBA to ~2e-9 relative within 1.5 s.
     for name in ("q", "qd", "target", "torque", "external", "x", "y", "C", "kinetic", "potential"):
-        np.testing.assert_allclose(getattr(trajectory, name), reference[name], rtol=0, atol=1e-9, err_msg=name)
+        np.testing.assert_allclose(getattr(trajectory, name), reference[name], rtol=1e-8, atol=1e-9, err_msg=name)
     np.testing.assert_allclose(trajectory.ee, reference["ee"] @ np.array([[1, 0, 0], [0, 0, -1], [0, 1, 0]]).T,
                                atol=1e-9)
     assert np.any(trajectory.external[:, 1] == -4.0) and np.all(trajectory.external[:, 0] == 0.0)
@@ -234,13 +236,9 @@ def test_bad_options_are_refused_before_simulating(arm, options, message):
         simulate(arm, DepParams(), options)
 
 
-def test_the_short_circuit_reset_variant_and_continuous_joints_are_refused(arm, tmp_path):
+def test_the_short_circuit_reset_variant_is_refused(arm):
     with pytest.raises(ParameterError, match="c_reset"):
         simulate(arm, DepParams(c_reset=True), BodyOptions(seconds=1.0))
-    path = _urdf(tmp_path, "spinner", [_link("bar", 1.0, "0.2 0 0")],
-                 [_joint("spin", "base", "bar", kind="continuous")])
-    with pytest.raises(UrdfError, match="revolute joints with limits"):
-        simulate(Arm.from_urdf(path), DepParams(), BodyOptions(seconds=1.0))
 
 
 DT = 0.02
@@ -257,59 +255,6 @@ def test_the_classifier_names_rest_oscillation_rotation_and_irregular(rng):
     assert modes.classify(ramp, DT) == "rotation"
     growing = sine * np.linspace(0.2, 1.0, 500)[:, None]
     assert modes.classify(growing, DT) == "irregular"  # a dominant frequency, an unsteady amplitude
-
-
-def test_recovery_is_the_first_window_back_in_the_pre_push_mode(rng):
-    t = np.arange(1500) * DT  # 30 s
-    sine = 0.5 * np.sin(2 * math.pi * 0.8 * t)
-    knocked = sine.copy()
-    knocked[500:600] += rng.normal(0, 0.6, 100)  # 10-12 s: disturbed
-    outcome = modes.recovery(knocked[:, None], DT, Push(10.0, 0, 1.0, 0.05), None)
-    assert outcome.outcome == "recovered" and outcome.mode_before == outcome.mode_after == "oscillation"
-    assert 1.5 <= outcome.recovery_s <= 2.1  # the disturbance lasts 1.95 s past the push's end
-    faster = np.where(t < 10.05, sine, 0.5 * np.sin(2 * math.pi * 1.6 * t))
-    outcome = modes.recovery(faster[:, None], DT, Push(10.0, 0, 1.0, 0.05), None)
-    assert outcome.outcome == "new mode" and outcome.recovery_s is None
-    assert outcome.window_s == outcome.needed_s == modes.RECOVERY_WINDOW  # 0.8 Hz: two periods fit in 5 s
-
-
-SLOW_HZ = 0.15  # the body's swings: 0.1-0.2 Hz, a period longer than the 5 s floor's window
-
-
-def _slow_sine(seconds: float) -> tuple[np.ndarray, np.ndarray]:
-    t = np.arange(int(round(seconds / DT))) * DT
-    return t, 0.5 * np.sin(2 * math.pi * SLOW_HZ * t)
-
-
-def test_a_slow_swing_knocked_and_back_is_judged_on_two_of_its_periods_and_recovers(rng):
-    t, sine = _slow_sine(60.0)
-    knocked = sine.copy()
-    knocked[1500:1600] += rng.normal(0, 0.6, 100)  # 30-32 s: disturbed
-    outcome = modes.recovery(knocked[:, None], DT, Push(30.0, 0, 1.0, 0.05), None)
-    assert outcome.outcome == "recovered" and outcome.mode_before == outcome.mode_after == "oscillation"
-    # the disturbance ends 1.95 s after the push's end; windows slide by RECOVERY_HOP = 0.1 s
-    assert 1.9 <= outcome.recovery_s <= 1.95 + modes.RECOVERY_HOP + 1e-9
-    assert outcome.needed_s == pytest.approx(modes.RECOVERY_PERIODS / SLOW_HZ, rel=0.02) and outcome.needed_s > 5
-    assert outcome.window_s == pytest.approx(outcome.needed_s, abs=DT)
-
-
-def test_a_slow_swing_thirty_percent_faster_after_the_push_is_a_new_mode():
-    t, sine = _slow_sine(60.0)
-    faster = np.where(t < 30.05, sine, 0.5 * np.sin(2 * math.pi * 1.3 * SLOW_HZ * t))
-    outcome = modes.recovery(faster[:, None], DT, Push(30.0, 0, 1.0, 0.05), None)
-    assert outcome.outcome == "new mode" and outcome.recovery_s is None
-    assert outcome.window_s == pytest.approx(outcome.needed_s, abs=DT)  # judged, not undecided
-    unchanged = modes.recovery(sine[:, None], DT, Push(30.0, 0, 1.0, 0.05), None)
-    assert unchanged.outcome == "recovered" and unchanged.recovery_s == 0.0  # the criterion's own false alarm: none
-
-
-def test_a_slow_swing_with_less_than_two_periods_before_the_push_is_undecided():
-    _, sine = _slow_sine(30.0)
-    outcome = modes.recovery(sine[:, None], DT, Push(10.0, 0, 1.0, 0.05), None)  # 10 s < two periods, 13.3 s
-    assert outcome.outcome == "undecided" and outcome.recovery_s is None
-    assert outcome.window_s == pytest.approx(10.0, abs=DT) and outcome.window_s < outcome.needed_s
-    after = modes.recovery(sine[:, None], DT, Push(25.0, 0, 1.0, 0.05), None)  # 13.3 s before, 4.95 s after
-    assert after.outcome == "undecided" and after.window_s == pytest.approx(4.95, abs=DT)
 
 
 def test_the_compiled_run_of_a_3d_chain_equals_the_python_pinocchio_loop(tilted):
@@ -346,9 +291,10 @@ def test_a_pushed_arm_at_rest_comes_back_to_rest(arm):
     result = simulate(arm, body_params(kappa=0.1), options)
     knocked = np.max(np.abs(result.trajectory.q[500:600, 1] - result.trajectory.q[490, 1]))
     assert knocked > 2 * modes.REST_AMPLITUDE
-    outcome = result.pushes[0]
-    assert outcome.mode_before == outcome.mode_after == "rest" and outcome.outcome == "recovered"
-    assert 0 < outcome.recovery_s < 2.0
+    outcome = result.pushes[0]  # back on its unpushed twin's trajectory, which rests throughout
+    assert outcome.mode_before == outcome.mode_after == outcome.twin_mode == "rest"
+    assert outcome.outcome == "rejoined" and 0 < outcome.rejoin_s < 2.0
+    assert outcome.peak_q_divergence > 2 * modes.REST_AMPLITUDE
 
 
 def test_the_kernels_dep_is_the_reference_rule_bit_for_bit(arm):

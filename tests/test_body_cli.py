@@ -43,8 +43,9 @@ def test_body_prints_a_readable_summary():
     assert result.exit_code == 0, result.output
     for text in ("real time", "joint1: amplitude", "push at 1 s on joint1"):
         assert text in result.stdout
-    # 1 s before the push holds no 5 s window: the push is not judged, and the line says why
-    assert "undecided, a 1.0 s window fits, the motion needs 5.0 s" in result.stdout
+    # the push is judged against the same run unpushed, whatever the time before it
+    assert "divergence from the twin: peak" in result.stdout and "undecided" not in result.stdout
+    assert result.stdout.startswith("body (dep): ")
 
 
 @pytest.mark.parametrize("args, message", [

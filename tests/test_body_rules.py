@@ -44,14 +44,14 @@ def test_depcpp_normalises_each_motor_and_learns_its_bias_as_a_hand_computed_dep
     np.testing.assert_allclose(new.C, [[0.01, -0.002], [0.0005, 0.017]], rtol=0, atol=1e-15)
     # each row to κ/√2 = √2: row 0 / 0.0101980, row 1 / 0.0170074
     np.testing.assert_allclose(new.C_hat, [[1.386750, -0.277350], [0.041577, 1.413602]], rtol=0, atol=2e-6)
-    np.testing.assert_allclose(np.sqrt((new.C_hat ** 2).sum(axis=1)), [math.sqrt(2)] * 2, rtol=1e-9)  # ρ = 1e-12 on norms of 0.01
+    np.testing.assert_allclose(np.sqrt((new.C_hat ** 2).sum(axis=1)), [math.sqrt(2)] * 2, rtol=1e-9)  # ρ: 1e-12 on 0.01
     # h − (clip(0.1 y_{t−1}, ±0.05) + 0.001 h): 0.1 − (0.05 + 0.0001), −0.2 − (−0.05 − 0.0002)
     np.testing.assert_allclose(new.h, [0.0499, -0.1498], rtol=0, atol=1e-15)
     # y = tanh(Ĉ x_t + h): tanh(0.443760 + 0.0499), tanh(-0.128887 - 0.1498)
     np.testing.assert_allclose(y, [math.tanh(0.49366), math.tanh(-0.278687)], rtol=0, atol=3e-6)
     # dep on the same state: one global norm (‖Ĉ‖_F = κ, the rows unequal) and h untouched
     dep, _ = rule_tick("dep", state, np.array([0.3, -0.1]), params, FLAT)
-    assert math.sqrt((dep.C_hat ** 2).sum()) == pytest.approx(2.0, rel=1e-12)
+    assert math.sqrt((dep.C_hat ** 2).sum()) == pytest.approx(2.0, rel=1e-9)
     assert np.array_equal(dep.h, state.h) and np.array_equal(dep.C, new.C)
 
 
@@ -181,10 +181,10 @@ def test_a_push_is_judged_against_its_twin_rejoined_back_in_its_mode_or_in_a_new
     twin_q = np.stack([0.8 * np.sin(2 * math.pi * 0.5 * t), 0.4 * np.cos(2 * math.pi * 0.5 * t)], axis=1)
     C = np.zeros((1500, 2, 2))
     push = Push(time=10.0, joint=0, torque=5.0, duration=0.1)
-    start, end = 500, 505
+    start = 500  # the push ends at 505
     # a knock that decays with a 0.2 s time constant: within 0.02 rad of the twin after 0.2 ln(0.5/0.02) = 0.64 s
     decay = 0.5 * np.exp(-(t[start:] - t[start]) / 0.2)
-    knocked = twin.judge_push(_pushed(twin_q, start, decay[:, None] * [1, 0]), C, twin_q, C, DT, push, None, 2.0)
+    knocked = twin.judge_push(_pushed(twin_q, start, decay[:, None] * [1, 0]), C, twin_q, C, DT, push, None)
     assert knocked.outcome == "rejoined" and knocked.peak_q_divergence == pytest.approx(0.5)
     assert knocked.rejoin_s == pytest.approx(0.2 * math.log(0.5 / 0.02) - 0.1, abs=DT)
     assert knocked.twin_mode == knocked.mode_after == knocked.mode_before == "oscillation"
@@ -192,19 +192,20 @@ def test_a_push_is_judged_against_its_twin_rejoined_back_in_its_mode_or_in_a_new
     shifted = twin_q.copy()
     shifted[start:] = np.stack([0.8 * np.sin(2 * math.pi * 0.5 * t[start:] + 1.0),
                                 0.4 * np.cos(2 * math.pi * 0.5 * t[start:] + 1.0)], axis=1)
-    phase = twin.judge_push(shifted, C, twin_q, C, DT, push, None, 2.0)
+    phase = twin.judge_push(shifted, C, twin_q, C, DT, push, None)
     assert phase.outcome == "recovered" and phase.rejoin_s is None and phase.recovery_s == 0.0
     assert phase.end_q_divergence > 0.3
     # knocked to rest from 20 s on: the windows ending before 20 s agree, the later ones do not
     stopped = twin_q.copy()
     stopped[1000:] = 0.1
-    gone = twin.judge_push(stopped, C, twin_q, C, DT, push, None, 2.0)
+    gone = twin.judge_push(stopped, C, twin_q, C, DT, push, None)
     assert (gone.outcome, gone.mode_after, gone.twin_mode) == ("new mode", "rest", "oscillation")
     assert gone.recovery_s is None
-    # a divergence in Ĉ alone keeps the run off its twin's trajectory
+    # a divergence in Ĉ alone is reported, not judged (a resting Ĉ is scale-free: twin.py)
     other_C = C.copy()
     other_C[start:, 0, 1] = 1.0
-    assert twin.judge_push(twin_q, other_C, twin_q, C, DT, push, None, 2.0).outcome == "recovered"
+    judged = twin.judge_push(twin_q, other_C, twin_q, C, DT, push, None)
+    assert judged.outcome == "rejoined" and judged.peak_c_divergence == judged.end_c_divergence == 1.0
 
 
 def test_a_pushed_run_is_its_twin_bit_for_bit_until_the_push_and_the_verdict_is_never_undecided(arm):

@@ -1,6 +1,6 @@
-"""The body experiment on a reduced protocol (2 seeds, 1 κ, 4 s runs): the table, the JSON summary
-and the figure agree with each other and with the runs; each run's control is the same run
-unpushed; the short-circuit contrast; bad input at the command line."""
+"""The body experiment on a reduced protocol (rules dep and none, 2 seeds, 1 κ, 4 s runs): the table, the
+JSON summary and the figure agree with each other and with the runs; each push is judged against its
+unpushed twin; the contrast without the body, under the same classifier; bad input at the command line."""
 
 from __future__ import annotations
 
@@ -15,11 +15,12 @@ from typer.testing import CliRunner
 from dep_arm.body.result import MODES, OUTCOMES
 from dep_arm_cli.experiment import experiment_app
 from dep_arm.errors import ParameterError
-from dep_arm.experiments.body import PLANES, run_body_experiment, short_circuit_contrast
+from dep_arm.experiments.body import PLANES, run_body_experiment
 from dep_arm.experiments.study import quiet
 
 runner = CliRunner()
-REDUCED = dict(kappas=(2.0,), seeds=2, seconds=4.0, progress=quiet)
+REDUCED = dict(rules=("dep", "none"), kappas=(2.0,), seeds=2, seconds=4.0, progress=quiet)
+CELLS = [("dep", p, 2.0) for p in PLANES] + [("none", p, 0.0) for p in PLANES]
 
 
 def read_csv(path) -> list[dict]:
@@ -38,17 +39,15 @@ def test_the_experiment_writes_one_row_per_run_a_summary_a_figure_and_a_recordin
 
     study, out = study_out
     rows = read_csv(out / "body.csv")
-    assert len(rows) == study.total == len(PLANES) * 1 * 2 == study.successes
-    assert [(r["plane"], float(r["kappa"]), int(r["seed"])) for r in rows] == [
-        (p, 2.0, s) for p in PLANES for s in range(2)]
+    assert len(rows) == study.total == len(CELLS) * 2 == study.successes
+    assert [(r["rule"], r["plane"], float(r["kappa"]), int(r["seed"])) for r in rows] == [
+        (*cell, s) for cell in CELLS for s in range(2)]
     for row in rows:
-        assert {row["mode_emerged"], row["mode_before"], row["mode_after"], row["mode_end"]} <= set(MODES)
-        assert row["outcome"] in OUTCOMES and row["control_outcome"] in OUTCOMES
-        assert (row["recovery_s"] != "") == (row["outcome"] == "recovered")
-        assert (row["control_recovery_s"] != "") == (row["control_outcome"] == "recovered")
-        # 2 s before the push: no window of two periods (≥ 5 s) fits, and the outcome says so
-        assert float(row["window_s"]) < float(row["needed_s"]) and row["outcome"] == "undecided"
-        assert float(row["control_window_s"]) == float(row["window_s"])
+        assert {row["mode_emerged"], row["mode_before"], row["mode_after"], row["twin_mode"], row["mode_end"]} <= set(
+            MODES)
+        assert row["outcome"] in OUTCOMES  # always decided
+        assert (row["rejoin_s"] != "") == (row["outcome"] == "rejoined")
+        assert float(row["peak_q_divergence"]) >= float(row["end_q_divergence"]) >= 0
         assert float(row["push_time"]) == 2.0 and int(row["push_joint"]) == 0 and float(row["push_torque"]) == 60.0
         assert math.isfinite(float(row["energy_end"])) and math.isfinite(float(row["joint1_amplitude"]))
         assert "/recordings/" not in row["recording"] and row["recording"].startswith("recordings/")  # portable
@@ -59,7 +58,8 @@ def test_the_experiment_writes_one_row_per_run_a_summary_a_figure_and_a_recordin
     assert "NaN" not in text and "Infinity" not in text
     saved = json.loads(text)
     assert saved["total"] == len(rows) and len(saved["trials"]) == len(rows)
-    for row in saved["contrast"]:  # the rule alone: one run per seed from each start
+    assert [t["rule"] for t in saved["trials"]] == [r["rule"] for r in rows]  # the JSON names the rule
+    for row in saved["contrast"]:  # the rule without the body: one run per seed from each start
         assert sum(row["short_circuit_body_start"].values()) == sum(row["short_circuit_identity"].values()) == 2
     assert set(saved["files"]) == {"body.csv", "body-modes.png", "body.json", *[r["recording"] for r in rows]}
 
@@ -68,54 +68,38 @@ def test_the_summary_counts_are_those_of_the_table(study_out):
     study, out = study_out
     rows = read_csv(out / "body.csv")
     summary = json.loads((out / "body.json").read_text())["summary"]
-    assert [(s["plane"], s["kappa"]) for s in summary] == [(p, 2.0) for p in PLANES]
+    assert [(s["rule"], s["plane"], s["kappa"]) for s in summary] == CELLS
     for s in summary:
-        mine = [r for r in rows if r["plane"] == s["plane"]]
-        assert list(s["emerged"]) == list(MODES)
+        mine = [r for r in rows if (r["rule"], r["plane"]) == (s["rule"], s["plane"])]
         assert s["emerged"] == {m: sum(r["mode_emerged"] == m for r in mine) for m in MODES}
         assert s["end"] == {m: sum(r["mode_end"] == m for r in mine) for m in MODES}
-        recovered = [float(r["recovery_s"]) for r in mine if r["outcome"] == "recovered"]
-        assert s["recovered"] == len(recovered) and s["new_mode"] == sum(r["outcome"] == "new mode" for r in mine)
-        assert s["undecided"] == sum(r["outcome"] == "undecided" for r in mine)
-        assert s["control"] == {o: sum(r["control_outcome"] == o for r in mine) for o in OUTCOMES}
-        assert sum(s["paired"].values()) == sum("undecided" not in (r["outcome"], r["control_outcome"])
-                                                for r in mine)
-        assert s["new_mode_same_name"] == sum(r["outcome"] == "new mode" and r["mode_after"] == r["mode_before"]
-                                              for r in mine)
-        assert s["fraction_recovered"] == len(recovered) / len(mine)
-        assert s["median_recovery_s"] == (float(np.median(recovered)) if recovered else None)
+        assert s["outcomes"] == {o: sum(r["outcome"] == o for r in mine) for o in OUTCOMES}
+        assert s["recovered"] == sum(r["outcome"] in ("rejoined", "recovered") for r in mine)
+        peaks = [float(r["peak_q_divergence"]) for r in mine]
+        assert s["median_peak_q_divergence"] == pytest.approx(float(np.median(peaks)))
 
 
-def test_each_control_is_its_run_unpushed_bit_for_bit_and_judged_at_the_push(study_out, arm):
-    import dataclasses
+def test_the_servos_alone_rejoin_their_twin_after_the_push(study_out):
+    """Rule none (κ = 0) is the control for "DEP recovered": the servo's own return to its set point."""
+    study, _ = study_out
+    for run, label in zip(study.runs, study.labels):
+        if label["rule"] == "none":
+            assert run.pushes[0].outcome == "rejoined" and run.pushes[0].twin_mode == "rest", label
 
-    from dep_arm.body import modes, simulate
-    from dep_arm.experiments.body import _params
+
+def test_the_contrast_runs_the_same_rule_without_the_body_under_the_same_classifier(study_out, arm):
+    from dep_arm.body import modes
+    from dep_arm.body.rules import initial_c, short_circuit
+    from dep_arm.experiments.body import _params, emerged_window
 
     study, _ = study_out
-    for run, control, label in zip(study.runs, study.controls, study.labels):
-        assert control.options == dataclasses.replace(run.options, pushes=(dataclasses.replace(study.push,
-                                                                                               torque=0.0),))
-        assert not np.array_equal(run.trajectory.q, control.trajectory.q)  # the push does move the arm
-    run, control = study.runs[0], study.controls[0]
-    unpushed = simulate(arm, _params(study.labels[0]["kappa"]), dataclasses.replace(run.options, pushes=()))
-    for name in ("q", "qd", "torque", "C", "y", "kinetic", "ee"):  # a push of 0 N m changes nothing
-        assert np.array_equal(getattr(unpushed.trajectory, name), getattr(control.trajectory, name)), name
-    assert not control.trajectory.external.any()
-    dt = 1.0 / run.options.control_hz
-    judged = modes.recovery(unpushed.trajectory.q, dt, study.push, None)  # the criterion on the unpushed q
-    assert dataclasses.replace(control.pushes[0], push=study.push) == judged
-
-
-def test_short_circuit_dep_from_the_bodys_start_rests_and_below_root_two_cannot_rotate():
-    starts = np.array([[0.03, -0.01], [-0.02, 0.02]])
-    low = short_circuit_contrast(1.0, starts, seeds=6, steps=400)
-    # C0 = 0 with zero velocities: Ĉ stays 0, so y = tanh(h) = 0 — the rule alone never moves
-    assert low["short_circuit_body_start"] == {"rest": 2, "oscillation": 0, "rotation": 0, "irregular": 0}
-    # κ = 1 < √2: a normalised rotation decays (DESIGN.md §1)
-    assert sum(low["short_circuit_identity"].values()) == 6 and low["short_circuit_identity"]["rotation"] == 0
-    high = short_circuit_contrast(3.0, starts, seeds=6, steps=400)
-    assert high["short_circuit_identity"]["rest"] < 6  # κ = 3 sustains motion from C0 = I
+    (row,) = [r for r in study.contrast() if r["rule"] == "dep"]
+    run = next(r for r, label in zip(study.runs, study.labels) if label["rule"] == "dep" and label["plane"] == "xz")
+    alone = short_circuit("dep", run.trajectory.x[0], initial_c("zero", 2), _params(2.0), len(run.trajectory.time))
+    angles = arm.joint_centre + arm.joint_half_range * alone["x"][emerged_window(run)]
+    assert row["short_circuit_body_start"][modes.classify(angles, 0.02)] >= 1
+    # From C0 = 0 and zero velocities no two velocities overlap without a body: the rule alone is still
+    assert not alone["x"][1:].any()
 
 
 def test_the_command_prints_one_json_object_and_writes_no_recording_with_no_record(tmp_path):
@@ -123,7 +107,7 @@ def test_the_command_prints_one_json_object_and_writes_no_recording_with_no_reco
                                             "--no-record", "--out", str(tmp_path), "--json"])
     assert result.exit_code == 0, result.output
     out = json.loads(result.stdout)
-    assert out["experiment"] == "body" and out["total"] == 2 and out["protocol"]["seeds"] == 1
+    assert out["experiment"] == "body" and out["total"] == 4 and out["protocol"]["seeds"] == 1  # dep and none
     assert not (tmp_path / "recordings").exists() and (tmp_path / "body.csv").is_file()
 
 
@@ -168,9 +152,9 @@ def test_all_with_the_body_puts_its_modes_and_the_rule_alone_in_the_summary_tabl
     suite = Suite(0, [study], 1.0)
     entry = suite.summary()["body"]
     assert entry["total"] == study.total and entry["rows"] == study.summary_rows()
-    (row,) = [line for line in summary_markdown(suite).splitlines() if line.startswith("| classic DEP through a body")]
+    (row,) = [line for line in summary_markdown(suite).splitlines() if line.startswith("| a rule through a body")]
     for r in study.summary_rows():
         modes = ", ".join(f"{m} {n}" for m, n in r["emerged"].items() if n)
-        assert (f"{r['plane']} κ 2: {modes}, push recovered {r['recovered']}/{r['pushed']} "
-                f"(unpushed {r['control']['recovered']}, undecided {r['undecided']})") in row
-    assert "short-circuit DEP alone (C0 = I): κ 2: " in row
+        assert (f"{r['rule']} {r['plane']} κ {r['kappa']:g}: {modes}, push back in the unpushed twin's mode "
+                f"{r['recovered']}/{r['pushed']}") in row
+    assert "the same rule without the body, from the body's start: dep κ 2: " in row

@@ -46,9 +46,13 @@ def make_body_result(arm, plane: str = "xz", seconds: float = 6.0, pushes=PUSHES
     trajectory = BodyTrajectory(
         time=time, q=q, qd=qd, target=q * 1.1, torque=np.cos(phase)[:, None] * [1.5, -0.7], external=external,
         x=q / math.pi, y=np.tanh(q), C=0.3 * C, C_hat=2.0 * C / math.sqrt(2), kinetic=0.5 * (qd ** 2).sum(axis=1),
-        potential=9.81 * (ee[:, 2] + 1.0) if plane == "xz" else np.zeros(n), ee=ee)
-    endings = (("oscillation", 1.25, "recovered"), ("rotation", None, "new mode"))
-    outcomes = tuple(PushOutcome(p, "oscillation", *ending) for p, ending in zip(pushes, endings))
+        potential=9.81 * (ee[:, 2] + 1.0) if plane == "xz" else np.zeros(n), ee=ee, h=np.zeros_like(q))
+    # (twin's mode, mode after, outcome, recovery_s, rejoin_s)
+    endings = (("oscillation", "oscillation", "recovered", 1.25, None), ("oscillation", "rotation", "new mode", None,
+                                                                        None))
+    outcomes = tuple(PushOutcome(p, "oscillation", *ending, peak_q_divergence=0.5, end_q_divergence=0.25,
+                                 peak_c_divergence=0.1, end_c_divergence=0.05, window_s=5.0)
+                     for p, ending in zip(pushes, endings))
     return BodyResult(
         urdf=str(arm.urdf_path), joint_names=tuple(arm.joint_names), params=DepParams(kappa=2.0),
         options=BodyOptions(seconds=seconds, plane=plane, pushes=tuple(pushes), seed=3), trajectory=trajectory,
@@ -166,9 +170,9 @@ def test_each_push_is_an_event_a_plot_marker_and_an_arrow_on_the_pushed_link_whi
     times = seconds(out, "/events", "TextLog:text")
     # the two pushes, and the first push's recovery 1.25 s after it ended
     np.testing.assert_allclose(times, [2.0, 2.0 + 0.05 + 1.25, 4.5], atol=0.5 / CONTROL_HZ)
-    assert "push 1 (t = 2 s" in events[0][0] and "back in oscillation after 1.25 s" in events[0][0]
-    assert "back in oscillation" in events[1][0]
-    assert "new mode, oscillation → rotation" in events[2][0]
+    assert "push 1 (t = 2 s" in events[0][0] and "back in its twin's mode, oscillation, after 1.25 s" in events[0][0]
+    assert "back in its twin's mode, oscillation" in events[1][0]
+    assert "new mode: rotation where its unpushed twin is oscillation" in events[2][0]
     np.testing.assert_allclose(seconds(out, "/joints/pushes", "Scalars:scalars"), [2.0, 4.5], atol=1e-9)
     np.testing.assert_allclose(scalars(out, "/joints/pushes"), [tr.q[100, 0], tr.q[225, 1]])
 
@@ -198,33 +202,22 @@ def test_the_headline_says_the_mode_and_how_each_push_ended(recorded):
     text = document(out, "/headline")
     assert text.startswith("**OSCILLATION**") and result.mode in MODES
     assert "κ = 2" in text and "vertical x–z plane, gravity acting" in text
-    assert "✔ push 1 (t = 2 s, +3 N m on joint1, 0.05 s): back in oscillation after 1.25 s" in text
-    assert "⚠ push 2 (t = 4.5 s, -2 N m on joint2, 0.1 s): new mode, oscillation → rotation" in text
+    assert ("✔ push 1 (t = 2 s, +3 N m on joint1, 0.05 s): back in its twin's mode, oscillation, after 1.25 s, off "
+            "its trajectory by 0.25 rad at the end") in text
+    assert "⚠ push 2 (t = 4.5 s, -2 N m on joint2, 0.1 s): new mode: rotation where its unpushed twin is " \
+           "oscillation" in text
     description = document(out, "/description")
     assert "| options.plane | xz |" in description and "rerun-sdk" in description
 
 
-def test_a_new_mode_that_kept_its_name_is_said_as_such(arm, tmp_path):
+def test_a_push_back_on_its_twins_trajectory_is_said_as_such(arm, tmp_path):
     import dataclasses
 
     result = make_body_result(arm, seconds=2.0, pushes=(SAME_NAME,))
     (outcome,) = result.pushes
-    result = dataclasses.replace(result, pushes=(dataclasses.replace(outcome, mode_after="oscillation",
-                                                                     recovery_s=None, outcome="new mode"),))
+    result = dataclasses.replace(result, pushes=(dataclasses.replace(outcome, outcome="rejoined", rejoin_s=0.6),))
     text = document(record_body(result, tmp_path / "b.rrd", arm), "/headline")
-    assert "not back (still oscillation, amplitude or frequency > 10 % off)" in text
-    assert "→" not in text
-
-
-def test_an_undecided_push_says_the_window_was_too_short_for_the_motion(arm, tmp_path):
-    import dataclasses
-
-    result = make_body_result(arm, seconds=2.0, pushes=(SAME_NAME,))
-    (outcome,) = result.pushes
-    undecided = dataclasses.replace(outcome, recovery_s=None, outcome="undecided", window_s=1.0, needed_s=13.3)
-    text = document(record_body(dataclasses.replace(result, pushes=(undecided,)), tmp_path / "b.rrd", arm),
-                    "/headline")
-    assert "? push 1" in text and "undecided (a 1.0 s window fits, the motion needs 13.3 s" in text
+    assert "✔ push 1" in text and "back on its twin's trajectory after 0.60 s (peak divergence 0.50 rad)" in text
 
 
 def test_an_arm_other_than_the_simulated_one_is_refused_before_anything_is_written(arm, tmp_path):

@@ -151,7 +151,8 @@ def test_a_bad_spec_is_refused_naming_the_key_the_value_and_what_is_valid(tmp_pa
 @pytest.mark.parametrize("change, message", [
     ("seconds = 4.0", "seconds = -4.0"),
     ("seconds = 4.0", "seconds = 4.0\nphysics_hz = 1010.0"),
-    ("seconds = 4.0", "seconds = 4.0\neffort = \"max\""),
+    ('plane = "xz"', 'plane = "xz"\neffort = "max"'),
+    ('plane = "xz"', 'plane = "xz"\nrule = ["dep", "oja"]'),
     ("torque = 40.0}", "torque = 40.0, joint = 2}"),
     ("torque = 40.0}", "torque = 40.0, where = 1}"),
     ("time = 2.0", "time = 5.0"),
@@ -163,14 +164,15 @@ def test_a_bad_body_spec_is_refused_naming_the_key_the_value_and_what_is_valid(t
     expected = {"seconds = -4.0": "options.seconds = -4.0 is invalid: must be a finite number > 0",
                 "physics_hz = 1010.0": "options.physics_hz = 1010.0 is invalid: must be a whole multiple of "
                                        "control_hz = 50 Hz",
-                'effort = "max"': "options.effort = 'max' is invalid: must be a servo torque limit > 0 [N m], \"auto\"",
+                'effort = "max"': "axes.effort = 'max' is invalid: must be a servo torque limit > 0 [N m], \"auto\"",
+                '"oja"]': "axes.rule = 'oja' is invalid: must be one of dep, depcpp, frozen, hebbian, none",
                 "joint = 2}": "options.push.joint = 2 is invalid: must be a joint index 0-1 or a name (joint1, joint2)",
                 "where = 1}": "options.push.where = 1 is invalid: is not a key of options.push; valid: time, joint, "
                               "torque, duration",
                 "time = 5.0": "options.push.time = 5.0 is invalid: must be within [0, 4) s, the run",
                 '"yz"]': "axes.plane = 'yz' is invalid: must be one of xy, xz",
                 "c_reset = [true]": "axes.c_reset = [True] is invalid: is not a key of axes; valid: arm, kappa, tau, "
-                                    "rho, h, plane, seed",
+                                    "rho, h, plane, rule, servo_hz, effort, mass_scale, gravity, seed",
                 "list = [[0.6, 0.3]]": "body tasks have no starts (each run starts at its joints' range centre plus "
                                        "the seed's small offset): leave out [starts]"}
     spec_path = write(tmp_path, BODY.replace(change, message))
@@ -190,28 +192,32 @@ def test_a_body_row_is_what_the_simulator_reports_for_the_same_run_and_null_wher
     from dep_arm.experiments.body import SERVO_EFFORT, emerged_mode
     from dep_arm.sweep.tasks import load_arm
 
-    def body_row(push):
+    def body_row(push, **axes):
         spec = parse_spec({"kind": "body", "options": {"seconds": 4.0, "push": push},
-                           "axes": {"kappa": 2.0, "plane": "xz", "seed": 1}})
+                           "axes": {"kappa": 2.0, "plane": "xz", "seed": 1, **axes}})
         return run_tasks_here(expand_tasks(spec)).to_pylist()[0]
 
-    row = body_row({"time": 2.0})
+    row = body_row({"time": 2.0}, rule="depcpp", servo_hz=10.0, mass_scale=2.0, gravity=False)
     push = Push(time=2.0, joint=0, torque=60.0, duration=0.1)  # the experiment's push, given its time
-    options = BodyOptions(seconds=4.0, plane="xz", seed=1, effort=SERVO_EFFORT, pushes=(push,))
+    options = BodyOptions(seconds=4.0, plane="xz", seed=1, effort=SERVO_EFFORT, pushes=(push,), rule="depcpp",
+                          servo_hz=10.0, mass_scale=2.0, gravity=False)
     arm = load_arm("paper")
     pushed = simulate(arm, body_params(kappa=2.0), options)
-    control = simulate(arm, body_params(kappa=2.0), dataclasses.replace(options, pushes=(dataclasses.replace(
-        push, torque=0.0),)))
     assert (row["mode_end"], row["mode_emerged"]) == (pushed.mode, emerged_mode(pushed))
     assert row["amplitude"] == [j.amplitude for j in pushed.joints]
     assert row["frequency"] == [j.frequency for j in pushed.joints]
-    assert (row["outcome"], row["control_outcome"]) == (pushed.pushes[0].outcome, control.pushes[0].outcome)
+    o = pushed.pushes[0]
+    assert (row["outcome"], row["twin_mode"], row["peak_q_divergence"]) == (o.outcome, o.twin_mode,
+                                                                           o.peak_q_divergence)
     assert (row["effort"], row["energy_end"], row["push_torque"]) == (SERVO_EFFORT, pushed.energy_end, 60.0)
+    assert (row["rule"], row["servo_hz"], row["mass_scale"], row["gravity"], row["c0"]) == (
+        "depcpp", 10.0, 2.0, False, "zero")
     assert (row["tau"], row["rho"], row["joint_names"]) == (10.0, 1e-12, ["joint1", "joint2"])
 
     still = body_row("none")
-    assert still["mode_end"] == simulate(arm, body_params(kappa=2.0), dataclasses.replace(options, pushes=())).mode
-    for name in ("outcome", "recovery_s", "control_outcome", "control_recovery_s", "push_time", "push_joint"):
+    assert still["mode_end"] == simulate(arm, body_params(kappa=2.0), dataclasses.replace(
+        options, pushes=(), rule="dep", servo_hz=5.0, mass_scale=1.0, gravity=True)).mode
+    for name in ("outcome", "recovery_s", "rejoin_s", "twin_mode", "push_time", "push_joint"):
         assert still[name] is None, name
     assert all(not isinstance(v, float) or math.isfinite(v) for r in (row, still) for v in r.values())
 

@@ -158,11 +158,11 @@ class PushOutcome:
         twin_mode, mode_after: the twin's mode and the pushed run's over the last window before the
             next push starts (or the run ends), the same window for both.
         outcome: one of :data:`OUTCOMES`: "rejoined" (the pushed run came back onto its twin's
-            trajectory: joint angles and Ĉ within the rejoin bands, and stayed); "recovered" (not
+            trajectory: joint angles within the rejoin band, and stayed); "recovered" (not
             onto the trajectory, but into the twin's mode, and stayed in it); "new mode".
         recovery_s: seconds from the push's end until every window from then on is in the twin's
             mode (None: not back by the last window).
-        rejoin_s: seconds from the push's end until the divergences stay within the bands (None: never).
+        rejoin_s: seconds from the push's end until Δq stays within the band (None: never).
         peak_q_divergence, end_q_divergence: max over joints of |q − q_twin| [rad], its peak from the
             push's start and its value at the end of the judged span.
         peak_c_divergence, end_c_divergence: ‖Ĉ − Ĉ_twin‖_F, the same two.

@@ -220,7 +220,7 @@ def simulate(arm, params: DepParams | None = None, options: BodyOptions = BodyOp
         twin_run = _run(arm, params, dataclasses.replace(options, pushes=options.pushes[:p])).trajectory
         next_start = options.pushes[p + 1].time if p + 1 < len(options.pushes) else None
         outcomes.append(twin.judge_push(trajectory.q, trajectory.C_hat, twin_run.q, twin_run.C_hat, dt, push,
-                                        next_start, params.kappa))
+                                        next_start))
     sim_seconds = trajectory.time.shape[0] / options.control_hz
     return BodyResult(
         urdf=str(arm.urdf_path), joint_names=tuple(arm.joint_names), params=params, options=options,

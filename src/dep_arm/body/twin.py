@@ -6,9 +6,12 @@ and earlier pushes, so the two trajectories are bit for bit the same until push 
 
 * **Divergence** in the joint angles, Δq(t) = max_j |q_j − q_twin,j| [rad], and in the DEP state,
   ΔĈ(t) = ‖Ĉ − Ĉ_twin‖_F: each one's peak and its value at the span's end.
-* **Rejoined**: from some time on to the span's end, Δq ≤ REJOIN_Q and ΔĈ ≤ REJOIN_C·max(κ, 1):
-  the pushed run is back on its twin's trajectory, at the resolution the classifier judges a
-  rest by (REST_AMPLITUDE); ``rejoin_s`` is that time after the push's end.
+* **Rejoined**: from some time on to the span's end, Δq ≤ REJOIN_Q: the pushed run is back on its
+  twin's trajectory, at the resolution the classifier judges a rest by (REST_AMPLITUDE);
+  ``rejoin_s`` is that time after the push's end. ΔĈ is reported, not judged: Ĉ = κC/(‖C‖ + ρ) is
+  scale-free, so on an arm at rest its direction is set by vanishing velocities and a push can
+  turn it by O(κ) for seconds while the two bodies rest within 1e-3 rad of each other (measured:
+  κ = 0.1, an elbow push of 0.8 N m s; ΔĈ under 0.02 only after 9.8 s).
 * **Back in the twin's mode**: windows of W = min(TWIN_WINDOW, the span after the push) slide from
   the push's end by TWIN_HOP, the last one ending at the span's end; each is classified
   (:func:`dep_arm.body.modes.classify`) for the pushed run and for its twin on the same samples.
@@ -29,9 +32,8 @@ import numpy as np
 from dep_arm.body.modes import REST_AMPLITUDE, classify
 from dep_arm.body.result import Push, PushOutcome
 
-#: The rejoin bands: joint angles [rad] (the classifier's rest amplitude) and ‖ΔĈ‖_F per unit κ.
+#: The rejoin band: joint angles [rad] (the classifier's rest amplitude).
 REJOIN_Q = REST_AMPLITUDE
-REJOIN_C = 0.02
 #: The classified windows' length and hop [s].
 TWIN_WINDOW = 5.0
 TWIN_HOP = 0.5
@@ -46,18 +48,17 @@ def _stays_below(within: np.ndarray) -> int | None:
 
 
 def judge_push(q: np.ndarray, C_hat: np.ndarray, twin_q: np.ndarray, twin_C_hat: np.ndarray, dt: float, push: Push,
-               next_start: float | None, kappa: float) -> PushOutcome:
+               next_start: float | None) -> PushOutcome:
     """The verdict on ``push`` (module docstring) from the pushed run's joint angles q (N, n) [rad] and Ĉ
     (N, n, n), its twin's (the same shapes), row i at time i·dt [s]; ``next_start``: the next push's
-    start [s] or None; κ: the rule's gain (the scale of Ĉ)."""
+    start [s] or None."""
     count = q.shape[0]
     start = min(int(round(push.time / dt)), count - 1)
     stop = count if next_start is None else max(start + 1, min(count, int(round(next_start / dt))))
     end = min(max(start, int(round((push.time + push.duration) / dt))), stop - 1)
     dq = np.max(np.abs(q[start:stop] - twin_q[start:stop]), axis=1)
     dc = np.sqrt(np.sum((C_hat[start:stop] - twin_C_hat[start:stop]) ** 2, axis=(1, 2)))
-    within = (dq <= REJOIN_Q) & (dc <= REJOIN_C * max(kappa, 1.0))
-    rejoin = _stays_below(within[end - start:])
+    rejoin = _stays_below(dq[end - start:] <= REJOIN_Q)
     size = max(2, min(int(round(TWIN_WINDOW / dt)), stop - end))
     before = q[max(0, start - size):start] if start >= 2 else q[:2]
     firsts = list(range(end, stop - size + 1, max(1, int(round(TWIN_HOP / dt)))))

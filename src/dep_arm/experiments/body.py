@@ -210,6 +210,13 @@ def emerged_mode(r: BodyResult) -> str:
     return modes.classify(r.trajectory.q[emerged_window(r)], 1.0 / r.options.control_hz)
 
 
+def emerged_amplitude(r: BodyResult) -> float:
+    """The joints' mean amplitude (half the peak-to-peak angle) [rad] over :func:`emerged_window`."""
+    from dep_arm.body import modes
+
+    return float(np.mean(modes.amplitudes(r.trajectory.q[emerged_window(r)])))
+
+
 def _finite(r: BodyResult) -> bool:
     tr = r.trajectory
     return bool(np.isfinite(r.energy_end) and all(np.isfinite(getattr(tr, name)).all() for name in
@@ -236,7 +243,7 @@ def run_columns(r: BodyResult) -> dict:
     row.update({"push_time": o.push.time if o else None, "push_joint": o.push.joint if o else None,
                 "push_torque": o.push.torque if o else None, "push_duration": o.push.duration if o else None,
                 "energy_end": r.energy_end, "max_speed": float(np.max(np.abs(r.trajectory.qd))),
-                "amplitude_mean": float(np.mean([j.amplitude for j in r.joints]))})
+                "amplitude_emerged": emerged_amplitude(r)})
     return row
 
 

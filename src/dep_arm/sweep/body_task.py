@@ -140,7 +140,7 @@ BODY = Kind(
              "peak_q_divergence": "float64", "end_q_divergence": "float64", "peak_c_divergence": "float64",
              "end_c_divergence": "float64", "window_s": "float64", "push_time": "float64", "push_joint": "int64",
              "push_torque": "float64", "push_duration": "float64", "energy_end": "float64", "max_speed": "float64",
-             "amplitude_mean": "float64", "joint_names": "list<string>", "amplitude": "list<float64>",
+             "amplitude_emerged": "float64", "joint_names": "list<string>", "amplitude": "list<float64>",
              "frequency": "list<float64>", "sim_seconds": "float64"},
     takes_starts=False,
     task_columns={"task": "string", "arm": "string", "kappa": "float64", "tau": "float64", "rho": "float64",
