@@ -169,3 +169,124 @@ def read_rows(folder) -> list[dict]:
     import pyarrow.dataset as ds
 
     return ds.dataset(f"{folder}/parts").to_table().to_pylist()
+
+
+def short_circuit_rows(rows) -> list[dict]:
+    """Per (rule, κ, seed) of the body rows: the same rule without the body, from the same start (the seed's
+    first sensor reading, the rows' C0, zero velocities), as many DEP steps as the runs have ticks, read out
+    as joint angles (eq 11) and classified by the same classifier over the same window (the 10 s before
+    the push)."""
+    from dep_arm.body.controller import initial_angles, sensors
+    from dep_arm.body.modes import SUMMARY_SECONDS
+    from dep_arm.experiments.body import short_circuit_mode
+    from dep_arm.body.result import BodyOptions
+    from dep_arm.kinematics import Arm, default_urdf_path
+
+    arms: dict = {}
+    out, seen = [], set()
+    for r in rows:
+        key = (r["arm"], r["rule"], r["kappa"], r["seed"], r["c0"])
+        if key in seen:
+            continue
+        seen.add(key)
+        # "paper" is the sweep's name for the bundled arm; any other arm axis value is a URDF path
+        arm = arms.setdefault(r["arm"], Arm.from_urdf(default_urdf_path() if r["arm"] == "paper" else r["arm"]))
+        centre, half = np.asarray(arm.joint_centre, dtype=float), np.asarray(arm.joint_half_range, dtype=float)
+        x0 = sensors(initial_angles(centre, half, r["seed"]), centre, half)
+        ticks, hz = int(round(r["seconds"] * r["control_hz"])), r["control_hz"]
+        stop = int(round(r["push_time"] * hz)) if r["push_time"] is not None else ticks
+        window = slice(max(0, stop - int(round(SUMMARY_SECONDS * hz))), stop)
+        mode = short_circuit_mode(r["rule"], r["kappa"], x0, r["c0"], ticks, window, centre, half, hz, BodyOptions())
+        out.append({"rule": r["rule"], "kappa": r["kappa"], "seed": r["seed"], "c0": r["c0"], "mode": mode})
+    return out
+
+
+def _markdown(table: list[dict], columns: list[str], digits: int = 2) -> str:
+    def cell(v):
+        if isinstance(v, float):
+            return f"{v:.{digits}f}"
+        return str(v)
+
+    lines = ["| " + " | ".join(columns) + " |", "|" + "---|" * len(columns)]
+    lines += ["| " + " | ".join(cell(row[c]) for c in columns) + " |" for row in table]
+    return "\n".join(lines)
+
+
+def main(argv=None) -> None:
+    """``python -m dep_arm.experiments.body_effects FACTORIAL CONTROLS OUT``: the tables of docs/body-study.md
+    from two finished sweep folders, written to OUT (rows.csv, effects.csv, summary.json, tables.md)."""
+    import argparse
+    import csv
+    import json
+    from pathlib import Path
+
+    from dep_arm.body.result import MODES, OUTCOMES
+
+    parser = argparse.ArgumentParser(description=main.__doc__)
+    parser.add_argument("factorial"), parser.add_argument("controls"), parser.add_argument("out")
+    parser.add_argument("--draws", type=int, default=BOOTSTRAP)
+    args = parser.parse_args(argv)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    keep = ("rule", "kappa", "servo_hz", "effort", "mass_scale", "gravity", "seed", "c0", "mode_emerged",
+            "amplitude_emerged", "mode_end", "mode_before", "twin_mode", "mode_after", "outcome", "recovery_s",
+            "rejoin_s", "peak_q_divergence", "end_q_divergence", "peak_c_divergence", "end_c_divergence",
+            "max_speed", "arm", "seconds", "control_hz", "push_time")
+    factorial = [{k: r[k] for k in keep} for r in read_rows(args.factorial)]
+    controls = [{k: r[k] for k in keep} for r in read_rows(args.controls)]
+    check_balanced(factorial)
+    rows = sorted(factorial + controls, key=lambda r: tuple(str(r[k]) for k in keep[:7]))
+    with open(out / "rows.csv", "w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=keep)
+        writer.writeheader()
+        writer.writerows({k: "" if v is None else v for k, v in r.items()} for r in rows)
+    effects = effect_table(factorial, args.draws)
+    # The same table within the two DEP variants only: body against the rule's implementation details.
+    dep_only = effect_table([r for r in factorial if r["rule"] in ("dep", "depcpp")], args.draws)
+    for name, table in (("effects.csv", effects), ("effects-dep-depcpp.csv", dep_only)):
+        with open(out / name, "w", newline="") as f:
+            writer = csv.DictWriter(f, fieldnames=list(table[0]))
+            writer.writeheader()
+            writer.writerows(table)
+    alone = short_circuit_rows(factorial + controls)
+    by_rule = counts(factorial + controls, ("rule",), "mode_emerged", MODES)
+    by_rule_kappa = counts(factorial, ("rule", "kappa"), "mode_emerged", MODES)
+    alone_rule_kappa = counts(alone, ("rule", "kappa"), "mode", MODES)
+    by_level = [dict(factor=f, **row) for f in BODY + GAIN for row in counts(factorial, (f,), "mode_emerged", MODES)]
+    pushes = counts(factorial + controls, ("rule",), "outcome", OUTCOMES)
+    for row in pushes:
+        mine = [r for r in factorial + controls if r["rule"] == row["rule"]]
+        row["median_peak_q_divergence"] = float(np.median([r["peak_q_divergence"] for r in mine]))
+        row["median_end_q_divergence"] = float(np.median([r["end_q_divergence"] for r in mine]))
+        rejoin = [r["rejoin_s"] for r in mine if r["rejoin_s"] is not None]
+        row["median_rejoin_s"] = float(np.median(rejoin)) if rejoin else None
+    speeds = [{"rule": rule, "runs": len(m), "median_max_speed": float(np.median(m)), "max_speed": float(max(m)),
+               "over_limit": sum(v > 2 * math.pi for v in m)}
+              for rule in ("dep", "depcpp", "frozen", "hebbian", "none")
+              for m in [[r["max_speed"] for r in factorial + controls if r["rule"] == rule]] if m]
+    summary = {"effects": effects, "effects_dep_depcpp": dep_only, "modes_by_rule": by_rule,
+               "modes_by_rule_kappa": by_rule_kappa,
+               "short_circuit_by_rule_kappa": alone_rule_kappa, "modes_by_level": by_level, "pushes": pushes,
+               "speeds": speeds, "runs": len(rows), "seeds": sorted({r["seed"] for r in rows}),
+               "draws": args.draws}
+    (out / "summary.json").write_text(json.dumps(summary, indent=1) + "\n")
+    for row in by_rule_kappa:
+        row["rule alone (same start)"] = next(
+            ", ".join(f"{m} {a[m]}" for m in MODES if a[m]) for a in alone_rule_kappa
+            if (a["rule"], a["kappa"]) == (row["rule"], row["kappa"]))
+    for row in by_level:
+        row["level"] = row[row["factor"]]
+    tables = [("Effects", effects, list(effects[0])), ("Effects within dep and depcpp", dep_only, list(effects[0])),
+              ("Modes by rule", by_rule, ["rule", "runs", *MODES]),
+              ("Modes by rule and κ, beside the rule without the body", by_rule_kappa,
+               ["rule", "kappa", "runs", *MODES, "rule alone (same start)"]),
+              ("Modes by body level", by_level, ["factor", "level", "runs", *MODES]),
+              ("Pushes", pushes, ["rule", "runs", *OUTCOMES, "median_peak_q_divergence", "median_end_q_divergence",
+                                  "median_rejoin_s"]),
+              ("Speeds", speeds, ["rule", "runs", "median_max_speed", "max_speed", "over_limit"])]
+    text = "\n\n".join(f"## {title}\n\n{_markdown(table, columns)}" for title, table, columns in tables)
+    (out / "tables.md").write_text(text + "\n")
+
+
+if __name__ == "__main__":
+    main()
