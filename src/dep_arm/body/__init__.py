@@ -1,4 +1,4 @@
-"""Classic DEP closed through a simulated body (DESIGN.md §7): Pinocchio dynamics, servos, pushes.
+"""Plasticity rules closed through a simulated body (DESIGN.md §7): Pinocchio dynamics, servos, pushes.
 
 ==========================  ==============================================================
 module                      what
@@ -6,10 +6,12 @@ module                      what
 :mod:`.result`              the data contract: BodyOptions, Push, Obstacle, BodyResult
 :mod:`.model`               the arm's links, motors and stops as the kernel's arrays
 :mod:`.dynamics`            compiled forward dynamics (CRBA + RNEA), tested equal to pin.aba
-:mod:`.controller`          classic DEP in the loop (lpzrobots dep.cpp's rule), its reference
-:mod:`.kernel`              the compiled run: RK4 physics and DEP control in one loop
+:mod:`.rules`               the rules, named (dep, depcpp, frozen, hebbian, none), their reference tick
+:mod:`.controller`          sensors, motors, servo targets, the body's defaults and default rule
+:mod:`.kernel`              the compiled run: RK4 physics and the rule's tick in one loop
 :mod:`.reference`           the same run as a Python loop over Pinocchio calls (the oracle)
-:mod:`.modes`               rest / oscillation / rotation / irregular, recovery after a push
+:mod:`.modes`               rest / oscillation / rotation / irregular: one classifier for every side
+:mod:`.twin`                a push judged against its unpushed twin (divergence, rejoined, mode)
 :mod:`.simulator`           :func:`simulate`: options checked, the kernel run, the summary
 ==========================  ==============================================================
 
