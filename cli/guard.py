@@ -30,7 +30,8 @@ try:  # typer >= 0.2x carries its own copy of click; earlier releases use click 
 except ImportError:  # pragma: no cover - depends on the installed typer
     from click import exceptions as _click
 
-from dep_arm.errors import DepArmError, OutputError, describe_os_error
+from dep_arm._files import describe_os_error
+from dep_arm.errors import DepArmError, OutputError
 from dep_arm.strict_json import strict_json  # noqa: F401  (the CLI's JSON)
 
 EXIT_FOUND = 0

@@ -48,7 +48,7 @@ def atomic_write(path: Path, write) -> Path:
     Raises:
         OutputError: writing failed (the temporary file is removed; ``path`` is left as it was).
     """
-    from dep_arm.errors import OutputError, describe_os_error
+    from dep_arm.errors import OutputError
 
     tmp = temporary_beside(path)
     try:
@@ -65,3 +65,46 @@ def atomic_write(path: Path, write) -> Path:
                               "nothing was written there") from None
         raise
     return path
+
+
+def describe_os_error(error: BaseException, folder=None) -> str:
+    """A short reason for a failed write: "no space left on device" when that is why (also when a
+    library reports it only as a dead writer thread), else the OS's own words."""
+    import errno
+
+    if isinstance(error, OSError) and error.errno == errno.ENOSPC:
+        return "no space left on device"
+    if folder is not None and disk_nearly_full(folder, below=1 << 20):
+        return "no space left on device"
+    return (error.strerror if isinstance(error, OSError) and error.strerror else str(error)) or type(error).__name__
+
+
+def prepare_out(out: Path | str) -> Path:
+    """Check, before any work, that results can be written to folder ``out``; return it absolute.
+
+    Creates nothing (:func:`ensure_out` does, when the first result is written), so a request
+    refused later leaves no folder behind.
+
+    Raises:
+        OutputFolderError: ``out`` is a file, or cannot be created or written.
+    """
+    from dep_arm.errors import OutputFolderError
+
+    out = Path(out).expanduser().absolute()
+    if out.exists() and not out.is_dir():
+        raise OutputFolderError(f"--out {str(out)!r} is a file, not a folder: give a folder for the results")
+    if not writable_folder(out):
+        raise OutputFolderError(f"cannot write results to {str(out)!r} ({str(nearest_existing(out))!r} is not a "
+                                "writable folder); choose a folder you can write with --out")
+    return out
+
+
+def ensure_out(out: Path) -> Path:
+    """Create the results folder checked by :func:`prepare_out` (OutputError if that fails now)."""
+    from dep_arm.errors import OutputError
+
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise OutputError(f"cannot create the results folder {str(out)!r} ({describe_os_error(error)})") from None
+    return out

@@ -54,19 +54,10 @@ class OutputError(DepArmError):
     write error, a folder removed meanwhile. Not the user's input: the CLI exits 74 (EX_IOERR)."""
 
 
+class OutputFolderError(DepArmError):
+    """The folder for results cannot be created or written (checked before any work)."""
+
+
 class RecordingWriteError(RecordingError, OutputError):
     """Writing a recording failed after its path was checked; nothing was left at the path."""
 
-
-def describe_os_error(error: BaseException, folder=None) -> str:
-    """A short reason for a failed write: "no space left on device" when that is why (also when a
-    library reports it only as a dead writer thread), else the OS's own words."""
-    import errno
-
-    from dep_arm._files import disk_nearly_full
-
-    if isinstance(error, OSError) and error.errno == errno.ENOSPC:
-        return "no space left on device"
-    if folder is not None and disk_nearly_full(folder, below=1 << 20):
-        return "no space left on device"
-    return (error.strerror if isinstance(error, OSError) and error.strerror else str(error)) or type(error).__name__

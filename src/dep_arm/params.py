@@ -11,6 +11,9 @@ from dep_arm.errors import ParameterError
 
 #: Rollout length per candidate [DEP steps] of every search, map and experiment unless told otherwise.
 DEFAULT_STEPS = 20_000
+#: Longest rollout a search or a robustness check accepts [steps]: step counts stay exact in the
+#: kernels' float64 lane rows far beyond this, and a search this long already takes hours.
+MAX_STEPS = 10**9
 #: Largest gain κ and bias |h| accepted (see DepParams.__post_init__).
 MAX_KAPPA = 1e6
 MAX_BIAS = 1e6

@@ -37,8 +37,7 @@ import numpy as np
 
 from dep_arm.errors import ParameterError
 from dep_arm.numerics.fixed_order import norm
-from dep_arm.params import DEFAULT_STEPS, DepParams
-from dep_arm.search.search import MAX_STEPS
+from dep_arm.params import DEFAULT_STEPS, MAX_STEPS, DepParams
 from dep_arm.tasks import CircleTask, ReachTask
 
 #: The perturbations :func:`solution_robustness` knows, in their canonical order.
@@ -269,7 +268,7 @@ def robust_first(arm, task, params: DepParams, C0s, x0, *, q_start=None, nominal
 
     from dep_arm.engine.simd.lanes import LANES
     from dep_arm.engine.trajectory import replay
-    from dep_arm.search.engines import run_kernel
+    from dep_arm.engine.select import run_kernel
 
     C0s, x0, q_start, K, names, delta, sigma, seed, steps = _check(arm, task, params, C0s, x0, q_start, K, perturb,
                                                                    delta, sigma, seed, steps)

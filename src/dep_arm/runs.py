@@ -156,7 +156,7 @@ def run_coverage(
     """:func:`dep_arm.coverage.coverage_map`, then coverage.png, coverage.rrd (with ``record``) and
     coverage.json in folder ``out``, each written whole or not at all."""
     from dep_arm.coverage import coverage_map
-    from dep_arm.experiments.study import prepare_out
+    from dep_arm._files import prepare_out
 
     out = prepare_out(out)  # checked writable, created only when the first file is written
     cov = coverage_map(arm, start, params, resolution=resolution, tolerance=tolerance, grid=grid, **map_options)

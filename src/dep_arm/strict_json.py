@@ -1,4 +1,5 @@
-"""JSON that every strict parser reads: what ``--json`` prints and the results files hold."""
+"""JSON that every strict parser reads: what ``--json`` prints and the results files hold, and the
+canonical text of a value that digests are taken of."""
 
 from __future__ import annotations
 
@@ -31,3 +32,8 @@ def strict_json(obj, indent: int | None = None) -> str:
     if undefined and isinstance(out, dict):
         out["undefined"] = {**out.get("undefined", {}), **undefined}
     return json.dumps(out, allow_nan=False, indent=indent)
+
+
+def canonical_json(value) -> str:
+    """One text per value (sorted keys, no spaces, no NaN): what a sweep's digests and task keys hash."""
+    return json.dumps(value, sort_keys=True, separators=(",", ":"), allow_nan=False)

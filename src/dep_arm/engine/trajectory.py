@@ -181,7 +181,7 @@ def circle_trajectories(X0, C0s, dep, steps, q_start, omega, chain, axis_origin,
 def replay(arm, task, params, C0s, X0, *, q_start=None, steps: int, **options) -> Trajectories:
     """:func:`reach_trajectories` or :func:`circle_trajectories` for an :class:`~dep_arm.kinematics.Arm`,
     a :class:`~dep_arm.tasks.ReachTask` or :class:`~dep_arm.tasks.CircleTask` and
-    :class:`~dep_arm.params.DepParams`, as :func:`dep_arm.search.engines.run_kernel` calls the search.
+    :class:`~dep_arm.params.DepParams`, as :func:`dep_arm.engine.select.run_kernel` calls the search.
 
     C0s: (L, n, n) or (n, n) for all; X0: (L, n) or (n,) for all; q_start: (n,) [rad], the start
     pose (needed by the circle driver). ``options``: the keyword arguments of those functions.

@@ -362,7 +362,7 @@ def run_body_experiment(
         from dep_arm.experiments.body_figures import body_figure
 
         ensure_out(out)
-        files = [write_csv(out / "body.csv", study.rows()), body_figure(study, out / "body-modes.png")]
+        files = [write_csv(out / "body.csv", study.rows()), body_figure(study, out / "body-modes.png", SERVO_EFFORT)]
         study.files = [str(f) for f in [*files, out / "body.json"]] + [r.recording for r in runs if r.recording]
         write_json(out / "body.json", study.to_json())
     return study

@@ -90,14 +90,12 @@ def _recoveries(ax, study: BodyStudy) -> None:
                  f"hollow: the same runs unpushed, judged alike; bar: median)", fontsize=9, pad=48)
 
 
-def body_figure(study: BodyStudy, path: Path) -> Path:
-    """Mode frequencies (stacked bars) and recovery times, side by side."""
+def body_figure(study: BodyStudy, path: Path, effort: float) -> Path:
+    """Mode frequencies (stacked bars) and recovery times, side by side; ``effort``: the servos' [N m]."""
     fig = figure(13.5, 5.6)
     left, right = fig.subplots(1, 2, width_ratios=[1.35, 1])
     _bars(left, study)
     _recoveries(right, study)
-    from dep_arm.experiments.body import SERVO_EFFORT
-
-    fig.suptitle(f"Classic DEP through a simulated body: the paper's arm with {SERVO_EFFORT:g} N m servos, "
+    fig.suptitle(f"Classic DEP through a simulated body: the paper's arm with {effort:g} N m servos, "
                  f"{study.seeds} seeds per κ × plane, {study.seconds:g} s runs", fontsize=11)
     return save(fig, path)

@@ -19,7 +19,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from dep_arm.errors import DepArmError
+from dep_arm._files import ensure_out, prepare_out  # noqa: F401 (the experiments' import of them)
+from dep_arm.errors import DepArmError, OutputFolderError  # noqa: F401
 
 if TYPE_CHECKING:
     from dep_arm.kinematics import Arm
@@ -34,10 +35,6 @@ class ExperimentError(DepArmError):
     """An experiment cannot run as asked (its inputs or where its results go)."""
 
 
-class OutputFolderError(ExperimentError):
-    """The folder for an experiment's results cannot be created or written."""
-
-
 def to_stderr(line: str) -> None:
     """The default progress: one line per trial on stderr (stdout stays for ``--json``)."""
     print(line, file=sys.stderr, flush=True)
@@ -45,37 +42,6 @@ def to_stderr(line: str) -> None:
 
 def quiet(line: str) -> None:
     """Progress that prints nothing."""
-
-
-def prepare_out(out: Path | str) -> Path:
-    """Check, before any work, that results can be written to folder ``out``; return it absolute.
-
-    Creates nothing (:func:`ensure_out` does, when the first result is written), so a request
-    refused later leaves no folder behind.
-
-    Raises:
-        OutputFolderError: ``out`` is a file, or cannot be created or written.
-    """
-    out = Path(out).expanduser().absolute()
-    if out.exists() and not out.is_dir():
-        raise OutputFolderError(f"--out {str(out)!r} is a file, not a folder: give a folder for the results")
-    from dep_arm._files import nearest_existing, writable_folder
-
-    if not writable_folder(out):
-        raise OutputFolderError(f"cannot write results to {str(out)!r} ({str(nearest_existing(out))!r} is not a "
-                                "writable folder); choose a folder you can write with --out")
-    return out
-
-
-def ensure_out(out: Path) -> Path:
-    """Create the results folder checked by :func:`prepare_out` (OutputError if that fails now)."""
-    from dep_arm.errors import OutputError, describe_os_error
-
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as error:
-        raise OutputError(f"cannot create the results folder {str(out)!r} ({describe_os_error(error)})") from None
-    return out
 
 
 @dataclass(frozen=True)

@@ -313,7 +313,8 @@ def write_planar_arm(
     except OSError as e:
         import errno
 
-        from dep_arm.errors import OutputError, describe_os_error
+        from dep_arm._files import describe_os_error
+        from dep_arm.errors import OutputError
 
         reason = describe_os_error(e, path.parent)
         if e.errno in (errno.EACCES, errno.EPERM, errno.EROFS) and reason != "no space left on device":

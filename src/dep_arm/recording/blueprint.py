@@ -122,10 +122,10 @@ def _matrix_views(name: str, entity: str, values: np.ndarray, legend, whole):
     if n <= 2:
         return rrb.TimeSeriesView(name=f"{name} entries", origin=f"/dep/{entity}", plot_legend=legend,
                                   axis_x=whole, axis_y=axis)
-    from dep_arm.recording.search import _entry_name
+    from dep_arm.recording.style import entry_name
 
     rows = [rrb.TimeSeriesView(name=f"{name} row {i}", origin=f"/dep/{entity}",
-                               contents=[f"+ /dep/{entity}/{_entry_name(i, j, n)}" for j in range(n)],
+                               contents=[f"+ /dep/{entity}/{entry_name(i, j, n)}" for j in range(n)],
                                plot_legend=legend, axis_x=whole, axis_y=axis) for i in range(n)]
     return rrb.Horizontal(*rows, name=f"{name} entries")
 

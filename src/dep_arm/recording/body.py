@@ -224,7 +224,7 @@ def _faint(color) -> tuple[int, int, int]:
 
 
 def _log_series(rec, result: BodyResult) -> None:
-    from dep_arm.recording.search import _entry_name
+    from dep_arm.recording.style import entry_name
 
     tr = result.trajectory
     t = tr.time
@@ -242,7 +242,7 @@ def _log_series(rec, result: BodyResult) -> None:
     for symbol, entity, matrices in (("C", "C", tr.C), ("Ĉ", "C_hat", tr.C_hat)):
         for i in range(n):
             for j in range(n):
-                series(rec, f"dep/{entity}/{_entry_name(i, j, n)}", matrices[:, i, j], t, name=f"{symbol}[{i},{j}]",
+                series(rec, f"dep/{entity}/{entry_name(i, j, n)}", matrices[:, i, j], t, name=f"{symbol}[{i},{j}]",
                        color=_PALETTE[(i * n + j) % len(_PALETTE)])
     kinetic, potential = tr.kinetic, tr.potential
     for key, values, colour in (("kinetic", kinetic, _ENERGY[0]), ("potential", potential, _ENERGY[1]),

@@ -14,7 +14,8 @@ from datetime import datetime, timezone
 from pathlib import Path
 
 from dep_arm._files import disk_nearly_full, nearest_existing, temporary_beside, writable_folder
-from dep_arm.errors import RecordingError, RecordingWriteError, describe_os_error
+from dep_arm._files import describe_os_error
+from dep_arm.errors import RecordingError, RecordingWriteError
 from dep_arm.recording.readback import COMPLETE_ENTITY, COMPLETE_TEXT, Unreadable, check_readable
 
 APPLICATION_ID = "dep_arm"

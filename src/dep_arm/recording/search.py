@@ -17,7 +17,7 @@ from dep_arm.recording.files import prepare_path, write_recording
 from dep_arm.recording.focus import Focus, focus_of, headline
 from dep_arm.recording.style import (
     _BAND, _BEST, _BOUNDS, _CURRENT, _DEP_PATH, _FAN, _HIT, _PALETTE, _PATH, _SEARCH, _START, _TARGET, MARKER_LIFT,
-    SEARCH_STEP, SERIES_AGGREGATION, STEP,
+    SEARCH_STEP, SERIES_AGGREGATION, STEP, entry_name,
 )
 from dep_arm.recording.urdf import log_posed_urdf
 
@@ -252,10 +252,6 @@ def _log_dep(rec, result: SearchResult, shown: _Shown) -> None:
     rec.send_columns("dep/x/point", indexes=_steps(len(x)), columns=rr.Points3D.columns(positions=x))
 
 
-def _entry_name(i: int, j: int, n: int) -> str:
-    return f"{i}{j}" if n <= 10 else f"{i}_{j}"
-
-
 def _scalar_series(rec, entity: str, values: np.ndarray, steps: np.ndarray, *, name: str,
                    color, timeline: str = STEP, points: bool = False, size: float = 3.0) -> None:
     import rerun as rr
@@ -277,7 +273,7 @@ def _log_series(rec, result: SearchResult, shown: _Shown, focus: Focus, joint_na
     for symbol, entity, matrices in (("C", "C", shown.C), ("Ĉ", "C_hat", shown.C_hat)):
         for i in range(n):
             for j in range(n):
-                _scalar_series(rec, f"dep/{entity}/{_entry_name(i, j, n)}", matrices[:, i, j], steps,
+                _scalar_series(rec, f"dep/{entity}/{entry_name(i, j, n)}", matrices[:, i, j], steps,
                                name=f"{symbol}[{i},{j}]", color=_PALETTE[(i * n + j) % len(_PALETTE)])
     unit = "m²" if result.task == "circle" else "m"
     label = "MSE over last rotation [m²]" if result.task == "circle" else "distance to target [m]"

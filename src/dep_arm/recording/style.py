@@ -1,4 +1,4 @@
-"""Names and colours every dep_arm recording shares: timelines, series aggregation, palette."""
+"""Names and colours every dep_arm recording shares: timelines, series aggregation, palette, entity names."""
 
 from __future__ import annotations
 
@@ -33,3 +33,8 @@ TRAIL_STEPS = 25
 #: Height above an x-y planar arm at which the target, ε ring and hit are drawn, so that the links
 #: (a few cm thick) never hide them [m]. Their x, y are exact.
 MARKER_LIFT = 0.05
+
+
+def entry_name(i: int, j: int, n: int) -> str:
+    """The entity name of entry (i, j) of an n × n matrix (C, Ĉ): "01", or "0_1" beyond 10 joints."""
+    return f"{i}{j}" if n <= 10 else f"{i}_{j}"

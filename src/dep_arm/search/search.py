@@ -18,9 +18,9 @@ import numpy as np
 from dep_arm.drivers import JointRange
 from dep_arm.errors import OutOfReachError, ParameterError
 from dep_arm.numerics.fixed_order import row_dots, row_norms
-from dep_arm.params import DEFAULT_STEPS, DepParams
+from dep_arm.params import DEFAULT_STEPS, MAX_STEPS, DepParams
 from dep_arm.rollout import Rollout, simulate
-from dep_arm.search.engines import check_engine, run_kernel
+from dep_arm.engine.select import check_engine, run_kernel
 from dep_arm.search.result import SearchResult
 from dep_arm.search.grid import Grid, check_searchable
 from dep_arm.tasks import CircleTask, ReachTask
@@ -37,9 +37,6 @@ if TYPE_CHECKING:
 #: success, which needs calls small enough to do it often.
 DEFAULT_CHUNK = 1 << 16
 FASTEST_CHUNK = 1024
-#: Longest rollout a search accepts [steps]: step counts stay exact in the kernels' float64 lane
-#: rows far beyond this, and a search this long already takes hours.
-MAX_STEPS = 10**9
 #: "first": the paper's first success in grid order; "fastest": the fewest DEP steps; "robust":
 #: the first success in grid order that also succeeds in all K perturbed rollouts (dep_arm.robustness).
 OBJECTIVES = ("first", "fastest", "robust")

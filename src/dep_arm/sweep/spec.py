@@ -46,13 +46,13 @@ URDF's content hashed) is what a resumed sweep must match.
 from __future__ import annotations
 
 import hashlib
-import json
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
 from dep_arm.errors import ParameterError
 from dep_arm.checks import check_count, check_length, check_point, check_whole
+from dep_arm.strict_json import canonical_json as canonical
 from dep_arm.sweep.kinds import KINDS
 from dep_arm.sweep.tasks import PAPER_ARM, Kind
 
@@ -80,10 +80,6 @@ class SweepSpec:
     def digest(self) -> str:
         """sha256 of the normalised spec: equal digests, the same tasks with the same results."""
         return hashlib.sha256(canonical(self.to_json()).encode()).hexdigest()
-
-
-def canonical(value) -> str:
-    return json.dumps(value, sort_keys=True, separators=(",", ":"), allow_nan=False)
 
 
 def load_spec(path: Path | str) -> SweepSpec:

@@ -123,7 +123,7 @@ def _grid(arm, fields: dict):
 
 def task_row(fields: dict, grid) -> dict:
     """The :data:`TASK_COLUMNS` of a task's rows."""
-    from dep_arm.sweep.spec import canonical
+    from dep_arm.strict_json import canonical_json as canonical
 
     p, start, cell = fields["params"], fields["start"], fields["start_cell"] or (None, None)
     return {"task": fields["key"], "arm": fields["arm"], **{k: p[k] for k in ("kappa", "tau", "rho", "h")},
