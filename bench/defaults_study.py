@@ -71,7 +71,8 @@ def run_setting(kappa: float, tau: float, seed: int) -> list[dict]:
         t0 = time.perf_counter()
         steps = []
         for task, start in trials:
-            _, _, _, q_start, x0 = check_search(arm, task, start, params, grid=grid)
+            setup = check_search(arm, task, start, params, grid=grid)
+            q_start, x0 = setup.q_start, setup.x0
             for lo in range(0, len(C0s), CHUNK):  # in grid order, stopping at the first claim
                 hit, _, _ = run_kernel("simd", task, arm, params, C0s[lo:lo + CHUNK], x0, q_start, 20_000)
                 claims = np.flatnonzero(hit >= 0)

@@ -14,6 +14,7 @@ from typing import Annotated, Optional
 import typer
 
 from dep_arm.errors import ParameterError
+from dep_arm import paper
 from dep_arm.params import DEFAULT_STEPS, DepParams  # light: the defaults the options show
 from dep_arm.strict_json import strict_json
 
@@ -95,9 +96,10 @@ def load_arm(urdf, ee_frame, robot):
 
 
 Start = Annotated[str, typer.Option("--start", help="End-effector start position X,Y[,Z] [m].", show_default=False)]
-Tolerance = Annotated[float, typer.Option(help="Success tolerance ε: [m] for reach, [m²] mean squared radius error "
-                                               "for circle.",
-                                          callback=finite("tolerance"))]
+Tolerance = Annotated[Optional[float], typer.Option(help="Success tolerance ε: [m] for reach, [m²] mean squared "
+                                                         f"radius error for circle (default {paper.TOLERANCE:g}, the "
+                                                         "paper's).",
+                                                    callback=finite("tolerance"), show_default=False)]
 Steps = Annotated[Optional[int], typer.Option(help=f"Rollout length per candidate [DEP steps] "
                                                    f"(default {DEFAULT_STEPS:,}).",
                                               min=1, show_default=False)]
@@ -131,15 +133,20 @@ RecordCandidates = Annotated[int, typer.Option("--record-candidates",
                                                     "every K-th step (0: off).",
                                                min=0, metavar="K")]
 Json = Annotated[bool, typer.Option("--json", help="Print one JSON object on stdout.")]
-GridSize = Annotated[int, typer.Option("--grid-size", help="Values per C0 entry (paper: 8).", min=1)]
-GridLow = Annotated[float, typer.Option("--grid-low", help="Lowest C0 entry value.",
-                                        callback=finite("grid-low", positive=False))]
-GridHigh = Annotated[float, typer.Option("--grid-high", help="Highest C0 entry value.",
-                                         callback=finite("grid-high", positive=False))]
-Objective = Annotated[str, typer.Option(help="first: the first success in grid order (the paper); "
-                                             "fastest: the success in the fewest DEP steps; robust: the first "
-                                             "success in grid order that also succeeds in all K perturbed "
-                                             "rollouts (K = --robust, default 16; --perturb, default x0,tanh).")]
+GridSize = Annotated[Optional[int], typer.Option("--grid-size", help=f"Values per C0 entry (default "
+                                                                     f"{paper.GRID_SIZE}, the paper's).",
+                                                 min=1, show_default=False)]
+GridLow = Annotated[Optional[float], typer.Option("--grid-low", help=f"Lowest C0 entry value (default "
+                                                                    f"{paper.GRID_LOW:g}).",
+                                                  callback=finite("grid-low", positive=False), show_default=False)]
+GridHigh = Annotated[Optional[float], typer.Option("--grid-high", help=f"Highest C0 entry value (default "
+                                                                      f"{paper.GRID_HIGH:g}).",
+                                                   callback=finite("grid-high", positive=False), show_default=False)]
+Objective = Annotated[Optional[str], typer.Option(help="first (the default): the first success in grid order (the "
+                                                       "paper's); fastest: the success in the fewest DEP steps; "
+                                                       "robust: the first success in grid order that also succeeds "
+                                                       "in all K perturbed rollouts (K = --robust, default 16; "
+                                                       "--perturb, default x0,tanh).", show_default=False)]
 Robust = Annotated[Optional[int], typer.Option("--robust", metavar="K",
                                                help="Also re-run the solution K times, perturbed (--perturb), and "
                                                     "report how many still succeed and when DEP diverges "
@@ -163,9 +170,11 @@ Candidates = Annotated[Optional[int], typer.Option("--candidates",
                                                    help="Candidate budget of the random and sobol samplers "
                                                         "(default 4096).",
                                                    min=1, show_default=False)]
-Seed = Annotated[int, typer.Option("--seed", help="Seed of the random and sobol samplers.", min=0)]
-Engine = Annotated[str, typer.Option(help="Search kernel: simd (fast, SIMD lanes) or scalar "
-                                          "(one candidate per thread); both bit-identical to the reference.")]
+Seed = Annotated[Optional[int], typer.Option("--seed", help="Seed of the random and sobol samplers (default 0).",
+                                             min=0, show_default=False)]
+Engine = Annotated[Optional[str], typer.Option(help="Search kernel: simd (the default: fast, SIMD lanes) or scalar "
+                                                    "(one candidate per thread); both bit-identical to the "
+                                                    "reference.", show_default=False)]
 
 
 def echo_json(result, recording_error: str | None) -> None:
@@ -183,3 +192,34 @@ def echo_recording(recording: str | None, recording_error: str | None) -> None:
         typer.echo(f"  recording: {recording}  (open it: dep-arm view {recording})")
     elif recording_error:
         typer.echo("  recording: none written (see the error below)")
+
+
+def shared_options(options_class):
+    """A decorator: ``command(..., args)`` becomes a typer command taking its own options, then every
+    field of the dataclass ``options_class`` as an option (each field's annotation is its typer
+    option, its default the option's), and is called with them gathered as ``args=options_class(...)``.
+    The commands that share options declare them once, as the fields of one dataclass."""
+    import functools
+    import inspect
+    import typing
+
+    shared = typing.get_type_hints(options_class, include_extras=True)
+    fields = dataclasses.fields(options_class)
+
+    def decorate(command):
+        own_hints = typing.get_type_hints(command, include_extras=True)
+        own = [p.replace(annotation=own_hints.get(p.name, p.annotation))
+               for p in inspect.signature(command).parameters.values() if p.name != "args"]
+        added = [inspect.Parameter(f.name, inspect.Parameter.KEYWORD_ONLY, default=f.default, annotation=shared[f.name])
+                 for f in fields]
+
+        @functools.wraps(command)
+        def run(**options):
+            args = options_class(**{f.name: options.pop(f.name) for f in fields})
+            return command(**options, args=args)
+
+        run.__signature__ = inspect.Signature(own + added)
+        run.__annotations__ = {p.name: p.annotation for p in own + added}
+        return run
+
+    return decorate

@@ -14,6 +14,7 @@ from typing import Annotated, Optional
 
 import typer
 
+from dep_arm.paper import TOLERANCE
 from dep_arm_cli.common import Engine, GridSize, Json, Kappa, Steps, Tau, dep_params, given, parse_floats
 from dep_arm_cli.guard import GuardedGroup
 
@@ -104,7 +105,7 @@ def _reduced(value: Optional[int], default: int) -> int:
 @experiment_app.command()
 def reach(seed: Seed = 0, out: Out = Path("results"), no_record: NoRecord = False, as_json: Json = False,
           starts: Starts = None, targets: Targets = None,
-          tolerance: Annotated[float, typer.Option(help="ε [m].")] = 0.01,
+          tolerance: Annotated[float, typer.Option(help="ε [m].")] = TOLERANCE,
           steps: Steps = None, grid_size: GridSize = 8, tau: Tau = None, kappa: Kappa = None,
           engine: Engine = "simd", no_robust: NoRobust = False) -> None:
     """Reach: 10 random starts × 10 random targets, ε = 0.01 m (paper Fig. 5: 100/100)."""
@@ -121,7 +122,7 @@ def circle(seed: Seed = 0, out: Out = Path("results"), no_record: NoRecord = Fal
            starts: Starts = None,
            radii: Annotated[Optional[int], typer.Option(help="Random radii (default 5).", min=1,
                                                         show_default=False)] = None,
-           tolerance: Annotated[float, typer.Option(help="ε on the mean squared radius error [m²].")] = 0.01,
+           tolerance: Annotated[float, typer.Option(help="ε on the mean squared radius error [m²].")] = TOLERANCE,
            steps: Steps = None, grid_size: GridSize = 8, tau: Tau = None, kappa: Kappa = None,
            engine: Engine = "simd",
            degenerate: Annotated[str, typer.Option(help="Eq 12's degenerate steps: miss (the paper's arithmetic) "

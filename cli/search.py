@@ -2,13 +2,15 @@
 
 Each parses its options and calls one library function (:func:`dep_arm.runs.run_search`,
 :func:`dep_arm.runs.run_coverage`), which checks every input before it creates a file or compiles
-a kernel, and writes the recording and files; the command prints the result.
+a kernel, and writes the recording and files; the command prints the result. The options that
+reach and circle share are declared once, as the fields of :class:`SearchArgs`.
 """
 
 from __future__ import annotations
 
 import contextlib
 import sys
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Annotated, Optional
 
@@ -17,9 +19,42 @@ import typer
 from dep_arm_cli.common import (
     Bias, Candidates, CReset, Delta, EeFrame, Engine, GridHigh, GridLow, GridSize, Json, Kappa, NoRecord, Objective,
     Perturb, Record, RecordCandidates, Rho, Robot, Robust, Sampler, Seed, Sigma, Start, Steps, Tau, Tolerance, Urdf,
-    dep_params, echo_json, echo_recording, finite, given, load_arm, parse_point, robust_options,
+    dep_params, echo_json, echo_recording, finite, given, load_arm, parse_point, robust_options, shared_options,
 )
 from dep_arm_cli.guard import EXIT_NOT_FOUND, EXIT_OUTPUT, fail, strict_json
+
+
+@dataclass(frozen=True)
+class SearchArgs:
+    """The options of ``dep-arm reach`` and ``dep-arm circle`` after the task's own, as given (None:
+    the library's default, which the option's help names)."""
+
+    tolerance: Tolerance = None
+    steps: Steps = None
+    urdf: Urdf = None
+    ee_frame: EeFrame = None
+    robot: Robot = None
+    tau: Tau = None
+    kappa: Kappa = None
+    rho: Rho = None
+    h: Bias = None
+    c_reset: CReset = False
+    record: Record = None
+    no_record: NoRecord = False
+    record_candidates: RecordCandidates = 0
+    grid_size: GridSize = None
+    grid_low: GridLow = None
+    grid_high: GridHigh = None
+    sampler: Sampler = None
+    candidates: Candidates = None
+    seed: Seed = None
+    objective: Objective = None
+    robust: Robust = None
+    perturb: Perturb = None
+    delta: Delta = None
+    sigma: Sigma = None
+    engine: Engine = None
+    as_json: Json = False
 
 
 def _progress_bar(json_mode: bool):
@@ -33,28 +68,31 @@ def _progress_bar(json_mode: bool):
                     console=Console(stderr=True), transient=json_mode)
 
 
-def _run(task_name: str, *, start, urdf, ee_frame, robot, steps, params, grid_args, record, no_record,
-         record_candidates, as_json, engine, make_task, objective="first", robust=None):
+def _run(args: SearchArgs, start: str, make_task) -> None:
+    """Search the task ``make_task(arm, start_point)`` with ``args``, print the result, exit as it says."""
     from dep_arm.runs import check_record_options, run_search
-    from dep_arm.search.engines import check_engine
+    from dep_arm.search.options import SearchOptions
     from dep_arm.search.samplers import make_sampler
 
-    check_record_options(record, no_record, record_candidates)
-    check_engine(engine)
+    check_record_options(args.record, args.no_record, args.record_candidates)
+    options = SearchOptions(**given(steps=args.steps, engine=args.engine, objective=args.objective),
+                            robust=robust_options(args.robust, args.perturb, args.delta, args.sigma,
+                                                  args.objective or "first"))
+    params = dep_params(args.tau, args.kappa, args.rho, args.h, args.c_reset)
     start_point = parse_point(start)
-    arm = load_arm(urdf, ee_frame, robot)
-    size, low, high, sampler, candidates, seed = grid_args
-    grid = make_sampler(sampler, arm.n_joints, candidates=candidates, seed=seed, grid_size=size, low=low, high=high)
-    task = make_task(arm, start_point)
-    options = dict(grid=grid, engine=engine, objective=objective, robust=robust, **given(steps=steps))
-    bar = _progress_bar(as_json)
+    arm = load_arm(args.urdf, args.ee_frame, args.robot)
+    grid = make_sampler(args.sampler, arm.n_joints, **given(candidates=args.candidates, seed=args.seed,
+                                                             grid_size=args.grid_size, low=args.grid_low,
+                                                             high=args.grid_high))
+    task = make_task(arm, start_point, given(tolerance=args.tolerance))
+    bar = _progress_bar(args.as_json)
     job = None if bar is None else bar.add_task("search", total=len(grid))
     with bar or contextlib.nullcontext():
-        run = run_search(arm, task, start_point, params, record=record if record is not None else not no_record,
-                         record_candidates=record_candidates, notice=lambda text: typer.echo(text, err=True),
-                         progress=None if bar is None else lambda done, total: bar.update(job, completed=done),
-                         **options)
-    _report(run.result, as_json, run.recording_error)
+        run = run_search(arm, task, start_point, params, options.replace(grid=grid),
+                         record=args.record if args.record is not None else not args.no_record,
+                         record_candidates=args.record_candidates, notice=lambda text: typer.echo(text, err=True),
+                         progress=None if bar is None else lambda done, total: bar.update(job, completed=done))
+    _report(run.result, args.as_json, run.recording_error)
     if run.recording_error:
         raise fail(run.recording_error, EXIT_OUTPUT)
     if not run.result.found:
@@ -84,59 +122,31 @@ def _report(result, as_json: bool, recording_error: str | None = None) -> None:
     echo_recording(result.recording, recording_error)
 
 
+@shared_options(SearchArgs)
 def reach(
     start: Start,
     target: Annotated[str, typer.Option(help="End-effector target X,Y[,Z] [m].", show_default=False)],
-    tolerance: Tolerance = 0.01,
-    steps: Steps = None,
-    urdf: Urdf = None,
-    ee_frame: EeFrame = None,
-    robot: Robot = None,
-    tau: Tau = None,
-    kappa: Kappa = None,
-    rho: Rho = None,
-    h: Bias = None,
-    c_reset: CReset = False,
-    record: Record = None,
-    no_record: NoRecord = False,
-    record_candidates: RecordCandidates = 0,
-    grid_size: GridSize = 8,
-    grid_low: GridLow = -1.0,
-    grid_high: GridHigh = 1.0,
-    sampler: Sampler = None,
-    candidates: Candidates = None,
-    seed: Seed = 0,
-    objective: Objective = "first",
-    robust: Robust = None,
-    perturb: Perturb = None,
-    delta: Delta = None,
-    sigma: Sigma = None,
-    engine: Engine = "simd",
-    as_json: Json = False,
+    *,
+    args: SearchArgs,
 ) -> None:
     """Search C0 so that the end effector reaches TARGET from START (paper §2.4, eq 11)."""
-    from dep_arm.tasks import ReachTask
-
     target_point = parse_point(target, "--target")
 
-    def make_task(arm, start_point):
+    def make_task(arm, start_point, tolerance):
         from dep_arm.errors import OutOfReachError
+        from dep_arm.tasks import ReachTask
 
-        task = ReachTask(target=target_point, tolerance=tolerance)
+        task = ReachTask(target=target_point, **tolerance)
         try:
             arm.check_reachable(task.target)
         except OutOfReachError as error:
             raise OutOfReachError(f"target {error}") from None
         return task
 
-    _run("reach", start=start, urdf=urdf, ee_frame=ee_frame, robot=robot, steps=steps,
-         params=dep_params(tau, kappa, rho, h, c_reset),
-         grid_args=(grid_size, grid_low, grid_high, sampler, candidates, seed),
-         record=record, no_record=no_record, record_candidates=record_candidates, as_json=as_json,
-         engine=engine, make_task=make_task, objective=objective,
-         robust=robust_options(robust, perturb, delta, sigma, objective))
+    _run(args, start, make_task)
 
 
+@shared_options(SearchArgs)
 def circle(
     start: Start,
     radius: Annotated[float, typer.Option(help="Circle radius about the first joint's axis [m].",
@@ -148,49 +158,17 @@ def circle(
                                                  "counts as an infinite error so no window holding it succeeds (the "
                                                  "paper's arithmetic, DESIGN.md §2); hold, θ2 keeps its last value and "
                                                  "the step counts (the earlier convention).")] = "miss",
-    tolerance: Tolerance = 0.01,
-    steps: Steps = None,
-    urdf: Urdf = None,
-    ee_frame: EeFrame = None,
-    robot: Robot = None,
-    tau: Tau = None,
-    kappa: Kappa = None,
-    rho: Rho = None,
-    h: Bias = None,
-    c_reset: CReset = False,
-    record: Record = None,
-    no_record: NoRecord = False,
-    record_candidates: RecordCandidates = 0,
-    grid_size: GridSize = 8,
-    grid_low: GridLow = -1.0,
-    grid_high: GridHigh = 1.0,
-    sampler: Sampler = None,
-    candidates: Candidates = None,
-    seed: Seed = 0,
-    objective: Objective = "first",
-    robust: Robust = None,
-    perturb: Perturb = None,
-    delta: Delta = None,
-    sigma: Sigma = None,
-    engine: Engine = "simd",
-    as_json: Json = False,
+    *,
+    args: SearchArgs,
 ) -> None:
     """Search C0 so that the end effector traces a circle of RADIUS about the first joint (eq 12)."""
-    from dep_arm.search.search import make_circle_task
+    def make_task(arm, start_point, tolerance):
+        from dep_arm.search.search import make_circle_task
 
-    def make_task(arm, start_point):
-        from dep_arm.search.search import start_pose
-        from dep_arm.tasks import as_point
+        # The start pose, and the radii it can trace, are checked with the search's other inputs (one IK).
+        return make_circle_task(arm, None, radius, omega, degenerate=degenerate, **tolerance)
 
-        q_start = start_pose(arm, as_point(start_point, "start"))
-        return make_circle_task(arm, q_start, radius, omega, tolerance, degenerate)
-
-    _run("circle", start=start, urdf=urdf, ee_frame=ee_frame, robot=robot, steps=steps,
-         params=dep_params(tau, kappa, rho, h, c_reset),
-         grid_args=(grid_size, grid_low, grid_high, sampler, candidates, seed),
-         record=record, no_record=no_record, record_candidates=record_candidates, as_json=as_json,
-         engine=engine, make_task=make_task, objective=objective,
-         robust=robust_options(robust, perturb, delta, sigma, objective))
+    _run(args, start, make_task)
 
 
 def coverage(

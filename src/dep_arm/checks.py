@@ -10,33 +10,29 @@ from dep_arm.errors import ParameterError
 
 
 def check_length(name: str, value) -> float:
-    if not _real(value) or not math.isfinite(value) or value <= 0:
+    if not is_real(value) or not math.isfinite(value) or value <= 0:
         raise ParameterError(name, value, "must be a finite length > 0 [m]")
     return float(value)
 
 
 def check_positive(name: str, value) -> float:
-    if not _real(value) or not math.isfinite(value) or value <= 0:
+    if not is_real(value) or not math.isfinite(value) or value <= 0:
         raise ParameterError(name, value, "must be a finite number > 0")
     return float(value)
 
 
 def check_finite(name: str, value) -> float:
-    if not _real(value) or not math.isfinite(value):
+    if not is_real(value) or not math.isfinite(value):
         raise ParameterError(name, value, "must be a finite number")
     return float(value)
 
 
 def check_count(name: str, value) -> int:
-    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < 1:
-        raise ParameterError(name, value, "must be a whole number ≥ 1")
-    return int(value)
+    return check_integer(name, value, 1)
 
 
 def check_whole(name: str, value) -> int:
-    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < 0:
-        raise ParameterError(name, value, "must be a whole number ≥ 0")
-    return int(value)
+    return check_integer(name, value, 0)
 
 
 def check_bool(name: str, value) -> bool:
@@ -56,7 +52,7 @@ def check_lengths(name: str, value) -> list:
 
 
 def check_point(name: str, value) -> list:
-    if (not isinstance(value, list) or len(value) not in (2, 3) or not all(_real(v) for v in value)
+    if (not isinstance(value, list) or len(value) not in (2, 3) or not all(is_real(v) for v in value)
             or not all(math.isfinite(v) for v in value)):
         raise ParameterError(name, value, "must be a position [x, y] or [x, y, z] [m]")
     return [float(v) for v in value] + [0.0] * (3 - len(value))
@@ -77,5 +73,20 @@ def check_text(name: str, value) -> str:
     return value
 
 
-def _real(value) -> bool:
+def is_whole(value) -> bool:
+    """Whether ``value`` is a whole number (a Python or numpy integer; not a bool, not a float)."""
+    return isinstance(value, numbers.Integral) and not isinstance(value, bool)
+
+
+def is_real(value) -> bool:
+    """Whether ``value`` is a real number (a Python or numpy integer or float; not a bool)."""
     return isinstance(value, numbers.Real) and not isinstance(value, bool)
+
+
+def check_integer(name: str, value, low: int, high: int | None = None, valid: str | None = None) -> int:
+    """``value`` as an int when it is a whole number from ``low`` to ``high`` (None: no bound), else a
+    ParameterError saying ``valid`` (default: the range)."""
+    if not is_whole(value) or value < low or (high is not None and value > high):
+        bound = f"≥ {low}" if high is None else f"from {low} to {high:,}"
+        raise ParameterError(name, value, valid or f"must be a whole number {bound}")
+    return int(value)

@@ -7,17 +7,18 @@ for the matching code path in the search kernels.
 from __future__ import annotations
 
 import math
-import numbers
 from dataclasses import dataclass
 
 import numpy as np
 
+from dep_arm.checks import is_real
 from dep_arm.dep import DepState
 from dep_arm.errors import ParameterError
 from dep_arm.numerics.fixed_order import dot
 
 #: Eq 12's arccos, shared by every engine: fdlibm's method, the same last bit on every machine.
 from dep_arm.numerics.scalar_math import acos
+from dep_arm.paper import OMEGA
 
 #: The "hold" rule (CircleDriver.degenerate): below this speed [DEP units/step] a velocity has no
 #: usable direction, eq 12's triangle counts as degenerate and θ2 holds its previous value.
@@ -25,7 +26,7 @@ DEGENERATE_SPEED = 1e-12
 #: Longest rotation [steps] the circle driver accepts: the search's longest rollout (search.MAX_STEPS).
 MAX_ROTATION_STEPS = 10**9
 #: The paper's joint-1 speed (§2.4: 100 steps per rotation) [rad/step].
-DEFAULT_OMEGA = 2 * math.pi / 100
+DEFAULT_OMEGA = OMEGA
 
 
 def rotation_steps(omega: float) -> int:
@@ -103,7 +104,7 @@ class CircleDriver:
     name = "circle"
 
     def __post_init__(self) -> None:
-        if (isinstance(self.omega, bool) or not isinstance(self.omega, numbers.Real) or not math.isfinite(self.omega)
+        if (not is_real(self.omega) or not math.isfinite(self.omega)
                 or self.omega <= 0):
             raise ParameterError("omega", self.omega, "must be a finite angular speed > 0 [rad/step]")
         object.__setattr__(self, "omega", float(self.omega))

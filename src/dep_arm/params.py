@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 import math
-import numbers
 from dataclasses import asdict, dataclass
 
+from dep_arm.checks import is_real
 from dep_arm.errors import ParameterError
 
 
@@ -48,7 +48,7 @@ class DepParams:
     def __post_init__(self) -> None:
         for name in ("tau", "kappa", "rho"):
             value = getattr(self, name)
-            if not _is_real(value) or not math.isfinite(value) or value <= 0:
+            if not is_real(value) or not math.isfinite(value) or value <= 0:
                 raise ParameterError(name, value, "must be a finite number > 0")
         if self.tau < 1:
             # C ← C + (ẋẋᵀ − C)/τ overshoots its target for τ < 1 and diverges for τ < 1/2 (inf, then NaN).
@@ -60,7 +60,7 @@ class DepParams:
         if abs(self.h) > MAX_BIAS:
             raise ParameterError("h", self.h,
                                  f"must be within ±{MAX_BIAS:g}: tanh(z + h) is ±1 for every reachable z beyond")
-        if not _is_real(self.h) or not math.isfinite(self.h):
+        if not is_real(self.h) or not math.isfinite(self.h):
             raise ParameterError("h", self.h, "must be a finite number")
         if not isinstance(self.c_reset, bool):
             raise ParameterError("c_reset", self.c_reset, "must be True or False")
@@ -70,7 +70,3 @@ class DepParams:
 
     def to_dict(self) -> dict:
         return asdict(self)
-
-
-def _is_real(value: object) -> bool:
-    return isinstance(value, numbers.Real) and not isinstance(value, bool)

@@ -29,12 +29,12 @@ when that median rollout never leaves.
 from __future__ import annotations
 
 import math
-import numbers
 from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
 
+from dep_arm.checks import check_integer, is_real
 from dep_arm.errors import ParameterError
 from dep_arm.numerics.fixed_order import norm
 from dep_arm.params import DEFAULT_STEPS, MAX_STEPS, DepParams
@@ -105,9 +105,7 @@ class RobustFirst(NamedTuple):
 
 
 def _whole(name: str, value, low: int, high: int, unit: str) -> int:
-    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or not low <= value <= high:
-        raise ParameterError(name, value, f"must be a whole number from {low} to {high:,} [{unit}]")
-    return int(value)
+    return check_integer(name, value, low, high, f"must be a whole number from {low} to {high:,} [{unit}]")
 
 
 def _perturb_names(perturb) -> tuple[str, ...]:
@@ -147,9 +145,9 @@ def check_options(K: int = DEFAULT_K, perturb=DEFAULT_PERTURB, delta: float = DE
     search can refuse them before it runs: (K, perturbation names, δ, σ, seed)."""
     K = _whole("K", K, 1, MAX_K, "rollouts")
     names = _perturb_names(perturb)
-    if isinstance(delta, bool) or not isinstance(delta, numbers.Real) or not (math.isfinite(delta) and 0 <= delta < 1):
+    if not is_real(delta) or not (math.isfinite(delta) and 0 <= delta < 1):
         raise ParameterError("delta", delta, "must be a relative size in [0, 1)")
-    if isinstance(sigma, bool) or not isinstance(sigma, numbers.Real) or not (math.isfinite(sigma) and sigma >= 0):
+    if not is_real(sigma) or not (math.isfinite(sigma) and sigma >= 0):
         raise ParameterError("sigma", sigma, "must be a finite standard deviation >= 0 [DEP units]")
     if "noise" in names and sigma == 0:
         raise ParameterError("sigma", sigma, "must be > 0 with the 'noise' perturbation (its standard deviation)")

@@ -22,6 +22,7 @@ if TYPE_CHECKING:
     from dep_arm.kinematics import Arm
     from dep_arm.params import DepParams
     from dep_arm.search.grid import Grid
+    from dep_arm.search.options import SearchOptions
     from dep_arm.search.result import SearchResult
 
 #: Where recordings go unless told otherwise (relative to the working directory).
@@ -72,6 +73,7 @@ def run_search(
     task,
     start,
     params: DepParams | None = None,
+    options: SearchOptions | None = None,
     *,
     record: Path | str | bool | None = True,
     record_candidates: int = 0,
@@ -79,29 +81,33 @@ def run_search(
     progress=None,
     **search_options,
 ) -> SearchRun:
-    """:func:`dep_arm.search.search.search`, then its recording.
+    """:func:`dep_arm.search.search.search`, then its recording; every input is checked once, before
+    anything is created on disk or compiled.
 
     Args:
+        options, search_options: how the search runs, as :func:`~dep_arm.search.search.search`
+            (a :class:`~dep_arm.search.options.SearchOptions`, and/or its fields one by one: steps,
+            grid, chunk_size, engine, objective, robust).
         record: a ``.rrd`` path, True for ``recordings/<task>-<UTC time>.rrd``, or False/None for none.
         record_candidates: also record every tried candidate's paths every this many steps (0: off).
         notice: told, before a long compile, what is happening (the CLI prints it).
-        progress, search_options: as :func:`~dep_arm.search.search.search` (steps, grid, engine, objective).
+        progress: as :func:`~dep_arm.search.search.search`.
     """
+    from dep_arm.checks import check_integer
     from dep_arm.search.engines import kernels_cached, note_compiled
-    from dep_arm.search.search import check_search, search
+    from dep_arm.search.search import check_search, run_setup
 
-    if isinstance(record_candidates, bool) or not isinstance(record_candidates, int) or record_candidates < 0:
-        raise ParameterError("record_candidates", record_candidates, "must be a whole number of steps ≥ 0 (0: off)")
+    check_integer("record_candidates", record_candidates, 0,
+                  valid="must be a whole number of steps ≥ 0 (0: off)")
     if record_candidates and not record:
         raise ParameterError("record_candidates", record_candidates, "adds to a recording; ask for one")
-    # Every input is checked before anything is created on disk or compiled.
-    check_search(arm, task, start, params, **{k: v for k, v in search_options.items() if k != "robust"})
+    setup = check_search(arm, task, start, params, options, **search_options)
     record_path = _recording_path(record, task.name)
-    engine = search_options.get("engine", "simd")
+    engine = setup.options.engine
     if notice is not None and not kernels_cached(engine, arm.n_joints):
         notice(f"compiling the {engine} search kernels for {arm.n_joints} joints "
                "(once per joint count, about 10-40 s)...")
-    result = search(arm, task, start, params, progress=progress, **search_options)
+    result = run_setup(setup, progress)
     note_compiled(engine, arm.n_joints)
     if record_path is None:
         return SearchRun(result)

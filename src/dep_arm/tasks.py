@@ -11,9 +11,11 @@ from typing import NamedTuple
 
 import numpy as np
 
+from dep_arm.checks import is_real
 from dep_arm.drivers import CircleDriver, ReachDriver
 from dep_arm.errors import ParameterError
 from dep_arm.numerics.fixed_order import norm, row_dots, row_norms, window_means
+from dep_arm.paper import TOLERANCE
 
 
 class TaskOutcome(NamedTuple):
@@ -33,7 +35,7 @@ class TaskOutcome(NamedTuple):
 
 
 def _positive(name: str, value: float, unit: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
+    if not is_real(value):
         raise ParameterError(name, value, f"must be a number > 0 [{unit}]")
     value = float(value)
     if not math.isfinite(value) or value <= 0:
@@ -61,9 +63,11 @@ class ReachTask:
     """
 
     target: np.ndarray
-    tolerance: float = 0.01
+    tolerance: float = TOLERANCE
     driver: ReachDriver = field(default_factory=ReachDriver)
     name = "reach"
+    #: The unit of the error and of ε.
+    unit = "m"
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "target", as_point(self.target, "target"))
@@ -97,9 +101,11 @@ class CircleTask:
     radius: float
     axis_origin: np.ndarray
     axis_dir: np.ndarray
-    tolerance: float = 0.01
+    tolerance: float = TOLERANCE
     driver: CircleDriver = field(default_factory=CircleDriver)
     name = "circle"
+    #: The unit of the error (a mean squared radius error) and of ε.
+    unit = "m²"
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "radius", _positive("radius", self.radius, "m"))

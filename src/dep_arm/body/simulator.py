@@ -9,13 +9,13 @@ resolve) raises :class:`~dep_arm.errors.SimulationError`; a result never holds a
 from __future__ import annotations
 
 import math
-import numbers
 import time
 
 import numpy as np
 
 from dep_arm._interrupt import interruptible
 from dep_arm.body.result import PLANE_ROTATIONS, BodyOptions, BodyResult, BodyTrajectory
+from dep_arm.checks import is_real, is_whole
 from dep_arm.errors import ParameterError, SimulationError
 from dep_arm.numerics.fixed_order import matmul
 from dep_arm.params import DepParams
@@ -29,7 +29,7 @@ MAX_TORQUE, MAX_SERVO_HZ = 1e6, 100.0
 
 
 def _real(value) -> bool:
-    return isinstance(value, numbers.Real) and not isinstance(value, bool) and math.isfinite(value)
+    return is_real(value) and math.isfinite(value)
 
 
 def check_options(arm, params: DepParams, options: BodyOptions) -> None:
@@ -62,7 +62,7 @@ def check_options(arm, params: DepParams, options: BodyOptions) -> None:
             raise ParameterError(name, value, "must be a finite number ≥ 0 (effort > 0), or None for the URDF's")
     n = arm.n_joints
     for push in options.pushes:
-        if isinstance(push.joint, bool) or not isinstance(push.joint, numbers.Integral) or not 0 <= push.joint < n:
+        if not is_whole(push.joint) or not 0 <= push.joint < n:
             raise ParameterError("push joint", push.joint, f"must be a joint index 0-{n - 1} or a name "
                                  f"({', '.join(arm.joint_names)})")
         if not _real(push.time) or not 0 <= push.time < options.seconds:
@@ -73,7 +73,7 @@ def check_options(arm, params: DepParams, options: BodyOptions) -> None:
             raise ParameterError("push duration", push.duration, "must be a number of seconds > 0")
     for obstacle in options.obstacles:
         j = obstacle.joint
-        if isinstance(j, bool) or not isinstance(j, numbers.Integral) or not 0 <= j < n:
+        if not is_whole(j) or not 0 <= j < n:
             raise ParameterError("obstacle joint", j, f"must be a joint index 0-{n - 1} or a name "
                                  f"({', '.join(arm.joint_names)})")
         if not _real(obstacle.angle) or not arm.lower[j] < obstacle.angle < arm.upper[j]:

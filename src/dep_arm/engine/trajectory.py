@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from dep_arm.checks import is_whole
 from dep_arm.drivers import JointRange
 from dep_arm.engine.arguments import chain_arrays, dep_constants, joint_arrays
 from dep_arm.engine.simd.circle import _circle_inputs, _smallest_sum_reaching
@@ -104,12 +105,12 @@ def _inputs(X0, C0s, tau, kappa, rho, h, steps, libm_tanh, sigma, seed, stream, 
     if np.any((ref >= 0) & ((ref >= L) | (ref // LANES != own // LANES))):
         raise ParameterError("reference", ref.tolist(), f"must be -1 or the index of a rollout in the same block of "
                              f"{LANES} (indices {LANES}·b … {LANES}·b + {LANES - 1})")
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not 0 <= seed < 2**63:
+    if not is_whole(seed) or not 0 <= seed < 2**63:
         raise ParameterError("seed", seed, "must be a whole number in [0, 2^63)")
     band = float(band)
     if not (math.isfinite(band) and band > 0):
         raise ParameterError("band", band, "must be a finite distance > 0 in DEP space")
-    if isinstance(every, bool) or not isinstance(every, (int, np.integer)) or every < 0:
+    if not is_whole(every) or every < 0:
         raise ParameterError("every", every, "must be a whole number of steps >= 0 (0: keep no paths)")
     every = int(every)
     if until not in UNTIL:

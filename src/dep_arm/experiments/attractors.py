@@ -26,6 +26,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from dep_arm.checks import check_integer
 from dep_arm.experiments.plotting import PERIOD2_RGB, ZERO_RGB, attractor_colours_for_angles, figure, save
 # The reference's own tanh (dep.tanh), so the kernel follows it if it ever changes.
 from dep_arm.errors import ParameterError
@@ -88,9 +89,9 @@ def dep_tails(x0s, C0s, params: DepParams, steps: int, keep: int = DEFAULT_KEEP,
         C0s = np.broadcast_to(C0s, (len(x0s), 2, 2))
     if C0s.shape != (len(x0s), 2, 2):
         raise ParameterError("C0s", C0s.shape, f"must have shape (2, 2) or ({len(x0s)}, 2, 2)")
-    steps = _whole("steps", steps, 1)
-    keep = _whole("keep", keep, 1)
-    window = _whole("window", window, 1)
+    steps = check_integer("steps", steps, 1)
+    keep = check_integer("keep", keep, 1)
+    window = check_integer("window", window, 1)
     if keep > steps + 1:
         raise ParameterError("keep", keep, f"must be at most steps + 1 = {steps + 1}")
     if 2 * window > steps:
@@ -105,12 +106,6 @@ def dep_tails(x0s, C0s, params: DepParams, steps: int, keep: int = DEFAULT_KEEP,
 
 #: Largest attractor map side (runs = side²): their tails are kept in memory.
 MAX_MAP_RESOLUTION = 1000
-
-
-def _whole(name: str, value, low: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
-        raise ParameterError(name, value, f"must be a whole number ≥ {low}")
-    return int(value)
 
 
 # --------------------------------------------------------------------------- classifier
@@ -248,7 +243,7 @@ def attractor_map(C0=DEFAULT_MAP_C0, params: DepParams | None = None, *, resolut
     """Classify the attractor of every initial (x1, x2) on a resolution × resolution grid over
     [low, high]² (paper: [−1, 1]²), C0 fixed."""
     params = params or DepParams()
-    resolution = _whole("resolution", resolution, 2)
+    resolution = check_integer("resolution", resolution, 2)
     if resolution > MAX_MAP_RESOLUTION:
         raise ParameterError("resolution", resolution, f"would run {resolution ** 2:.3g} DEP rollouts of {steps} steps "
                              f"and hold {resolution ** 2 * DEFAULT_KEEP * 64:.2g} bytes of their tails; at most "

@@ -36,6 +36,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from dep_arm.body.result import MODES, OUTCOMES, BodyOptions, Push
+from dep_arm.checks import is_real
 from dep_arm.errors import ParameterError
 from dep_arm.experiments import protocols
 from dep_arm.params import DepParams
@@ -274,11 +275,11 @@ def check_protocol(kappas, seeds, seconds, push_torque) -> tuple[tuple[float, ..
     kappas = protocols.distinct_positive("kappas", kappas)
     seeds = protocols.check_count("seeds", seeds)
     shortest = 2 * PUSH_DURATION + 0.2  # the push at half time, and time after it to recover
-    if isinstance(seconds, bool) or not isinstance(seconds, (int, float)) or not np.isfinite(seconds) \
+    if not is_real(seconds) or not np.isfinite(seconds) \
             or seconds < shortest:
         raise ParameterError("seconds", seconds, f"must be a finite number of seconds ≥ {shortest:g} (the push "
                              "comes at half time, and the recovery needs time after it), e.g. 30")
-    if isinstance(push_torque, bool) or not isinstance(push_torque, (int, float)) or not np.isfinite(push_torque):
+    if not is_real(push_torque) or not np.isfinite(push_torque):
         raise ParameterError("push_torque", push_torque, f"must be a finite torque [N m], e.g. {PUSH_TORQUE:g}")
     return kappas, seeds, float(seconds), float(push_torque)
 

@@ -16,6 +16,7 @@ from dep_arm.experiments.plotting import (
 from dep_arm.experiments.reach import default_arm
 from dep_arm.experiments.study import (Progress, SearchStudy, TrialSpec, add_robustness, point_columns,
                                        prepare_out, run_trials, to_stderr, write_outputs)
+from dep_arm import paper
 from dep_arm.params import DEFAULT_STEPS, DepParams
 
 if TYPE_CHECKING:
@@ -23,9 +24,9 @@ if TYPE_CHECKING:
     from dep_arm.search.grid import Grid
 
 #: ε on the mean squared radius error over one rotation [m²] (paper: 0.01).
-DEFAULT_TOLERANCE = 0.01
+DEFAULT_TOLERANCE = paper.TOLERANCE
 #: Joint 1 speed [rad/step]; the paper does not give it (DESIGN.md §2).
-DEFAULT_OMEGA = 2 * math.pi / 100
+DEFAULT_OMEGA = paper.OMEGA
 
 
 def circle_specs(arm: Arm, protocol: protocols.CircleProtocol, omega: float, tolerance: float,
@@ -109,7 +110,7 @@ def run_circle(
                      "sampling": "starts: joint angles uniform within the limits, then FK "
                                  "(default_rng([seed, 3])); radii uniform in radius_range (default_rng([seed, 2]))"},
         "params": params.to_dict(),
-        "paper": {"trials": 25, "successes": 25, "tolerance": 0.01, "example_search_steps": [50, 3412]},
+        "paper": {"trials": 25, "successes": 25, "tolerance": paper.TOLERANCE, "example_search_steps": [50, 3412]},
     })
     study.analysis = [elbow_analysis(r) for r in results]
     if robust:

@@ -11,12 +11,12 @@ search starts from, see :func:`dep_arm.search.search.start_pose`).
 
 from __future__ import annotations
 
-import numbers
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
 
+from dep_arm.checks import is_whole
 from dep_arm.errors import ParameterError
 
 if TYPE_CHECKING:
@@ -34,13 +34,13 @@ RADIUS_MARGIN = 0.1
 
 def check_seed(seed) -> int:
     """A seed is a whole number ≥ 0 (what ``numpy.random.default_rng`` accepts)."""
-    if isinstance(seed, bool) or not isinstance(seed, numbers.Integral) or seed < 0:
+    if not is_whole(seed) or seed < 0:
         raise ParameterError("seed", seed, "must be a whole number ≥ 0, e.g. --seed 0")
     return int(seed)
 
 
 def check_count(name: str, value) -> int:
-    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < 1:
+    if not is_whole(value) or value < 1:
         raise ParameterError(name, value, "must be a whole number ≥ 1")
     return int(value)
 

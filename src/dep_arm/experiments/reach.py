@@ -14,13 +14,14 @@ from dep_arm.experiments.plotting import (
 )
 from dep_arm.experiments.study import (Progress, SearchStudy, TrialSpec, add_robustness, point_columns,
                                        prepare_out, run_trials, to_stderr, write_outputs)
+from dep_arm import paper
 from dep_arm.params import DEFAULT_STEPS, DepParams
 
 if TYPE_CHECKING:
     from dep_arm.kinematics import Arm
     from dep_arm.search.grid import Grid
 
-DEFAULT_TOLERANCE = 0.01
+DEFAULT_TOLERANCE = paper.TOLERANCE
 
 
 def default_arm() -> Arm:
@@ -85,7 +86,7 @@ def run_reach(
                      "sampling": "joint angles uniform within the limits, then FK; "
                                  "numpy default_rng([seed, 0]) for starts, [seed, 1] for targets"},
         "params": params.to_dict(),
-        "paper": {"trials": 100, "successes": 100, "tolerance": 0.01, "example_search_steps": [1541, 179]},
+        "paper": {"trials": 100, "successes": 100, "tolerance": paper.TOLERANCE, "example_search_steps": [1541, 179]},
     })
     if robust:
         add_robustness(study, arm, specs, progress)

@@ -18,6 +18,7 @@ from dep_arm.experiments import protocols
 from dep_arm.experiments.plotting import figure, save
 from dep_arm.experiments.reach import default_arm, reach_specs
 from dep_arm.experiments.study import Progress, SearchStudy, prepare_out, run_trials, summary, to_stderr, write_outputs
+from dep_arm.paper import TOLERANCE
 from dep_arm.params import DEFAULT_STEPS, DepParams
 
 if TYPE_CHECKING:
@@ -26,7 +27,7 @@ if TYPE_CHECKING:
 
 DEFAULT_TOLERANCES = (0.005, 0.01, 0.015, 0.02, 0.025, 0.05)
 #: The paper's comparison: from this ε …
-BASELINE = 0.01
+BASELINE = TOLERANCE
 #: … to this one.
 RELAXED = 0.025
 

@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import contextlib
 import math
-import numbers
 import os
 import re
 from collections.abc import Sequence
@@ -28,6 +27,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from dep_arm.checks import is_real
 from dep_arm.errors import ParameterError, UrdfError
 
 if TYPE_CHECKING:
@@ -84,7 +84,7 @@ def check_links(links) -> tuple[float, ...]:
     if not links:
         raise ParameterError("links", links, f"is empty: an arm needs at least one segment; give {example}")
     for i, length in enumerate(links):
-        if isinstance(length, bool) or not isinstance(length, numbers.Real):
+        if not is_real(length):
             raise ParameterError(f"links[{i}]", length, "must be a number: a segment length > 0 [m]")
         if not math.isfinite(length) or not MIN_LINK <= length <= MAX_LINK:
             raise ParameterError(f"links[{i}]", length, f"must be a segment length from {MIN_LINK:g} to {MAX_LINK:g} m "
@@ -109,7 +109,7 @@ def _check_offset(base_offset) -> np.ndarray:
 
 
 def _check_positive(name: str, value, unit: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(value) or value <= 0:
+    if not is_real(value) or not math.isfinite(value) or value <= 0:
         raise ParameterError(name, value, f"must be a finite number > 0 [{unit}]")
     return float(value)
 

@@ -12,6 +12,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from dep_arm.checks import is_whole
 from dep_arm.drivers import JointRange
 from dep_arm.engine.select import ENGINES, check_engine, run_kernel  # noqa: F401 (the search's engines)
 from dep_arm.errors import ParameterError
@@ -84,7 +85,7 @@ def candidate_paths(arm: Arm, task, result: SearchResult, every: int):
     from dep_arm.search.result import CandidatePath
     from dep_arm.engine.scalar import trace_candidates
 
-    if isinstance(every, bool) or not isinstance(every, (int, np.integer)) or every < 1:
+    if not is_whole(every) or every < 1:
         raise ParameterError("every", every, "must be a whole number of steps ≥ 1")
     C0s = np.ascontiguousarray(result.grid.candidates(0, result.candidates_tried))
     omega = task.omega if isinstance(task, CircleTask) else 0.0

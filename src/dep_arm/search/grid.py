@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from dep_arm import paper
 from dep_arm.errors import ParameterError
 
 
@@ -62,9 +63,9 @@ class Grid:
     """
 
     n: int
-    size: int = 8
-    low: float = -1.0
-    high: float = 1.0
+    size: int = paper.GRID_SIZE
+    low: float = paper.GRID_LOW
+    high: float = paper.GRID_HIGH
 
     def __post_init__(self) -> None:
         if not isinstance(self.n, int) or self.n < 1:

@@ -12,6 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from dep_arm import paper
+from dep_arm.checks import is_whole
 from dep_arm.errors import ParameterError
 from dep_arm.search.grid import Grid, check_candidate_count
 
@@ -27,16 +29,16 @@ class _Sampled:
     n: int
     count: int = DEFAULT_BUDGET
     seed: int = 0
-    low: float = -1.0
-    high: float = 1.0
+    low: float = paper.GRID_LOW
+    high: float = paper.GRID_HIGH
     kind = "random"
 
     def __post_init__(self) -> None:
         Grid(self.n, 1, self.low, self.high)  # the same checks of n and the range
-        if isinstance(self.count, bool) or not isinstance(self.count, (int, np.integer)) or self.count < 1:
+        if not is_whole(self.count) or self.count < 1:
             raise ParameterError("candidates", self.count, "must be a whole number ≥ 1")
         check_candidate_count(int(self.count), f"--candidates {self.count}", "give a smaller budget")
-        if isinstance(self.seed, bool) or not isinstance(self.seed, (int, np.integer)) or self.seed < 0:
+        if not is_whole(self.seed) or self.seed < 0:
             raise ParameterError("seed", self.seed, "must be a whole number ≥ 0")
 
     def __len__(self) -> int:
@@ -78,7 +80,8 @@ class SobolSampler(_Sampled):
 
 
 def make_sampler(kind: str | None, n: int, *, candidates: int | None = None, seed: int = 0,
-                 grid_size: int = 8, low: float = -1.0, high: float = 1.0):
+                 grid_size: int = paper.GRID_SIZE, low: float = paper.GRID_LOW,
+                 high: float = paper.GRID_HIGH):
     """The sampler ``kind`` for n neurons; ``None`` picks the default for n: the paper's grid for
     n ≤ 2 (4,096 candidates), Sobol beyond (8^(n²) is 1.3 × 10⁸ for n = 3)."""
     if kind is None:

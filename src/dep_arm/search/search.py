@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 import time
+from dataclasses import dataclass
 from collections.abc import Callable
 from typing import TYPE_CHECKING
 
@@ -18,11 +19,15 @@ import numpy as np
 from dep_arm.drivers import JointRange
 from dep_arm.errors import OutOfReachError, ParameterError
 from dep_arm.numerics.fixed_order import row_dots, row_norms
-from dep_arm.params import DEFAULT_STEPS, MAX_STEPS, DepParams
+from dep_arm.paper import TOLERANCE
+from dep_arm.params import DepParams
 from dep_arm.rollout import Rollout, simulate
-from dep_arm.engine.select import check_engine, run_kernel
+from dep_arm.engine.select import run_kernel
+from dep_arm.search.grid import check_searchable
+from dep_arm.search.options import (  # noqa: F401 (the checks the coverage map shares)
+    DEFAULT_ROBUST, OBJECTIVES, SearchOptions, check_chunk_size, check_steps, search_options,
+)
 from dep_arm.search.result import SearchResult
-from dep_arm.search.grid import Grid, check_searchable
 from dep_arm.tasks import CircleTask, ReachTask
 
 if TYPE_CHECKING:
@@ -37,25 +42,7 @@ if TYPE_CHECKING:
 #: success, which needs calls small enough to do it often.
 DEFAULT_CHUNK = 1 << 16
 FASTEST_CHUNK = 1024
-#: "first": the paper's first success in grid order; "fastest": the fewest DEP steps; "robust":
-#: the first success in grid order that also succeeds in all K perturbed rollouts (dep_arm.robustness).
-OBJECTIVES = ("first", "fastest", "robust")
-#: The perturbed rollouts of the "robust" objective unless told otherwise (issue: x0 and tanh, K = 16).
-DEFAULT_ROBUST = {"K": 16, "perturb": ("x0", "tanh")}
-
 Progress = Callable[[int, int], None]
-
-
-def check_steps(steps) -> None:
-    """ParameterError unless ``steps`` is a whole number of DEP steps from 1 to MAX_STEPS."""
-    if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or not 1 <= steps <= MAX_STEPS:
-        raise ParameterError("steps", steps, f"must be a whole number of DEP steps from 1 to {MAX_STEPS:,}")
-
-
-def check_chunk_size(chunk_size) -> None:
-    """ParameterError unless ``chunk_size`` (candidates per kernel call) is a whole number ≥ 1."""
-    if isinstance(chunk_size, bool) or not isinstance(chunk_size, (int, np.integer)) or chunk_size < 1:
-        raise ParameterError("chunk_size", chunk_size, "must be a whole number ≥ 1")
 
 
 def circle_radius_range(arm: Arm, q_start: np.ndarray, axis_origin, axis_dir) -> tuple[float, float]:
@@ -87,9 +74,11 @@ def start_pose(arm: Arm, start) -> np.ndarray:
         raise OutOfReachError(f"start {error}") from None
 
 
-def make_circle_task(arm: Arm, q_start, radius, omega=None, tolerance=0.01, degenerate: str = "miss") -> CircleTask:
-    """A circle task about the arm's first joint axis, refusing radii it cannot trace (omega None:
-    the circle driver's default, the paper's 2π/100 rad/step)."""
+def make_circle_task(arm: Arm, q_start, radius, omega=None, tolerance: float = TOLERANCE,
+                     degenerate: str = "miss") -> CircleTask:
+    """A circle task about the arm's first joint axis (omega None: the circle driver's default, the
+    paper's 2π/100 rad/step), refusing radii it cannot trace from ``q_start`` [rad]; with ``q_start``
+    None that is left to :func:`check_search`, which solves the start pose."""
     from dep_arm.drivers import CircleDriver
 
     if arm.n_joints < 2:
@@ -98,6 +87,13 @@ def make_circle_task(arm: Arm, q_start, radius, omega=None, tolerance=0.01, dege
     origin, direction = arm.base_axis
     task = CircleTask(radius=radius, axis_origin=origin, axis_dir=direction, tolerance=tolerance,
                       driver=CircleDriver(degenerate=degenerate) if omega is None else CircleDriver(omega, degenerate))
+    if q_start is not None:
+        check_traceable(arm, q_start, task)
+    return task
+
+
+def check_traceable(arm: Arm, q_start, task: CircleTask) -> None:
+    """ParameterError or OutOfReachError unless eq 12 can trace ``task``'s radius from ``q_start`` [rad]."""
     low, high = circle_radius_range(arm, q_start, task.axis_origin, task.axis_dir)
     if high - low < 1e-9:
         raise ParameterError("circle", arm.urdf_path.name,
@@ -107,22 +103,37 @@ def make_circle_task(arm: Arm, q_start, radius, omega=None, tolerance=0.01, dege
         raise OutOfReachError(
             f"radius {task.radius:g} m is outside what the arm can trace about its first joint "
             f"from this start: {low:.3f} to {high:.3f} m")
-    return task
 
 
-def check_search(arm: Arm, task, start, params: DepParams | None = None, *, steps: int = DEFAULT_STEPS,
-                 grid=None, chunk_size: int | None = None, engine: str = "simd", objective: str = "first"):
+@dataclass(frozen=True)
+class SearchSetup:
+    """A search with every input checked, ready to run (:func:`run_setup`).
+
+    Attributes:
+        arm, task, params: as given (params defaulted); options: with the grid and the chunk size
+            chosen for the arm and objective; start: (3,) [m]; q_start: its joint angles by IK (n,)
+            [rad]; x0: the initial DEP input (n,).
+    """
+
+    arm: Arm
+    task: ReachTask | CircleTask
+    params: DepParams
+    options: SearchOptions
+    start: np.ndarray
+    q_start: np.ndarray
+    x0: np.ndarray
+
+
+def check_search(arm: Arm, task, start, params: DepParams | None = None, options: SearchOptions | None = None,
+                 **keywords) -> SearchSetup:
     """Every check :func:`search` makes before it runs a kernel (ParameterError, OutOfReachError), so
-    that a caller can refuse bad input before it creates files; returns (params, grid, start, q_start, x0)."""
+    that a caller can refuse bad input before it creates files, then run what it checked
+    (:func:`run_setup`) without checking again. ``options`` and ``keywords``: as :func:`search`."""
     from dep_arm.tasks import as_point
 
+    options = search_options(options, **keywords)
     params = params or DepParams()
-    check_steps(steps)
-    if chunk_size is not None:
-        check_chunk_size(chunk_size)
-    check_engine(engine)
-    if objective not in OBJECTIVES:
-        raise ParameterError("objective", objective, f"must be one of {', '.join(OBJECTIVES)}")
+    grid = options.grid
     if grid is None:
         from dep_arm.search.samplers import make_sampler
 
@@ -130,16 +141,22 @@ def check_search(arm: Arm, task, start, params: DepParams | None = None, *, step
     if grid.n != arm.n_joints:
         raise ParameterError("grid.n", grid.n, f"must equal the arm's {arm.n_joints} actuated joints")
     check_searchable(grid)
+    steps = options.steps
     if isinstance(task, CircleTask) and steps < task.rotation_steps:
         raise ParameterError("steps", steps, f"is shorter than one rotation of the circle (T = {task.rotation_steps} "
                              f"steps at omega = {task.omega:g} rad/step), so no window can be scored; give at "
                              f"least {task.rotation_steps} steps or a larger omega")
     start = as_point(start, "start")
     q_start = start_pose(arm, start)
+    if isinstance(task, CircleTask):
+        check_traceable(arm, q_start, task)
     x0 = task.driver.initial_input(q_start, JointRange.of(arm))
     check_moving_start(x0, params, start)
-
-    return params, grid, start, q_start, x0
+    chunk_size = options.chunk_size
+    if chunk_size is None:
+        # Only the SIMD engine stops a call by itself at the first success (first_only).
+        chunk_size = DEFAULT_CHUNK if options.engine == "simd" and options.objective != "fastest" else FASTEST_CHUNK
+    return SearchSetup(arm, task, params, options.replace(grid=grid, chunk_size=chunk_size), start, q_start, x0)
 
 
 #: Most steps of the best candidate's rollout a not-found result keeps [steps] (~110 B a step for
@@ -192,14 +209,10 @@ def search(
     task: ReachTask | CircleTask,
     start,
     params: DepParams | None = None,
+    options: SearchOptions | None = None,
     *,
-    steps: int = DEFAULT_STEPS,
-    grid: Grid | None = None,
-    chunk_size: int | None = None,
-    engine: str = "simd",
-    objective: str = "first",
-    robust: dict | None = None,
     progress: Progress | None = None,
+    **keywords,
 ) -> SearchResult:
     """Search the C0 grid for a candidate that solves ``task`` from ``start``.
 
@@ -208,32 +221,23 @@ def search(
         task: a :class:`ReachTask` or :class:`CircleTask`.
         start: end-effector start position ee0, 2 or 3 coordinates [m].
         params: DEP parameters (default :class:`DepParams`).
-        steps: rollout length per candidate [steps], ≥ 1.
-        grid: candidate grid (default: 8 values on [-1, 1] per entry, n = arm.n_joints).
-        chunk_size: candidates per kernel call (default :data:`DEFAULT_CHUNK`; for "fastest" and
-            for the scalar engine, which simulates every candidate of a call, :data:`FASTEST_CHUNK`).
-        engine: "simd" (fast) or "scalar" (one candidate per thread); both bit-identical to the reference.
-        objective: "first" (the paper): the first success in grid order; "fastest": the
-            candidate that succeeds in the fewest DEP steps, ties going to grid order. With
-            "fastest" every candidate is simulated, each only as far as the best hit so far
-            (so ``candidate_best`` of later candidates covers shorter rollouts).
-        robust: options of :func:`dep_arm.robustness.solution_robustness` (K, perturb, delta, sigma,
-            seed): the solution's robustness is reported (``SearchResult.robustness``); with the
-            "robust" objective they say which perturbed rollouts a solution must survive
-            (default :data:`DEFAULT_ROBUST`).
+        options: how the search runs (:class:`~dep_arm.search.options.SearchOptions`: steps, grid,
+            chunk_size, engine, objective, robust); ``keywords`` are the same options one by one
+            (``steps=5000``), given alone or replacing those of ``options``. With "fastest" every
+            candidate is simulated, each only as far as the best hit so far (so ``candidate_best``
+            of later candidates covers shorter rollouts).
         progress: called as progress(candidates_tried, total) after each chunk.
     """
-    params, grid, start, q_start, x0 = check_search(arm, task, start, params, steps=steps, grid=grid,
-                                                    chunk_size=chunk_size, engine=engine, objective=objective)
+    return run_setup(check_search(arm, task, start, params, options, **keywords), progress)
 
-    if chunk_size is None:
-        # Only the SIMD engine stops a call by itself at the first success (first_only).
-        chunk_size = DEFAULT_CHUNK if engine == "simd" and objective != "fastest" else FASTEST_CHUNK
-    robust_options = {**DEFAULT_ROBUST, **(robust or {})} if objective == "robust" else dict(robust or {})
-    if robust_options:
-        from dep_arm.robustness import check_options, solution_robustness
 
-        check_options(**robust_options)
+def run_setup(setup: SearchSetup, progress: Progress | None = None) -> SearchResult:
+    """The search that :func:`check_search` checked."""
+    arm, task, params, options = setup.arm, setup.task, setup.params, setup.options
+    start, q_start, x0 = setup.start, setup.q_start, setup.x0
+    steps, grid, chunk_size, engine, objective = (options.steps, options.grid, options.chunk_size, options.engine,
+                                                  options.objective)
+    robust_options = options.robust_options
 
     # Compile (first run) or load the cached kernels before the clock starts, so that elapsed_s
     # is the search: one candidate, and for the circle one window (fewer steps skip the kernel);
@@ -292,6 +296,8 @@ def search(
         best_index = found_index
     reported = None
     if found_index is not None and robust_options:
+        from dep_arm.robustness import solution_robustness
+
         reported = (found_robustness if objective == "robust" else
                     solution_robustness(arm, task, params, verified.C0, x0, q_start=q_start, steps=steps,
                                         **robust_options)).to_json()

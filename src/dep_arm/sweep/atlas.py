@@ -14,9 +14,10 @@ from pathlib import Path
 
 import numpy as np
 
+from dep_arm import paper
 from dep_arm.params import DEFAULT_STEPS
 
-TOLERANCES = (0.01, 0.02)
+TOLERANCES = (paper.TOLERANCE, 0.02)
 DEFAULT_RESOLUTION = 0.05
 
 

@@ -16,10 +16,10 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
+from dep_arm import paper
 from dep_arm.params import DEFAULT_STEPS, DepParams
 from dep_arm.checks import (
     check_bool, check_count, check_finite, check_length, check_lengths, check_positive, check_text, check_whole,
@@ -222,7 +222,7 @@ _OUTCOME = {"found": "bool", "search_steps": "int64", "hit_step": "int64", "cand
 
 COVERAGE = Kind(
     "coverage", run_coverage,
-    options={"resolution": (0.02, check_length), "tolerances": ([0.01], check_lengths),
+    options={"resolution": (0.02, check_length), "tolerances": ([paper.TOLERANCE], check_lengths),
              # auto: as dep-arm coverage, the paper's grid up to 2 joints, Sobol beyond (8^9 grid candidates for 3)
              "sampler": ("auto", choice("auto", "grid", "random", "sobol")), "candidates": (None, check_count),
              **_SEARCH_OPTIONS},
@@ -232,7 +232,7 @@ COVERAGE = Kind(
              "first_step": "int64", "fastest_candidate": "int64", "fastest_step": "int64"})
 REACH_PROTOCOL = Kind(
     "reach-protocol", run_reach_protocol,
-    options={"tolerance": (0.01, check_length), "targets": (10, check_count), "starts": (10, check_count),
+    options={"tolerance": (paper.TOLERANCE, check_length), "targets": (10, check_count), "starts": (10, check_count),
              **_SEARCH_OPTIONS},
     axes=COMMON_AXES,
     columns={"target_index": "int64", "target_x": "float64", "target_y": "float64", "target_z": "float64",
@@ -240,9 +240,9 @@ REACH_PROTOCOL = Kind(
     own_starts=True, protocol_starts=("starts", 0))
 CIRCLE_PROTOCOL = Kind(
     "circle-protocol", run_circle_protocol,
-    options={"tolerance": (0.01, check_positive), "radii": (5, check_count), "starts": (5, check_count),
+    options={"tolerance": (paper.TOLERANCE, check_positive), "radii": (5, check_count), "starts": (5, check_count),
              **_SEARCH_OPTIONS},
-    axes={**COMMON_AXES, "omega": (2 * math.pi / 100, check_positive),
+    axes={**COMMON_AXES, "omega": (paper.OMEGA, check_positive),
           "degenerate": ("miss", choice("miss", "hold"))},
     columns={"radius_index": "int64", "radius": "float64", "omega": "float64", "degenerate": "string",
              "tolerance": "float64", **_OUTCOME},
