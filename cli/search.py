@@ -104,7 +104,7 @@ def _report(result, as_json: bool, recording_error: str | None = None) -> None:
         echo_json(result, recording_error)
         return
     if result.found:
-        typer.echo(f"{result.task}: found C0 at search step {result.search_steps} of {len(result.grid)}, "
+        typer.echo(f"{result.kind}: found C0 at search step {result.search_steps} of {len(result.grid)}, "
                    f"success at DEP step {result.hit_step} ({result.elapsed_s:.2f} s)")
         typer.echo(f"  C0 = {result.C0.tolist()}")
         typer.echo(f"  end effector at hit: {[round(float(v), 4) for v in result.rollout.ee[result.hit_step]]}")
@@ -116,7 +116,7 @@ def _report(result, as_json: bool, recording_error: str | None = None) -> None:
             typer.echo(f"  robustness: {r['k']}/{r['K']} perturbed rollouts ({names}) succeed; DEP {diverges}")
     else:
         robustly = " in every perturbed rollout" if result.objective == "robust" else ""
-        typer.echo(f"{result.task}: no C0 in {result.candidates_tried} candidates succeeded{robustly} within "
+        typer.echo(f"{result.kind}: no C0 in {result.candidates_tried} candidates succeeded{robustly} within "
                    f"{result.rollout_steps} steps; best was candidate {result.best_candidate} "
                    f"with error {result.rollout.best:.4g} ({result.elapsed_s:.2f} s)")
     echo_recording(result.recording, recording_error)

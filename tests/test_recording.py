@@ -95,15 +95,11 @@ def make_result(urdf: Path, task: str = "reach", steps: int = 400, tried: int = 
     candidate_hit = np.full(tried, -1)
     if found:
         candidate_hit[-1] = outcome.hit_step
-    circle = task == "circle"
     return SearchResult(
-        task=task, found=found, search_steps=tried if found else None, candidates_tried=tried,
-        hit_step=outcome.hit_step, C0=C0, best_candidate=tried, x0=x0, q_start=q_start,
-        start=ee[0], target=np.zeros(3) if circle else task_obj.target, tolerance=task_obj.tolerance,
+        task=task_obj, found=found, search_steps=tried if found else None, candidates_tried=tried,
+        hit_step=outcome.hit_step, C0=C0, best_candidate=tried, x0=x0, q_start=q_start, start=ee[0],
         params=params, rollout_steps=steps, grid=Grid(2), urdf=str(urdf), ee_frame="ee_link", elapsed_s=0.5,
         rollout=rollout, candidate_best=candidate_best, candidate_hit=candidate_hit,
-        radius=task_obj.radius if circle else None, omega=task_obj.omega if circle else None,
-        axis=task_obj.axis_dir if circle else None,
     )
 
 
@@ -365,8 +361,9 @@ def test_a_hit_while_the_joints_still_swing_is_called_transient():
     from dep_arm.recording.focus import focus_of, headline
 
     error = np.array([1.0, 0.5, 0.2, 0.005])
-    fast = SimpleNamespace(task="reach", hit_step=3, found=True, search_steps=7, candidates_tried=7, robustness=None,
-                           tolerance=0.01, rollout=SimpleNamespace(error=error, joint_angles=np.array(
+    fast = SimpleNamespace(task=ReachTask(target=[0.5, 0.0], tolerance=0.01), kind="reach", hit_step=3, found=True,
+                           search_steps=7, candidates_tried=7, robustness=None, tolerance=0.01,
+                           rollout=SimpleNamespace(error=error, joint_angles=np.array(
                                [[0.0, 0.0], [1.0, -1.0], [-1.0, 1.0], [1.5, -1.5]])))
     focus = focus_of(fast)
     assert focus.transient and focus.joint_speed == pytest.approx(2.5)

@@ -53,11 +53,11 @@ def elbow_analysis(r) -> dict:
     DEP limit cycle (under the default "miss" rule such a window cannot succeed, so it is 0 or
     near it there). ``dep_amplitude_at_hit``: max |x_i| at the hit (0 after a decay).
     """
-    from dep_arm.drivers import DEGENERATE_SPEED, rotation_steps
+    from dep_arm.drivers import DEGENERATE_SPEED
     from dep_arm.numerics.fixed_order import row_norms
 
     x = r.rollout.x
-    T = rotation_steps(r.omega)
+    T = r.task.rotation_steps
     speed = row_norms(np.diff(x, axis=0)) if len(x) > 1 else np.zeros(0)  # speed[t-1] = |x^{t+1} − x^t|
     held = (speed[1:] < DEGENERATE_SPEED) | (speed[:-1] < DEGENERATE_SPEED)
     window = held[-T:] if len(held) else held
@@ -148,7 +148,7 @@ def circle_examples(study: SearchStudy, arm: Arm, path: Path, count: int = 3) ->
         a, b, c = axes[row]
         search_progress(a, r, "m²")
         found_text = f"found at search step {r.search_steps}" if r.found else "not found"
-        a.set_title(f"(A) trial {k}, r = {r.radius:.3f} m: {found_text} — {why}", fontsize=9)
+        a.set_title(f"(A) trial {k}, r = {r.task.radius:.3f} m: {found_text} — {why}", fontsize=9)
         steps = r.rollout.steps
         dep_axes(b)
         lines = time_path(b, r.rollout.x, linewidth=0.8)
@@ -165,8 +165,8 @@ def circle_examples(study: SearchStudy, arm: Arm, path: Path, count: int = 3) ->
         b.set_title(f"(B) DEP space, {steps_text(steps)}" + (" to the hit" if r.found else "") + how, fontsize=9)
         workspace(c, arm)
         ring = np.linspace(0, 2 * math.pi, 256)
-        c.plot(r.radius * np.cos(ring), r.radius * np.sin(ring), "--", color=TARGET, linewidth=1,
-               label=f"r = {r.radius:.3f} m", zorder=1)
+        c.plot(r.task.radius * np.cos(ring), r.task.radius * np.sin(ring), "--", color=TARGET, linewidth=1,
+               label=f"r = {r.task.radius:.3f} m", zorder=1)
         lines = time_path(c, project(arm, r.rollout.ee), linewidth=0.8)
         c.plot(*project(arm, r.start)[0], "o", color=START, markersize=8, zorder=4, label="start")
         c.legend(loc="lower left", fontsize=7)

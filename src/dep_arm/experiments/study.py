@@ -279,7 +279,7 @@ def _same_search(r: SearchResult, spec: TrialSpec, params: DepParams, steps: int
     from dep_arm.tasks import ReachTask
 
     task = spec.task
-    return (isinstance(task, ReachTask) and r.task == "reach" and np.array_equal(r.start, spec.start)
+    return (isinstance(task, ReachTask) and r.kind == "reach" and np.array_equal(r.start, spec.start)
             and np.array_equal(r.target, task.target) and r.tolerance == task.tolerance and r.params == params
             and r.rollout_steps == steps and r.grid == grid)
 

@@ -291,7 +291,7 @@ def traceable_radii_figure(attractor_study, circle_study: SearchStudy, arm: Arm,
         ax.annotate(f"φ = {angle:.2f} rad → r = {r:.2f} m", (angle, r), textcoords="offset points", xytext=(8, -14),
                     fontsize=8)
     for found, x, label in ((True, -0.05, "circle trial solved"), (False, -0.11, "circle trial not solved")):
-        radii = [r.radius for r in circle_study.trials if r.found == found]
+        radii = [r.task.radius for r in circle_study.trials if r.found == found]
         ax.plot([x] * len(radii), radii, "<", color=START if found else TARGET, markersize=7, linestyle="none",
                 label=f"{label} ({len(radii)})")
     ax.set_xlim(-0.18, math.pi + 0.1)

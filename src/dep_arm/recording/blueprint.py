@@ -8,7 +8,6 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from dep_arm.drivers import rotation_steps
 from dep_arm.recording.style import MARKER_LIFT, SEARCH_STEP, STEP, TRAIL_STEPS
 
 if TYPE_CHECKING:
@@ -48,10 +47,10 @@ def description(result: SearchResult, joint_names: list[str]):
     summary = result.to_json()
     versions = _versions()
     if result.found:
-        headline = (f"**{result.task}: solved** by candidate {result.search_steps} of "
+        headline = (f"**{result.kind}: solved** by candidate {result.search_steps} of "
                     f"{result.candidates_tried} tried, at DEP step {result.hit_step}.")
     else:
-        headline = (f"**{result.task}: not solved** in {result.candidates_tried} candidates; best was "
+        headline = (f"**{result.kind}: not solved** in {result.candidates_tried} candidates; best was "
                     f"candidate {result.best_candidate} (error {result.rollout.best:.4g}), shown here.")
     params = summary.pop("params")
     rows = [f"| {key} | {_cell(value)} |" for key, value in summary.items()]
@@ -61,7 +60,7 @@ def description(result: SearchResult, joint_names: list[str]):
     full = json.dumps({**result.to_json(), "joint_names": joint_names, "versions": versions}, indent=2,
                       ensure_ascii=False)
     text = "\n".join([
-        f"# dep_arm {result.task} search",
+        f"# dep_arm {result.kind} search",
         "",
         headline,
         "",
@@ -143,8 +142,8 @@ def build_blueprint(result: SearchResult, joint_names: Sequence[str],
     end = focus.end + 1
     ee = result.rollout.ee[:end]
     points = np.vstack([ee, result.start[None], result.target[None], np.zeros((1, 3))])
-    if result.task == "circle":
-        ring = result.radius * np.eye(3)
+    if result.kind == "circle":
+        ring = result.task.radius * np.eye(3)
         points = np.vstack([points, result.target + ring, result.target - ring])
     low, high = points.min(axis=0), points.max(axis=0)
     centre = (low + high) / 2
@@ -154,10 +153,10 @@ def build_blueprint(result: SearchResult, joint_names: Sequence[str],
     world_contents = ["+ /world/**", "- /world/ee/trail", "+ /search/candidates/ee/**"]
     # The arm view shows the last steps before the cursor (for a circle: the rotation the task
     # judges); the top-down view the whole path.
-    trail = rotation_steps(result.omega) if result.task == "circle" else TRAIL_STEPS
+    trail = result.task.rotation_steps if result.kind == "circle" else TRAIL_STEPS
     dep_contents = ["+ /dep/x/**", "+ /dep/bounds", "+ /search/candidates/dep/**"]
-    unit = "m²" if result.task == "circle" else "m"
-    if result.task == "circle":
+    unit = result.task.unit
+    if result.kind == "circle":
         arm_name = (f"arm, trail of one rotation ({trail} steps); band r ± √ε: the task judges the mean "
                     "over a rotation, so the tip may leave it")
     else:
@@ -180,7 +179,7 @@ def build_blueprint(result: SearchResult, joint_names: Sequence[str],
                             eye_controls=_top_down(centre, extent))
     dep = rrb.Spatial3DView(name="DEP space (x1 right, x2 up)", origin="/dep", contents=dep_contents,
                             eye_controls=_top_down(np.zeros(3), 2.3))
-    what = "MSE over a rotation" if result.task == "circle" else "distance to target"
+    what = "MSE over a rotation" if result.kind == "circle" else "distance to target"
     # Legends at the left: the right end of every plot is the hit (or best approach) the user looks at.
     legend = rrb.PlotLegend(rrb.Corner2D.LeftTop)
     # A margin past the last step: the hit (or best approach) marker at the right end stays in view.

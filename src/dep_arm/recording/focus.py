@@ -61,7 +61,7 @@ def focus_of(result: SearchResult) -> Focus:
         step, kind = (int(np.argmin(finite)) if np.isfinite(finite).any() else total), "best approach"
     q = np.asarray(rollout.joint_angles, dtype=float)
     speed = float(np.max(np.abs(q[step] - q[step - 1]))) if step >= 1 else 0.0
-    if kind == "hit" and result.task == "circle":
+    if kind == "hit" and result.kind == "circle":
         speed = 0.0  # the circle driver turns joint 1 by ω every step by construction; it is no fly-by
     tail = error[step + 1:]
     tail = tail[np.isfinite(tail)]
@@ -71,7 +71,7 @@ def focus_of(result: SearchResult) -> Focus:
 
 
 def _unit(result: SearchResult) -> str:
-    return "m²" if result.task == "circle" else "m"
+    return result.task.unit
 
 
 def _amount(value: float, unit: str) -> str:
@@ -84,14 +84,14 @@ def headline(result: SearchResult, focus: Focus) -> str:
     """The result in one Markdown paragraph: found or not, search step, hit step, error, caveats."""
     unit = _unit(result)
     eps = f"ε = {result.tolerance:g} {unit}"
-    what = ("mean squared radius error over the last rotation" if result.task == "circle"
+    what = ("mean squared radius error over the last rotation" if result.kind == "circle"
             else "distance to the target")
     if result.found:
-        lines = [f"**FOUND ({result.task})**",
+        lines = [f"**FOUND ({result.kind})**",
                  f"Candidate **{result.search_steps}** of {result.candidates_tried} tried (search step), "
                  f"hit at DEP step **{focus.step}**: {what} {_amount(focus.error, unit)} < {eps}."]
     else:
-        lines = [f"**NOT FOUND ({result.task})**",
+        lines = [f"**NOT FOUND ({result.kind})**",
                  f"No candidate of {result.candidates_tried} came within {eps} in {result.rollout_steps} "
                  f"steps. Best: candidate **{result.best_candidate}**, closest at DEP step **{focus.step}** "
                  f"({what} {_amount(focus.error, unit)}), where this recording opens."]
@@ -108,7 +108,7 @@ def headline(result: SearchResult, focus: Focus) -> str:
                     else f"leaves the 1e-3 band around it at step {r['divergence_step']} (median)")
         lines.append(f"Robustness: {r['k']}/{r['K']} perturbed rollouts ({names}) succeed too (drawn faintly); "
                      f"their DEP path {diverges}.")
-    if result.task == "circle":
+    if result.kind == "circle":
         lines.append(f"The task judges the mean over one rotation, so the tip may leave the drawn band "
-                     f"r ± √ε = {result.radius:g} ± {np.sqrt(result.tolerance):.3g} m at a single step.")
+                     f"r ± √ε = {result.task.radius:g} ± {np.sqrt(result.tolerance):.3g} m at a single step.")
     return lines[0] + "\n\n" + " ".join(lines[1:])

@@ -180,7 +180,7 @@ def _log_world(rec, result: SearchResult, shown: _Shown, focus: Focus) -> None:
                          columns=rr.LineStrips3D.columns(strips=np.stack([ee[:-1], ee[1:]], axis=1)))
     rec.log("world/start", rr.Points3D([result.start], radii=_ui(6.0), colors=[_START], labels=["start"]),
             static=True)
-    unit = "m²" if result.task == "circle" else "m"
+    unit = result.task.unit
     transient = ", transient" if focus.transient else ""
     # One label, on the target (or circle): the hit and best approach sit on it and their own labels
     # would overlap; the hit is drawn a little higher and smaller, so it shows on top of the target.
@@ -193,11 +193,11 @@ def _log_world(rec, result: SearchResult, shown: _Shown, focus: Focus) -> None:
         _lifted(rec, "world/best_approach", above)
         rec.log("world/best_approach", rr.Points3D([ee[focus.step]], radii=_ui(4.0), colors=[_BEST]), static=True)
         at = f"{focus.kind} ({focus.error:.3g} {unit}) at step {focus.step}{transient}"
-    if result.task == "circle":
-        axis = np.asarray(result.axis, dtype=float)
+    if result.kind == "circle":
+        axis = np.asarray(result.task.axis_dir, dtype=float)
         axis = axis / np.linalg.norm(axis)
         centre = result.target + ((result.start - result.target) @ axis) * axis
-        ring = _ring(centre, axis, result.radius)
+        ring = _ring(centre, axis, result.task.radius)
         _lifted(rec, "world/circle", lift)
         rec.log("world/circle", rr.LineStrips3D([ring], radii=_ui(2.0), colors=[_TARGET]), static=True)
         # A strip's label sits at its centre, on the arm's base: label a point of the ring instead.
@@ -205,11 +205,11 @@ def _log_world(rec, result: SearchResult, shown: _Shown, focus: Focus) -> None:
         # On the ring, as far as can be from the start and the focus point, whose labels it would cover.
         away = np.min([np.linalg.norm(ring - p, axis=1) for p in (result.start, ee[focus.step])], axis=0)
         rec.log("world/circle/label", rr.Points3D([ring[int(np.argmax(away))]], radii=_ui(3.0), colors=[_TARGET],
-                                                  labels=[f"r = {result.radius:g} m ± √ε = {band:.3g} m; {at}"]),
+                                                  labels=[f"r = {result.task.radius:g} m ± √ε = {band:.3g} m; {at}"]),
                 static=True)
-        rings = [_ring(centre, axis, result.radius + band)]
-        if result.radius > band:
-            rings.append(_ring(centre, axis, result.radius - band))
+        rings = [_ring(centre, axis, result.task.radius + band)]
+        if result.task.radius > band:
+            rings.append(_ring(centre, axis, result.task.radius - band))
         rec.log("world/circle/band", rr.LineStrips3D(rings, radii=_ui(1.0), colors=[_BAND]), static=True)
     else:
         _lifted(rec, "world/target", lift)
@@ -275,8 +275,8 @@ def _log_series(rec, result: SearchResult, shown: _Shown, focus: Focus, joint_na
             for j in range(n):
                 _scalar_series(rec, f"dep/{entity}/{entry_name(i, j, n)}", matrices[:, i, j], steps,
                                name=f"{symbol}[{i},{j}]", color=_PALETTE[(i * n + j) % len(_PALETTE)])
-    unit = "m²" if result.task == "circle" else "m"
-    label = "MSE over last rotation [m²]" if result.task == "circle" else "distance to target [m]"
+    unit = result.task.unit
+    label = "MSE over last rotation [m²]" if result.kind == "circle" else "distance to target [m]"
     _scalar_series(rec, "task/error", shown.error, steps, name=label, color=_PATH)
     _scalar_series(rec, "task/tolerance", np.full(2, result.tolerance), np.array([0, steps[-1]]),
                    name=f"tolerance ε = {result.tolerance:g} {unit}", color=_TARGET)
@@ -294,7 +294,7 @@ def _log_events(rec, result: SearchResult, focus: Focus) -> None:
     """The hit (or best approach) as an event on the `step` timeline: a mark in the time panel."""
     import rerun as rr
 
-    unit = "m²" if result.task == "circle" else "m"
+    unit = result.task.unit
     text = (f"{focus.kind} at step {focus.step}: error {focus.error:.4g} {unit} "
             f"({'<' if focus.kind == 'hit' else '≥'} ε = {result.tolerance:g} {unit})"
             + (", transient (a fly-by)" if focus.transient else ""))
@@ -315,7 +315,7 @@ def _log_search(rec, result: SearchResult) -> None:
         k = result.search_steps
         _scalar_series(rec, "search/found", best[k - 1: k], np.array([k]), name=f"solution (candidate {k})",
                        color=_CURRENT, timeline=SEARCH_STEP, points=True, size=8.0)
-    unit = "m²" if result.task == "circle" else "m"
+    unit = result.task.unit
     marked = result.search_steps if found else result.best_candidate
     label = (f"solution: candidate {marked}" if found
              else f"best: candidate {marked}, {result.rollout.best:.3g} {unit}")
@@ -336,7 +336,7 @@ def _log_candidates(rec, result: SearchResult, candidates: Sequence[CandidatePat
     if not candidates:
         return
     best = np.asarray(result.candidate_best, dtype=float)
-    unit = "m²" if result.task == "circle" else "m"
+    unit = result.task.unit
     solution = result.search_steps if result.found else None
     rows = [c for c in candidates if c.index != solution and 1 <= c.index <= len(best)]
     if not rows:
@@ -345,11 +345,11 @@ def _log_candidates(rec, result: SearchResult, candidates: Sequence[CandidatePat
     target = np.asarray(result.target, dtype=float)
     closest = []
     for c in rows:
-        if result.task == "circle":  # the radius error: how far the sample is from the circle
-            axis = np.asarray(result.axis, dtype=float) / np.linalg.norm(result.axis)
+        if result.kind == "circle":  # the radius error: how far the sample is from the circle
+            axis = np.asarray(result.task.axis_dir, dtype=float) / np.linalg.norm(result.task.axis_dir)
             rel = c.ee - target
             radial = np.linalg.norm(rel - np.outer(rel @ axis, axis), axis=1)
-            closest.append(c.ee[int(np.argmin(np.abs(radial - result.radius)))])
+            closest.append(c.ee[int(np.argmin(np.abs(radial - result.task.radius)))])
         else:
             closest.append(c.ee[int(np.argmin(np.linalg.norm(c.ee - target, axis=1)))])
     low, high = decades(errors, result.tolerance)

@@ -6,11 +6,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from dep_arm.drivers import rotation_steps
+from dep_arm.checks import is_whole
 from dep_arm.errors import ParameterError
 from dep_arm.params import DepParams
 from dep_arm.rollout import Rollout
 from dep_arm.search.grid import Grid
+from dep_arm.tasks import CircleTask, ReachTask
 
 
 @dataclass(frozen=True)
@@ -18,7 +19,8 @@ class SearchResult:
     """What a search found, and everything needed to re-simulate the claim.
 
     Attributes:
-        task: "reach" or "circle".
+        task: the task searched, a :class:`~dep_arm.tasks.ReachTask` or :class:`~dep_arm.tasks.CircleTask`
+            (its tolerance ε [m] or [m²], and for a circle its radius, ω, axis and degenerate rule).
         found: whether a candidate succeeded.
         search_steps: 1-based grid position of the solution (paper's "search steps"), or None.
         candidates_tried: candidates simulated, in grid order.
@@ -27,9 +29,7 @@ class SearchResult:
         best_candidate: 1-based grid position of the candidate with the smallest error.
         x0: initial DEP input, (n,); the initial state is x_prev = x = x_next = x0, C = C0.
         q_start: joint angles of the start pose (IK of ``start``), (n,) [rad].
-        start, target: (3,) [m]; for a circle, target is the circle's centre on the first
-            joint's axis.
-        tolerance: ε [m] (reach) or [m²] (circle).
+        start: (3,) [m].
         elapsed_s: wall time of the search [s]: the kernel calls and the reference
             verification, not the one-off compilation (or cache load) of the kernel before it.
         rollout: the verified reference rollout of ``C0``, up to the hit (or whole).
@@ -39,7 +39,7 @@ class SearchResult:
             rollouts (:meth:`dep_arm.robustness.Robustness.to_json`); None without a solution.
     """
 
-    task: str
+    task: ReachTask | CircleTask
     found: bool
     search_steps: int | None
     candidates_tried: int
@@ -49,8 +49,6 @@ class SearchResult:
     x0: np.ndarray
     q_start: np.ndarray
     start: np.ndarray
-    target: np.ndarray
-    tolerance: float
     params: DepParams
     rollout_steps: int
     grid: Grid
@@ -61,12 +59,23 @@ class SearchResult:
     candidate_best: np.ndarray
     candidate_hit: np.ndarray
     objective: str = "first"
-    radius: float | None = None
-    omega: float | None = None
-    degenerate: str | None = None
-    axis: np.ndarray | None = None
     recording: str | None = None
     robustness: dict | None = None
+
+    @property
+    def kind(self) -> str:
+        """"reach" or "circle"."""
+        return self.task.name
+
+    @property
+    def target(self) -> np.ndarray:
+        """The reach target, or the circle's centre on the first joint's axis, (3,) [m]."""
+        return self.task.axis_origin if isinstance(self.task, CircleTask) else self.task.target
+
+    @property
+    def tolerance(self) -> float:
+        """ε [m] (reach) or [m²] (circle)."""
+        return self.task.tolerance
 
     @property
     def error_at_hit(self) -> float | None:
@@ -76,7 +85,7 @@ class SearchResult:
         """The ``--json`` object of ``dep-arm reach`` / ``dep-arm circle``."""
         at_hit = self.hit_step
         out = {
-            "task": self.task,
+            "task": self.kind,
             "found": self.found,
             "search_steps": self.search_steps,
             "candidates_tried": self.candidates_tried,
@@ -102,10 +111,10 @@ class SearchResult:
         }
         if self.robustness is not None or self.objective == "robust":
             out["robustness"] = self.robustness
-        if self.task == "circle":
-            out.update(radius=self.radius, omega=self.omega, axis=self.axis.tolist(),
-                       rotation_steps=rotation_steps(self.omega),
-                       mse_at_hit=self.error_at_hit, degenerate=self.degenerate)
+        if isinstance(self.task, CircleTask):
+            task = self.task
+            out.update(radius=task.radius, omega=task.omega, axis=task.axis_dir.tolist(),
+                       rotation_steps=task.rotation_steps, mse_at_hit=self.error_at_hit, degenerate=task.degenerate)
         return out
 
 
@@ -126,7 +135,7 @@ class CandidatePath:
     hit: bool = False
 
     def __post_init__(self) -> None:
-        if isinstance(self.index, bool) or not isinstance(self.index, (int, np.integer)) or self.index < 1:
+        if not is_whole(self.index) or self.index < 1:
             raise ParameterError("CandidatePath.index", self.index, "must be a 1-based grid position ≥ 1")
         x = np.asarray(self.x, dtype=float)
         ee = np.asarray(self.ee, dtype=float)

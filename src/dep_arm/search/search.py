@@ -303,9 +303,8 @@ def run_setup(setup: SearchSetup, progress: Progress | None = None) -> SearchRes
                                         **robust_options)).to_json()
     elapsed = time.perf_counter() - t0
 
-    circle = isinstance(task, CircleTask)
     return SearchResult(
-        task=task.name,
+        task=task,
         found=found_index is not None,
         search_steps=None if found_index is None else found_index + 1,
         candidates_tried=tried,
@@ -315,8 +314,6 @@ def run_setup(setup: SearchSetup, progress: Progress | None = None) -> SearchRes
         x0=x0,
         q_start=q_start,
         start=start,
-        target=task.axis_origin if circle else task.target,
-        tolerance=task.tolerance,
         params=params,
         rollout_steps=steps,
         grid=grid,
@@ -327,9 +324,5 @@ def run_setup(setup: SearchSetup, progress: Progress | None = None) -> SearchRes
         candidate_best=candidate_best,
         candidate_hit=candidate_hit,
         objective=objective,
-        radius=task.radius if circle else None,
-        omega=task.omega if circle else None,
-        degenerate=task.degenerate if circle else None,
-        axis=task.axis_dir if circle else None,
         robustness=reported,
     )
