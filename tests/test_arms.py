@@ -259,7 +259,7 @@ def test_a_folder_as_path_is_refused(tmp_path):
 
 
 def urdf_command():
-    from dep_arm import cli
+    import dep_arm_cli as cli
 
     if "urdf" not in [group.name for group in cli.app.registered_groups]:
         pytest.skip("cli.py has no `dep-arm urdf` command yet")
