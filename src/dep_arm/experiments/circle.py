@@ -13,9 +13,8 @@ from dep_arm.experiments.plotting import (
     START, TARGET, dep_axes, figure, project, save, search_progress, steps_matrix, steps_text, time_colorbar,
     time_path, workspace,
 )
-from dep_arm.experiments.reach import default_arm
-from dep_arm.experiments.study import (Progress, SearchStudy, TrialSpec, add_robustness, point_columns,
-                                       prepare_out, run_trials, to_stderr, write_outputs)
+from dep_arm.experiments.study import (Progress, SearchStudy, TrialSpec, point_columns, run_study, to_stderr,
+                                       write_outputs)
 from dep_arm import paper
 from dep_arm.params import DEFAULT_STEPS, DepParams
 
@@ -93,32 +92,27 @@ def run_circle(
             one recording per trial under ``recordings/``; None writes nothing.
         robust: also measure each solution's robustness (:func:`study.add_robustness`).
     """
-    arm = arm or default_arm()
-    params = params or DepParams()
-    seed = protocols.check_seed(seed)
-    out = prepare_out(out) if out is not None else None
-    protocol = protocols.circle_protocol(arm, seed, n_starts, n_radii)
-    specs = circle_specs(arm, protocol, omega, tolerance, degenerate)
-    record_dir = out / "recordings" if (out is not None and record) else None
-    results, elapsed = run_trials(arm, specs, "circle", params=params, steps=steps, grid=grid, engine=engine,
-                                  record_dir=record_dir, progress=progress)
-    study = SearchStudy("circle", seed, results, [s.label for s in specs], elapsed, info={
-        "protocol": {"starts": protocol.starts.tolist(), "radii": protocol.radii.tolist(),
-                     "radius_range": list(protocol.radius_range), "omega": omega, "tolerance": tolerance,
-                     "degenerate": degenerate,
-                     "steps": steps, "engine": engine,
-                     "sampling": "starts: joint angles uniform within the limits, then FK "
-                                 "(default_rng([seed, 3])); radii uniform in radius_range (default_rng([seed, 2]))"},
-        "params": params.to_dict(),
-        "paper": {"trials": 25, "successes": 25, "tolerance": paper.TOLERANCE, "example_search_steps": [50, 3412]},
-    })
-    study.analysis = [elbow_analysis(r) for r in results]
-    if robust:
-        add_robustness(study, arm, specs, progress)
-    if out is not None:
-        write_outputs(study, out, [lambda: circle_examples(study, arm, out / "fig6-circle-examples.png"),
-                                   lambda: circle_overview(study, arm, out / "circle-overview.png")])
-    return study
+    def plan(arm, seed, params):
+        protocol = protocols.circle_protocol(arm, seed, n_starts, n_radii)
+        return circle_specs(arm, protocol, omega, tolerance, degenerate), {
+            "protocol": {"starts": protocol.starts.tolist(), "radii": protocol.radii.tolist(),
+                         "radius_range": list(protocol.radius_range), "omega": omega, "tolerance": tolerance,
+                         "degenerate": degenerate, "steps": steps, "engine": engine,
+                         "sampling": "starts: joint angles uniform within the limits, then FK "
+                                     "(default_rng([seed, 3])); radii uniform in radius_range "
+                                     "(default_rng([seed, 2]))"},
+            "params": params.to_dict(),
+            "paper": {"trials": 25, "successes": 25, "tolerance": paper.TOLERANCE, "example_search_steps": [50, 3412]},
+        }
+
+    return run_study("circle", arm, plan, seed=seed, params=params, steps=steps, grid=grid, engine=engine, out=out,
+                     record=record, progress=progress, analyse=elbow_analysis, robust=robust,
+                     outputs=write_circle_outputs)
+
+
+def write_circle_outputs(study: SearchStudy, arm: Arm, out: Path) -> None:
+    write_outputs(study, out, [lambda: circle_examples(study, arm, out / "fig6-circle-examples.png"),
+                               lambda: circle_overview(study, arm, out / "circle-overview.png")])
 
 
 # --------------------------------------------------------------------------- figures

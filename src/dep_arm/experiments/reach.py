@@ -12,8 +12,9 @@ from dep_arm.experiments.plotting import (
     ARM, START, TARGET, arm_polyline, dep_axes, figure, project, ring, save, search_progress, steps_matrix,
     steps_text, time_colorbar, time_path, width, workspace,
 )
-from dep_arm.experiments.study import (Progress, SearchStudy, TrialSpec, add_robustness, point_columns,
-                                       prepare_out, run_trials, to_stderr, write_outputs)
+from dep_arm.experiments.study import (  # noqa: F401 (default_arm: the experiments' import of it)
+    Progress, SearchStudy, TrialSpec, default_arm, point_columns, run_study, to_stderr, write_outputs,
+)
 from dep_arm import paper
 from dep_arm.params import DEFAULT_STEPS, DepParams
 
@@ -22,12 +23,6 @@ if TYPE_CHECKING:
     from dep_arm.search.grid import Grid
 
 DEFAULT_TOLERANCE = paper.TOLERANCE
-
-
-def default_arm() -> Arm:
-    from dep_arm.kinematics import Arm, default_urdf_path
-
-    return Arm.from_urdf(default_urdf_path())
 
 
 def reach_specs(arm: Arm, protocol: protocols.ReachProtocol, tolerance: float,
@@ -71,28 +66,20 @@ def run_reach(
         out: folder for ``reach.csv``, ``reach.json``, the figures and (with ``record``) one
             recording per trial under ``recordings/``; None writes nothing.
     """
-    arm = arm or default_arm()
-    params = params or DepParams()
-    seed = protocols.check_seed(seed)
-    out = prepare_out(out) if out is not None else None
-    protocol = protocols.reach_protocol(arm, seed, n_starts, n_targets)
-    specs = reach_specs(arm, protocol, tolerance)
-    record_dir = out / "recordings" if (out is not None and record) else None
-    results, elapsed = run_trials(arm, specs, "reach", params=params, steps=steps, grid=grid, engine=engine,
-                                  record_dir=record_dir, progress=progress)
-    study = SearchStudy("reach", seed, results, [s.label for s in specs], elapsed, info={
-        "protocol": {"starts": protocol.starts.tolist(), "targets": protocol.targets.tolist(),
-                     "tolerance": tolerance, "steps": steps, "engine": engine,
-                     "sampling": "joint angles uniform within the limits, then FK; "
-                                 "numpy default_rng([seed, 0]) for starts, [seed, 1] for targets"},
-        "params": params.to_dict(),
-        "paper": {"trials": 100, "successes": 100, "tolerance": paper.TOLERANCE, "example_search_steps": [1541, 179]},
-    })
-    if robust:
-        add_robustness(study, arm, specs, progress)
-    if out is not None:
-        write_reach_outputs(study, arm, out)
-    return study
+    def plan(arm, seed, params):
+        protocol = protocols.reach_protocol(arm, seed, n_starts, n_targets)
+        return reach_specs(arm, protocol, tolerance), {
+            "protocol": {"starts": protocol.starts.tolist(), "targets": protocol.targets.tolist(),
+                         "tolerance": tolerance, "steps": steps, "engine": engine,
+                         "sampling": "joint angles uniform within the limits, then FK; "
+                                     "numpy default_rng([seed, 0]) for starts, [seed, 1] for targets"},
+            "params": params.to_dict(),
+            "paper": {"trials": 100, "successes": 100, "tolerance": paper.TOLERANCE,
+                      "example_search_steps": [1541, 179]},
+        }
+
+    return run_study("reach", arm, plan, seed=seed, params=params, steps=steps, grid=grid, engine=engine, out=out,
+                     record=record, progress=progress, robust=robust, outputs=write_reach_outputs)
 
 
 def write_reach_outputs(study: SearchStudy, arm: Arm, out: Path) -> None:

@@ -275,6 +275,48 @@ def run_trials(
     return results, time.perf_counter() - t0
 
 
+def default_arm() -> Arm:
+    """The paper's arm: the bundled 2-DOF planar URDF."""
+    from dep_arm.kinematics import Arm, default_urdf_path
+
+    return Arm.from_urdf(default_urdf_path())
+
+
+#: A study's trials: plan(arm, seed, params) -> (the trials, what the study's JSON says of its protocol).
+Plan = Callable[["Arm", int, "DepParams"], "tuple[list[TrialSpec], dict]"]
+
+
+def run_study(experiment: str, arm: Arm | None, plan: Plan, *, seed: int, params: DepParams | None, steps: int,
+              grid: Grid | None, engine: str, out: Path | str | None, record: bool, progress: Progress | None,
+              study_type: type[SearchStudy] = SearchStudy, reuse: Sequence[SearchResult] = (),
+              analyse: Callable[[SearchResult], dict] | None = None, robust: bool = False,
+              outputs: Callable[[SearchStudy, Arm, Path], None] | None = None, **fields) -> SearchStudy:
+    """What every search experiment does, in its order: the defaults (the paper's arm, DepParams()),
+    the seed and the results folder checked before any work, the trials of ``plan``, each searched
+    (:func:`run_trials`; recorded under ``out/recordings`` with ``record``), the study (a
+    ``study_type`` with ``fields``), each trial's ``analyse``, the solutions' robustness (with
+    ``robust``, :func:`add_robustness`), then ``outputs(study, arm, out)`` (with ``out``)."""
+    from dep_arm.experiments.protocols import check_seed
+    from dep_arm.params import DepParams
+
+    arm = arm or default_arm()
+    params = params or DepParams()
+    seed = check_seed(seed)
+    out = prepare_out(out) if out is not None else None
+    specs, info = plan(arm, seed, params)
+    record_dir = out / "recordings" if (out is not None and record) else None
+    results, elapsed = run_trials(arm, specs, experiment, params=params, steps=steps, grid=grid, engine=engine,
+                                  record_dir=record_dir, progress=progress, reuse=reuse)
+    study = study_type(experiment, seed, results, [s.label for s in specs], elapsed, info=info, **fields)
+    if analyse is not None:
+        study.analysis = [analyse(r) for r in results]
+    if robust:
+        add_robustness(study, arm, specs, progress)
+    if out is not None and outputs is not None:
+        outputs(study, arm, out)
+    return study
+
+
 def _same_search(r: SearchResult, spec: TrialSpec, params: DepParams, steps: int, grid: Grid) -> bool:
     from dep_arm.tasks import ReachTask
 

@@ -16,8 +16,8 @@ import numpy as np
 
 from dep_arm.experiments import protocols
 from dep_arm.experiments.plotting import figure, save
-from dep_arm.experiments.reach import default_arm, reach_specs
-from dep_arm.experiments.study import Progress, SearchStudy, prepare_out, run_trials, summary, to_stderr, write_outputs
+from dep_arm.experiments.reach import reach_specs
+from dep_arm.experiments.study import Progress, SearchStudy, run_study, summary, to_stderr, write_outputs
 from dep_arm.paper import TOLERANCE
 from dep_arm.params import DEFAULT_STEPS, DepParams
 
@@ -103,31 +103,30 @@ def run_tolerance(
         out: folder for ``tolerance.csv`` (one row per search), ``tolerance-summary.csv`` (one
             row per ε), ``tolerance.json`` and the figure; None writes nothing.
     """
-    arm = arm or default_arm()
-    params = params or DepParams()
-    seed = protocols.check_seed(seed)
     tolerances = check_tolerances(tolerances)
-    out = prepare_out(out) if out is not None else None
-    protocol = protocols.reach_protocol(arm, seed, n_starts, n_targets)
-    specs = []
-    for tol in tolerances:
-        for spec in reach_specs(arm, protocol, tol, prefix=f"tolerance-{tol:g}"):
-            spec.label["trial"] = len(specs)
-            specs.append(spec)
-    record_dir = out / "recordings" if (out is not None and record) else None
-    results, elapsed = run_trials(arm, specs, "tolerance", params=params, steps=steps, grid=grid, engine=engine,
-                                  record_dir=record_dir, progress=progress, reuse=reuse)
-    study = ToleranceStudy("tolerance", seed, results, [s.label for s in specs], elapsed, info={
-        "protocol": {"starts": protocol.starts.tolist(), "targets": protocol.targets.tolist(),
-                     "tolerances": list(tolerances), "steps": steps, "engine": engine,
-                     "pairs": "the first n_starts × n_targets of the reach protocol, the same for every ε"},
-        "params": params.to_dict(),
-        "paper": {"reduction_0.01_to_0.025": 0.75},
-    }, tolerances=tolerances)
-    if out is not None:
+
+    def plan(arm, seed, params):
+        protocol = protocols.reach_protocol(arm, seed, n_starts, n_targets)
+        specs = []
+        for tol in tolerances:
+            for spec in reach_specs(arm, protocol, tol, prefix=f"tolerance-{tol:g}"):
+                spec.label["trial"] = len(specs)
+                specs.append(spec)
+        return specs, {
+            "protocol": {"starts": protocol.starts.tolist(), "targets": protocol.targets.tolist(),
+                         "tolerances": list(tolerances), "steps": steps, "engine": engine,
+                         "pairs": "the first n_starts × n_targets of the reach protocol, the same for every ε"},
+            "params": params.to_dict(),
+            "paper": {"reduction_0.01_to_0.025": 0.75},
+        }
+
+    def outputs(study, arm, out):
         write_outputs(study, out, [lambda: tolerance_figure(study, out / "fig7-tolerance.png")],
                       extra_tables=[("tolerance-summary.csv", study.summary_rows())])
-    return study
+
+    return run_study("tolerance", arm, plan, seed=seed, params=params, steps=steps, grid=grid, engine=engine,
+                     out=out, record=record, progress=progress, study_type=ToleranceStudy, reuse=reuse,
+                     outputs=outputs, tolerances=tolerances)
 
 
 def paired_change(studies, low: float = BASELINE, high: float = RELAXED, resamples: int = 10_000,
