@@ -2,7 +2,10 @@
 engine, the first success verified by the reference rollout.
 
 - :mod:`.grid`, :mod:`.samplers` — the paper's C0 grid and the random and Sobol samplers;
-- :mod:`.engines` — the engines by name, whether they are compiled, one kernel call;
-- :mod:`.search` — the search loop and the checks it makes before it runs;
+- :mod:`.options` — :class:`~.options.SearchOptions`, how a search runs, checked on construction;
+- :mod:`.engines` — whether the engines are compiled, the tried candidates' paths (the engines by
+  name and one kernel call are :mod:`dep_arm.engine.select`'s);
+- :mod:`.search` — the checks a search makes before it runs (once: :func:`~.search.check_search`),
+  and the search loop;
 - :mod:`.result` — the frozen :class:`~.result.SearchResult` and the recorded candidate paths.
 """
