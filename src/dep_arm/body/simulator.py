@@ -9,7 +9,6 @@ resolve) raises :class:`~dep_arm.errors.SimulationError`; a result never holds a
 from __future__ import annotations
 
 import math
-import numbers
 import time
 from typing import NamedTuple
 
@@ -17,6 +16,7 @@ import numpy as np
 
 from dep_arm._interrupt import interruptible
 from dep_arm.body.result import PLANE_ROTATIONS, BodyOptions, BodyResult, BodyTrajectory
+from dep_arm.checks import is_real, is_whole
 from dep_arm.errors import ParameterError, SimulationError
 from dep_arm.numerics.fixed_order import matmul
 from dep_arm.params import DepParams
@@ -32,7 +32,7 @@ MIN_MASS_SCALE, MAX_MASS_SCALE = 0.1, 10.0
 
 
 def _real(value) -> bool:
-    return isinstance(value, numbers.Real) and not isinstance(value, bool) and math.isfinite(value)
+    return is_real(value) and math.isfinite(value)
 
 
 def check_options(arm, params: DepParams, options: BodyOptions) -> None:
@@ -78,7 +78,7 @@ def check_options(arm, params: DepParams, options: BodyOptions) -> None:
             raise ParameterError(name, value, "must be a finite number ≥ 0 (effort > 0), or None for the URDF's")
     n = arm.n_joints
     for push in options.pushes:
-        if isinstance(push.joint, bool) or not isinstance(push.joint, numbers.Integral) or not 0 <= push.joint < n:
+        if not is_whole(push.joint) or not 0 <= push.joint < n:
             raise ParameterError("push joint", push.joint, f"must be a joint index 0-{n - 1} or a name "
                                  f"({', '.join(arm.joint_names)})")
         if not _real(push.time) or not 0 <= push.time < options.seconds:
@@ -93,7 +93,7 @@ def check_options(arm, params: DepParams, options: BodyOptions) -> None:
                              "without it and the later ones)")
     for obstacle in options.obstacles:
         j = obstacle.joint
-        if isinstance(j, bool) or not isinstance(j, numbers.Integral) or not 0 <= j < n:
+        if not is_whole(j) or not 0 <= j < n:
             raise ParameterError("obstacle joint", j, f"must be a joint index 0-{n - 1} or a name "
                                  f"({', '.join(arm.joint_names)})")
         if arm.continuous[j]:

@@ -84,14 +84,12 @@ def _divergences(ax, study: BodyStudy) -> None:
                  fontsize=9, pad=40)
 
 
-def body_figure(study: BodyStudy, path: Path) -> Path:
-    """Mode frequencies (stacked bars) and the pushes' divergences, side by side."""
+def body_figure(study: BodyStudy, path: Path, effort: float) -> Path:
+    """Mode frequencies (stacked bars) and the pushes' divergences, side by side; ``effort``: the servos' [N m]."""
     fig = figure(14.5, 5.8)
     left, right = fig.subplots(1, 2, width_ratios=[1.35, 1])
     _bars(left, study)
     _divergences(right, study)
-    from dep_arm.experiments.body import SERVO_EFFORT
-
-    fig.suptitle(f"Plasticity rules through a simulated body: the paper's arm with {SERVO_EFFORT:g} N m servos, "
+    fig.suptitle(f"Plasticity rules through a simulated body: the paper's arm with {effort:g} N m servos, "
                  f"{study.seeds} seeds per cell, {study.seconds:g} s runs", fontsize=11)
     return save(fig, path)

@@ -13,9 +13,9 @@ from dep_arm.experiments.plotting import (
     START, TARGET, dep_axes, figure, project, save, search_progress, steps_matrix, steps_text, time_colorbar,
     time_path, workspace,
 )
-from dep_arm.experiments.reach import default_arm
-from dep_arm.experiments.study import (Progress, SearchStudy, TrialSpec, add_robustness, point_columns,
-                                       prepare_out, run_trials, to_stderr, write_outputs)
+from dep_arm.experiments.study import (Progress, SearchStudy, TrialSpec, point_columns, run_study, to_stderr,
+                                       write_outputs)
+from dep_arm import paper
 from dep_arm.params import DEFAULT_STEPS, DepParams
 
 if TYPE_CHECKING:
@@ -23,9 +23,9 @@ if TYPE_CHECKING:
     from dep_arm.search.grid import Grid
 
 #: ε on the mean squared radius error over one rotation [m²] (paper: 0.01).
-DEFAULT_TOLERANCE = 0.01
+DEFAULT_TOLERANCE = paper.TOLERANCE
 #: Joint 1 speed [rad/step]; the paper does not give it (DESIGN.md §2).
-DEFAULT_OMEGA = 2 * math.pi / 100
+DEFAULT_OMEGA = paper.OMEGA
 
 
 def circle_specs(arm: Arm, protocol: protocols.CircleProtocol, omega: float, tolerance: float,
@@ -52,11 +52,11 @@ def elbow_analysis(r) -> dict:
     DEP limit cycle (under the default "miss" rule such a window cannot succeed, so it is 0 or
     near it there). ``dep_amplitude_at_hit``: max |x_i| at the hit (0 after a decay).
     """
-    from dep_arm.drivers import DEGENERATE_SPEED, rotation_steps
+    from dep_arm.drivers import DEGENERATE_SPEED
     from dep_arm.numerics.fixed_order import row_norms
 
     x = r.rollout.x
-    T = rotation_steps(r.omega)
+    T = r.task.rotation_steps
     speed = row_norms(np.diff(x, axis=0)) if len(x) > 1 else np.zeros(0)  # speed[t-1] = |x^{t+1} − x^t|
     held = (speed[1:] < DEGENERATE_SPEED) | (speed[:-1] < DEGENERATE_SPEED)
     window = held[-T:] if len(held) else held
@@ -92,32 +92,27 @@ def run_circle(
             one recording per trial under ``recordings/``; None writes nothing.
         robust: also measure each solution's robustness (:func:`study.add_robustness`).
     """
-    arm = arm or default_arm()
-    params = params or DepParams()
-    seed = protocols.check_seed(seed)
-    out = prepare_out(out) if out is not None else None
-    protocol = protocols.circle_protocol(arm, seed, n_starts, n_radii)
-    specs = circle_specs(arm, protocol, omega, tolerance, degenerate)
-    record_dir = out / "recordings" if (out is not None and record) else None
-    results, elapsed = run_trials(arm, specs, "circle", params=params, steps=steps, grid=grid, engine=engine,
-                                  record_dir=record_dir, progress=progress)
-    study = SearchStudy("circle", seed, results, [s.label for s in specs], elapsed, info={
-        "protocol": {"starts": protocol.starts.tolist(), "radii": protocol.radii.tolist(),
-                     "radius_range": list(protocol.radius_range), "omega": omega, "tolerance": tolerance,
-                     "degenerate": degenerate,
-                     "steps": steps, "engine": engine,
-                     "sampling": "starts: joint angles uniform within the limits, then FK "
-                                 "(default_rng([seed, 3])); radii uniform in radius_range (default_rng([seed, 2]))"},
-        "params": params.to_dict(),
-        "paper": {"trials": 25, "successes": 25, "tolerance": 0.01, "example_search_steps": [50, 3412]},
-    })
-    study.analysis = [elbow_analysis(r) for r in results]
-    if robust:
-        add_robustness(study, arm, specs, progress)
-    if out is not None:
-        write_outputs(study, out, [lambda: circle_examples(study, arm, out / "fig6-circle-examples.png"),
-                                   lambda: circle_overview(study, arm, out / "circle-overview.png")])
-    return study
+    def plan(arm, seed, params):
+        protocol = protocols.circle_protocol(arm, seed, n_starts, n_radii)
+        return circle_specs(arm, protocol, omega, tolerance, degenerate), {
+            "protocol": {"starts": protocol.starts.tolist(), "radii": protocol.radii.tolist(),
+                         "radius_range": list(protocol.radius_range), "omega": omega, "tolerance": tolerance,
+                         "degenerate": degenerate, "steps": steps, "engine": engine,
+                         "sampling": "starts: joint angles uniform within the limits, then FK "
+                                     "(default_rng([seed, 3])); radii uniform in radius_range "
+                                     "(default_rng([seed, 2]))"},
+            "params": params.to_dict(),
+            "paper": {"trials": 25, "successes": 25, "tolerance": paper.TOLERANCE, "example_search_steps": [50, 3412]},
+        }
+
+    return run_study("circle", arm, plan, seed=seed, params=params, steps=steps, grid=grid, engine=engine, out=out,
+                     record=record, progress=progress, analyse=elbow_analysis, robust=robust,
+                     outputs=write_circle_outputs)
+
+
+def write_circle_outputs(study: SearchStudy, arm: Arm, out: Path) -> None:
+    write_outputs(study, out, [lambda: circle_examples(study, arm, out / "fig6-circle-examples.png"),
+                               lambda: circle_overview(study, arm, out / "circle-overview.png")])
 
 
 # --------------------------------------------------------------------------- figures
@@ -147,7 +142,7 @@ def circle_examples(study: SearchStudy, arm: Arm, path: Path, count: int = 3) ->
         a, b, c = axes[row]
         search_progress(a, r, "m²")
         found_text = f"found at search step {r.search_steps}" if r.found else "not found"
-        a.set_title(f"(A) trial {k}, r = {r.radius:.3f} m: {found_text} — {why}", fontsize=9)
+        a.set_title(f"(A) trial {k}, r = {r.task.radius:.3f} m: {found_text} — {why}", fontsize=9)
         steps = r.rollout.steps
         dep_axes(b)
         lines = time_path(b, r.rollout.x, linewidth=0.8)
@@ -164,8 +159,8 @@ def circle_examples(study: SearchStudy, arm: Arm, path: Path, count: int = 3) ->
         b.set_title(f"(B) DEP space, {steps_text(steps)}" + (" to the hit" if r.found else "") + how, fontsize=9)
         workspace(c, arm)
         ring = np.linspace(0, 2 * math.pi, 256)
-        c.plot(r.radius * np.cos(ring), r.radius * np.sin(ring), "--", color=TARGET, linewidth=1,
-               label=f"r = {r.radius:.3f} m", zorder=1)
+        c.plot(r.task.radius * np.cos(ring), r.task.radius * np.sin(ring), "--", color=TARGET, linewidth=1,
+               label=f"r = {r.task.radius:.3f} m", zorder=1)
         lines = time_path(c, project(arm, r.rollout.ee), linewidth=0.8)
         c.plot(*project(arm, r.start)[0], "o", color=START, markersize=8, zorder=4, label="start")
         c.legend(loc="lower left", fontsize=7)

@@ -19,7 +19,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from dep_arm.errors import DepArmError
+from dep_arm._files import ensure_out, prepare_out  # noqa: F401 (the experiments' import of them)
+from dep_arm.errors import DepArmError, OutputFolderError  # noqa: F401
 
 if TYPE_CHECKING:
     from dep_arm.kinematics import Arm
@@ -34,10 +35,6 @@ class ExperimentError(DepArmError):
     """An experiment cannot run as asked (its inputs or where its results go)."""
 
 
-class OutputFolderError(ExperimentError):
-    """The folder for an experiment's results cannot be created or written."""
-
-
 def to_stderr(line: str) -> None:
     """The default progress: one line per trial on stderr (stdout stays for ``--json``)."""
     print(line, file=sys.stderr, flush=True)
@@ -45,37 +42,6 @@ def to_stderr(line: str) -> None:
 
 def quiet(line: str) -> None:
     """Progress that prints nothing."""
-
-
-def prepare_out(out: Path | str) -> Path:
-    """Check, before any work, that results can be written to folder ``out``; return it absolute.
-
-    Creates nothing (:func:`ensure_out` does, when the first result is written), so a request
-    refused later leaves no folder behind.
-
-    Raises:
-        OutputFolderError: ``out`` is a file, or cannot be created or written.
-    """
-    out = Path(out).expanduser().absolute()
-    if out.exists() and not out.is_dir():
-        raise OutputFolderError(f"--out {str(out)!r} is a file, not a folder: give a folder for the results")
-    from dep_arm._files import nearest_existing, writable_folder
-
-    if not writable_folder(out):
-        raise OutputFolderError(f"cannot write results to {str(out)!r} ({str(nearest_existing(out))!r} is not a "
-                                "writable folder); choose a folder you can write with --out")
-    return out
-
-
-def ensure_out(out: Path) -> Path:
-    """Create the results folder checked by :func:`prepare_out` (OutputError if that fails now)."""
-    from dep_arm.errors import OutputError, describe_os_error
-
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as error:
-        raise OutputError(f"cannot create the results folder {str(out)!r} ({describe_os_error(error)})") from None
-    return out
 
 
 @dataclass(frozen=True)
@@ -309,11 +275,53 @@ def run_trials(
     return results, time.perf_counter() - t0
 
 
+def default_arm() -> Arm:
+    """The paper's arm: the bundled 2-DOF planar URDF."""
+    from dep_arm.kinematics import Arm, default_urdf_path
+
+    return Arm.from_urdf(default_urdf_path())
+
+
+#: A study's trials: plan(arm, seed, params) -> (the trials, what the study's JSON says of its protocol).
+Plan = Callable[["Arm", int, "DepParams"], "tuple[list[TrialSpec], dict]"]
+
+
+def run_study(experiment: str, arm: Arm | None, plan: Plan, *, seed: int, params: DepParams | None, steps: int,
+              grid: Grid | None, engine: str, out: Path | str | None, record: bool, progress: Progress | None,
+              study_type: type[SearchStudy] = SearchStudy, reuse: Sequence[SearchResult] = (),
+              analyse: Callable[[SearchResult], dict] | None = None, robust: bool = False,
+              outputs: Callable[[SearchStudy, Arm, Path], None] | None = None, **fields) -> SearchStudy:
+    """What every search experiment does, in its order: the defaults (the paper's arm, DepParams()),
+    the seed and the results folder checked before any work, the trials of ``plan``, each searched
+    (:func:`run_trials`; recorded under ``out/recordings`` with ``record``), the study (a
+    ``study_type`` with ``fields``), each trial's ``analyse``, the solutions' robustness (with
+    ``robust``, :func:`add_robustness`), then ``outputs(study, arm, out)`` (with ``out``)."""
+    from dep_arm.experiments.protocols import check_seed
+    from dep_arm.params import DepParams
+
+    arm = arm or default_arm()
+    params = params or DepParams()
+    seed = check_seed(seed)
+    out = prepare_out(out) if out is not None else None
+    specs, info = plan(arm, seed, params)
+    record_dir = out / "recordings" if (out is not None and record) else None
+    results, elapsed = run_trials(arm, specs, experiment, params=params, steps=steps, grid=grid, engine=engine,
+                                  record_dir=record_dir, progress=progress, reuse=reuse)
+    study = study_type(experiment, seed, results, [s.label for s in specs], elapsed, info=info, **fields)
+    if analyse is not None:
+        study.analysis = [analyse(r) for r in results]
+    if robust:
+        add_robustness(study, arm, specs, progress)
+    if out is not None and outputs is not None:
+        outputs(study, arm, out)
+    return study
+
+
 def _same_search(r: SearchResult, spec: TrialSpec, params: DepParams, steps: int, grid: Grid) -> bool:
     from dep_arm.tasks import ReachTask
 
     task = spec.task
-    return (isinstance(task, ReachTask) and r.task == "reach" and np.array_equal(r.start, spec.start)
+    return (isinstance(task, ReachTask) and r.kind == "reach" and np.array_equal(r.start, spec.start)
             and np.array_equal(r.target, task.target) and r.tolerance == task.tolerance and r.params == params
             and r.rollout_steps == steps and r.grid == grid)
 
