@@ -47,7 +47,7 @@ def check_options(arm, params: DepParams, options: BodyOptions) -> None:
         raise ParameterError("c0", options.c0, f"must be one of {', '.join(C0_CHOICES)}, or None for the rule's own")
     for name, low, top in (("timedist", 0, MAX_TIMEDIST), ("smoothing", 1, MAX_SMOOTHING)):
         value = getattr(options, name)
-        if isinstance(value, bool) or not isinstance(value, numbers.Integral) or not low <= value <= top:
+        if not is_whole(value) or not low <= value <= top:
             raise ParameterError(name, value, f"must be a whole number of ticks in [{low}, {top}] (dep.cpp's range)")
     if not _real(options.mass_scale) or not MIN_MASS_SCALE <= options.mass_scale <= MAX_MASS_SCALE:
         raise ParameterError("mass_scale", options.mass_scale,
