@@ -156,14 +156,27 @@ Delta = Annotated[Optional[float], typer.Option("--delta", help="Relative size o
                                                 callback=finite("delta"), show_default=False)]
 Sigma = Annotated[Optional[float], typer.Option("--sigma", help="σ of the noise perturbation [DEP units].",
                                                 callback=finite("sigma"), show_default=False)]
-Sampler = Annotated[Optional[str], typer.Option(help="C0 candidates: grid (the paper's), random or sobol "
-                                                     "(default: grid for ≤ 2 joints, sobol beyond).",
+Sampler = Annotated[Optional[str], typer.Option(help="C0 candidates: grid (the paper's), random, sobol, or cmaes "
+                                                     "(a continuous CMA-ES search of [grid-low, grid-high]^(n×n) on "
+                                                     "the task error; pip install 'dep_arm[cmaes]') (default: grid "
+                                                     "for ≤ 2 joints, sobol beyond).",
                                                 show_default=False)]
+# The search commands' --grid-size: None when not given, so that a sampler without a grid refuses it.
+SearchGridSize = Annotated[Optional[int], typer.Option("--grid-size", help="Values per C0 entry of the grid sampler "
+                                                                           "(paper: 8).", min=1, show_default=False)]
+CmaesSigma = Annotated[Optional[float], typer.Option("--cmaes-sigma", help="Initial step size σ0 of --sampler cmaes "
+                                                                           "[C0 units] (default 0.5).",
+                                                     callback=finite("cmaes-sigma"), show_default=False)]
+CmaesPopulation = Annotated[Optional[int], typer.Option("--cmaes-population",
+                                                        help="Candidates per generation of --sampler cmaes (default "
+                                                             "4 + ⌊3 ln n²⌋, doubled at each restart).",
+                                                        min=2, show_default=False)]
 Candidates = Annotated[Optional[int], typer.Option("--candidates",
-                                                   help="Candidate budget of the random and sobol samplers "
+                                                   help="Candidate budget (rollouts) of the random, sobol and cmaes "
+                                                        "samplers "
                                                         "(default 4096).",
                                                    min=1, show_default=False)]
-Seed = Annotated[int, typer.Option("--seed", help="Seed of the random and sobol samplers.", min=0)]
+Seed = Annotated[int, typer.Option("--seed", help="Seed of the random, sobol and cmaes samplers.", min=0)]
 Engine = Annotated[str, typer.Option(help="Search kernel: simd (fast, SIMD lanes) or scalar "
                                           "(one candidate per thread); both bit-identical to the reference.")]
 

@@ -15,8 +15,9 @@ from typing import Annotated, Optional
 import typer
 
 from dep_arm_cli.common import (
-    Bias, Candidates, CReset, Delta, EeFrame, Engine, GridHigh, GridLow, GridSize, Json, Kappa, NoRecord, Objective,
-    Perturb, Record, RecordCandidates, Rho, Robot, Robust, Sampler, Seed, Sigma, Start, Steps, Tau, Tolerance, Urdf,
+    Bias, Candidates, CmaesPopulation, CmaesSigma, CReset, Delta, EeFrame, Engine, GridHigh, GridLow, GridSize, Json,
+    Kappa, NoRecord, Objective, Perturb, Record, RecordCandidates, Rho, Robot, Robust, Sampler, SearchGridSize, Seed,
+    Sigma, Start, Steps, Tau, Tolerance, Urdf,
     dep_params, echo_json, echo_recording, finite, given, load_arm, parse_point, robust_options,
 )
 from dep_arm_cli.guard import EXIT_NOT_FOUND, EXIT_OUTPUT, fail, strict_json
@@ -43,8 +44,9 @@ def _run(task_name: str, *, start, urdf, ee_frame, robot, steps, params, grid_ar
     check_engine(engine)
     start_point = parse_point(start)
     arm = load_arm(urdf, ee_frame, robot)
-    size, low, high, sampler, candidates, seed = grid_args
-    grid = make_sampler(sampler, arm.n_joints, candidates=candidates, seed=seed, grid_size=size, low=low, high=high)
+    size, low, high, sampler, candidates, seed, cmaes_sigma, cmaes_population = grid_args
+    grid = make_sampler(sampler, arm.n_joints, candidates=candidates, seed=seed, grid_size=size, low=low, high=high,
+                        cmaes_sigma=cmaes_sigma, cmaes_population=cmaes_population)
     task = make_task(arm, start_point)
     options = dict(grid=grid, engine=engine, objective=objective, robust=robust, **given(steps=steps))
     bar = _progress_bar(as_json)
@@ -100,12 +102,14 @@ def reach(
     record: Record = None,
     no_record: NoRecord = False,
     record_candidates: RecordCandidates = 0,
-    grid_size: GridSize = 8,
+    grid_size: SearchGridSize = None,
     grid_low: GridLow = -1.0,
     grid_high: GridHigh = 1.0,
     sampler: Sampler = None,
     candidates: Candidates = None,
     seed: Seed = 0,
+    cmaes_sigma: CmaesSigma = None,
+    cmaes_population: CmaesPopulation = None,
     objective: Objective = "first",
     robust: Robust = None,
     perturb: Perturb = None,
@@ -131,7 +135,7 @@ def reach(
 
     _run("reach", start=start, urdf=urdf, ee_frame=ee_frame, robot=robot, steps=steps,
          params=dep_params(tau, kappa, rho, h, c_reset),
-         grid_args=(grid_size, grid_low, grid_high, sampler, candidates, seed),
+         grid_args=(grid_size, grid_low, grid_high, sampler, candidates, seed, cmaes_sigma, cmaes_population),
          record=record, no_record=no_record, record_candidates=record_candidates, as_json=as_json,
          engine=engine, make_task=make_task, objective=objective,
          robust=robust_options(robust, perturb, delta, sigma, objective))
@@ -161,12 +165,14 @@ def circle(
     record: Record = None,
     no_record: NoRecord = False,
     record_candidates: RecordCandidates = 0,
-    grid_size: GridSize = 8,
+    grid_size: SearchGridSize = None,
     grid_low: GridLow = -1.0,
     grid_high: GridHigh = 1.0,
     sampler: Sampler = None,
     candidates: Candidates = None,
     seed: Seed = 0,
+    cmaes_sigma: CmaesSigma = None,
+    cmaes_population: CmaesPopulation = None,
     objective: Objective = "first",
     robust: Robust = None,
     perturb: Perturb = None,
@@ -187,7 +193,7 @@ def circle(
 
     _run("circle", start=start, urdf=urdf, ee_frame=ee_frame, robot=robot, steps=steps,
          params=dep_params(tau, kappa, rho, h, c_reset),
-         grid_args=(grid_size, grid_low, grid_high, sampler, candidates, seed),
+         grid_args=(grid_size, grid_low, grid_high, sampler, candidates, seed, cmaes_sigma, cmaes_population),
          record=record, no_record=no_record, record_candidates=record_candidates, as_json=as_json,
          engine=engine, make_task=make_task, objective=objective,
          robust=robust_options(robust, perturb, delta, sigma, objective))
@@ -223,6 +229,11 @@ def coverage(
     from dep_arm.runs import run_coverage
     from dep_arm.search.samplers import make_sampler
 
+    if sampler == "cmaes":
+        from dep_arm.errors import ParameterError
+
+        raise ParameterError("--sampler", sampler, "adapts its candidates to one task's errors; a coverage map needs "
+                             "a fixed candidate set: use grid, random or sobol")
     params = dep_params(tau, kappa, rho, h, c_reset)
     start_point = parse_point(start)
     arm = Arm.from_urdf(urdf or default_urdf_path(), ee_frame=ee_frame)

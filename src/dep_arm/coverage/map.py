@@ -171,6 +171,9 @@ def coverage_map(
     if grid.n != arm.n_joints:
         raise ParameterError("grid.n", grid.n, f"must equal the arm's {arm.n_joints} actuated joints")
     check_searchable(grid)
+    if getattr(grid, "adaptive", False):
+        raise ParameterError("sampler", grid.kind, "adapts its candidates to one task's errors; a coverage map needs "
+                             "a fixed candidate set: use grid, random or sobol")
     r_min, r_max = arm.reach_range
     N = check_cells(r_min, r_max, float(resolution), numba.get_num_threads())
     start = as_point(start, "start")

@@ -3,6 +3,8 @@
 Every sampler has the grid's interface: ``n``, ``len()``, ``candidates(start, stop)`` in a fixed
 order (deterministic for a given seed), so ``search_steps`` keeps its meaning — the 1-based
 position of the solution in the sampler's order — and ``describe()`` for the JSON record.
+The continuous search (``cmaes``, :mod:`dep_arm.search.cmaes`) is adaptive: its order depends on
+the errors the search tells it, and it needs the optional ``cmaes`` package.
 """
 
 from __future__ import annotations
@@ -15,7 +17,7 @@ import numpy as np
 from dep_arm.errors import ParameterError
 from dep_arm.search.grid import Grid, check_candidate_count
 
-SAMPLERS = ("grid", "random", "sobol")
+SAMPLERS = ("grid", "random", "sobol", "cmaes")
 #: Default candidate budget of the random and Sobol samplers [candidates].
 DEFAULT_BUDGET = 4096
 
@@ -78,17 +80,33 @@ class SobolSampler(_Sampled):
 
 
 def make_sampler(kind: str | None, n: int, *, candidates: int | None = None, seed: int = 0,
-                 grid_size: int = 8, low: float = -1.0, high: float = 1.0):
+                 grid_size: int | None = None, low: float = -1.0, high: float = 1.0,
+                 cmaes_sigma: float | None = None, cmaes_population: int | None = None):
     """The sampler ``kind`` for n neurons; ``None`` picks the default for n: the paper's grid for
-    n ≤ 2 (4,096 candidates), Sobol beyond (8^(n²) is 1.3 × 10⁸ for n = 3)."""
+    n ≤ 2 (4,096 candidates), Sobol beyond (8^(n²) is 1.3 × 10⁸ for n = 3). ``grid_size`` (None:
+    8) is the grid's; ``cmaes_sigma`` and ``cmaes_population`` are the continuous search's."""
     if kind is None:
         kind = "grid" if n <= 2 else "sobol"
+    if kind != "cmaes":
+        for name, value in (("cmaes sigma", cmaes_sigma), ("cmaes population", cmaes_population)):
+            if value is not None:
+                raise ParameterError(name, value, f"applies to the cmaes sampler only (the sampler is {kind})")
     if kind == "grid":
         if candidates is not None:
             raise ParameterError("candidates", candidates, "applies to the random and sobol samplers; "
                                  "the grid's size is --grid-size ** (n*n)")
-        return Grid(n, grid_size, low, high)
+        return Grid(n, 8 if grid_size is None else grid_size, low, high)
     if kind in ("random", "sobol"):
         cls = RandomSampler if kind == "random" else SobolSampler
         return cls(n, DEFAULT_BUDGET if candidates is None else candidates, seed, low, high)
+    if kind == "cmaes":
+        if grid_size is not None:
+            raise ParameterError("grid size", grid_size, "applies to the grid sampler; cmaes searches the continuous "
+                                 "box [grid-low, grid-high]^(n×n) (its budget is --candidates)")
+        from dep_arm.search.cmaes import CmaesSampler
+
+        options = {name: value for name, value in (("sigma", cmaes_sigma), ("population", cmaes_population))
+                   if value is not None}
+        return CmaesSampler(n, DEFAULT_BUDGET if candidates is None else candidates, seed, low=low, high=high,
+                            **options)
     raise ParameterError("sampler", kind, f"must be one of {', '.join(SAMPLERS)}")

@@ -133,6 +133,9 @@ def check_search(arm: Arm, task, start, params: DepParams | None = None, *, step
     if grid.n != arm.n_joints:
         raise ParameterError("grid.n", grid.n, f"must equal the arm's {arm.n_joints} actuated joints")
     check_searchable(grid)
+    if getattr(grid, "adaptive", False) and objective == "fastest":
+        raise ParameterError("objective", objective, f"needs every candidate simulated to its end; the {grid.kind} "
+                             "sampler minimises the task error: use --objective first or robust")
     if isinstance(task, CircleTask) and steps < task.rotation_steps:
         raise ParameterError("steps", steps, f"is shorter than one rotation of the circle (T = {task.rotation_steps} "
                              f"steps at omega = {task.omega:g} rad/step), so no window can be scored; give at "
@@ -283,6 +286,8 @@ def search(
         hits.append(hit[:used])
         bests.append(best[:used])
         tried += used
+        if getattr(grid, "adaptive", False):  # the continuous search chooses its next candidates from these
+            grid.tell(tried - used, best[:used])
         if progress:
             progress(tried, total)
     candidate_hit = np.concatenate(hits)
