@@ -35,6 +35,8 @@ def test_the_ids_are_registered_and_make_vec_gives_the_batched_env():
     assert isinstance(gym.make_vec("dep_arm/Reach-v0", num_envs=3, steps=STEPS), ReachVectorEnv)
     assert gym.make("dep_arm/Circle-v0", steps=STEPS).unwrapped.spec.id == "dep_arm/Circle-v0"
     assert isinstance(gym.make("dep_arm/ReachSequence-v0").unwrapped, ReachSequenceEnv)
+    fixed = gym.make_vec("dep_arm/Reach-v0", num_envs=2, steps=STEPS, start=[0.6, 0.3])
+    np.testing.assert_array_equal(fixed.reset(seed=1)[0]["observation"], [[0.6, 0.3, 0.0]] * 2)
 
 
 def test_a_reach_episode_is_the_reference_rollout(arm):

@@ -112,6 +112,15 @@ class ReachProblem:
         check_moving_start(x0, self.params, position)
         return q_start, x0
 
+    def fixed_start(self, position):
+        """(position, q_start, x0) of a fixed start [m], or None for none; checked now."""
+        if position is None:
+            return None
+        from dep_arm.tasks import as_point
+
+        position = as_point(position, "start")
+        return (position, *self.start(position))
+
     def random_start(self, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(position, q_start, x0) of a random start from which DEP moves."""
         for _ in range(MAX_REDRAWS):

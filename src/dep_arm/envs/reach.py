@@ -50,15 +50,17 @@ class ReachEnv(gym.Env):
         tolerance: ε [m] (paper: 0.01).
         reward: "dense" (−distance [m]) or "sparse" (0 / −1).
         tau, kappa, rho, h, c_reset: DEP parameters (default: :class:`~dep_arm.params.DepParams`).
+        start: a fixed start ee0 for every episode [m] (None: drawn at each reset).
     """
 
     metadata = {"render_modes": []}
 
     def __init__(self, arm=None, ee_frame=None, steps=None, tolerance=0.01, reward="dense", tau=None, kappa=None,
-                 rho=None, h=None, c_reset=False, render_mode=None):
+                 rho=None, h=None, c_reset=False, start=None, render_mode=None):
         if render_mode is not None:
             raise ParameterError("render_mode", render_mode, "must be None: open a search's recording to see a rollout")
         self.problem = ReachProblem.build(arm, ee_frame, tolerance, tau, kappa, rho, h, c_reset)
+        self.fixed_start = self.problem.fixed_start(start)
         self.steps = check_steps("steps", default_steps() if steps is None else steps)
         self.reward_kind = check_reward(reward)
         self.render_mode = None
@@ -88,6 +90,8 @@ class ReachEnv(gym.Env):
         if "start" in options:
             self._start = as_point(options["start"], "start")
             _, self._x0 = self.problem.start(self._start)
+        elif self.fixed_start is not None:
+            self._start, _, self._x0 = self.fixed_start
         else:
             self._start, _, self._x0 = self.problem.random_start(self.np_random)
         if "target" in options:

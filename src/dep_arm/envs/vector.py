@@ -34,7 +34,7 @@ class ReachVectorEnv(gym.vector.VectorEnv):
     metadata = {"render_modes": [], "autoreset_mode": AutoresetMode.SAME_STEP}
 
     def __init__(self, num_envs: int, arm=None, ee_frame=None, steps=None, tolerance=0.01, reward="dense", tau=None,
-                 kappa=None, rho=None, h=None, c_reset=False, render_mode=None, max_episode_steps=None):
+                 kappa=None, rho=None, h=None, c_reset=False, start=None, render_mode=None, max_episode_steps=None):
         if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
             raise ParameterError("num_envs", num_envs, "must be a whole number ≥ 1")
         if render_mode is not None:
@@ -42,6 +42,7 @@ class ReachVectorEnv(gym.vector.VectorEnv):
         if max_episode_steps not in (None, 1):
             raise ParameterError("max_episode_steps", max_episode_steps, "must be 1 or None: an episode is one step")
         self.problem = ReachProblem.build(arm, ee_frame, tolerance, tau, kappa, rho, h, c_reset)
+        self.fixed_start = self.problem.fixed_start(start)
         self.steps = check_steps("steps", default_steps() if steps is None else steps)
         self.reward_kind = check_reward(reward)
         self.num_envs = int(num_envs)
@@ -58,7 +59,7 @@ class ReachVectorEnv(gym.vector.VectorEnv):
         return reach_reward(achieved_goal, desired_goal, self.problem.tolerance, self.reward_kind)
 
     def _new_context(self, i: int) -> None:
-        start, _, x0 = self.problem.random_start(self._rngs[i])
+        start, _, x0 = self.fixed_start or self.problem.random_start(self._rngs[i])
         self._starts[i], self._x0[i] = start, x0
         self._targets[i] = self.problem.random_position(self._rngs[i])
 
