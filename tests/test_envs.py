@@ -36,7 +36,7 @@ def test_the_ids_are_registered_and_make_vec_gives_the_batched_env():
     assert gym.make("dep_arm/Circle-v0", steps=STEPS).unwrapped.spec.id == "dep_arm/Circle-v0"
     assert isinstance(gym.make("dep_arm/ReachSequence-v0").unwrapped, ReachSequenceEnv)
     fixed = gym.make_vec("dep_arm/Reach-v0", num_envs=2, steps=STEPS, start=[0.6, 0.3])
-    np.testing.assert_array_equal(fixed.reset(seed=1)[0]["observation"], [[0.6, 0.3, 0.0]] * 2)
+    np.testing.assert_array_equal(fixed.reset(seed=1)[0]["observation"][:, :3], [[0.6, 0.3, 0.0]] * 2)
 
 
 def test_a_reach_episode_is_the_reference_rollout(arm):
@@ -90,7 +90,7 @@ def test_the_vector_env_equals_a_loop_of_single_envs_step_for_step():
                 np.testing.assert_array_equal(iv["final_obs"][i][key], il["final_obs"][i][key])
         for key in il["final_info"]:
             np.testing.assert_array_equal(iv["final_info"][key], il["final_info"][key])
-    assert rv.dtype == np.float64 and ov["observation"].shape == (N, 3)
+    assert rv.dtype == np.float64 and ov["observation"].shape == (N, 5)  # ee0 [m] and x0
 
 
 def test_the_sequence_env_carries_the_dep_state_on_as_the_reference_stepper(arm):

@@ -12,7 +12,7 @@ desired goal is (r, 0); the achieved goal is (ρ̄, s) of the rollout's best win
 ``compute_reward`` is −((a₀ − g₀)² + (a₁ − g₁)²): for the episode's own goal, −(the best window's
 mean squared radius error), to rounding (the kernel sums its window as a running sum). A rollout
 with no window scored (DEP at rest, eq 12 degenerate) achieves (0, the largest spread).
-The observation is the start ee0 [m]; ``info["is_success"]`` is the search's verdict.
+The observation is the start ee0 [m] and DEP's x0; ``info["is_success"]`` is the search's verdict.
 """
 
 from __future__ import annotations
@@ -62,7 +62,7 @@ class CircleEnv(gym.Env):
         self.spread_max = float(self.problem.arm.reach_range[1]) * 2
         self.action_space = spaces.Box(-1.0, 1.0, (n, n), dtype=np.float64)
         goal = spaces.Box(np.zeros(2), np.full(2, self.spread_max), dtype=np.float64)
-        self.observation_space = spaces.Dict({"observation": spaces.Box(*self.problem.position_bounds(),
+        self.observation_space = spaces.Dict({"observation": spaces.Box(*self.problem.context_bounds(),
                                                                         dtype=np.float64),
                                               "achieved_goal": goal, "desired_goal": goal})
         self._task = None
@@ -80,7 +80,8 @@ class CircleEnv(gym.Env):
         return make_circle_task(self.problem.arm, self._q_start, radius, self.omega, self.tolerance, self.degenerate)
 
     def _obs(self, achieved) -> dict:
-        return {"observation": self._start.copy(), "achieved_goal": np.array(achieved, dtype=np.float64),
+        return {"observation": np.concatenate([self._start, self._x0]),
+                "achieved_goal": np.array(achieved, dtype=np.float64),
                 "desired_goal": np.array([self._task.radius, 0.0])}
 
     def reset(self, *, seed=None, options=None):

@@ -1,12 +1,13 @@
 """What every environment shares: the arm, DEP's parameters, reachable starts and targets, and the
 reward of a distance.
 
-A start is an end-effector position ee0 [m]; the DEP state starts where the search starts it
+A start given as an end-effector position ee0 [m] is posed where the search poses it
 (:func:`dep_arm.search.search.start_pose`: IK of ee0, then x0 = driver⁻¹(θ0)), so a C0 that
 ``dep-arm reach --start … --target …`` finds solves the environment's episode with that start and
 target, and the other way round. Random starts and targets are drawn as the experiments' protocols
 draw them (:mod:`dep_arm.experiments.protocols`): joint angles uniform within the limits, then
-forward kinematics, so every position is one the arm attains.
+forward kinematics, so every position is one the arm attains; a random start keeps its drawn pose
+(x0 is in the observation).
 """
 
 from __future__ import annotations
@@ -122,14 +123,20 @@ class ReachProblem:
         return (position, *self.start(position))
 
     def random_start(self, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(position, q_start, x0) of a random start from which DEP moves."""
+        """(position, q_start, x0) of a random start pose from which DEP moves: joint angles uniform
+        within the limits (no IK: ~10 ms a call, which would dominate a batch's reset; so where
+        two poses reach ee0, the observation's x0 says which one this is)."""
         for _ in range(MAX_REDRAWS):
-            position = self.random_position(rng)
-            try:
-                return (position, *self.start(position))
-            except ParameterError:
-                continue
+            q_start = rng.uniform(self.arm.lower, self.arm.upper)
+            x0 = ReachDriver().initial_input(q_start, self.joints)
+            if self.params.h != 0.0 or np.any(x0):
+                return self.arm.fk(q_start), q_start, x0
         raise ParameterError("start", "random", f"no start in {MAX_REDRAWS} draws lets DEP move")
+
+    def context_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """Bounds of a context observation, (ee0 [m], x0): x0 = driver⁻¹(θ0) lies in [-1, 1]."""
+        low, high = self.position_bounds()
+        return np.concatenate([low, -np.ones(self.n)]), np.concatenate([high, np.ones(self.n)])
 
     def check_action(self, action) -> np.ndarray:
         """The action as C0, a float64 (n, n) copy; ParameterError unless finite with that shape."""

@@ -7,8 +7,8 @@ and the episode terminates. The rollout is the SIMD engine's (:mod:`dep_arm.envs
 step is the search kernel's, and the reference stepper's (tested).
 
 Goal-conditioned, as Gymnasium-Robotics' GoalEnv: the observation is a Dict of ``observation``
-(the start ee0 [m]), ``desired_goal`` (the target [m]) and ``achieved_goal`` (after the step, the
-rollout's closest point to the target [m]; before it, ee0). The reward is
+(the context: the start ee0 [m] and DEP's x0), ``desired_goal`` (the target [m]) and
+``achieved_goal`` (after the step, the rollout's closest point to the target [m]; before it, ee0). The reward is
 ``compute_reward(achieved_goal, desired_goal, info)``: dense, −|achieved − desired| [m], which for
 the episode's own target is −(the rollout's least distance); sparse, 0 within ε and −1 otherwise.
 Relabelled with its own achieved goal (HER), a rollout scores 0 — true, since it passed through it.
@@ -24,9 +24,11 @@ from dep_arm.envs.problem import ReachProblem, check_reward, check_steps, defaul
 from dep_arm.errors import ParameterError
 
 
-def goal_space(low, high) -> spaces.Dict:
-    box = spaces.Box(low, high, dtype=np.float64)
-    return spaces.Dict({"observation": box, "achieved_goal": box, "desired_goal": box})
+def goal_space(problem) -> spaces.Dict:
+    """observation (ee0 [m], x0), achieved and desired goals [m]."""
+    box = spaces.Box(*problem.position_bounds(), dtype=np.float64)
+    context = spaces.Box(*problem.context_bounds(), dtype=np.float64)
+    return spaces.Dict({"observation": context, "achieved_goal": box, "desired_goal": box})
 
 
 def reach_reward(achieved_goal, desired_goal, tolerance: float, kind: str) -> np.ndarray:
@@ -66,7 +68,7 @@ class ReachEnv(gym.Env):
         self.render_mode = None
         n = self.problem.n
         self.action_space = spaces.Box(-1.0, 1.0, (n, n), dtype=np.float64)
-        self.observation_space = goal_space(*self.problem.position_bounds())
+        self.observation_space = goal_space(self.problem)
         self._start = self._target = self._x0 = None
 
     def compute_reward(self, achieved_goal, desired_goal, info=None) -> np.ndarray:
@@ -74,8 +76,8 @@ class ReachEnv(gym.Env):
         return reach_reward(achieved_goal, desired_goal, self.problem.tolerance, self.reward_kind)
 
     def _obs(self, achieved) -> dict:
-        return {"observation": self._start.copy(), "achieved_goal": np.array(achieved, dtype=np.float64),
-                "desired_goal": self._target.copy()}
+        return {"observation": np.concatenate([self._start, self._x0]),
+                "achieved_goal": np.array(achieved, dtype=np.float64), "desired_goal": self._target.copy()}
 
     def reset(self, *, seed=None, options=None):
         """A new context: ``options`` may fix ``start`` and ``target`` (2 or 3 coordinates [m]);

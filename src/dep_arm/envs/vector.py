@@ -49,7 +49,7 @@ class ReachVectorEnv(gym.vector.VectorEnv):
         self.render_mode = None
         n = self.problem.n
         self.single_action_space = gym.spaces.Box(-1.0, 1.0, (n, n), dtype=np.float64)
-        self.single_observation_space = goal_space(*self.problem.position_bounds())
+        self.single_observation_space = goal_space(self.problem)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self._rngs = [seeding.np_random()[0] for _ in range(self.num_envs)]
@@ -64,7 +64,8 @@ class ReachVectorEnv(gym.vector.VectorEnv):
         self._targets[i] = self.problem.random_position(self._rngs[i])
 
     def _obs(self, achieved) -> dict:
-        return {"observation": self._starts.copy(), "achieved_goal": np.array(achieved, dtype=np.float64),
+        return {"observation": np.concatenate([self._starts, self._x0], axis=1),
+                "achieved_goal": np.array(achieved, dtype=np.float64),
                 "desired_goal": self._targets.copy()}
 
     def reset(self, *, seed=None, options=None):
