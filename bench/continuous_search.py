@@ -155,6 +155,31 @@ def figure(rows, path):
     fig.savefig(path, dpi=110)
 
 
+def markdown(summary) -> str:
+    """The table of continuous-search.md from the summary."""
+    def q(v):
+        return "–" if v is None else f"{v[1]:g} ({v[0]:g}–{v[2]:g})"
+
+    lines = ["| arm | task | sampler | solved | rollouts to the first success, median (IQR) | hit step, median (IQR) |"
+             " search time [s] |", "|---|---|---|---|---|---|---|"]
+    for entry in summary["results"]:
+        for name, r in entry["samplers"].items():
+            lines.append(f"| {entry['arm']} | {entry['task']} | {name} | {r['successes']}/{r['runs']} | "
+                         f"{q(r['rollouts_to_success_q25_q50_q75'])} | {q(r['hit_step_q25_q50_q75'])} | "
+                         f"{r['elapsed_s_total']:g} |")
+    lines += ["", "| arm | task | comparison | both solved | CMA-ES fewer / more rollouts | solved by CMA-ES only /"
+              " baseline only | median log2(CMA-ES / baseline) [95 % CI by start] |", "|---|---|---|---|---|---|---|"]
+    for entry in summary["results"]:
+        for name, p in entry["paired"].items():
+            ci = p["median_log2_ratio_ci95_by_start"]
+            med = "–" if p["median_log2_ratio"] is None else f"{p['median_log2_ratio']:+.2f}"
+            lines.append(f"| {entry['arm']} | {entry['task']} | {name.replace('_', ' ')} | {p['pairs_both_found']} | "
+                         f"{p['cmaes_fewer_rollouts']} / {p['cmaes_more_rollouts']} | {p['found_by_cmaes_only']} / "
+                         f"{p['found_by_baseline_only']} | {med}"
+                         f"{'' if ci is None else f' [{ci[0]:+.2f}, {ci[1]:+.2f}]'} |")
+    return "\n".join(lines) + "\n"
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=Path("."))
@@ -164,7 +189,21 @@ def main() -> None:
     parser.add_argument("--circle-radii", type=int, default=4)
     parser.add_argument("--cmaes-seeds", type=int, nargs="+", default=[0, 1])
     parser.add_argument("--arms", nargs="+", default=list(ARMS), choices=list(ARMS))
+    parser.add_argument("--tables-only", action="store_true",
+                        help="rewrite continuous-search-table.md and the figure from the CSV and JSON in --out")
     args = parser.parse_args()
+    if args.tables_only:
+        with open(args.out / "continuous-search.csv") as f:
+            rows = [{k: (v == "True" if k == "found" else int(v) if k in ("trial", "start_index", "goal_index", "seed")
+                         else (int(v) if v else None) if k in ("search_steps", "hit_step") else
+                         float(v) if k in ("best_error", "elapsed_s") else v) for k, v in r.items()}
+                    for r in csv.DictReader(f)]
+        summary = json.loads((args.out / "continuous-search.json").read_text())
+        summary["results"] = summarise(rows, summary["protocol"]["cmaes_seeds"])
+        (args.out / "continuous-search.json").write_text(json.dumps(summary, indent=1) + "\n")
+        (args.out / "continuous-search-table.md").write_text(markdown(summary))
+        figure(rows, args.out / "continuous-search.png")
+        return
     t0 = time.perf_counter()
     rows = []
     for arm_name in args.arms:
@@ -198,6 +237,7 @@ def main() -> None:
                "elapsed_s": round(time.perf_counter() - t0, 1), "results": summarise(rows, args.cmaes_seeds)}
     (args.out / "continuous-search.json").write_text(json.dumps(summary, indent=1) + "\n")
     figure(rows, args.out / "continuous-search.png")
+    (args.out / "continuous-search-table.md").write_text(markdown(summary))
     print(json.dumps(summary["results"], indent=1))
 
 
