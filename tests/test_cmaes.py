@@ -129,3 +129,11 @@ def test_the_cli_runs_the_continuous_search_and_coverage_refuses_it():
     assert out["grid"]["sampler"] == "cmaes" and out["candidates_tried"] <= 64
     cov = CliRunner().invoke(app, ["coverage", "--start", "0.6,0.3", "--sampler", "cmaes", "--no-record"])
     assert cov.exit_code == 2 and "fixed candidate set" in " ".join(cov.output.split())
+
+
+def test_without_the_cmaes_package_the_sampler_says_how_to_install_it(monkeypatch):
+    import sys
+
+    monkeypatch.setitem(sys.modules, "cmaes", None)  # import cmaes now raises ImportError
+    with pytest.raises(ParameterError, match=r"pip install 'dep_arm\[cmaes\]'"):
+        make_sampler("cmaes", 2)
