@@ -51,6 +51,9 @@ CONTRACT_MODULES = (
     "body/dynamics.py",
     "body/kernel.py",
     "body/model.py",
+    "envs/_kernel.py",
+    "envs/problem.py",
+    "envs/circle.py",
 )
 
 #: Functions of those modules outside the contract, and why. Each is a test oracle or display code:
