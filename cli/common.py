@@ -163,14 +163,24 @@ Delta = Annotated[Optional[float], typer.Option("--delta", help="Relative size o
                                                 callback=finite("delta"), show_default=False)]
 Sigma = Annotated[Optional[float], typer.Option("--sigma", help="σ of the noise perturbation [DEP units].",
                                                 callback=finite("sigma"), show_default=False)]
-Sampler = Annotated[Optional[str], typer.Option(help="C0 candidates: grid (the paper's), random or sobol "
-                                                     "(default: grid for ≤ 2 joints, sobol beyond).",
+Sampler = Annotated[Optional[str], typer.Option(help="C0 candidates: grid (the paper's), random, sobol, or cmaes "
+                                                     "(a continuous CMA-ES search of [grid-low, grid-high]^(n×n) on "
+                                                     "the task error; pip install 'dep_arm[cmaes]') (default: grid "
+                                                     "for ≤ 2 joints, sobol beyond).",
                                                 show_default=False)]
+CmaesSigma = Annotated[Optional[float], typer.Option("--cmaes-sigma", help="Initial step size σ0 of --sampler cmaes "
+                                                                           "[C0 units] (default 0.5).",
+                                                     callback=finite("cmaes-sigma"), show_default=False)]
+CmaesPopulation = Annotated[Optional[int], typer.Option("--cmaes-population",
+                                                        help="Candidates per generation of --sampler cmaes (default "
+                                                             "4 + ⌊3 ln n²⌋, doubled at each restart).",
+                                                        min=2, show_default=False)]
 Candidates = Annotated[Optional[int], typer.Option("--candidates",
-                                                   help="Candidate budget of the random and sobol samplers "
+                                                   help="Candidate budget (rollouts) of the random, sobol and cmaes "
+                                                        "samplers "
                                                         "(default 4096).",
                                                    min=1, show_default=False)]
-Seed = Annotated[Optional[int], typer.Option("--seed", help="Seed of the random and sobol samplers (default 0).",
+Seed = Annotated[Optional[int], typer.Option("--seed", help="Seed of the random, sobol and cmaes samplers (default 0).",
                                              min=0, show_default=False)]
 Engine = Annotated[Optional[str], typer.Option(help="Search kernel: simd (the default: fast, SIMD lanes) or scalar "
                                                     "(one candidate per thread); both bit-identical to the "

@@ -17,9 +17,9 @@ from typing import Annotated, Optional
 import typer
 
 from dep_arm_cli.common import (
-    Bias, Candidates, CReset, Delta, EeFrame, Engine, GridHigh, GridLow, GridSize, Json, Kappa, NoRecord, Objective,
-    Perturb, Record, RecordCandidates, Rho, Robot, Robust, Sampler, Seed, Sigma, Start, Steps, Tau, Tolerance, Urdf,
-    dep_params, echo_json, echo_recording, finite, given, load_arm, parse_point, robust_options, shared_options,
+    Bias, Candidates, CmaesPopulation, CmaesSigma, CReset, Delta, EeFrame, Engine, GridHigh, GridLow, GridSize, Json,
+    Kappa, NoRecord, Objective, Perturb, Record, RecordCandidates, Rho, Robot, Robust, Sampler, Seed, Sigma, Start,
+    Steps, Tau, Tolerance, Urdf, dep_params, echo_json, echo_recording, finite, given, load_arm, parse_point, robust_options, shared_options,
 )
 from dep_arm_cli.guard import EXIT_NOT_FOUND, EXIT_OUTPUT, fail, strict_json
 
@@ -48,6 +48,8 @@ class SearchArgs:
     sampler: Sampler = None
     candidates: Candidates = None
     seed: Seed = None
+    cmaes_sigma: CmaesSigma = None
+    cmaes_population: CmaesPopulation = None
     objective: Objective = None
     robust: Robust = None
     perturb: Perturb = None
@@ -83,7 +85,8 @@ def _run(args: SearchArgs, start: str, make_task) -> None:
     arm = load_arm(args.urdf, args.ee_frame, args.robot)
     grid = make_sampler(args.sampler, arm.n_joints, **given(candidates=args.candidates, seed=args.seed,
                                                              grid_size=args.grid_size, low=args.grid_low,
-                                                             high=args.grid_high))
+                                                             high=args.grid_high, cmaes_sigma=args.cmaes_sigma,
+                                                             cmaes_population=args.cmaes_population))
     task = make_task(arm, start_point, given(tolerance=args.tolerance))
     bar = _progress_bar(args.as_json)
     job = None if bar is None else bar.add_task("search", total=len(grid))
@@ -201,6 +204,11 @@ def coverage(
     from dep_arm.runs import run_coverage
     from dep_arm.search.samplers import make_sampler
 
+    if sampler == "cmaes":
+        from dep_arm.errors import ParameterError
+
+        raise ParameterError("--sampler", sampler, "adapts its candidates to one task's errors; a coverage map needs "
+                             "a fixed candidate set: use grid, random or sobol")
     params = dep_params(tau, kappa, rho, h, c_reset)
     start_point = parse_point(start)
     arm = Arm.from_urdf(urdf or default_urdf_path(), ee_frame=ee_frame)

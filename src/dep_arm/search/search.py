@@ -142,6 +142,9 @@ def check_search(arm: Arm, task, start, params: DepParams | None = None, options
         raise ParameterError("grid.n", grid.n, f"must equal the arm's {arm.n_joints} actuated joints")
     check_searchable(grid)
     steps = options.steps
+    if getattr(grid, "adaptive", False) and options.objective == "fastest":
+        raise ParameterError("objective", options.objective, "needs every candidate simulated to its end; the "
+                             f"{grid.kind} sampler minimises the task error: use --objective first or robust")
     if isinstance(task, CircleTask) and steps < task.rotation_steps:
         raise ParameterError("steps", steps, f"is shorter than one rotation of the circle (T = {task.rotation_steps} "
                              f"steps at omega = {task.omega:g} rad/step), so no window can be scored; give at "
@@ -284,6 +287,8 @@ def run_setup(setup: SearchSetup, progress: Progress | None = None) -> SearchRes
         hits.append(hit[:used])
         bests.append(best[:used])
         tried += used
+        if getattr(grid, "adaptive", False):  # the continuous search chooses its next candidates from these
+            grid.tell(tried - used, best[:used])
         if progress:
             progress(tried, total)
     candidate_hit = np.concatenate(hits)
