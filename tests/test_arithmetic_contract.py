@@ -51,6 +51,7 @@ CONTRACT_MODULES = (
     "body/dynamics.py",
     "body/kernel.py",
     "body/model.py",
+    "census/kernel.py",
 )
 
 #: Functions of those modules outside the contract, and why. Each is a test oracle or display code:
@@ -59,6 +60,7 @@ OUTSIDE_CONTRACT = {
     ("kinematics/chain.py", "rotation"): "Rodrigues' matrix for the readable FK oracle of the tests",
     ("kinematics/chain.py", "chain_position_reference"): "the readable FK oracle of the tests",
     ("engine/simd/replay_stages.py", "_libm_tanh_rows"): "the 'tanh' perturbation: libm's tanh on purpose",
+    ("census/kernel.py", "_log_growth"): "the Lyapunov exponent's log growth: a report, never a DEP state",
 }
 
 REDUCTIONS = {"dot", "vdot", "inner", "matmul", "einsum", "tensordot", "norm", "sum", "nansum", "mean",

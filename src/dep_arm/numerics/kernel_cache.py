@@ -39,6 +39,7 @@ KERNEL_SOURCES = (
     "body/dynamics.py",
     "body/kernel.py",
     "body/model.py",
+    "census/kernel.py",
 )
 #: The dep_arm package folder, which KERNEL_SOURCES are relative to.
 PACKAGE = Path(__file__).resolve().parent.parent

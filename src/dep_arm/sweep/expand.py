@@ -24,15 +24,15 @@ def task_key(kind: str, fields: dict) -> str:
 
 
 def expand_tasks(spec: SweepSpec) -> list[Task]:
-    """The tasks of ``spec``: arm × the other axes × seed × start, in that order."""
+    """The tasks of ``spec``: arm (for the kinds that have one) × the other axes × seed × start, in that order."""
     from dep_arm.params import DepParams
 
     kind = KINDS[spec.kind]
     names = [a for a in _PARAMS if a in spec.axes]  # the body has no c_reset
     own = [a for a in spec.axes if a not in ("arm", "seed", *_PARAMS)]
     tasks: list[Task] = []
-    for arm_name in spec.axes["arm"]:
-        arm = load_arm(arm_name)
+    for arm_name in spec.axes.get("arm", (None,)):  # a census has no arm
+        arm = None if arm_name is None else load_arm(arm_name)
         for values in itertools.product(*(spec.axes[a] for a in names)):
             params = dict(zip(names, values))
             try:
@@ -42,8 +42,8 @@ def expand_tasks(spec: SweepSpec) -> list[Task]:
             for extra in itertools.product(*(spec.axes[a] for a in own)):
                 for seed in spec.axes["seed"]:
                     for start in _start_fields(spec, kind, arm, seed, params["h"]):
-                        fields = {"arm": arm_name, "params": params, "seed": seed, **start, "options": spec.options,
-                                  **dict(zip(own, extra))}
+                        fields = {**({} if arm_name is None else {"arm": arm_name}), "params": params, "seed": seed,
+                                  **start, "options": spec.options, **dict(zip(own, extra))}
                         if kind.check_task is not None:
                             kind.check_task(arm, fields)
                         tasks.append(Task(task_key(spec.kind, fields), spec.kind, fields))

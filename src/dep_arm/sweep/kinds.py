@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 from dep_arm.sweep.body_task import BODY
+from dep_arm.sweep.census_task import CENSUS
 from dep_arm.sweep.tasks import CIRCLE_PROTOCOL, COVERAGE, REACH_PROTOCOL, Kind, Task
 
 #: Every task kind by its spec name.
-KINDS: dict[str, Kind] = {k.name: k for k in (COVERAGE, REACH_PROTOCOL, CIRCLE_PROTOCOL, BODY)}
+KINDS: dict[str, Kind] = {k.name: k for k in (COVERAGE, REACH_PROTOCOL, CIRCLE_PROTOCOL, BODY, CENSUS)}
 
 
 def schema(kind: Kind):

@@ -2,7 +2,7 @@
 
 ::
 
-    kind = "coverage"              # coverage | reach-protocol | circle-protocol | body (dep_arm.sweep.kinds.KINDS)
+    kind = "coverage"              # coverage | reach-protocol | circle-protocol | body | census (sweep.kinds.KINDS)
 
     [options]                      # the kind's options, the same for every task
     resolution = 0.05              # coverage: target cell size [m]
@@ -110,8 +110,9 @@ def parse_spec(data: dict, base: Path | None = None) -> SweepSpec:
     kind = KINDS[name]
     options = _options(kind, _table(data, "options"))
     axes = _axes(kind, _table(data, "axes"))
-    arms, digests = _arms(axes["arm"], base or Path.cwd())
-    axes["arm"] = arms
+    digests = {}
+    if "arm" in axes:  # a census has no arm
+        axes["arm"], digests = _arms(axes["arm"], base or Path.cwd())
     starts = _starts(kind, _table(data, "starts"))
     if options.get("sampler") == "grid" and options.get("candidates") is not None:
         raise ParameterError("options.candidates", options["candidates"], "sets the budget of the random and sobol "
@@ -183,8 +184,8 @@ def _arms(names, base: Path) -> tuple[tuple, dict]:
 def _starts(kind: Kind, table: dict) -> dict:
     if not kind.takes_starts:
         if table:
-            raise ParameterError("starts", table, f"{kind.name} tasks have no starts (each run starts at its joints' "
-                                 "range centre plus the seed's small offset): leave out [starts]")
+            raise ParameterError("starts", table, f"{kind.name} tasks have no starts ({kind.no_starts}): leave out "
+                                 "[starts]")
         return {}
     _no_unknown("starts", table, (*START_FORMS, "seed"))
     forms = [f for f in START_FORMS if f in table]

@@ -72,6 +72,7 @@ class Kind:
         task_columns: the columns its rows start with.
         check_task: (arm, task fields) → None or a ParameterError naming the spec's key, for what only
             the arm can tell (run before anything is written).
+        no_starts: where a kind without starts starts, for the error that refuses ``[starts]``.
     """
 
     name: str
@@ -84,6 +85,7 @@ class Kind:
     takes_starts: bool = True
     task_columns: dict = dataclasses.field(default_factory=lambda: TASK_COLUMNS)
     check_task: Callable[[object, dict], None] | None = None
+    no_starts: str = "each run starts at its joints' range centre plus the seed's small offset"
 
 
 @dataclass(frozen=True)
