@@ -150,7 +150,8 @@ def arm_rows(rows: dict) -> list[dict]:
 
 
 def agreement_rows(base: dict, rerun: dict, what: str) -> tuple[list[dict], dict]:
-    """Per n: how many rerun runs keep their class (and period); the class transitions overall."""
+    """Per n: how many rerun runs keep their class (and period, and settling step: null for both counts as
+    equal); the class transitions overall."""
     index = {(int(n), int(s), int(r)): i for i, (n, s, r) in enumerate(zip(base["n"], base["seed"], base["run"]))}
     pairs = [(index[(int(n), int(s), int(r))], j) for j, (n, s, r) in enumerate(zip(rerun["n"], rerun["seed"],
                                                                                      rerun["run"]))
@@ -158,14 +159,19 @@ def agreement_rows(base: dict, rerun: dict, what: str) -> tuple[list[dict], dict
     out, transitions = [], {}
     for n in np.unique(rerun["n"]):
         mine = [(i, j) for i, j in pairs if rerun["n"][j] == n]
+        if not mine:  # the census has no run of this n to pair with
+            continue
         same = sum(base["attractor"][i] == rerun["attractor"][j] for i, j in mine)
         same_period = sum(base["attractor"][i] == rerun["attractor"][j] and
                           (base["period"][i] == rerun["period"][j] or
                            (np.isnan(base["period"][i]) and np.isnan(rerun["period"][j]))) for i, j in mine)
+        same_settling = sum(base["settling_step"][i] == rerun["settling_step"][j] or
+                            (np.isnan(base["settling_step"][i]) and np.isnan(rerun["settling_step"][j]))
+                            for i, j in mine)
         low, high = wilson(int(same), len(mine))
         out.append({"rerun": what, "n": int(n), "runs": len(mine), "same_class": int(same),
                     "agreement": same / len(mine), "agreement_low": low, "agreement_high": high,
-                    "same_class_and_period": int(same_period)})
+                    "same_class_and_period": int(same_period), "same_settling_step": int(same_settling)})
     for i, j in pairs:
         key = f"{base['attractor'][i]} -> {rerun['attractor'][j]}"
         transitions[key] = transitions.get(key, 0) + 1

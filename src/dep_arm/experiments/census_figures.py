@@ -58,7 +58,7 @@ def classes_figure(tables: dict, rows: dict, path: Path) -> Path:
         heat[edges.index(r["angle_low"]), ns.index(r["n"])] += r["runs"]
     heat = heat / np.maximum(heat.sum(axis=0, keepdims=True), 1)
     im = c.imshow(np.where(heat > 0, heat, np.nan), origin="lower", aspect="auto", cmap="magma",
-                  norm=LogNorm(1e-3, 1), extent=(ns[0] - 0.5, ns[-1] + 0.5, 0, math.pi))
+                  norm=LogNorm(1e-4, 1), extent=(ns[0] - 0.5, ns[-1] + 0.5, 0, math.pi))
     c.set_yticks([0, math.pi / 4, math.pi / 2, 3 * math.pi / 4, math.pi], ["0", "π/4", "π/2", "3π/4", "π"])
     c.set_xlabel("n")
     c.set_ylabel("leading rotation angle of Ĉ [rad]")
