@@ -186,3 +186,24 @@ def test_census_runs_rows_are_complete_and_finite_and_bad_settings_are_refused_b
         census_runs(0, DepParams(), runs=1)
     with pytest.raises(ParameterError, match="runs = 3 is invalid: must be a power of two"):
         draw(2, 0, 3, sampler="sobol")
+
+
+def test_the_reports_wilson_interval_and_its_pairing_of_reruns():
+    from dep_arm.experiments.census import agreement_rows, class_rows, wilson
+
+    assert wilson(5, 10) == (pytest.approx(0.2366, abs=1e-4), pytest.approx(0.7634, abs=1e-4))
+    assert wilson(0, 10) == (0.0, pytest.approx(0.2775, abs=1e-4))
+    nan = float("nan")
+    base = {"n": np.array([2, 2, 3]), "seed": np.array([0, 0, 0]), "run": np.array([0, 1, 0]),
+            "attractor": np.array(["zero", "periodic", "chaotic"]), "period": np.array([1.0, 2.0, nan]),
+            "settling_step": np.array([5.0, 90.0, nan])}
+    rerun = {"n": np.array([2, 2, 3]), "seed": np.array([0, 0, 0]), "run": np.array([1, 0, 0]),
+             "attractor": np.array(["periodic", "zero", "undecided"]), "period": np.array([4.0, 1.0, nan]),
+             "settling_step": np.array([90.0, 5.0, nan])}
+    table, transitions = agreement_rows(base, rerun, "ulp")
+    assert [(r["n"], r["runs"], r["same_class"], r["same_class_and_period"], r["same_settling_step"])
+            for r in table] == [(2, 2, 2, 1, 2), (3, 1, 0, 0, 1)]
+    assert transitions == {"periodic -> periodic": 1, "zero -> zero": 1, "chaotic -> undecided": 1}
+    counts = class_rows(base)
+    assert [(r["n"], r["runs"], r["zero"], r["periodic"], r["chaotic"]) for r in counts] == [(2, 2, 1, 1, 0),
+                                                                                          (3, 1, 0, 0, 1)]

@@ -133,7 +133,8 @@ def lyapunov_rows(rows: dict) -> list[dict]:
 
 
 def arm_rows(rows: dict) -> list[dict]:
-    """Per n and moving class: how many joints move (participation ratio) and the eq 12 radius [m]."""
+    """Per n and moving class: how many joints move (participation ratio), how many of Ĉ's modes are active
+    (eigenvalues of modulus > 1), and the eq 12 radius [m]."""
     out = []
     for n in np.unique(rows["n"]):
         for c in ("periodic", "quasi-periodic", "chaotic"):
@@ -142,10 +143,15 @@ def arm_rows(rows: dict) -> list[dict]:
             std = rows["eq12_radius_std"][mask]
             ok = np.isfinite(radius)
             circles = int((ok & (std < CIRCLE_STD)).sum())
+            # Ĉ's eigenvalues of modulus > 1 at the end: the modes the motion lives in (tanh holds them at a
+            # finite amplitude; the others decay). Period 2: one (−κ), a rotation: a complex pair.
+            modes = np.array([sum(v > 1.0 for v in rows["eig_abs"][i]) for i in np.flatnonzero(mask)], dtype=int)
             out.append({"n": int(n), "attractor": c, "runs": int(mask.sum()),
                         "moving_joints_median": _quantiles(rows["moving_joints"][mask])["median"],
                         **{f"radius_{k}": v for k, v in _quantiles(radius[ok]).items() if k != "max"},
-                        "circles": circles})
+                        "circles": circles, "active_modes_mean": float(modes.mean()) if modes.size else None,
+                        **{f"active_modes_{k}": int((modes == k).sum()) for k in (1, 2, 3, 4)},
+                        "active_modes_5_or_more": int((modes >= 5).sum())})
     return out
 
 

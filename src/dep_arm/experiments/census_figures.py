@@ -107,15 +107,18 @@ def arm_figure(tables: dict, path: Path) -> Path:
         if not rs:
             continue
         x = [r["n"] for r in rs]
-        a.plot(x, [r["moving_joints_median"] for r in rs], "-o", color=COLOURS[cls], markersize=3.5, label=cls)
+        a.plot(x, [r["moving_joints_median"] for r in rs], "-o", color=COLOURS[cls], markersize=3.5,
+               label=f"{cls}: joints that move")
+        a.plot(x, [r["active_modes_mean"] for r in rs], "--s", color=COLOURS[cls], markersize=3.5,
+               label=f"{cls}: active modes of Ĉ")
         b.plot(x, [r["radius_median"] for r in rs], "-o", color=COLOURS[cls], markersize=3.5, label=cls)
         b.fill_between(x, [r["radius_q25"] for r in rs], [r["radius_q75"] for r in rs], color=COLOURS[cls],
                        alpha=0.15, linewidth=0)
     ns = sorted({r["n"] for r in tables["arm"]})
     a.plot(ns, ns, "--", color="grey", linewidth=0.8, label="all n joints")
     a.set_xlabel("n")
-    a.set_ylabel("joints that move (participation ratio, median)")
-    a.legend(fontsize=8)
+    a.set_ylabel("joints that move (participation ratio, median);\nactive modes (|eigenvalue of Ĉ| > 1, mean)")
+    a.legend(fontsize=7)
     b.set_xlabel("n")
     b.set_ylabel("eq 12 radius on the paper's arm [m] (median, quartiles)")
     b.set_ylim(0, 1.05)
