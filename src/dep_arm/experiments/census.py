@@ -184,6 +184,25 @@ def agreement_rows(base: dict, rerun: dict, what: str) -> tuple[list[dict], dict
     return out, dict(sorted(transitions.items(), key=lambda kv: -kv[1]))
 
 
+#: A quasi-periodic run is "near periodic" when some period p ≤ 16 repeats its tail within this (DEP units).
+NEAR_PERIODIC = 1e-3
+
+
+def quasi_rows(rows: dict) -> list[dict]:
+    """Per n, the quasi-periodic runs split by how close their tail is to a period ≤ 16: near periodic
+    (some p repeats within :data:`NEAR_PERIODIC`, a periodic orbit contracting more weakly than the
+    Lyapunov band, not yet within 1e-8) or not (a torus, or a transient longer than the run)."""
+    out = []
+    for n in np.unique(rows["n"]):
+        mask = (rows["n"] == n) & (rows["attractor"] == "quasi-periodic")
+        near = mask & (rows["period_residual"] < NEAR_PERIODIC)
+        periods, counts = np.unique(rows["near_period"][near].astype(int), return_counts=True)
+        out.append({"n": int(n), "quasi_periodic": int(mask.sum()), "near_periodic": int(near.sum()),
+                    "not_near_periodic": int(mask.sum() - near.sum()),
+                    "near_periods": " ".join(f"{p}:{c}" for p, c in zip(periods, counts))})
+    return out
+
+
 def runtime(folder: Path | str) -> dict:
     """Per n: tasks, runs, task seconds and ms per run, from a sweep's manifest; and the run's wall time."""
     manifest = json.loads((Path(folder) / "manifest.json").read_text())
@@ -222,7 +241,8 @@ def main(argv=None) -> int:
     args.out.mkdir(parents=True, exist_ok=True)
     rows = load(args.census)
     tables = {"classes": class_rows(rows), "periods": period_rows(rows), "angles": angle_rows(rows),
-              "settling": settling_rows(rows), "lyapunov": lyapunov_rows(rows), "arm": arm_rows(rows)}
+              "settling": settling_rows(rows), "lyapunov": lyapunov_rows(rows), "arm": arm_rows(rows),
+              "quasi": quasi_rows(rows)}
     summary = {"census": {"runs": int(len(rows["n"])), "runtime": runtime(args.census)}}
     slice_rows = None
     if args.slice:

@@ -92,6 +92,9 @@ def slice_figure(table: list[dict], path: Path) -> Path:
     for i, tau in enumerate(taus):
         for j, kappa in enumerate(kappas):
             cell = sorted((r for r in table if r["tau"] == tau and r["kappa"] == kappa), key=lambda r: r["n"])
+            if not cell:
+                axes[i, j].set_axis_off()
+                continue
             _classes_panel(axes[i, j], cell, f"κ = {kappa:g}, τ = {tau:g} ({cell[0]['runs']} runs per n)")
     axes[0, -1].legend(fontsize=7)
     fig.suptitle("κ × τ slice of the census: attractor classes against n (95 % Wilson bands)", fontsize=11)
