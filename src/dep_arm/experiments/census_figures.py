@@ -96,7 +96,10 @@ def slice_figure(table: list[dict], path: Path) -> Path:
                 axes[i, j].set_axis_off()
                 continue
             _classes_panel(axes[i, j], cell, f"κ = {kappa:g}, τ = {tau:g} ({cell[0]['runs']} runs per n)")
-    axes[0, -1].legend(fontsize=7)
+    from matplotlib.lines import Line2D
+
+    fig.legend(handles=[Line2D([], [], color=COLOURS[c], marker="o", label=c) for c in CLASSES],
+               loc="outside lower center", ncol=len(CLASSES), fontsize=8)
     fig.suptitle("κ × τ slice of the census: attractor classes against n (95 % Wilson bands)", fontsize=11)
     return save(fig, path)
 
