@@ -19,7 +19,8 @@ import typer
 from dep_arm_cli.common import (
     Bias, Candidates, CmaesPopulation, CmaesSigma, CReset, Delta, EeFrame, Engine, GridHigh, GridLow, GridSize, Json,
     Kappa, NoRecord, Objective, Perturb, Record, RecordCandidates, Rho, Robot, Robust, Sampler, Seed, Sigma, Start,
-    Steps, Tau, Tolerance, Urdf, dep_params, echo_json, echo_recording, finite, given, load_arm, parse_point, robust_options, shared_options,
+    Steps, Tau, Tolerance, Urdf, dep_params, echo_json, echo_recording, finite, given, load_arm, parse_point,
+    robust_options, shared_options,
 )
 from dep_arm_cli.guard import EXIT_NOT_FOUND, EXIT_OUTPUT, fail, strict_json
 

@@ -40,6 +40,7 @@ KERNEL_SOURCES = (
     "body/kernel.py",
     "body/model.py",
     "envs/_kernel.py",
+    "census/kernel.py",
 )
 #: The dep_arm package folder, which KERNEL_SOURCES are relative to.
 PACKAGE = Path(__file__).resolve().parent.parent
