@@ -32,6 +32,9 @@ class CoverageMap:
         first_candidate, first_step: the first candidate in grid order (1-based; 0: none) to
             reach the cell and its hit step (-1: none) — what ``dep-arm reach`` reports.
         fastest_candidate, fastest_step: the fewest-step candidate (``--objective fastest``).
+        kept_candidate, kept_step: with ``keep`` = K, the K fewest-step candidates reaching the cell
+            (1-based; 0: none) and their first steps there (-1: none), ranked, (2N+1, 2N+1, K);
+            the first is the fastest. Empty (K = 0) unless asked for.
     """
 
     resolution: float
@@ -50,6 +53,8 @@ class CoverageMap:
     steps: int
     grid: Grid
     elapsed_s: float
+    kept_candidate: np.ndarray | None = None
+    kept_step: np.ndarray | None = None
 
     @property
     def half_cells(self) -> int:
@@ -97,14 +102,15 @@ CHUNK = 65536
 MAX_MAP_BYTES = 2**29
 
 
-def check_cells(r_min: float, r_max: float, resolution: float, threads: int) -> int:
-    """N, the map's half width in cells, or ParameterError when the map would be empty or too large."""
+def check_cells(r_min: float, r_max: float, resolution: float, threads: int, maps: int = 1) -> int:
+    """N, the map's half width in cells, or ParameterError when the map would be empty or too large
+    (``maps``: how many sets of 4 int64 maps each thread holds, e.g. tolerances × (1 + kept/2))."""
     if resolution > r_max:
         raise ParameterError("resolution", resolution, f"is larger than the arm's reach ({r_max:.3g} m): no cell "
                              f"centre but the base's; use a resolution below {r_max / 2:.3g} m")
     side = 2 * r_max / resolution + 1  # a float: the side of 1e-300 m cells does not fit an int's float
-    if side * side * threads * 32 > MAX_MAP_BYTES:
-        finest = 2 * r_max / (math.isqrt(MAX_MAP_BYTES // (threads * 32)) - 1)
+    if side * side * threads * 32 * maps > MAX_MAP_BYTES:
+        finest = 2 * r_max / (math.isqrt(MAX_MAP_BYTES // (threads * 32 * maps)) - 1)
         raise ParameterError("resolution", resolution, f"would need {side * side:.3g} cells ({side:.3g}² over the "
                              f"reach of {r_max:.3g} m), more than fit in memory; use a resolution ≥ {finest:.2g} m")
     return math.ceil(r_max / resolution)
@@ -130,6 +136,7 @@ def coverage_map(
     grid=None,
     engine: str = "simd",
     chunk_size: int = CHUNK,
+    keep: int = 0,
 ) -> CoverageMap:
     """Roll out every candidate from ``start`` and mark the cells each one reaches.
 
@@ -142,7 +149,32 @@ def coverage_map(
             "scalar" (:mod:`dep_arm.engine.scalar_coverage`, one candidate at a time); same results.
         chunk_size: candidates per kernel call (the same map for any size; bench/bench_coverage.py
             times it against one call).
+        keep: also keep, per cell, the K fewest-step candidates (:attr:`CoverageMap.kept_candidate`).
     """
+    tolerance = resolution / 2 if tolerance is None and _is_length(resolution) else tolerance
+    return coverage_maps(arm, start, params, resolution=resolution, tolerances=[tolerance], steps=steps, grid=grid,
+                         engine=engine, chunk_size=chunk_size, keep=keep)[0]
+
+
+def _is_length(value) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value) and value > 0
+
+
+def coverage_maps(
+    arm: Arm,
+    start,
+    params: DepParams | None = None,
+    *,
+    resolution: float = 0.02,
+    tolerances=(0.01,),
+    steps: int = DEFAULT_STEPS,
+    grid=None,
+    engine: str = "simd",
+    chunk_size: int = CHUNK,
+    keep: int = 0,
+) -> list[CoverageMap]:
+    """:func:`coverage_map` at every tolerance of ``tolerances`` [m] from one pass of rollouts (the
+    same maps as one call per tolerance, tested); one map per tolerance, in the order given."""
     import numba
 
     from dep_arm._interrupt import interruptible
@@ -151,16 +183,24 @@ def coverage_map(
     from dep_arm.tasks import as_point
 
     if engine == "simd":
-        from dep_arm.engine.simd.coverage import NEVER, coverage_kernel
+        from dep_arm.engine.simd.coverage import NEVER, coverage_kernel_multi, merge_kept
     elif engine == "scalar":
-        from dep_arm.engine.scalar_coverage import NEVER, coverage_kernel
+        from dep_arm.engine.scalar_coverage import NEVER, coverage_kernel_multi
+        from dep_arm.engine.simd.coverage import merge_kept
     else:
         raise ParameterError("engine", engine, "must be one of simd, scalar")
     params = params or DepParams()
-    for name, value in (("resolution", resolution), ("tolerance", resolution / 2 if tolerance is None else tolerance)):
-        if not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
-            raise ParameterError(name, value, "must be a finite length > 0 [m]")
-    tolerance = resolution / 2 if tolerance is None else float(tolerance)
+    if not _is_length(resolution):
+        raise ParameterError("resolution", resolution, "must be a finite length > 0 [m]")
+    tolerances = list(tolerances)
+    for value in tolerances:
+        if not _is_length(value):
+            raise ParameterError("tolerance", value, "must be a finite length > 0 [m]")
+    if not tolerances or len(set(tolerances)) != len(tolerances):
+        raise ParameterError("tolerances", tolerances, "must be one or more distinct lengths > 0 [m]")
+    if isinstance(keep, bool) or not isinstance(keep, (int, np.integer)) or keep < 0:
+        raise ParameterError("keep", keep, "must be a whole number of candidates ≥ 0 (0: first and fastest only)")
+    keep = int(keep)
     check_steps(steps)
     check_chunk_size(chunk_size)
     if arm.plane is None:
@@ -172,7 +212,8 @@ def coverage_map(
         raise ParameterError("grid.n", grid.n, f"must equal the arm's {arm.n_joints} actuated joints")
     check_searchable(grid)
     r_min, r_max = arm.reach_range
-    N = check_cells(r_min, r_max, float(resolution), numba.get_num_threads())
+    N = check_cells(r_min, r_max, float(resolution), numba.get_num_threads(),
+                    maps=len(tolerances) * (1 + (keep + 1) // 2))
     start = as_point(start, "start")
     q_start = start_pose(arm, start)
     jr = JointRange.of(arm)
@@ -180,34 +221,42 @@ def coverage_map(
     check_moving_start(x0, params, start)
     origin = arm.base_axis[0]
     e_u, e_v = _plane_axes(arm.plane[1])
+    tols = [float(t) for t in tolerances]
 
     def run(C0s, rollout_steps):
         return interruptible(
-            coverage_kernel, np.ascontiguousarray(C0s), x0, params, int(rollout_steps), jr, arm.chain, origin, e_u,
-            e_v, float(resolution), N, tolerance, numba.get_num_threads())
+            coverage_kernel_multi, np.ascontiguousarray(C0s), x0, params, int(rollout_steps), jr, arm.chain, origin,
+            e_u, e_v, float(resolution), N, tols, numba.get_num_threads(), keep=keep)
 
     run(grid.candidates(0, 1), 1)  # compile or load the kernel before the clock starts
     t0 = time.perf_counter()
-    side = 2 * N + 1
-    first_c, fast_c = np.full((side, side), -1, dtype=np.int64), np.full((side, side), -1, dtype=np.int64)
-    first_s, fast_s = np.full((side, side), NEVER, dtype=np.int64), np.full((side, side), NEVER, dtype=np.int64)
+    side, T = 2 * N + 1, len(tols)
+    first_c, fast_c = np.full((T, side, side), -1, dtype=np.int64), np.full((T, side, side), -1, dtype=np.int64)
+    first_s, fast_s = np.full((T, side, side), NEVER, dtype=np.int64), np.full((T, side, side), NEVER, dtype=np.int64)
+    kept_c = np.full((T, side, side, keep), -1, dtype=np.int64)
+    kept_s = np.full((T, side, side, keep), NEVER, dtype=np.int64)
     # Candidates stream through in chunks (memory stays bounded, a signal is seen between chunks); chunks
     # come in grid order, so an earlier chunk keeps a cell's first candidate and wins ties on steps.
     for lo in range(0, len(grid), chunk_size):
-        fc, fs, qc, qs = run(grid.candidates(lo, lo + chunk_size), steps)
+        fc, fs, qc, qs, kc, ks = run(grid.candidates(lo, lo + chunk_size), steps)
         new = (first_c < 0) & (fc >= 0)
         first_c[new], first_s[new] = fc[new] + lo, fs[new]
         faster = qs < fast_s
         fast_c[faster], fast_s[faster] = qc[faster] + lo, qs[faster]
+        if keep:
+            both_c = np.stack([kept_c, np.where(kc >= 0, kc + lo, -1)]).reshape(2, T, side * side, keep)
+            both_s = np.stack([kept_s, ks]).reshape(2, T, side * side, keep)
+            kept_c, kept_s = merge_kept(both_c, both_s, keep, side)
     elapsed = time.perf_counter() - t0
 
     offsets = (np.arange(2 * N + 1) - N) * resolution
     radius = np.sqrt(offsets[:, None] * offsets[:, None] + offsets[None, :] * offsets[None, :])
     reachable = (radius >= r_min) & (radius <= r_max)  # the centre itself is a reachable target
-    return CoverageMap(
-        resolution=float(resolution), tolerance=tolerance, origin=origin, e_u=e_u, e_v=e_v,
+    return [CoverageMap(
+        resolution=float(resolution), tolerance=tols[t], origin=origin, e_u=e_u, e_v=e_v,
         reachable=reachable,
-        first_candidate=first_c + 1, first_step=np.where(first_s == NEVER, -1, first_s),
-        fastest_candidate=fast_c + 1, fastest_step=np.where(fast_s == NEVER, -1, fast_s),
+        first_candidate=first_c[t] + 1, first_step=np.where(first_s[t] == NEVER, -1, first_s[t]),
+        fastest_candidate=fast_c[t] + 1, fastest_step=np.where(fast_s[t] == NEVER, -1, fast_s[t]),
         start=start, x0=x0, params=params, steps=int(steps), grid=grid, elapsed_s=elapsed,
-    )
+        kept_candidate=kept_c[t] + 1, kept_step=np.where(kept_s[t] == NEVER, -1, kept_s[t]),
+    ) for t in range(T)]

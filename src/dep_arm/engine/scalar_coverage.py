@@ -14,7 +14,7 @@ import numpy as np
 
 from dep_arm.dep import C_RESET_STEP
 from dep_arm.engine.arguments import chain_arrays, dep_constants, joint_arrays
-from dep_arm.numerics.jit import parallel_jit, prange
+from dep_arm.numerics.jit import jit, parallel_jit, prange
 from dep_arm.kinematics.chain import chain_position
 from dep_arm.engine.scalar import _dep_step
 
@@ -28,20 +28,55 @@ def coverage_kernel(C0s, x0, dep, steps, joints, chain, origin, e_u, e_v, resolu
     its first step; fastest_candidate, fastest_step: the fewest steps over all candidates,
     ties to the lower index. NEVER / -1 where nothing reaches the cell.
     """
-    return _coverage_kernel(C0s, x0, *dep_constants(dep), steps, *joint_arrays(joints), *chain_arrays(chain),
-                            origin, e_u, e_v, resolution, half_cells, tol, workers)
+    maps = coverage_kernel_multi(C0s, x0, dep, steps, joints, chain, origin, e_u, e_v, resolution, half_cells,
+                                 [tol], workers)
+    return tuple(m[0] for m in maps[:4])
+
+
+def coverage_kernel_multi(C0s, x0, dep, steps, joints, chain, origin, e_u, e_v, resolution, half_cells, tols,
+                          workers, *, keep=0):
+    """:func:`coverage_kernel` for each tolerance of ``tols`` (maps with a leading axis, (T, side,
+    side)), and kept_candidate, kept_step (T, side, side, keep): per cell the ``keep`` candidates
+    with the fewest steps to it, each at its first step there, ties to the lower index; -1 /
+    NEVER past the end of a shorter list. Each tolerance is tested on its own (the reference)."""
+    tols = np.array([float(t) for t in np.atleast_1d(tols)])
+    kc, ks, maps = [], [], []
+    for tol in tols:
+        out = _coverage_kernel(C0s, x0, *dep_constants(dep), steps, *joint_arrays(joints), *chain_arrays(chain),
+                               origin, e_u, e_v, resolution, half_cells, tol, workers, int(keep))
+        maps.append(out[:4])
+        kc.append(out[4])
+        ks.append(out[5])
+    return (*(np.stack([m[i] for m in maps]) for i in range(4)), np.stack(kc), np.stack(ks))
+
+
+@jit
+def _keep(kept_c, kept_s, a, b, k, t):
+    """(t, k) into the sorted list of cell (a, b) if it is among the smallest (k is new there)."""
+    K = kept_c.shape[2]
+    q = K
+    while q > 0 and (kept_s[a, b, q - 1] > t or (kept_s[a, b, q - 1] == t and kept_c[a, b, q - 1] > k)):
+        q -= 1
+    if q == K:
+        return
+    for r in range(K - 1, q, -1):
+        kept_s[a, b, r], kept_c[a, b, r] = kept_s[a, b, r - 1], kept_c[a, b, r - 1]
+    kept_s[a, b, q], kept_c[a, b, q] = t, k
 
 
 @parallel_jit
 def _coverage_kernel(C0s, x0, tau, kappa, rho, h, c_reset, steps, centre, half,
                      joint_origin, joint_rot, joint_axis, joint_index, ee_offset,
-                     origin, e_u, e_v, resolution, half_cells, tol, workers):
+                     origin, e_u, e_v, resolution, half_cells, tol, workers, keep):
     K, n = C0s.shape[0], x0.shape[0]
     side = 2 * half_cells + 1
     first_step = np.full((workers, side, side), NEVER, dtype=np.int64)
     first_cand = np.full((workers, side, side), -1, dtype=np.int64)
     fast_step = np.full((workers, side, side), NEVER, dtype=np.int64)
     fast_cand = np.full((workers, side, side), -1, dtype=np.int64)
+    kept_step = np.full((workers, side, side, keep), NEVER, dtype=np.int64)
+    kept_cand = np.full((workers, side, side, keep), -1, dtype=np.int64)
+    last_cand = np.full((workers, side, side), -1, dtype=np.int64)  # the last candidate kept, per cell
     per_worker = (K + workers - 1) // workers
     for w in prange(workers):
         C, C_hat = np.empty((n, n)), np.empty((n, n))
@@ -74,9 +109,14 @@ def _coverage_kernel(C0s, x0, tau, kappa, rho, h, c_reset, steps, centre, half,
                             first_cand[w, a, b], first_step[w, a, b] = k, t
                         if t < fast_step[w, a, b]:
                             fast_cand[w, a, b], fast_step[w, a, b] = k, t
+                        # Candidates run one after another: a cell's first visit by k is when k is new there.
+                        if keep > 0 and last_cand[w, a, b] != k:
+                            last_cand[w, a, b] = k
+                            _keep(kept_cand[w], kept_step[w], a, b, k, t)
     # Merge workers: they hold increasing candidate ranges, so the first worker wins ties.
     out_first_step, out_first_cand = first_step[0].copy(), first_cand[0].copy()
     out_fast_step, out_fast_cand = fast_step[0].copy(), fast_cand[0].copy()
+    out_kept_step, out_kept_cand = kept_step[0].copy(), kept_cand[0].copy()
     for w in range(1, workers):
         for a in range(side):
             for b in range(side):
@@ -84,4 +124,7 @@ def _coverage_kernel(C0s, x0, tau, kappa, rho, h, c_reset, steps, centre, half,
                     out_first_cand[a, b], out_first_step[a, b] = first_cand[w, a, b], first_step[w, a, b]
                 if fast_step[w, a, b] < out_fast_step[a, b]:
                     out_fast_cand[a, b], out_fast_step[a, b] = fast_cand[w, a, b], fast_step[w, a, b]
-    return out_first_cand, out_first_step, out_fast_cand, out_fast_step
+                for q in range(keep):
+                    if kept_cand[w, a, b, q] >= 0:
+                        _keep(out_kept_cand, out_kept_step, a, b, kept_cand[w, a, b, q], kept_step[w, a, b, q])
+    return out_first_cand, out_first_step, out_fast_cand, out_fast_step, out_kept_cand, out_kept_step

@@ -18,22 +18,27 @@ from dep_arm.params import DEFAULT_STEPS
 
 TOLERANCES = (0.01, 0.02)
 DEFAULT_RESOLUTION = 0.05
+#: Candidates kept per (start cell, target cell, ε) beside the first: the fewest-step ones, which
+#: ``dep-arm reach --atlas`` tries (dep_arm.atlas; 4: the 0.05 m atlas' index stays ~60 MB).
+DEFAULT_KEEP = 4
 
 
-def atlas_spec(resolution: float = DEFAULT_RESOLUTION, steps: int = DEFAULT_STEPS, grid_size: int = 8):
+def atlas_spec(resolution: float = DEFAULT_RESOLUTION, steps: int = DEFAULT_STEPS, grid_size: int = 8,
+               keep: int = DEFAULT_KEEP):
     """The atlas' spec: coverage from every cell, targets at the same cells, ε = 0.01 and 0.02 m."""
     from dep_arm.sweep.spec import parse_spec
 
     return parse_spec({"kind": "coverage", "starts": {"every_cell": resolution},
                        "options": {"resolution": resolution, "tolerances": list(TOLERANCES), "steps": steps,
-                                   "grid_size": grid_size, "sampler": "grid"}})
+                                   "grid_size": grid_size, "sampler": "grid", "keep": keep}})
 
 
-def atlas_spec_toml(resolution: float, steps: int, grid_size: int) -> str:
+def atlas_spec_toml(resolution: float, steps: int, grid_size: int, keep: int = DEFAULT_KEEP) -> str:
     """The same spec as a TOML file, for ``dep-arm sweep`` (the atlas folder keeps it)."""
     return (f'# dep-arm atlas --resolution {resolution}: resume with dep-arm sweep THIS_FILE --out THIS_FOLDER\n'
             f'kind = "coverage"\n\n[options]\nresolution = {resolution!r}\ntolerances = {list(TOLERANCES)!r}\n'
-            f'steps = {steps}\ngrid_size = {grid_size}\nsampler = "grid"\n\n[starts]\nevery_cell = {resolution!r}\n')
+            f'steps = {steps}\ngrid_size = {grid_size}\nsampler = "grid"\nkeep = {keep}\n\n'
+            f'[starts]\nevery_cell = {resolution!r}\n')
 
 
 @dataclass

@@ -14,7 +14,8 @@ def schema(kind: Kind):
     import pyarrow as pa
 
     types = {"int64": pa.int64(), "float64": pa.float64(), "bool": pa.bool_(), "string": pa.string(),
-             "list<float64>": pa.list_(pa.float64()), "list<string>": pa.list_(pa.string())}
+             "list<float64>": pa.list_(pa.float64()), "list<int64>": pa.list_(pa.int64()),
+             "list<string>": pa.list_(pa.string())}
     return pa.schema([(name, types[t]) for name, t in {**kind.task_columns, **kind.columns}.items()])
 
 

@@ -65,7 +65,7 @@ class Kind:
         options: option → (default, check), the same for every task of a sweep.
         axes: axis → (default, check): the values crossed; a tuple default is several values.
         columns: the kind's own columns and their Arrow types ("int64", "float64", "bool", "string",
-            "list<float64>", "list<string>"), after :attr:`task_columns`.
+            "list<float64>", "list<int64>", "list<string>"), after :attr:`task_columns`.
         own_starts: whether the kind draws its own random starts when the spec gives none.
         protocol_starts: (count option, random stream) of those starts.
         takes_starts: whether a task has a start (False: the spec refuses ``[starts]``).
@@ -143,28 +143,33 @@ def _or_none(value: int, none: int) -> int | None:
 
 
 def run_coverage(fields: dict) -> dict:
-    """One coverage map per tolerance from the task's start: a row per reachable target cell."""
+    """The coverage maps of every tolerance from the task's start, in one pass of rollouts: a row per
+    tolerance and reachable target cell; with ``keep`` = K, each row also lists the K fewest-step
+    candidates reaching the cell (1-based) and their steps."""
     import numpy as np
 
-    from dep_arm.coverage import coverage_map
+    from dep_arm.coverage import coverage_maps
 
     arm, o = load_arm(fields["arm"]), fields["options"]
     grid = _grid(arm, fields)
     base = task_row(fields, grid)
     rows = []
-    for tolerance in o["tolerances"]:
-        cov = coverage_map(arm, fields["start"], DepParams(**fields["params"]), resolution=o["resolution"],
-                           tolerance=tolerance, steps=o["steps"], grid=grid)
+    maps = coverage_maps(arm, fields["start"], DepParams(**fields["params"]), resolution=o["resolution"],
+                         tolerances=o["tolerances"], steps=o["steps"], grid=grid, keep=o.get("keep", 0))
+    for cov in maps:
         N = cov.half_cells
         for i, j in np.argwhere(cov.reachable):
             target = cov.centre(i, j)
+            kept = cov.kept_candidate[i, j] > 0
             rows.append({**base, "resolution": cov.resolution, "tolerance": cov.tolerance, "cell_u": int(i - N),
                          "cell_v": int(j - N), "target_x": float(target[0]), "target_y": float(target[1]),
                          "target_z": float(target[2]),
                          "first_candidate": _or_none(cov.first_candidate[i, j], 0),
                          "first_step": _or_none(cov.first_step[i, j], -1),
                          "fastest_candidate": _or_none(cov.fastest_candidate[i, j], 0),
-                         "fastest_step": _or_none(cov.fastest_step[i, j], -1)})
+                         "fastest_step": _or_none(cov.fastest_step[i, j], -1),
+                         "kept_candidates": cov.kept_candidate[i, j][kept].tolist(),
+                         "kept_steps": cov.kept_step[i, j][kept].tolist()})
     return typed_columns(rows, COVERAGE)
 
 
@@ -225,11 +230,14 @@ COVERAGE = Kind(
     options={"resolution": (0.02, check_length), "tolerances": ([0.01], check_lengths),
              # auto: as dep-arm coverage, the paper's grid up to 2 joints, Sobol beyond (8^9 grid candidates for 3)
              "sampler": ("auto", choice("auto", "grid", "random", "sobol")), "candidates": (None, check_count),
+             # Per cell, also the K fewest-step candidates (0: first and fastest only): the atlas index.
+             "keep": (0, check_whole),
              **_SEARCH_OPTIONS},
     axes=COMMON_AXES,
     columns={"resolution": "float64", "tolerance": "float64", "cell_u": "int64", "cell_v": "int64",
              "target_x": "float64", "target_y": "float64", "target_z": "float64", "first_candidate": "int64",
-             "first_step": "int64", "fastest_candidate": "int64", "fastest_step": "int64"})
+             "first_step": "int64", "fastest_candidate": "int64", "fastest_step": "int64",
+             "kept_candidates": "list<int64>", "kept_steps": "list<int64>"})
 REACH_PROTOCOL = Kind(
     "reach-protocol", run_reach_protocol,
     options={"tolerance": (0.01, check_length), "targets": (10, check_count), "starts": (10, check_count),
