@@ -34,7 +34,7 @@ def _progress_bar(json_mode: bool):
 
 
 def _run(task_name: str, *, start, urdf, ee_frame, robot, steps, params, grid_args, record, no_record,
-         record_candidates, as_json, engine, make_task, objective="first", robust=None):
+         record_candidates, as_json, engine, make_task, objective="first", robust=None, atlas=None):
     from dep_arm.runs import check_record_options, run_search
     from dep_arm.search.engines import check_engine
     from dep_arm.search.samplers import make_sampler
@@ -53,18 +53,22 @@ def _run(task_name: str, *, start, urdf, ee_frame, robot, steps, params, grid_ar
         run = run_search(arm, task, start_point, params, record=record if record is not None else not no_record,
                          record_candidates=record_candidates, notice=lambda text: typer.echo(text, err=True),
                          progress=None if bar is None else lambda done, total: bar.update(job, completed=done),
-                         **options)
-    _report(run.result, as_json, run.recording_error)
+                         atlas=atlas, **options)
+    _report(run.result, as_json, run.recording_error, run.atlas)
     if run.recording_error:
         raise fail(run.recording_error, EXIT_OUTPUT)
     if not run.result.found:
         raise typer.Exit(EXIT_NOT_FOUND)
 
 
-def _report(result, as_json: bool, recording_error: str | None = None) -> None:
+def _report(result, as_json: bool, recording_error: str | None = None, atlas=None) -> None:
     if as_json:
-        echo_json(result, recording_error)
+        echo_json(atlas or result, recording_error)
         return
+    if atlas is not None:
+        typer.echo(f"atlas: {'answered' if atlas.source == 'atlas' else 'no candidate verified'} after "
+                   f"{atlas.atlas_tries} tries" + ("" if atlas.source == "atlas" else ", searched the grid")
+                   + f" ({atlas.elapsed_s:.3f} s)")
     if result.found:
         typer.echo(f"{result.task}: found C0 at search step {result.search_steps} of {len(result.grid)}, "
                    f"success at DEP step {result.hit_step} ({result.elapsed_s:.2f} s)")
@@ -113,6 +117,10 @@ def reach(
     sigma: Sigma = None,
     engine: Engine = "simd",
     as_json: Json = False,
+    atlas: Annotated[Optional[Path], typer.Option("--atlas", help="An atlas folder (dep-arm atlas --out): try its "
+                                                                  "C0 for this start and target first, each verified "
+                                                                  "from the actual start; search only when none "
+                                                                  "succeeds.", show_default=False)] = None,
 ) -> None:
     """Search C0 so that the end effector reaches TARGET from START (paper §2.4, eq 11)."""
     from dep_arm.tasks import ReachTask
@@ -134,7 +142,7 @@ def reach(
          grid_args=(grid_size, grid_low, grid_high, sampler, candidates, seed),
          record=record, no_record=no_record, record_candidates=record_candidates, as_json=as_json,
          engine=engine, make_task=make_task, objective=objective,
-         robust=robust_options(robust, perturb, delta, sigma, objective))
+         robust=robust_options(robust, perturb, delta, sigma, objective), atlas=atlas)
 
 
 def circle(

@@ -115,6 +115,8 @@ def atlas(
     steps: Annotated[Optional[int], typer.Option(help="Rollout length per candidate [DEP steps] (default 20,000).",
                                                  min=1, show_default=False)] = None,
     grid_size: Annotated[int, typer.Option("--grid-size", help="Values per C0 entry (paper: 8).", min=1)] = 8,
+    keep: Annotated[int, typer.Option("--keep", help="Candidates kept per start, target and ε: the fewest-step "
+                                                     "ones, for dep-arm reach --atlas.", min=0)] = 4,
     address: Address = None,
     workers: Workers = None,
     threads: Threads = 1,
@@ -128,7 +130,7 @@ def atlas(
 
     require_distributed()
     steps = steps or DEFAULT_STEPS
-    spec = atlas_lib.atlas_spec(resolution, steps, grid_size)
+    spec = atlas_lib.atlas_spec(resolution, steps, grid_size, keep)
     out = prepare_out(out)
     outcome = run_sweep(spec, out, address=address, workers=workers, threads=threads, notice=_notice)
     from dep_arm.sweep.store import SweepStore
@@ -141,7 +143,7 @@ def atlas(
         from dep_arm._files import atomic_write
 
         ensure_out(out)
-        text = atlas_lib.atlas_spec_toml(resolution, steps, grid_size)
+        text = atlas_lib.atlas_spec_toml(resolution, steps, grid_size, keep)
         atomic_write(out / "spec.toml", lambda tmp: tmp.write_text(text))
         summary = atlas_lib.summarise_atlas(out / "parts", resolution)
         extra["files"] = atlas_lib.write_atlas_files(summary, out, extra)

@@ -37,6 +37,8 @@ class SearchRun:
 
     result: SearchResult
     recording_error: str | None = None
+    #: With ``atlas``: the answer (dep_arm.atlas.AtlasAnswer: source, atlas_tries, elapsed_s) around ``result``.
+    atlas: object | None = None
 
 
 @dataclass(frozen=True)
@@ -77,6 +79,7 @@ def run_search(
     record_candidates: int = 0,
     notice: Callable[[str], None] | None = None,
     progress=None,
+    atlas: Path | str | None = None,
     **search_options,
 ) -> SearchRun:
     """:func:`dep_arm.search.search.search`, then its recording.
@@ -86,6 +89,8 @@ def run_search(
         record_candidates: also record every tried candidate's paths every this many steps (0: off).
         notice: told, before a long compile, what is happening (the CLI prints it).
         progress, search_options: as :func:`~dep_arm.search.search.search` (steps, grid, engine, objective).
+        atlas: an atlas folder (``dep-arm atlas --out``): its candidates for this start and target are
+            verified first and the search runs only when none succeeds (:func:`dep_arm.atlas.atlas_reach`).
     """
     from dep_arm.search.engines import kernels_cached, note_compiled
     from dep_arm.search.search import check_search, search
@@ -96,15 +101,25 @@ def run_search(
         raise ParameterError("record_candidates", record_candidates, "adds to a recording; ask for one")
     # Every input is checked before anything is created on disk or compiled.
     check_search(arm, task, start, params, **{k: v for k, v in search_options.items() if k != "robust"})
+    index = None
+    if atlas is not None:
+        index = _open_atlas(atlas, task, search_options)
     record_path = _recording_path(record, task.name)
     engine = search_options.get("engine", "simd")
     if notice is not None and not kernels_cached(engine, arm.n_joints):
         notice(f"compiling the {engine} search kernels for {arm.n_joints} joints "
                "(once per joint count, about 10-40 s)...")
-    result = search(arm, task, start, params, progress=progress, **search_options)
+    answer = None
+    if index is not None:
+        from dep_arm.atlas import atlas_reach
+
+        answer = atlas_reach(arm, task, start, params, index=index, where=str(atlas), **search_options)
+        result = answer.result
+    else:
+        result = search(arm, task, start, params, progress=progress, **search_options)
     note_compiled(engine, arm.n_joints)
     if record_path is None:
-        return SearchRun(result)
+        return SearchRun(result, atlas=answer)
     from dep_arm.recording import record_search
 
     try:
@@ -127,8 +142,25 @@ def run_search(
         written = record_search(result, record_path, arm.joint_names, candidates, package_dirs=arm.package_dirs,
                                 fan=fan)
     except OutputError as error:  # a fault never costs the result: report it, then say why
-        return SearchRun(result, str(error))
-    return SearchRun(dataclasses.replace(result, recording=str(written)))
+        return SearchRun(result, str(error), atlas=answer)
+    if answer is not None:
+        from dep_arm.atlas.reach import replace_recording
+
+        answer = replace_recording(answer, str(written))
+    return SearchRun(dataclasses.replace(result, recording=str(written)), atlas=answer)
+
+
+def _open_atlas(atlas, task, search_options: dict):
+    """The index of an atlas folder for a reach with the first objective (what an atlas answers)."""
+    from dep_arm.atlas import open_atlas
+    from dep_arm.tasks import ReachTask
+
+    if not isinstance(task, ReachTask):
+        raise ParameterError("--atlas", str(atlas), "answers reach tasks only")
+    if search_options.get("objective", "first") != "first" or search_options.get("robust"):
+        raise ParameterError("--atlas", str(atlas), "answers the first objective without --robust; drop --atlas, "
+                             "or --objective and --robust")
+    return open_atlas(atlas)
 
 
 def _recording_path(record, task_name: str) -> Path | None:

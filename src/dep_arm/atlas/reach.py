@@ -1,0 +1,152 @@
+"""A reach answered from the atlas: its candidates verified from the actual start, else the search.
+
+An atlas cell is not the user's point: a candidate that reaches a cell centre from a start cell's
+centre is only a proposal for a start and target nearby (DEP is chaotic). So every candidate is
+rolled out from the actual start by the search's own kernel (bit-identical to the reference), in
+the atlas' order, and the first that succeeds is re-run by the reference stepper exactly as a
+search's solution is; only that verified rollout is reported. When none verifies, the full grid
+search runs and its answer is reported.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from dep_arm.atlas.identity import check_identity
+from dep_arm.errors import ParameterError
+from dep_arm.params import DEFAULT_STEPS, DepParams
+
+if TYPE_CHECKING:
+    from dep_arm.atlas.index import AtlasIndex
+    from dep_arm.kinematics import Arm
+    from dep_arm.search.result import SearchResult
+    from dep_arm.tasks import ReachTask
+
+#: Atlas candidates tried before the search (one kernel call: a block of SIMD lanes holds 64).
+DEFAULT_TRIES = 64
+
+
+@dataclass(frozen=True)
+class AtlasTries:
+    """The candidates an atlas answer tried, in order: positions ``indices`` (0-based) of ``grid``.
+    A result's ``search_steps`` and ``best_candidate`` are 1-based positions in this list."""
+
+    grid: object
+    indices: tuple[int, ...]
+
+    @property
+    def n(self) -> int:
+        return self.grid.n
+
+    def __len__(self) -> int:
+        return len(self.indices)
+
+    def candidates(self, start: int, stop: int) -> np.ndarray:
+        picked = self.indices[start:stop]
+        if not picked:
+            return np.empty((0, self.n, self.n))
+        return np.stack([self.grid.candidate(i) for i in picked])
+
+    def candidate(self, index: int) -> np.ndarray:
+        return self.grid.candidate(self.indices[index])
+
+    def describe(self) -> dict:
+        return {"sampler": "atlas", "grid": self.grid.describe(), "candidates": [i + 1 for i in self.indices]}
+
+
+@dataclass(frozen=True)
+class AtlasAnswer:
+    """A reach answered with an atlas.
+
+    Attributes:
+        result: the search result (verified rollout, same fields as a search's); for an atlas
+            answer its grid is the :class:`AtlasTries`.
+        source: "atlas" (a candidate verified) or "search" (none did: the full search's answer).
+        atlas_tries: atlas candidates rolled out before the answer (or before the search).
+        elapsed_s: wall time of the whole answer [s]: the query, the verification and any search.
+    """
+
+    result: SearchResult
+    source: str
+    atlas_tries: int
+    elapsed_s: float
+
+    def to_json(self) -> dict:
+        return {**self.result.to_json(), "source": self.source, "atlas_tries": self.atlas_tries,
+                "elapsed_s": self.elapsed_s}
+
+
+def verify_candidates(arm: Arm, task: ReachTask, params: DepParams, C0s: np.ndarray, x0, q_start, *,
+                      steps: int, engine: str = "simd"):
+    """The first of ``C0s`` (K, n, n), in order, that reaches from the start state x0 (pose
+    q_start): (its offset or None, its reference rollout or None, candidates tried, hit, best) —
+    the search's verification: kernel claims re-run by the reference stepper, whose word is final."""
+    from dep_arm.rollout import simulate
+    from dep_arm.search.engines import run_kernel
+
+    hit, best, simulated = run_kernel(engine, task, arm, params, C0s, x0, q_start, steps, first_only=True)
+    used = len(C0s) if simulated.all() else int(np.argmin(simulated))
+    for offset in np.flatnonzero(hit[:used] >= 0):
+        rollout = simulate(arm, task, params, C0s[offset], x0, q_start, int(hit[offset]))
+        if rollout.hit_step is None:
+            hit[offset] = -1  # the kernel's claim did not survive the reference: it is the truth
+            continue
+        hit[offset] = rollout.hit_step
+        return int(offset), rollout, int(offset) + 1, hit[:offset + 1], best[:offset + 1]
+    return None, None, used, hit[:used], best[:used]
+
+
+def atlas_reach(arm: Arm, task: ReachTask, start, params: DepParams | None = None, *, index: AtlasIndex,
+                steps: int = DEFAULT_STEPS, grid=None, tries: int = DEFAULT_TRIES, engine: str = "simd",
+                where: str = "", **search_options) -> AtlasAnswer:
+    """Reach ``task.target`` from ``start`` with the atlas ``index``: its ``tries`` candidates for
+    the nearest cells, verified from ``start``; when none succeeds, the full search.
+
+    Args:
+        grid: the grid the user asked for (default: the atlas' own); it must be the atlas' grid.
+        search_options: the fallback search's other options (objective, chunk_size, robust).
+        where: the atlas' folder, named in a refusal.
+
+    Raises:
+        AtlasMismatchError: the atlas was made for another arm, DEP parameters, rollout length,
+            grid or ε (one line naming the difference).
+    """
+    from dep_arm.search.result import SearchResult
+    from dep_arm.search.search import check_search, search
+
+    grid = grid if grid is not None else index.grid()
+    if isinstance(tries, bool) or not isinstance(tries, (int, np.integer)) or tries < 1:
+        raise ParameterError("atlas tries", tries, "must be a whole number of candidates ≥ 1")
+    params, grid, start, q_start, x0 = check_search(arm, task, start, params, steps=steps, grid=grid, engine=engine)
+    check_identity(index.identity, arm, params, steps, grid, task.tolerance, where or "given")
+    # As a search's elapsed_s: from after the checks (the start's IK) to the verified answer.
+    t0 = time.perf_counter()
+    proposals = index.query(start, task.target, task.tolerance, int(tries))
+    offset = None
+    tried = 0
+    if proposals:
+        C0s = np.stack([p.C0 for p in proposals])
+        offset, rollout, tried, hit, best = verify_candidates(arm, task, params, C0s, x0, q_start, steps=steps,
+                                                              engine=engine)
+    if offset is None:
+        result = search(arm, task, start, params, steps=steps, grid=grid, engine=engine, **search_options)
+        return AtlasAnswer(result, "search", tried, time.perf_counter() - t0)
+    elapsed = time.perf_counter() - t0
+    result = SearchResult(
+        task=task.name, found=True, search_steps=offset + 1, candidates_tried=tried, hit_step=rollout.hit_step,
+        C0=rollout.C0, best_candidate=offset + 1, x0=x0, q_start=q_start, start=start, target=task.target,
+        tolerance=task.tolerance, params=params, rollout_steps=steps,
+        grid=AtlasTries(grid, tuple(p.index for p in proposals[:tried])), urdf=str(arm.urdf_path),
+        ee_frame=arm.ee_frame, elapsed_s=elapsed, rollout=rollout, candidate_best=np.asarray(best),
+        candidate_hit=np.asarray(hit), objective="atlas")
+    return AtlasAnswer(result, "atlas", tried, elapsed)
+
+
+def replace_recording(answer: AtlasAnswer, recording: str) -> AtlasAnswer:
+    """The answer with its result's recording path set."""
+    return dataclasses.replace(answer, result=dataclasses.replace(answer.result, recording=recording))

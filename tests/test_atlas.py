@@ -1,0 +1,151 @@
+"""The atlas as an index: built from a tiny coverage sweep, queried, verified, refused when foreign."""
+
+import json
+
+import numpy as np
+import pytest
+
+from dep_arm.atlas import AtlasMismatchError, atlas_reach, open_atlas
+from dep_arm.params import DepParams
+from dep_arm.rollout import simulate
+from dep_arm.search.grid import Grid
+from dep_arm.search.search import check_search, search
+from dep_arm.tasks import ReachTask
+
+RES, STEPS, GRID_SIZE, KEEP, TOLERANCES = 0.25, 300, 3, 3, (0.05, 0.1)
+
+
+@pytest.fixture(scope="module")
+def atlas_dir(tmp_path_factory):
+    """A coverage sweep of every 0.25 m cell, 3^4 candidates, 300 steps, written as a sweep writes it."""
+    from dep_arm.sweep.expand import expand_tasks
+    from dep_arm.sweep.kinds import run_task
+    from dep_arm.sweep.spec import parse_spec
+    from dep_arm.sweep.store import SweepStore
+
+    spec = parse_spec({"kind": "coverage", "starts": {"every_cell": RES},
+                       "options": {"resolution": RES, "tolerances": list(TOLERANCES), "steps": STEPS,
+                                   "grid_size": GRID_SIZE, "sampler": "grid", "keep": KEEP}})
+    out = tmp_path_factory.mktemp("atlas")
+    store = SweepStore(out)
+    store.parts.mkdir(parents=True)
+    for task in expand_tasks(spec):
+        store.write_part(task.key, run_task(task), {})
+    return out
+
+
+@pytest.fixture(scope="module")
+def index(atlas_dir):
+    return open_atlas(atlas_dir)
+
+
+def test_the_index_lists_match_the_coverage_map_of_their_start_cell(arm, index):
+    from dep_arm.coverage import coverage_maps
+
+    row = len(index.start_cells) // 3
+    u, v = index.start_cells[row]
+    start = index.origin + u * RES * index.e_u + v * RES * index.e_v
+    maps = coverage_maps(arm, start, resolution=RES, tolerances=TOLERANCES, steps=STEPS, grid=Grid(2, GRID_SIZE),
+                         keep=KEEP)
+    for e, cov in enumerate(maps):
+        N = cov.half_cells
+        for t_row, (i, j) in enumerate(index.target_cells):
+            kept = [int(c) for c in cov.kept_candidate[i + N, j + N] if c > 0]
+            first = int(cov.first_candidate[i + N, j + N])
+            expected = kept + ([first] if first and first not in kept else [])
+            listed = [int(c) for c in index.candidates[row, e, t_row] if c > 0]
+            assert listed == expected
+    assert index.meta["keep"] == KEEP and index.candidates.shape[3] == KEEP + 1
+
+
+def test_a_query_at_a_cell_centre_ranks_that_cells_list_first(index):
+    row, t_row = 5, 7
+    s_cell, t_cell = index.start_cells[row], index.target_cells[t_row]
+    centre = lambda c: index.origin + c[0] * RES * index.e_u + c[1] * RES * index.e_v  # noqa: E731
+    proposals = index.query(centre(s_cell), centre(t_cell), 0.05, k=40)
+    own = [int(c) - 1 for c in index.candidates[row, 0, t_row] if c > 0]
+    assert [p.index for p in proposals[:len(own)]] == own
+    assert all(p.distance == 0.0 for p in proposals[:len(own)])
+    assert len({p.index for p in proposals}) == len(proposals) <= 40
+    assert [p.distance for p in proposals] == sorted(p.distance for p in proposals)
+
+
+def test_the_index_is_saved_beside_the_parts_and_reloaded(atlas_dir, index):
+    meta = json.loads((atlas_dir / "index" / "meta.json").read_text())
+    assert meta["identity"]["steps"] == STEPS and meta["identity"]["tolerances"] == list(TOLERANCES)
+    again = open_atlas(atlas_dir)
+    np.testing.assert_array_equal(again.candidates, index.candidates)
+    assert isinstance(again.candidates, np.memmap)
+
+
+def _pairs(arm, count, seed):
+    from dep_arm.experiments import protocols
+
+    return zip(protocols.random_positions(arm, count, seed, protocols.STARTS),
+               protocols.random_positions(arm, count, seed, protocols.TARGETS))
+
+
+def test_atlas_answers_are_fresh_rollouts_and_misses_fall_back_to_the_search(arm, index):
+    sources = set()
+    for start, target in _pairs(arm, 8, seed=11):
+        task = ReachTask(target=target, tolerance=0.05)
+        answer = atlas_reach(arm, task, start, index=index, steps=STEPS, tries=4)
+        sources.add(answer.source)
+        result = answer.result
+        if answer.source == "atlas":
+            _, _, _, q_start, x0 = check_search(arm, task, start, DepParams(), steps=STEPS)
+            fresh = simulate(arm, task, DepParams(), result.C0, x0, q_start, STEPS)
+            assert fresh.hit_step == result.hit_step
+            for name in ("x", "C", "joint_angles", "ee", "error"):
+                np.testing.assert_array_equal(getattr(fresh, name), getattr(result.rollout, name))
+            assert 1 <= answer.atlas_tries <= 4 and result.grid.describe()["sampler"] == "atlas"
+        else:
+            reference = search(arm, task, start, steps=STEPS, grid=Grid(2, GRID_SIZE))
+            assert (result.found, result.search_steps, result.hit_step) == (reference.found, reference.search_steps,
+                                                                            reference.hit_step)
+            np.testing.assert_array_equal(result.C0, reference.C0)
+            assert answer.atlas_tries <= 4
+        out = answer.to_json()
+        assert out["source"] == answer.source and out["atlas_tries"] == answer.atlas_tries
+    assert sources == {"atlas", "search"}
+
+
+def _other_arm(arm, tmp_path):
+    """The paper's arm with its first link 0.45 m instead of 0.5 m (another URDF file)."""
+    from dep_arm.kinematics import Arm
+
+    text = arm.urdf_path.read_text()
+    assert text.count('xyz="0.5 0 0"') >= 1
+    path = tmp_path / "short.urdf"
+    path.write_text(text.replace('xyz="0.5 0 0"', 'xyz="0.45 0 0"', 1))
+    return Arm.from_urdf(path)
+
+
+@pytest.mark.parametrize("change, named", [
+    ("arm", "another arm"), ("kappa", "DEP kappa"), ("steps", "rollouts of 300 steps"), ("tolerance", "ε = 0.05, 0.1"),
+])
+def test_a_foreign_atlas_is_refused_with_one_line_naming_the_difference(arm, index, tmp_path, change, named):
+    asked_arm = _other_arm(arm, tmp_path) if change == "arm" else arm
+    params = DepParams(kappa=2.0) if change == "kappa" else DepParams()
+    task = ReachTask(target=[0.2, 0.7, 0.0], tolerance=0.02 if change == "tolerance" else 0.05)
+    with pytest.raises(AtlasMismatchError, match=named) as error:
+        atlas_reach(asked_arm, task, [0.6, 0.3], params, index=index, steps=400 if change == "steps" else STEPS,
+                    where="A")
+    assert "\n" not in str(error.value)
+
+
+def test_the_cli_answers_from_the_atlas_and_refuses_a_foreign_one_with_exit_2(atlas_dir, arm):
+    from typer.testing import CliRunner
+
+    from dep_arm_cli import app
+
+    base = ["reach", "--start", "0.6,0.3", "--target", "0.2,0.7", "--tolerance", "0.05", "--grid-size", "3",
+            "--no-record", "--json", "--atlas", str(atlas_dir)]
+    result = CliRunner().invoke(app, [*base, "--steps", str(STEPS)])
+    assert result.exit_code in (0, 1), result.output
+    out = json.loads(result.stdout)
+    assert out["source"] in ("atlas", "search") and out["atlas_tries"] >= 0 and out["elapsed_s"] > 0
+    refused = CliRunner().invoke(app, [*base, "--steps", "500"])
+    assert refused.exit_code == 2
+    lines = [line for line in refused.output.splitlines() if line.strip()]
+    assert len(lines) == 1 and "rollouts of 300 steps, not 500" in lines[0]
