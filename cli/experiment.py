@@ -257,3 +257,71 @@ def coverage(seed: Seed = 0, out: Out = Path("results"), no_record: NoRecordDep 
         for row in study.rows:
             typer.echo(f"start {row['start_index']} ε = {row['tolerance']} m: {100 * row['coverage']:.2f} % of "
                        f"{row['cells_reachable']} cells")
+
+
+@experiment_app.command("generalise")
+def generalise(
+    atlas: Annotated[list[Path], typer.Option("--atlas", help="An atlas folder (dep-arm atlas --out); repeat it to "
+                                                               "compare resolutions.", show_default=False)],
+    out: Out = Path("results/atlas"),
+    pairs: Annotated[int, typer.Option(help="Held-out (start, target) pairs, drawn as the reach protocol draws them.",
+                                       min=1)] = 1000,
+    seed: Annotated[int, typer.Option(help="Seed of the held-out pairs (the atlas holds cell centres only).",
+                                      min=0)] = 2022,
+    tolerance: Annotated[float, typer.Option(help="Reach tolerance ε [m]: one of the atlas' ε.", min=1e-9)] = 0.01,
+    search_pairs: Annotated[Optional[int], typer.Option("--search-pairs", help="Pairs the full grid search also "
+                                                        "runs on (default: all).", min=0, show_default=False)] = None,
+    as_json: Json = False,
+) -> None:
+    """Does the target → C0 map generalise? Atlas C0, a learned vote, random C0 and the search on unseen pairs."""
+    from dep_arm.atlas import open_atlas
+    from dep_arm.experiments.generalise import run_generalise, write_generalise
+    from dep_arm.experiments.study import ensure_out, prepare_out, to_stderr
+    from dep_arm.strict_json import strict_json
+
+    out = prepare_out(out)
+    indexes = {f"{index.resolution:g}": index for index in (open_atlas(folder) for folder in atlas)}
+    study = run_generalise(_arm(), indexes, pairs=pairs, seed=seed, tolerance=tolerance, search_pairs=search_pairs,
+                           progress=to_stderr)
+    ensure_out(out)
+    files = write_generalise(study, out)
+    if as_json:
+        typer.echo(strict_json(study.to_json()))
+        return
+    for row in study.summary():
+        if row["budget"] in (1, 64, 4096):
+            typer.echo(f"{row['method']:>9} {row['atlas']:>5} budget {row['budget']:>4}: {100 * row['fraction']:.1f} % "
+                       f"[{100 * row['ci_low']:.1f}, {100 * row['ci_high']:.1f}] of {row['pairs']} pairs, "
+                       f"{row['mean_rollouts']:.1f} rollouts")
+    for f in files:
+        typer.echo(f"  wrote {f}")
+
+
+@experiment_app.command("basins")
+def basins(
+    out: Out = Path("results/atlas"),
+    starts: Annotated[int, typer.Option(help="Random starts (drawn as the reach protocol draws them).", min=2)] = 8,
+    seed: Annotated[int, typer.Option(help="Seed of the starts.", min=0)] = 2022,
+    steps: Steps = None,
+    grid_size: GridSize = 8,
+    as_json: Json = False,
+) -> None:
+    """Are there basins of attraction for C0? Grid neighbours' reached regions against random pairs'."""
+    from dep_arm.experiments.basins import run_basins, write_basins
+    from dep_arm.experiments.study import ensure_out, prepare_out, to_stderr
+    from dep_arm.strict_json import strict_json
+
+    out = prepare_out(out)
+    study = run_basins(_arm(), starts=starts, seed=seed, grid_size=grid_size, progress=to_stderr,
+                       **given(steps=steps))
+    ensure_out(out)
+    files = write_basins(study, out)
+    if as_json:
+        typer.echo(strict_json(study.to_json()))
+        return
+    e = study.estimate()
+    typer.echo(f"basins: Jaccard of grid neighbours − random pairs {e['difference']['mean']:.3f} "
+               f"[{e['difference']['ci_low']:.3f}, {e['difference']['ci_high']:.3f}], ratio {e['ratio']['mean']:.2f} "
+               f"over {len(study.rows)} starts")
+    for f in files:
+        typer.echo(f"  wrote {f}")

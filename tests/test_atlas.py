@@ -149,3 +149,28 @@ def test_the_cli_answers_from_the_atlas_and_refuses_a_foreign_one_with_exit_2(at
     assert refused.exit_code == 2
     lines = [line for line in refused.output.splitlines() if line.strip()]
     assert len(lines) == 1 and "rollouts of 300 steps, not 500" in lines[0]
+
+
+def test_the_generalise_study_scores_each_method_by_re_execution(arm, index, tmp_path):
+    from dep_arm.experiments.generalise import run_generalise, write_generalise
+    from dep_arm.search.engines import run_kernel
+
+    study = run_generalise(arm, {"0.25": index}, pairs=4, seed=5, tolerance=0.05, search_pairs=2)
+    methods = [r["method"] for r in study.rows]
+    assert methods.count("nearest-k") == methods.count("vote") == methods.count("random") == 4
+    assert methods.count("search") == 2
+    for row in study.rows:
+        if row["method"] == "nearest-k" and row["position"] is not None:
+            start = [row["start_x"], row["start_y"]]
+            target = [row["target_x"], row["target_y"], 0.0]
+            task = ReachTask(target=target, tolerance=0.05)
+            _, _, _, q_start, x0 = check_search(arm, task, start, DepParams(), steps=STEPS)
+            picked = index.query(start, target, 0.05, 64)[row["position"] - 1]
+            hit, _, _ = run_kernel("simd", task, arm, DepParams(), picked.C0[None], x0, q_start, STEPS)
+            assert hit[0] >= 0
+    summary = study.summary()
+    for method in ("nearest-k", "vote", "random"):
+        fractions = [s["fraction"] for s in summary if s["method"] == method]
+        assert fractions == sorted(fractions)
+    files = write_generalise(study, tmp_path)
+    assert len(files) == 4 and (tmp_path / "generalise.png").stat().st_size > 10_000

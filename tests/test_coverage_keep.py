@@ -74,3 +74,24 @@ def test_a_bad_keep_is_refused(arm, keep):
 
     with pytest.raises(ParameterError, match="keep"):
         coverage_map(arm, START, resolution=0.1, steps=10, grid=GRID, keep=keep)
+
+
+def test_the_reached_cells_are_the_incidence_behind_the_coverage_map(arm):
+    from dep_arm.coverage.map import _plane_axes
+    from dep_arm.drivers import JointRange
+    from dep_arm.engine.scalar_coverage import reached_cells
+    from dep_arm.experiments.basins import jaccard, neighbour_pairs
+
+    cov = coverage_map(arm, START, resolution=0.1, tolerance=0.05, steps=300, grid=GRID)
+    e_u, e_v = _plane_axes(arm.plane[1])
+    reached = reached_cells(GRID.candidates(0, len(GRID)), cov.x0, cov.params, 300, JointRange.of(arm), arm.chain,
+                            cov.origin, e_u, e_v, 0.1, cov.half_cells, 0.05, 2)
+    first = np.where(reached.any(0), reached.argmax(0) + 1, 0)
+    np.testing.assert_array_equal(first, cov.first_candidate)
+    pairs = neighbour_pairs(4, 4)
+    assert len(pairs) == 4 * 3 * 4 ** 3
+    # One step in one entry: the positions' digits differ in one place by one.
+    digits = lambda k: np.array([(k // 4 ** (3 - e)) % 4 for e in range(4)])  # noqa: E731
+    assert all(np.abs(digits(a) - digits(b)).sum() == 1 for a, b in pairs[::17])
+    same = jaccard(reached.reshape(len(GRID), -1), np.array([[5, 5], [7, 7]]))
+    assert np.all(same[np.isfinite(same)] == 1.0)

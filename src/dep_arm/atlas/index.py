@@ -83,7 +83,10 @@ class AtlasIndex:
 
     def cell_of(self, point) -> np.ndarray:
         """The plane coordinates (u, v) of a point, in cells (floats), (2,)."""
-        d = np.asarray(point, dtype=float)[:3] - self.origin
+        p = np.zeros(3)
+        given = np.asarray(point, dtype=float).ravel()[:3]
+        p[:len(given)] = given  # X,Y: on the plane z = 0, as dep_arm.tasks.as_point
+        d = p - self.origin
         return np.array([d @ self.e_u, d @ self.e_v]) / self.resolution
 
     def query(self, start, target, tolerance: float, k: int = 16) -> list[Candidate]:

@@ -128,3 +128,46 @@ def _coverage_kernel(C0s, x0, tau, kappa, rho, h, c_reset, steps, centre, half,
                     if kept_cand[w, a, b, q] >= 0:
                         _keep(out_kept_cand, out_kept_step, a, b, kept_cand[w, a, b, q], kept_step[w, a, b, q])
     return out_first_cand, out_first_step, out_fast_cand, out_fast_step, out_kept_cand, out_kept_step
+
+
+def reached_cells(C0s, x0, dep, steps, joints, chain, origin, e_u, e_v, resolution, half_cells, tol, workers):
+    """Which cells each candidate reaches: (K, side, side) bool, the incidence behind a coverage map
+    (its first candidate of a cell is the lowest k reaching it; tested). For the basin measures."""
+    return _reached_cells(C0s, x0, *dep_constants(dep), steps, *joint_arrays(joints), *chain_arrays(chain),
+                          origin, e_u, e_v, resolution, half_cells, tol, workers)
+
+
+@parallel_jit
+def _reached_cells(C0s, x0, tau, kappa, rho, h, c_reset, steps, centre, half,
+                   joint_origin, joint_rot, joint_axis, joint_index, ee_offset,
+                   origin, e_u, e_v, resolution, half_cells, tol, workers):
+    K, n = C0s.shape[0], x0.shape[0]
+    side = 2 * half_cells + 1
+    reached = np.zeros((K, side, side), dtype=np.bool_)
+    per_worker = (K + workers - 1) // workers
+    for w in prange(workers):
+        C, C_hat = np.empty((n, n)), np.empty((n, n))
+        x_prev, x, x_next = np.empty(n), np.empty(n), np.empty(n)
+        y, theta, p = np.empty(n), np.empty(n), np.empty(3)
+        for k in range(w * per_worker, min(K, (w + 1) * per_worker)):
+            C[:, :] = C0s[k]
+            x_prev[:], x[:], x_next[:] = x0, x0, x0
+            for t in range(1, steps + 1):
+                if c_reset and t == C_RESET_STEP + 1:
+                    C[:, :] = 0.0
+                _dep_step(x_prev, x, x_next, C, C_hat, y, tau, kappa, rho, h)
+                for i in range(n):
+                    theta[i] = centre[i] + half[i] * x_next[i]
+                chain_position(theta, joint_origin, joint_rot, joint_axis, joint_index, ee_offset, p)
+                d0, d1, d2 = p[0] - origin[0], p[1] - origin[1], p[2] - origin[2]
+                u = (d0 * e_u[0] + d1 * e_u[1] + d2 * e_u[2]) / resolution
+                v = (d0 * e_v[0] + d1 * e_v[1] + d2 * e_v[2]) / resolution
+                r = tol / resolution
+                for i in range(max(-half_cells, math.ceil(u - r)), min(half_cells, math.floor(u + r)) + 1):
+                    for j in range(max(-half_cells, math.ceil(v - r)), min(half_cells, math.floor(v + r)) + 1):
+                        cu = origin[0] + i * resolution * e_u[0] + j * resolution * e_v[0]
+                        cv = origin[1] + i * resolution * e_u[1] + j * resolution * e_v[1]
+                        cw = origin[2] + i * resolution * e_u[2] + j * resolution * e_v[2]
+                        if math.sqrt((p[0] - cu) ** 2 + (p[1] - cv) ** 2 + (p[2] - cw) ** 2) <= tol:
+                            reached[k, i + half_cells, j + half_cells] = True
+    return reached

@@ -1,0 +1,227 @@
+"""Is the target → C0 map learnable in a way that generalises? (paper §4.1), judged as inverse models are.
+
+Held-out (start, target) pairs are drawn as the reach protocol draws them (uniform joint angles,
+then FK; a seed the atlas never saw: the atlas only holds cell centres). Each method proposes C0
+in an order; each proposal is rolled out from the actual start by the search's kernel (its DEP
+bit-identical to the reference stepper, its FK within a few ulps of Pinocchio's), so a method is
+scored by re-execution, never by its fit to the atlas: the fraction of pairs solved within a
+budget of verification rollouts, and the rollouts spent. (``dep-arm reach --atlas`` also re-runs
+the first success by the reference stepper; here that Python rollout would cost more than all
+the rest, and it rejects a kernel claim only when an ee lies within ulps of ε.) Methods:
+
+- ``nearest-k``: the atlas' ranked candidates of the nearest cells (:meth:`AtlasIndex.query`);
+  budget k = 1 is "the nearest cell's C0", k = 1 … 64 "the k nearest cells' C0s";
+- ``vote``: a learned model, a Parzen vote over the atlas: every C0 listed for the start cells
+  and target cells around the pair scores the Gaussian weight of its cells' distance to the pair
+  (σ = one cell), candidates ranked by score. It rewards C0 that reach a neighbourhood, not one
+  point — the basins the paper asks about;
+- ``random``: the grid's C0 in a random order (the null model, the same budget);
+- ``search``: the paper's grid search (its search steps are its rollouts).
+Intervals: Wilson 95 % over pairs (independent draws: each pair has its own start and target).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from dep_arm.atlas.index import AtlasIndex
+    from dep_arm.kinematics import Arm
+
+BUDGETS = (1, 2, 4, 8, 16, 32, 64)
+#: Proposals a method may make per pair (one kernel call of 64 SIMD lanes).
+MAX_PROPOSALS = 64
+#: The held-out pairs' seed (the reach study's is 0).
+DEFAULT_SEED = 2022
+#: The vote's neighbourhood: start cells and target cells nearest the pair.
+VOTE_STARTS, VOTE_TARGETS = 9, 25
+
+
+@dataclass
+class GeneraliseStudy:
+    """One row per (pair, method, atlas): the 1-based position of the first verified proposal
+    (None: none of them), the proposals made; ``search`` rows also exist for the pairs searched."""
+
+    rows: list = field(default_factory=list)
+    meta: dict = field(default_factory=dict)
+    files: list = field(default_factory=list)
+    elapsed_s: float = 0.0
+    experiment: str = "generalise"
+
+    def summary(self) -> list[dict]:
+        out = []
+        keys = sorted({(r["method"], r["atlas"]) for r in self.rows}, key=str)
+        for method, atlas in keys:
+            mine = [r for r in self.rows if r["method"] == method and r["atlas"] == atlas]
+            budgets = BUDGETS if method != "search" else (1, 16, 64, 256, 1024, 4096)
+            for budget in budgets:
+                solved = sum(1 for r in mine if r["position"] is not None and r["position"] <= budget)
+                spent = [min(r["position"], budget) if r["position"] is not None else min(r["proposals"], budget)
+                         for r in mine]
+                low, high = wilson(solved, len(mine))
+                out.append({"method": method, "atlas": atlas, "budget": budget, "pairs": len(mine), "solved": solved,
+                            "fraction": solved / len(mine), "ci_low": low, "ci_high": high,
+                            "mean_rollouts": float(np.mean(spent))})
+        return out
+
+    @property
+    def successes(self) -> int:
+        return sum(1 for r in self.rows if r["method"] == "nearest-k" and r["position"] is not None)
+
+    @property
+    def total(self) -> int:
+        return sum(1 for r in self.rows if r["method"] == "nearest-k")
+
+    def to_json(self) -> dict:
+        return {"experiment": self.experiment, **self.meta, "summary": self.summary(), "files": self.files,
+                "elapsed_s": self.elapsed_s}
+
+
+def wilson(k: int, n: int, z: float = 1.959964) -> tuple[float, float]:
+    """Wilson score interval of k successes in n trials (95 % by default)."""
+    if n == 0:
+        return 0.0, 1.0
+    p = k / n
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+    return max(0.0, centre - half), min(1.0, centre + half)
+
+
+def vote_ranking(index: AtlasIndex, start, target, tolerance: float, count: int = MAX_PROPOSALS) -> list[int]:
+    """The learned model: grid positions (0-based) ranked by their Parzen vote (see the module)."""
+    from dep_arm.atlas.index import _nearest
+
+    e = index.tolerances.index(float(tolerance))
+    rows_s, ds = _nearest(index.start_cells, index.cell_of(start), VOTE_STARTS)
+    rows_t, dt = _nearest(index.target_cells, index.cell_of(target), VOTE_TARGETS)
+    cand = np.asarray(index.candidates[rows_s[:, None], e, rows_t[None, :]]).astype(np.int64)  # (S, T, L)
+    weight = np.exp(-0.5 * (ds[:, None] ** 2 + dt[None, :] ** 2))  # distances in cells: σ = one cell
+    w = np.broadcast_to(weight[:, :, None], cand.shape)
+    listed = cand > 0
+    scores = np.bincount(cand[listed], weights=w[listed], minlength=1)
+    ranked = np.argsort(-scores, kind="stable")
+    return [int(c) - 1 for c in ranked[:count] if scores[c] > 0]
+
+
+def run_generalise(arm: Arm, atlases: dict, *, pairs: int = 1000, seed: int = DEFAULT_SEED,
+                   tolerance: float = 0.01, search_pairs: int | None = None, progress=None) -> GeneraliseStudy:
+    """Every method on ``pairs`` held-out pairs for each atlas of ``atlases`` ({label: AtlasIndex},
+    made with the same parameters); the grid search on the first ``search_pairs`` (default all)."""
+    from dep_arm.atlas.identity import check_identity
+    from dep_arm.experiments import protocols
+    from dep_arm.search.engines import run_kernel
+    from dep_arm.params import DepParams
+    from dep_arm.search.search import check_search, search
+    from dep_arm.tasks import ReachTask
+
+    t0 = time.perf_counter()
+    first = next(iter(atlases.values()))
+    recorded = first.identity
+    params = DepParams(**recorded["params"])
+    steps = recorded["steps"]
+    grid = first.grid()
+    for label, index in atlases.items():
+        check_identity(index.identity, arm, params, steps, grid, tolerance, label)
+    starts = protocols.random_positions(arm, pairs, seed, protocols.STARTS)
+    targets = protocols.random_positions(arm, pairs, seed, protocols.TARGETS)
+    search_pairs = pairs if search_pairs is None else min(search_pairs, pairs)
+    null_rng = np.random.default_rng([seed, 99])
+    study = GeneraliseStudy(meta={"pairs": pairs, "seed": seed, "tolerance": tolerance, "steps": steps,
+                                  "params": params.to_dict(), "grid": grid.describe(), "search_pairs": search_pairs,
+                                  "atlases": {k: {"resolution": v.resolution, "keep": v.meta["keep"],
+                                                  "start_cells": len(v.start_cells)} for k, v in atlases.items()}})
+    for p, (start, target) in enumerate(zip(starts, targets)):
+        task = ReachTask(target=target, tolerance=tolerance)
+        _, _, _, q_start, x0 = check_search(arm, task, start, params, steps=steps, grid=grid)
+
+        def verify(indices):
+            if not indices:
+                return None, 0
+            C0s = np.stack([grid.candidate(i) for i in indices])
+            hit, _, simulated = run_kernel("simd", task, arm, params, C0s, x0, q_start, steps, first_only=True)
+            reached = np.flatnonzero((hit >= 0) & simulated)
+            return (int(reached[0]) + 1 if reached.size else None), len(indices)
+
+        base = {"pair": p, "start_x": float(start[0]), "start_y": float(start[1]), "target_x": float(target[0]),
+                "target_y": float(target[1])}
+        for label, index in atlases.items():
+            tq = time.perf_counter()
+            ranked = [c.index for c in index.query(start, target, tolerance, MAX_PROPOSALS)]
+            position, made = verify(ranked)
+            study.rows.append({**base, "method": "nearest-k", "atlas": label, "position": position, "proposals": made,
+                               "seconds": time.perf_counter() - tq})
+            tq = time.perf_counter()
+            position, made = verify(vote_ranking(index, start, target, tolerance))
+            study.rows.append({**base, "method": "vote", "atlas": label, "position": position, "proposals": made,
+                               "seconds": time.perf_counter() - tq})
+        tq = time.perf_counter()
+        position, made = verify([int(i) for i in null_rng.choice(len(grid), MAX_PROPOSALS, replace=False)])
+        study.rows.append({**base, "method": "random", "atlas": "", "position": position, "proposals": made,
+                           "seconds": time.perf_counter() - tq})
+        if p < search_pairs:
+            result = search(arm, task, start, params, steps=steps, grid=grid)
+            study.rows.append({**base, "method": "search", "atlas": "", "position": result.search_steps,
+                               "proposals": result.candidates_tried, "seconds": result.elapsed_s})
+        if progress is not None and (p + 1) % 50 == 0:
+            progress(f"generalise: {p + 1}/{pairs} pairs ({time.perf_counter() - t0:.0f} s)")
+    study.elapsed_s = time.perf_counter() - t0
+    return study
+
+
+def plot_generalise(study: GeneraliseStudy, path: Path) -> Path:
+    """Success vs verification rollouts: each method's fraction of held-out pairs solved within a
+    budget of rollouts (log scale), with Wilson 95 % bands."""
+    from dep_arm.experiments.plotting import figure, save
+
+    fig = figure(7.5, 4.8)
+    ax = fig.add_subplot()
+    styles = {"nearest-k": "-", "vote": "--", "random": ":", "search": "-."}
+    keys = sorted({(r["method"], r["atlas"]) for r in study.rows}, key=str)
+    for method, atlas in keys:
+        mine = [r for r in study.rows if r["method"] == method and r["atlas"] == atlas]
+        positions = np.array([r["position"] if r["position"] is not None else np.inf for r in mine], dtype=float)
+        top = 4096 if method == "search" else MAX_PROPOSALS
+        budget = np.unique(np.round(np.logspace(0, math.log10(top), 60)).astype(int))
+        frac = np.array([(positions <= b).mean() for b in budget])
+        band = np.array([wilson(int((positions <= b).sum()), len(mine)) for b in budget])
+        label = {"nearest-k": "atlas: k nearest cells' C0", "vote": "learned: Parzen vote over the atlas",
+                 "random": "null: random grid C0", "search": "paper's grid search"}[method]
+        label += f" ({atlas} m atlas)" if atlas else ""
+        line, = ax.step(budget, 100 * frac, where="post", linestyle=styles[method], label=f"{label}, n = {len(mine)}")
+        ax.fill_between(budget, 100 * band[:, 0], 100 * band[:, 1], step="post", color=line.get_color(), alpha=0.15)
+    ax.set_xscale("log")
+    ax.set_xlabel("verification rollouts per pair (budget)")
+    ax.set_ylabel("held-out pairs solved [%]")
+    ax.set_title(f"Reach from an unseen start to an unseen target, ε = {study.meta['tolerance']} m "
+                 f"(seed {study.meta['seed']})", fontsize=10)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, loc="lower right")
+    return save(fig, path)
+
+
+def write_generalise(study: GeneraliseStudy, out: Path) -> list[str]:
+    """generalise.csv (a row per pair and method), generalise-summary.csv, generalise.png, generalise.json."""
+    import csv
+    import io
+
+    from dep_arm._files import atomic_write
+    from dep_arm.strict_json import strict_json
+
+    files = []
+    for name, rows in (("generalise.csv", study.rows), ("generalise-summary.csv", study.summary())):
+        text = io.StringIO()
+        writer = csv.DictWriter(text, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows({k: ("" if v is None else v) for k, v in row.items()} for row in rows)
+        files.append(atomic_write(out / name, lambda tmp, t=text.getvalue(): tmp.write_text(t)))
+    files.append(atomic_write(out / "generalise.png", lambda tmp: plot_generalise(study, tmp)))
+    study.files = [f.name for f in files] + ["generalise.json"]
+    body = strict_json(study.to_json(), indent=1)
+    files.append(atomic_write(out / "generalise.json", lambda tmp: tmp.write_text(body + "\n")))
+    return [str(f) for f in files]
