@@ -71,8 +71,9 @@ def _progress_bar(json_mode: bool):
                     console=Console(stderr=True), transient=json_mode)
 
 
-def _run(args: SearchArgs, start: str, make_task) -> None:
-    """Search the task ``make_task(arm, start_point)`` with ``args``, print the result, exit as it says."""
+def _run(args: SearchArgs, start: str, make_task, atlas: Path | None = None) -> None:
+    """Search the task ``make_task(arm, start_point)`` with ``args`` (first trying the C0 of ``atlas``,
+    a folder, when given), print the result, exit as it says."""
     from dep_arm.runs import check_record_options, run_search
     from dep_arm.search.options import SearchOptions
     from dep_arm.search.samplers import make_sampler
@@ -95,18 +96,23 @@ def _run(args: SearchArgs, start: str, make_task) -> None:
         run = run_search(arm, task, start_point, params, options.replace(grid=grid),
                          record=args.record if args.record is not None else not args.no_record,
                          record_candidates=args.record_candidates, notice=lambda text: typer.echo(text, err=True),
-                         progress=None if bar is None else lambda done, total: bar.update(job, completed=done))
-    _report(run.result, args.as_json, run.recording_error)
+                         progress=None if bar is None else lambda done, total: bar.update(job, completed=done),
+                         atlas=atlas)
+    _report(run.result, args.as_json, run.recording_error, run.atlas)
     if run.recording_error:
         raise fail(run.recording_error, EXIT_OUTPUT)
     if not run.result.found:
         raise typer.Exit(EXIT_NOT_FOUND)
 
 
-def _report(result, as_json: bool, recording_error: str | None = None) -> None:
+def _report(result, as_json: bool, recording_error: str | None = None, atlas=None) -> None:
     if as_json:
-        echo_json(result, recording_error)
+        echo_json(atlas or result, recording_error)
         return
+    if atlas is not None:
+        typer.echo(f"atlas: {'answered' if atlas.source == 'atlas' else 'no candidate verified'} after "
+                   f"{atlas.atlas_tries} tries" + ("" if atlas.source == "atlas" else ", searched the grid")
+                   + f" ({atlas.elapsed_s:.3f} s)")
     if result.found:
         typer.echo(f"{result.kind}: found C0 at search step {result.search_steps} of {len(result.grid)}, "
                    f"success at DEP step {result.hit_step} ({result.elapsed_s:.2f} s)")
@@ -130,6 +136,10 @@ def _report(result, as_json: bool, recording_error: str | None = None) -> None:
 def reach(
     start: Start,
     target: Annotated[str, typer.Option(help="End-effector target X,Y[,Z] [m].", show_default=False)],
+    atlas: Annotated[Optional[Path], typer.Option("--atlas", help="An atlas folder (dep-arm atlas --out): try its "
+                                                                  "C0 for this start and target first, each verified "
+                                                                  "from the actual start; search only when none "
+                                                                  "succeeds.", show_default=False)] = None,
     *,
     args: SearchArgs,
 ) -> None:
@@ -147,7 +157,7 @@ def reach(
             raise OutOfReachError(f"target {error}") from None
         return task
 
-    _run(args, start, make_task)
+    _run(args, start, make_task, atlas)
 
 
 @shared_options(SearchArgs)

@@ -38,6 +38,8 @@ class SearchRun:
 
     result: SearchResult
     recording_error: str | None = None
+    #: With ``atlas``: the answer (dep_arm.atlas.AtlasAnswer: source, atlas_tries, elapsed_s) around ``result``.
+    atlas: object | None = None
 
 
 @dataclass(frozen=True)
@@ -79,6 +81,7 @@ def run_search(
     record_candidates: int = 0,
     notice: Callable[[str], None] | None = None,
     progress=None,
+    atlas: Path | str | None = None,
     **search_options,
 ) -> SearchRun:
     """:func:`dep_arm.search.search.search`, then its recording; every input is checked once, before
@@ -92,6 +95,8 @@ def run_search(
         record_candidates: also record every tried candidate's paths every this many steps (0: off).
         notice: told, before a long compile, what is happening (the CLI prints it).
         progress: as :func:`~dep_arm.search.search.search`.
+        atlas: an atlas folder (``dep-arm atlas --out``): its candidates for this start and target are
+            verified first and the search runs only when none succeeds (:func:`dep_arm.atlas.atlas_reach`).
     """
     from dep_arm.checks import check_integer
     from dep_arm.search.engines import kernels_cached, note_compiled
@@ -102,15 +107,23 @@ def run_search(
     if record_candidates and not record:
         raise ParameterError("record_candidates", record_candidates, "adds to a recording; ask for one")
     setup = check_search(arm, task, start, params, options, **search_options)
+    index = None if atlas is None else _open_atlas(atlas, task, setup.options)
     record_path = _recording_path(record, task.name)
     engine = setup.options.engine
     if notice is not None and not kernels_cached(engine, arm.n_joints):
         notice(f"compiling the {engine} search kernels for {arm.n_joints} joints "
                "(once per joint count, about 10-40 s)...")
-    result = run_setup(setup, progress)
+    answer = None
+    if index is not None:
+        from dep_arm.atlas import atlas_reach
+
+        answer = atlas_reach(setup, index=index, where=str(atlas))
+        result = answer.result
+    else:
+        result = run_setup(setup, progress)
     note_compiled(engine, arm.n_joints)
     if record_path is None:
-        return SearchRun(result)
+        return SearchRun(result, atlas=answer)
     from dep_arm.recording import record_search
 
     try:
@@ -133,8 +146,25 @@ def run_search(
         written = record_search(result, record_path, arm.joint_names, candidates, package_dirs=arm.package_dirs,
                                 fan=fan)
     except OutputError as error:  # a fault never costs the result: report it, then say why
-        return SearchRun(result, str(error))
-    return SearchRun(dataclasses.replace(result, recording=str(written)))
+        return SearchRun(result, str(error), atlas=answer)
+    if answer is not None:
+        from dep_arm.atlas.reach import replace_recording
+
+        answer = replace_recording(answer, str(written))
+    return SearchRun(dataclasses.replace(result, recording=str(written)), atlas=answer)
+
+
+def _open_atlas(atlas, task, options):
+    """The index of an atlas folder for a reach with the first objective (what an atlas answers)."""
+    from dep_arm.atlas import open_atlas
+    from dep_arm.tasks import ReachTask
+
+    if not isinstance(task, ReachTask):
+        raise ParameterError("--atlas", str(atlas), "answers reach tasks only")
+    if options.objective != "first" or options.robust_options:
+        raise ParameterError("--atlas", str(atlas), "answers the first objective without --robust; drop --atlas, "
+                             "or --objective and --robust")
+    return open_atlas(atlas)
 
 
 def _recording_path(record, task_name: str) -> Path | None:
