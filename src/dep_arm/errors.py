@@ -58,6 +58,15 @@ class RecordingWriteError(RecordingError, OutputError):
     """Writing a recording failed after its path was checked; nothing was left at the path."""
 
 
+class OutputNotWritten(OutputError):
+    """A library call computed its result, but an output it was asked to write (a recording, a map's
+    files) could not be written; nothing partial was left. The result is ``error.result``."""
+
+    def __init__(self, message: str, result: object):
+        self.result = result
+        super().__init__(message)
+
+
 def describe_os_error(error: BaseException, folder=None) -> str:
     """A short reason for a failed write: "no space left on device" when that is why (also when a
     library reports it only as a dead writer thread), else the OS's own words."""

@@ -89,7 +89,9 @@ def run_search(
     """
     from dep_arm.search.engines import kernels_cached, note_compiled
     from dep_arm.search.search import check_search, search
+    from dep_arm.tasks import for_arm
 
+    task = for_arm(task, arm)  # CircleTask(radius=r): the arm's first joint axis, also for the recording
     if isinstance(record_candidates, bool) or not isinstance(record_candidates, int) or record_candidates < 0:
         raise ParameterError("record_candidates", record_candidates, "must be a whole number of steps ≥ 0 (0: off)")
     if record_candidates and not record:

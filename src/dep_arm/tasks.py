@@ -85,18 +85,21 @@ class CircleTask:
     default "miss" rule a degenerate step of eq 12 has an infinite error, so no window holding one
     succeeds (DESIGN.md §2).
 
-    Radial distance is measured from the first joint's axis (``axis_origin``, ``axis_dir``).
+    Radial distance is measured from the first joint's axis (``axis_origin``, ``axis_dir``). Left out
+    (``CircleTask(radius=0.6)``), the axis is the arm's first joint's, taken when a search gets the
+    arm (:func:`for_arm`).
 
     Attributes:
         radius: r [m], > 0.
-        axis_origin, axis_dir: the first joint's axis in the world frame, shape (3,).
+        axis_origin, axis_dir: the first joint's axis in the world frame, shape (3,); both None (the
+            default) for the arm's first joint, set by :func:`for_arm`.
         tolerance: ε [m²] on the mean squared radius error, > 0 (paper: 0.01).
         driver: carries ω [rad/step].
     """
 
     radius: float
-    axis_origin: np.ndarray
-    axis_dir: np.ndarray
+    axis_origin: np.ndarray | None = None
+    axis_dir: np.ndarray | None = None
     tolerance: float = 0.01
     driver: CircleDriver = field(default_factory=CircleDriver)
     name = "circle"
@@ -104,9 +107,23 @@ class CircleTask:
     def __post_init__(self) -> None:
         object.__setattr__(self, "radius", _positive("radius", self.radius, "m"))
         object.__setattr__(self, "tolerance", _positive("tolerance", self.tolerance, "m²"))
+        if self.axis_origin is None and self.axis_dir is None:
+            return  # the arm's first joint: for_arm sets it
+        for name, other in (("axis_origin", "axis_dir"), ("axis_dir", "axis_origin")):
+            if getattr(self, name) is None:
+                raise ParameterError(name, None, f"must be given with {other} (or leave both out for the arm's "
+                                     "first joint axis)")
         object.__setattr__(self, "axis_origin", as_point(self.axis_origin, "axis_origin"))
-        axis = np.asarray(self.axis_dir, dtype=float)
-        object.__setattr__(self, "axis_dir", axis / norm(axis))
+        axis = as_point(self.axis_dir, "axis_dir")
+        length = norm(axis)
+        if length == 0:
+            raise ParameterError("axis_dir", axis.tolist(), "must be a non-zero direction")
+        object.__setattr__(self, "axis_dir", axis / length)
+
+    @property
+    def has_axis(self) -> bool:
+        """Whether the axis is set (False: the arm's first joint's, once :func:`for_arm` has it)."""
+        return self.axis_origin is not None
 
     @property
     def omega(self) -> float:
@@ -122,6 +139,10 @@ class CircleTask:
 
     def radial_distance(self, ee: np.ndarray) -> np.ndarray:
         """Distance of each position (N, 3) from the first joint's axis [m]."""
+        if not self.has_axis:
+            raise ParameterError("axis_origin", None, "is not set yet: pass the task through dep_arm.tasks.for_arm"
+                                 "(task, arm) (every search does) for the arm's first joint axis, or give "
+                                 "axis_origin and axis_dir")
         d = np.asarray(ee, dtype=float) - self.axis_origin
         return row_norms(d - np.outer(row_dots(d, self.axis_dir), self.axis_dir))
 
@@ -140,3 +161,14 @@ class CircleTask:
         hit = int(hits[0]) if hits.size else None
         window = mse[T : (hit + 1 if hit else None)]
         return TaskOutcome(hit, mse, float(window.min()) if window.size else math.inf)
+
+
+def for_arm(task, arm):
+    """``task`` with what it takes from ``arm``: a :class:`CircleTask` without an axis gets the arm's
+    first joint axis (``arm.base_axis``); any other task is returned as it is."""
+    if isinstance(task, CircleTask) and not task.has_axis:
+        import dataclasses
+
+        origin, direction = arm.base_axis
+        return dataclasses.replace(task, axis_origin=origin, axis_dir=direction)
+    return task

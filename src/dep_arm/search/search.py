@@ -23,7 +23,7 @@ from dep_arm.rollout import Rollout, simulate
 from dep_arm.search.engines import check_engine, run_kernel
 from dep_arm.search.result import SearchResult
 from dep_arm.search.grid import Grid, check_searchable
-from dep_arm.tasks import CircleTask, ReachTask
+from dep_arm.tasks import CircleTask, ReachTask, for_arm
 
 if TYPE_CHECKING:
     from dep_arm.kinematics import Arm
@@ -226,6 +226,7 @@ def search(
             (default :data:`DEFAULT_ROBUST`).
         progress: called as progress(candidates_tried, total) after each chunk.
     """
+    task = for_arm(task, arm)  # CircleTask(radius=r): the arm's first joint axis
     params, grid, start, q_start, x0 = check_search(arm, task, start, params, steps=steps, grid=grid,
                                                     chunk_size=chunk_size, engine=engine, objective=objective)
 
