@@ -11,7 +11,7 @@ the ranking: most successes over all seeds and both tasks, ties broken by the fe
 steps over all successful trials. ``--confirm SEED`` runs one setting (and κ = 2, τ = 10 beside it) on
 a seed that played no part in the choice, into ``defaults-confirmation.csv``.
 
-Not part of the unit tests: it is the evidence behind ``DepParams``' defaults (README "Parameters").
+Not part of the unit tests: it is the evidence behind ``DepParams``' defaults (docs/design.md "Parameters").
 """
 
 from __future__ import annotations

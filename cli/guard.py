@@ -1,7 +1,7 @@
 """What the ``dep-arm`` command promises whatever happens: one-line errors, documented exit codes,
 strict JSON, prompt exits on signals.
 
-Exit codes (also in README "Failure behaviour" and ``dep-arm --help``):
+Exit codes (also in docs/cli.md "Failure behaviour" and ``dep-arm --help``):
 
 ====  =======================================================================================
 0     found (or the command did what it was asked)

@@ -1,4 +1,4 @@
-"""Make the README's recording pictures: one recording of each kind, shot in the real rerun viewer.
+"""Make the recording pictures of docs/recordings.md and the README: one recording of each kind, shot in the real rerun viewer.
 
     python docs/make_screenshots.py [--only reach,coverage] [--work /tmp/dep_arm_shots]
 

@@ -104,7 +104,7 @@ def test_params_are_frozen_and_serialise():
     p = DepParams()
     with pytest.raises(AttributeError):
         p.tau = 3.0
-    # The defaults chosen by bench/defaults_study.py (README "Parameters").
+    # The defaults chosen by bench/defaults_study.py (docs/design.md "Parameters").
     assert p.to_dict() == {"tau": 100.0, "kappa": 2.5, "rho": 1e-6, "h": 0.0, "c_reset": False}
 
 

@@ -1,6 +1,6 @@
 """Nothing hangs, nothing lies, nothing is left half-written: the CLI under bad input, faults and signals.
 
-Each group of the failure contract (README "Failure behaviour") has its tests here: exit codes
+Each group of the failure contract (docs/cli.md "Failure behaviour") has its tests here: exit codes
 0/1/2/70/74/130/143, one line on stderr and never a traceback, strict JSON, no partial files, a
 recording that is complete or refused, and prompt exits on SIGINT and SIGTERM.
 """

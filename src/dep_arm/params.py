@@ -30,7 +30,7 @@ class DepParams:
             the zero matrix at t = 2 (paper Fig. 2B bottom). Never the default.
 
     Defaults: ``kappa = 2.5``, ``tau = 100``, ``rho = 1e-6``, ``h = 0``, chosen on evidence
-    (``bench/defaults_study.py``, README "Parameters"): of κ ∈ {1.5, 2, 2.5, 3, 4} × τ ∈ {5, 10, 20,
+    (``bench/defaults_study.py``, docs/design.md "Parameters"): of κ ∈ {1.5, 2, 2.5, 3, 4} × τ ∈ {5, 10, 20,
     50, 100} on the paper's reach and circle protocols at seeds 0-2, κ = 2.5 / τ = 100 solved the
     most (366 of 375 trials; the earlier κ = 2 / τ = 10 of DESIGN.md §1: 342), and on seed 3, which
     played no part in the choice, 121/125 (κ = 2 / τ = 10: 118/125).

@@ -51,7 +51,7 @@ DEFAULT_SEEDS = 20
 DEFAULT_SECONDS = 60.0
 #: The servos' torque limit [N m]: the URDF's 10 N m is a placeholder (urdf/planar_2dof/README.md,
 #: item 5) below the 11.5 N m that holds the arm horizontal against gravity, so a saturated servo
-#: lets it swing as a pendulum; 30 N m is what README "Classic DEP through a body" measured with.
+#: lets it swing as a pendulum; 30 N m is what docs/body.md measured with.
 SERVO_EFFORT = 30.0
 #: The push: twice the servo limit for 0.1 s, an impulse of 6 N m s. Measured on the resting
 #: horizontal arm (κ = 1, seed 0): 20 N m for 0.1 s moved it by 0.03 rad (the servo absorbs it,
