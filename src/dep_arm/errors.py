@@ -61,3 +61,12 @@ class OutputFolderError(DepArmError):
 class RecordingWriteError(RecordingError, OutputError):
     """Writing a recording failed after its path was checked; nothing was left at the path."""
 
+
+class OutputNotWritten(OutputError):
+    """A library call computed its result, but an output it was asked to write (a recording, a map's
+    files) could not be written; nothing partial was left. The result is ``error.result``."""
+
+    def __init__(self, message: str, result: object):
+        self.result = result
+        super().__init__(message)
+

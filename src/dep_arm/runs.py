@@ -101,6 +101,9 @@ def run_search(
     from dep_arm.checks import check_integer
     from dep_arm.search.engines import kernels_cached, note_compiled
     from dep_arm.search.search import check_search, run_setup
+    from dep_arm.tasks import for_arm
+
+    task = for_arm(task, arm)  # CircleTask(radius=r): the arm's first joint axis, also for the recording
 
     check_integer("record_candidates", record_candidates, 0,
                   valid="must be a whole number of steps ≥ 0 (0: off)")

@@ -28,7 +28,7 @@ from dep_arm.search.options import (  # noqa: F401 (the checks the coverage map 
     DEFAULT_ROBUST, OBJECTIVES, SearchOptions, check_chunk_size, check_steps, search_options,
 )
 from dep_arm.search.result import SearchResult
-from dep_arm.tasks import CircleTask, ReachTask
+from dep_arm.tasks import CircleTask, ReachTask, for_arm
 
 if TYPE_CHECKING:
     from dep_arm.kinematics import Arm
@@ -131,6 +131,7 @@ def check_search(arm: Arm, task, start, params: DepParams | None = None, options
     (:func:`run_setup`) without checking again. ``options`` and ``keywords``: as :func:`search`."""
     from dep_arm.tasks import as_point
 
+    task = for_arm(task, arm)  # CircleTask(radius=r): the arm's first joint axis
     options = search_options(options, **keywords)
     params = params or DepParams()
     grid = options.grid
