@@ -83,27 +83,21 @@ def sweep(
 
 
 def status(folder: Path, as_json: bool) -> None:
-    from dep_arm.sweep.store import SweepStore, counts
+    from dep_arm.sweep.store import folder_status
 
-    store = SweepStore(folder)
-    manifest = store.read_manifest()
-    if manifest is None:
-        raise fail(f"{str(folder)!r} has no {store.manifest_path.name}: not a sweep folder")
-    done = store.done_keys()
-    for key, entry in manifest["tasks"].items():  # the parts are the truth; the manifest may lag a running sweep
-        if key in done:
-            entry["status"] = "done"
-        elif entry.get("status") in ("done", "running"):
-            entry["status"] = "pending"
-    c = counts(manifest)
-    failed = {k: e for k, e in manifest["tasks"].items() if e["status"] == "failed"}
+    st = folder_status(folder)
+    manifest, c, failed, damaged = st["manifest"], st["counts"], st["failed"], st["damaged"]
+    kind = manifest["spec"]["kind"]
     if as_json:
-        typer.echo(strict_json({**c, "total": len(manifest["tasks"]), "kind": manifest["spec"]["kind"],
+        typer.echo(strict_json({**c, "total": len(manifest["tasks"]), "kind": kind,
+                                "damaged_parts": [{"task": k, "problem": p} for k, p in damaged],
                                 "failed_tasks": [{"task": k, "error": e.get("error"), "attempts": e.get("attempts")}
                                                  for k, e in failed.items()]}))
         return
-    typer.echo(f"{folder}: {manifest['spec']['kind']} sweep of {len(manifest['tasks'])} tasks: {c['done']} done, "
+    typer.echo(f"{folder}: {kind} sweep of {len(manifest['tasks'])} tasks: {c['done']} done, "
                f"{c['failed']} failed, {c['pending']} pending")
+    for key, problem in damaged:
+        typer.echo(f"  damaged part {key} ({problem}): re-running the sweep recomputes it")
     for key, entry in failed.items():
         typer.echo(f"  failed {key} ({entry.get('attempts', 0)} attempts): {entry.get('error')}")
 

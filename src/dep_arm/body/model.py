@@ -85,13 +85,59 @@ def gravity_in_base(options: BodyOptions) -> np.ndarray:
     return rotation.T[:, 2] * -GRAVITY
 
 
+#: Most memory one body run may hold [bytes]: its trajectory, (7n + 2n² + 5) doubles per control tick.
+MAX_RUN_BYTES = 4 << 30
+
+
 def check_body(arm) -> None:
-    """UrdfError unless the arm is a chain of revolute joints with limits the body can simulate."""
+    """UrdfError unless the arm is a chain of revolute joints with limits the body can simulate, and
+    every link it moves has a mass and an inertia that make physical sense (named by link)."""
     for name, kind, continuous in zip(arm.joint_names, arm.joint_types, arm.continuous):
         if continuous:
             raise UrdfError(f"URDF {arm.urdf_path}: joint {name!r} is {kind!r}; the body simulator drives revolute "
                             "joints with limits (its sensors scale the angle by the joint's range, its stops are the "
                             "limits): give the joint type=\"revolute\" and a <limit lower upper>")
+    check_inertias(arm)
+
+
+def _link_of_joint(model, j: int) -> str:
+    names = [f.name for f in model.frames if f.parentJoint == j and str(f.type).endswith("BODY")]
+    return names[0] if names else model.names[j]
+
+
+def check_inertias(arm) -> None:
+    """UrdfError naming the link whose mass is not a finite number > 0 or whose inertia is not a finite,
+    symmetric, positive semi-definite matrix meeting the triangle inequality of its principal moments
+    (a link without <inertial> has none: Pinocchio reads mass 0), before anything is compiled."""
+    model = arm.model
+    for j in range(1, model.njoints):
+        inertia = model.inertias[j]
+        link, mass = _link_of_joint(model, j), float(inertia.mass)
+        where = f"URDF {arm.urdf_path}: link {link!r} (moved by joint {model.names[j]!r})"
+        if not math.isfinite(mass) or mass <= 0:
+            raise UrdfError(f"{where} has mass {mass:g} kg; the body needs a finite mass > 0: give the link an "
+                            "<inertial> with <mass value=\"...\"> > 0 and its <inertia>")
+        matrix = np.array(inertia.inertia, dtype=float)
+        if not np.all(np.isfinite(matrix)):
+            raise UrdfError(f"{where} has a non-finite inertia; give finite <inertia ixx … izz> [kg m²]")
+        moments = np.linalg.eigvalsh((matrix + matrix.T) / 2)
+        scale = max(float(np.abs(moments).max()), 1e-300)
+        a, b, c = moments
+        if a < -1e-9 * scale or a + b < c * (1 - 1e-9) - 1e-300:
+            raise UrdfError(f"{where} has an inertia whose principal moments {a:.3g}, {b:.3g}, {c:.3g} kg m² are not "
+                            "those of a body (each ≥ 0, any two summing to at least the third); fix its <inertia>")
+
+
+def check_memory(arm, options: BodyOptions) -> None:
+    """ParameterError naming --seconds when one run's trajectory would not fit :data:`MAX_RUN_BYTES`."""
+    n = arm.n_joints
+    ticks = options.seconds * options.control_hz
+    need = ticks * (7 * n + 2 * n * n + 5) * 8
+    if need > MAX_RUN_BYTES:
+        most = MAX_RUN_BYTES / ((7 * n + 2 * n * n + 5) * 8 * options.control_hz)
+        raise ParameterError("seconds", options.seconds, f"would keep a trajectory of {need / 2**30:.3g} GiB "
+                             f"({n} joints × {ticks:.3g} control ticks), more than a run may hold "
+                             f"({MAX_RUN_BYTES / 2**30:g} GiB); give at most {most:.4g} s, or a lower control rate")
 
 
 def pinocchio_model(arm, options: BodyOptions):
@@ -116,9 +162,14 @@ def _gains(inertia: np.ndarray, options: BodyOptions):
 
 
 def check_stability(arm, options: BodyOptions) -> None:
-    """ParameterError where the physics rate is too low for a joint's stiffest term (module docstring).
-    Pinocchio's CRBA gives the inertias here: no kernel is compiled before the options are checked."""
+    """ParameterError where the physics rate is too low for a joint's stiffest term (module docstring), or
+    the run would not fit in memory. Pinocchio's CRBA gives the inertias here: no kernel is compiled
+    before the options are checked."""
     import pinocchio as pin
+
+    from dep_arm.body.simulator import MAX_PHYSICS_HZ
+
+    check_memory(arm, options)
 
     model = pinocchio_model(arm, options)
     n = arm.n_joints
@@ -129,6 +180,13 @@ def check_stability(arm, options: BodyOptions) -> None:
     stop_w = 2 * math.pi * STOP_HZ
     rate = np.maximum(stop_w, (kd + stop_d + damping + friction / FRICTION_SPEED) / inertia)
     worst = int(np.argmax(rate))
+    if not math.isfinite(rate[worst]) or rate[worst] / STIFFNESS_LIMIT > MAX_PHYSICS_HZ:
+        given = [name for name, value in (("damping", options.damping), ("friction", options.friction))
+                 if value is not None]
+        raise ParameterError(given[0] if given else "physics_hz", getattr(options, given[0]) if given else
+                             options.physics_hz, f"makes joint {arm.joint_names[worst]!r} too stiff to simulate: its "
+                             f"stiffest term decays at {rate[worst]:.3g} 1/s, beyond what any physics rate up to "
+                             f"{MAX_PHYSICS_HZ:g} Hz steps; give less damping or friction (or a heavier link)")
     if rate[worst] / options.physics_hz > STIFFNESS_LIMIT:
         need = math.ceil(rate[worst] / STIFFNESS_LIMIT)
         raise ParameterError("physics_hz", options.physics_hz,

@@ -186,6 +186,7 @@ def replay(arm, task, params, C0s, X0, *, q_start=None, steps: int, **options) -
     C0s: (L, n, n) or (n, n) for all; X0: (L, n) or (n,) for all; q_start: (n,) [rad], the start
     pose (needed by the circle driver). ``options``: the keyword arguments of those functions.
     """
+    from dep_arm._interrupt import interruptible
     from dep_arm.tasks import CircleTask
 
     C0s = np.asarray(C0s, dtype=np.float64)
@@ -198,7 +199,9 @@ def replay(arm, task, params, C0s, X0, *, q_start=None, steps: int, **options) -
     if isinstance(task, CircleTask):
         if q_start is None:
             raise ParameterError("q_start", None, "the circle driver needs the start pose's joint angles [rad]")
-        return circle_trajectories(X0, C0s, params, steps, q_start, task.omega, arm.chain, task.axis_origin,
-                                   task.axis_dir, task.radius, task.tolerance, task.degenerate == "miss", **options)
-    return reach_trajectories(X0, C0s, params, steps, JointRange.of(arm), arm.chain, task.target, task.tolerance,
-                              **options)
+        # interruptible: a replay of K perturbed rollouts runs as long as a search; Ctrl-C must stop it too.
+        return interruptible(circle_trajectories, X0, C0s, params, steps, q_start, task.omega, arm.chain,
+                             task.axis_origin, task.axis_dir, task.radius, task.tolerance, task.degenerate == "miss",
+                             **options)
+    return interruptible(reach_trajectories, X0, C0s, params, steps, JointRange.of(arm), arm.chain, task.target,
+                         task.tolerance, **options)

@@ -1,8 +1,18 @@
 """Where a recording goes and how it is written: whole, or not at all.
 
-A recording is streamed to a hidden temporary file beside its target, ends with a completion
+A recording is written to a hidden temporary file beside its target, ends with a completion
 marker, and is renamed into place only once it is flushed, closed and reads back; a failure (a
 full disk, a signal) leaves neither a half-written file under the final name nor the temporary.
+
+The bytes are written by this process, not by rerun's file sink. Measured with rerun 0.41 on a real
+full disk (a 256 KiB tmpfs): its file-writer thread dies with ENOSPC, the forwarding thread then
+waits forever in the sink's blocking flush, and ``RecordingStream.disconnect()`` waits for it on the
+main thread inside native code, so the command hung, SIGTERM could not stop it, and the hidden
+temporary stayed. So rerun encodes into an in-memory binary stream (:meth:`RecordingStream.binary_stream`,
+which has no I/O to fail), this process writes its bytes to the file, and a failed ``write`` raises
+ENOSPC here at once. The stream is read once, at the end: each ``read`` of rerun 0.41's stream ends
+an encoded stream of its own, and a file of several such reads fails rerun's CRC check when read back
+(measured), so a recording is held in memory until it is written (its size on disk).
 """
 
 from __future__ import annotations
@@ -13,15 +23,17 @@ from contextlib import suppress
 from datetime import datetime, timezone
 from pathlib import Path
 
-from dep_arm._files import disk_nearly_full, nearest_existing, temporary_beside, writable_folder
+from dep_arm._files import nearest_existing, temporary_beside, writable_folder
 from dep_arm.errors import RecordingError, RecordingWriteError, describe_os_error
 from dep_arm.recording.readback import COMPLETE_ENTITY, COMPLETE_TEXT, Unreadable, check_readable
 
 APPLICATION_ID = "dep_arm"
 SUFFIX = ".rrd"
-#: Longest wait for rerun to write out a recording [s] (its flush never returns after its writer died).
+#: Longest wait for rerun to encode what was logged into the stream [s].
 FLUSH_TIMEOUT_S = 120.0
 FLUSH_SLICE_S = 0.5
+#: Bytes per write of the encoded stream (a signal is acted on between writes).
+WRITE_BLOCK = 1 << 20
 
 
 def prepare_path(path: Path | str) -> Path:
@@ -95,42 +107,49 @@ def write_recording(path: Path, blueprint, log) -> Path:
                                   f"({describe_os_error(e)})") from None
     rec = rr.RecordingStream(application_id=APPLICATION_ID, recording_id=str(uuid.uuid4()))
     try:
-        rec.save(tmp, default_blueprint=blueprint)
+        stream = rec.binary_stream()
+        if blueprint is not None:
+            rec.send_blueprint(blueprint, make_active=False, make_default=True)
         log(rec)
         rec.log(COMPLETE_ENTITY, rr.TextDocument(COMPLETE_TEXT), static=True)  # last: a truncated file lacks it
-        _flush(rec, path.parent)
-        rec.disconnect()
+        _write_file(tmp, _encoded(stream))
         check_readable(tmp)
         os.replace(tmp, path)
     except BaseException as e:
-        with suppress(Exception):
-            rec.disconnect()
         with suppress(OSError):
             tmp.unlink(missing_ok=True)
         if isinstance(e, (OSError, RuntimeError, Unreadable)):
             raise RecordingWriteError(f"writing the recording {str(path)!r} failed "
                                       f"({describe_os_error(e, path.parent)}); nothing was written there") from None
         raise
+    finally:
+        with suppress(Exception):
+            rec.disconnect()  # the memory sink's: nothing to wait for
     return path
 
 
 
 
-def _flush(rec, folder: Path) -> None:
-    """``rec.flush()``, in slices: rerun's flush never returns once its file writer has died (a full
-    disk), so between slices a full disk ends the wait at once, and FLUSH_TIMEOUT_S ends it anyway."""
-    import errno
+def _encoded(stream) -> bytes:
+    """Everything logged, encoded: rerun's flush in slices (a signal is acted on between them), bounded."""
     import time
 
     deadline = time.monotonic() + FLUSH_TIMEOUT_S
     while True:
         try:
-            rec.flush(timeout_sec=FLUSH_SLICE_S)
-            return
-        except Exception as error:  # rerun raises on a timed-out wait
-            if disk_nearly_full(folder, below=1 << 16):
-                raise OSError(errno.ENOSPC, "no space left on device") from None
+            stream.flush(timeout_sec=FLUSH_SLICE_S)
+            break
+        except Exception as error:  # rerun raises on a timed-out flush: encoding is still under way
             if time.monotonic() > deadline:
-                raise RuntimeError(f"rerun did not finish writing within {FLUSH_TIMEOUT_S:g} s ({error})") from None
+                raise RuntimeError(f"rerun did not finish encoding within {FLUSH_TIMEOUT_S:g} s ({error})") from None
+    return stream.read(flush=False) or b""
 
 
+def _write_file(tmp: Path, data: bytes) -> None:
+    """``data`` to ``tmp``, flushed and synced to disk; OSError (ENOSPC) at the first write that fails."""
+    view = memoryview(data)
+    with open(tmp, "wb") as f:
+        for at in range(0, len(view), WRITE_BLOCK):
+            f.write(view[at:at + WRITE_BLOCK])
+        f.flush()
+        os.fsync(f.fileno())

@@ -36,9 +36,10 @@ def read_summary(path: Path | str) -> dict[str, int]:
     from rerun.chunk import RrdReader
 
     path = Path(path)
+    if path.is_dir():
+        raise RecordingError(f"{str(path)!r} is a folder, not a recording: give a .rrd file (e.g. one in it)")
     if not path.is_file():
-        raise RecordingError(f"not a valid rerun recording: {str(path)!r} does not exist"
-                             + (" (it is a folder)" if path.is_dir() else ""))
+        raise RecordingError(f"not a valid rerun recording: {str(path)!r} does not exist")
     counts: dict[str, int] = {}
     try:
         reader = RrdReader(path)

@@ -78,11 +78,16 @@ def body_options(arm, fields: dict) -> BodyOptions:
 
 
 def check_body_task(arm, fields: dict) -> None:
-    """The simulator's own checks (:func:`dep_arm.body.check_options`) on a task, named as the spec's keys."""
+    """The simulator's own checks (:func:`dep_arm.body.check_options`, the URDF's joints and masses, the
+    physics rate against the stiffest term and the run's memory) on a task, named as the spec's keys."""
     from dep_arm.body import check_options
+    from dep_arm.body.model import check_body, check_stability
 
     try:
-        check_options(arm, DepParams(**fields["params"]), body_options(arm, fields))
+        options = body_options(arm, fields)
+        check_options(arm, DepParams(**fields["params"]), options)
+        check_body(arm)
+        check_stability(arm, options)
     except ParameterError as error:
         where = {"plane": "axes.plane"}.get(error.name) or f"options.{error.name.replace('push ', 'push.')}"
         raise ParameterError(where, error.value, error.valid) from None

@@ -31,6 +31,7 @@ def expand_tasks(spec: SweepSpec) -> list[Task]:
     names = [a for a in _PARAMS if a in spec.axes]  # the body has no c_reset
     own = [a for a in spec.axes if a not in ("arm", "seed", *_PARAMS)]
     tasks: list[Task] = []
+    checked: set[str] = set()  # the kind's checks do not look at the start: once per other fields
     for arm_name in spec.axes["arm"]:
         arm = load_arm(arm_name)
         for values in itertools.product(*(spec.axes[a] for a in names)):
@@ -45,7 +46,11 @@ def expand_tasks(spec: SweepSpec) -> list[Task]:
                         fields = {"arm": arm_name, "params": params, "seed": seed, **start, "options": spec.options,
                                   **dict(zip(own, extra))}
                         if kind.check_task is not None:
-                            kind.check_task(arm, fields)
+                            once = canonical({k: v for k, v in fields.items()
+                                              if k not in ("start", "start_index", "start_cell")})
+                            if once not in checked:
+                                kind.check_task(arm, fields)
+                                checked.add(once)
                         tasks.append(Task(task_key(spec.kind, fields), spec.kind, fields))
     return tasks
 

@@ -6,9 +6,15 @@ shared file system, and a part is written by one process, whole or not at all. A
 recorded as failed with its message: a dep_arm error (bad input for that task, e.g. a start out of
 reach) is deterministic and is not retried; any other exception is retried up to ``retries`` times;
 a worker lost (killed, out of memory) is retried by Ray (``max_retries``). The other tasks go on.
-On SIGINT or SIGTERM the tasks in flight are cancelled, the manifest is written, Ray shuts down and
-the exception goes on to the CLI (exit 130 / 143): only complete parts exist, and re-running the same
+On SIGINT or SIGTERM the tasks in flight are cancelled, the manifest is written, a local Ray is
+killed (:func:`.cluster.kill_local_ray`, not its 2 s shutdown) and the exception goes on to the CLI
+(exit 130 / 143, the process ending at once): only complete parts exist, and re-running the same
 command resumes. Each task's numba kernels run on as many threads as the CPUs Ray gives it.
+
+Before any of that, in this order, nothing created yet: the spec's cost is estimated and capped
+(:mod:`.cost`), its tasks expanded and checked as the commands check them, the request checked
+against the CPUs it can have and the cluster reached (:mod:`.cluster`); only then is the folder
+made and locked (:mod:`.lock`: one sweep at a time in it).
 """
 
 from __future__ import annotations
@@ -22,7 +28,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from dep_arm.errors import DepArmError
+from dep_arm.errors import DepArmError, ParameterError
 
 #: Ray's own retries of a task whose worker died (system failures, not exceptions).
 WORKER_RETRIES = 2
@@ -120,90 +126,164 @@ def execute(task, threads: int) -> dict:
     return {"ok": True, "table": table, "elapsed_s": round(time.perf_counter() - t0, 4), **where}
 
 
-def start_ray(address: str | None, workers: int | None):
-    """``(ray, owned)``: ray initialised here, a local Ray inside this process with ``workers`` CPUs
-    (default: all) or the cluster at ``address`` ("auto", "ray://host:port"); or, when this process
-    already runs Ray (a notebook, the tests), that one, which the sweep then leaves running."""
-    import logging
-
-    import ray
-
-    if ray.is_initialized():
-        return ray, False
-    options = dict(include_dashboard=False, log_to_driver=False, logging_level=logging.WARNING)
-    # ray.init installs its own SIGTERM handlers (exit 1 at once, with a stack dump); the caller's (the
-    # CLI's: cancel, write the manifest, exit 143) is put back, so a terminated sweep stops as an interrupted one.
-    previous = signal.getsignal(signal.SIGTERM) if threading.current_thread() is threading.main_thread() else None
-    if address is None:
-        ray.init(num_cpus=workers or os.cpu_count() or 1, **options)
-    else:
-        ray.init(address=address, **options)
-    if previous is not None:
-        signal.signal(signal.SIGTERM, previous)
-    return ray, True
-
-
 def run_sweep(spec, out: Path | str, *, address: str | None = None, workers: int | None = None, threads: int = 1,
               retries: int = DEFAULT_RETRIES, bar: bool | None = None,
               notice: Callable[[str], None] | None = None) -> SweepOutcome:
     """Run the tasks of ``spec`` not yet done in folder ``out``.
 
     Args:
-        workers: CPUs of the local Ray (default: all); with ``address``, the most tasks × threads in
-            flight (default: the cluster's CPUs).
+        workers: CPUs of the local Ray (default: all this process may use); with ``address``, the most
+            tasks × threads in flight (default: the cluster's CPUs).
         threads: numba threads per task, and the CPUs Ray reserves for it.
         retries: re-runs of a task that raised an unexpected exception.
         bar: a progress bar (None: when stderr is a terminal; else a line a minute).
         notice: told what happens (the CLI prints it on stderr).
+
+    Raises:
+        ParameterError: a request refused up front (its cost, a value, the address, CPUs it cannot have);
+            nothing is created then.
+        SweepFolderError: ``out`` holds another spec's sweep, or another sweep is running in it.
     """
     from dep_arm.experiments.study import ensure_out, prepare_out
+    from dep_arm.sweep import cluster
+    from dep_arm.sweep.cost import check_cost
     from dep_arm.sweep.expand import expand_tasks
-    from dep_arm.sweep.progress import SweepProgress
-    from dep_arm.sweep.store import counts, open_sweep, utc_now, versions
+    from dep_arm.sweep.lock import SweepLock
 
     notice = notice or (lambda line: None)
     require_distributed()
+    for name, value in (("--threads", threads), ("--retries", retries + 1)):
+        if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+            raise ParameterError(name, value, "must be a whole number ≥ 1" if name == "--threads" else
+                                 "must be a whole number ≥ 0")
+    cluster.check_address(address)
+    cpus = cluster.check_local_request(workers, threads) if address is None else None
     out = prepare_out(out)
+    check_cost(spec, cpus or workers or 1, threads)
     tasks = expand_tasks(spec)
-    store, manifest = open_sweep(out, spec, tasks)
+    lock = SweepLock(out)
+    if out.is_dir():
+        holder = lock.busy()
+        if holder:
+            lock.acquire()  # raises SweepBusy, naming the holder
+    created = not out.exists()
+    ray = owned = None
+    try:
+        if not created:  # what is left to do decides whether Ray starts at all
+            lock.acquire()
+            store, manifest = _open(out, spec, tasks, notice)
+            if all(manifest["tasks"][t.key]["status"] == "done" for t in tasks):
+                return _finish(store, manifest, tasks, [], notice, None, 0, 0.0)
+        ray, owned = cluster.start_ray(address, cpus)
+        cpus = cluster.check_placement(ray, threads, workers, address)
+        if created:
+            ensure_out(out)
+            lock.acquire()
+            store, manifest = _open(out, spec, tasks, notice)
+        return _run(store, manifest, tasks, ray, address, cpus, threads, retries, bar, notice, ensure_out)
+    except BaseException as error:
+        if ray is not None and owned:
+            _stop_ray(ray, interrupted=not isinstance(error, Exception))
+            ray = None
+        raise
+    finally:
+        if ray is not None and owned:
+            _stop_ray(ray, interrupted=False)
+        lock.release()
+        if created:
+            _remove_if_empty(out)
+
+
+def _open(out, spec, tasks, notice):
+    from dep_arm.sweep.store import open_sweep
+
+    return open_sweep(out, spec, tasks, notice)
+
+
+def _stop_ray(ray, interrupted: bool) -> None:
+    """Ray's orderly shutdown after a finished sweep; after a signal, its processes killed at once."""
+    from dep_arm._interrupt import abandon_process
+    from dep_arm.sweep.cluster import kill_local_ray, quiet_stderr
+
+    if interrupted and kill_local_ray(ray):
+        abandon_process()  # the CLI ends with os._exit: nothing waits for the Ray just killed
+        return
+    with quiet_stderr():
+        ray.shutdown()
+
+
+def _remove_if_empty(out: Path) -> None:
+    """A sweep refused or stopped before its first part leaves no folder: what it made is removed."""
+    from dep_arm.sweep.lock import LOCK
+    from dep_arm.sweep.store import MANIFEST, PARTS, SweepStore
+
+    store = SweepStore(out)
+    if store.parts.is_dir() and any(p for p in store.parts.iterdir() if not p.name.startswith(".")):
+        return
+    try:
+        for name in (MANIFEST, LOCK):
+            (out / name).unlink(missing_ok=True)
+        if store.parts.is_dir():
+            for p in store.parts.iterdir():
+                p.unlink(missing_ok=True)
+            (out / PARTS).rmdir()
+        out.rmdir()
+    except OSError:  # something else is there now: leave it
+        pass
+
+
+def _finish(store, manifest, tasks, failures, notice, run, cpus, t0) -> SweepOutcome:
+    from dep_arm.sweep.store import counts
+
+    c = counts(manifest)
+    if run is None:
+        notice(f"sweep: {len(tasks)} tasks, all already done, none to run")
+        store.write_manifest(manifest)
+        return SweepOutcome(len(tasks), c["done"], c["failed"], 0, 0.0, 0, failures)
+    return SweepOutcome(len(tasks), c["done"], c["failed"], run["ran"], time.perf_counter() - t0, cpus, failures)
+
+
+def _run(store, manifest, tasks, ray, address, cpus, threads, retries, bar, notice, ensure_out) -> SweepOutcome:
+    import uuid
+
+    from dep_arm.sweep.progress import SweepProgress
+    from dep_arm.sweep.store import counts, utc_now, versions
+
     entries = manifest["tasks"]
     todo = [t for t in tasks if entries[t.key]["status"] != "done"]
-    ensure_out(store.parts)
-    run = {"started": utc_now(), "address": address or "local", "threads_per_task": threads, "ran": 0,
-           "versions": versions()}
+    run = {"id": uuid.uuid4().hex[:12], "started": utc_now(), "address": address or "local",
+           "threads_per_task": threads, "ran": 0, "versions": versions()}
     if run["versions"] != manifest["versions"]:  # the same spec, other code: say so, the parts keep their run
         notice(f"sweep: note: the versions differ from those the sweep began with ({manifest['versions']}); "
                "each run's are in manifest.json")
     manifest.setdefault("runs", []).append(run)
-    store.write_manifest(manifest)
     t0 = time.perf_counter()
     done_before = counts(manifest)["done"]
     notice(f"sweep: {len(tasks)} tasks, {done_before} already done, {len(todo)} to run")
-    cpus, failures = 0, []
-    if todo:
-        progress = SweepProgress(len(tasks), done_before, bar=bar)
+    failures: list = []
+    ensure_out(store.parts)
+    store.write_manifest(manifest)
+    progress = SweepProgress(len(tasks), done_before, bar=bar)
+    try:
+        _run_on_ray(ray, todo, entries, store, manifest, address, cpus, threads, retries, progress, failures, run,
+                    notice)
+    finally:
+        progress.close()
+        run.update(finished=utc_now(), wall_s=round(time.perf_counter() - t0, 3), cpus=cpus)
         try:
-            cpus = _run_on_ray(todo, entries, store, manifest, address, workers, threads, retries, progress,
-                               failures, run, notice)
-        finally:
-            progress.close()
-            run.update(finished=utc_now(), wall_s=round(time.perf_counter() - t0, 3), cpus=cpus)
             store.write_manifest(manifest)
-    c = counts(manifest)
-    return SweepOutcome(len(tasks), c["done"], c["failed"], run["ran"], time.perf_counter() - t0, cpus, failures)
+        except DepArmError:  # a full disk: the parts are the truth, and the error that stopped the run goes on
+            pass
+    return _finish(store, manifest, tasks, failures, notice, run, cpus, t0)
 
 
-def _run_on_ray(todo, entries, store, manifest, address, workers, threads, retries, progress, failures, run,
-                notice) -> int:
+def _run_on_ray(ray, todo, entries, store, manifest, address, cpus, threads, retries, progress, failures, run,
+                notice) -> None:
     from dep_arm.sweep.store import counts, utc_now
 
-    ray, owned = start_ray(address, workers)
     inflight: dict = {}
     signals = _DeferredSignals()
     try:
-        cpus = int(ray.cluster_resources().get("CPU", 1))
-        if address is not None and workers:
-            cpus = min(cpus, workers)
         slots = max(1, cpus // threads)
         notice(f"sweep: running on {'a local Ray' if address is None else address} with {cpus} CPUs, "
                f"{slots} tasks at a time × {threads} numba thread(s)")
@@ -252,7 +332,6 @@ def _run_on_ray(todo, entries, store, manifest, address, workers, threads, retri
                 store.write_manifest(manifest)
                 last_manifest = time.monotonic()
         run.update(outcome="complete")
-        return cpus
     except BaseException:
         for ref, task in inflight.items():
             entries[task.key].update(status="pending")
@@ -269,6 +348,4 @@ def _run_on_ray(todo, entries, store, manifest, address, workers, threads, retri
         for entry in entries.values():
             if entry.get("status") == "running":
                 entry["status"] = "pending"
-        if owned:
-            ray.shutdown()
         signals.restore()  # and a signal that stopped the loop goes on to the caller's handler (exit 130 / 143)

@@ -121,6 +121,56 @@ def _grid(arm, fields: dict):
                         seed=fields["seed"], grid_size=o["grid_size"], low=o["grid_low"], high=o["grid_high"])
 
 
+#: A library check's name → the spec key it comes from (the checks are the commands' own).
+_SPEC_KEYS = {"steps": "options.steps", "resolution": "options.resolution", "tolerance": "options.tolerance",
+              "grid size": "options.grid_size", "grid range": "options.grid_low", "grid low": "options.grid_low",
+              "grid high": "options.grid_high", "sampler": "options.sampler", "seed": "axes.seed",
+              "omega": "axes.omega", "degenerate": "axes.degenerate", "coverage": "axes.arm", "circle": "axes.arm",
+              "grid.n": "axes.arm"}
+
+
+def check_search_task(arm, fields: dict) -> None:
+    """The checks the commands make before a search or map (steps, the C0 sampler and its size, the map's
+    cells, the circle's ω and window), on one task's fields, named as the spec's keys; the start's own
+    checks (out of reach, DEP's fixed point) stay the task's, a failed task's message."""
+    from dep_arm.errors import ParameterError
+    from dep_arm.search.grid import check_searchable
+    from dep_arm.search.search import check_steps
+
+    o = fields["options"]
+    try:
+        check_steps(o["steps"])
+        grid = _grid(arm, fields)
+        if grid.n != arm.n_joints:
+            raise ParameterError("grid.n", grid.n, f"must equal the arm's {arm.n_joints} actuated joints")
+        try:
+            check_searchable(grid)
+        except ParameterError as error:
+            key = "options.grid_size" if o.get("sampler") in ("auto", "grid", None) else "options.candidates"
+            raise ParameterError(key, o.get("grid_size") if key.endswith("grid_size") else o.get("candidates"),
+                                 error.valid) from None
+        if "resolution" in o:
+            from dep_arm.coverage.map import check_cells
+
+            if arm.plane is None:
+                raise ParameterError("coverage", fields["arm"], "maps need a planar arm (all joint axes parallel); "
+                                     "this arm moves in 3D")
+            check_cells(*arm.reach_range, o["resolution"], threads=1)
+        if "omega" in fields:
+            from dep_arm.drivers import CircleDriver
+
+            driver = CircleDriver(fields["omega"], fields["degenerate"])
+            if o["steps"] < driver.rotation_steps:
+                raise ParameterError("steps", o["steps"], f"is shorter than one rotation of the circle (T = "
+                                     f"{driver.rotation_steps} steps at omega = {driver.omega:g} rad/step), so no "
+                                     f"window can be scored; give at least {driver.rotation_steps} steps or a larger "
+                                     "omega")
+            if arm.n_joints < 2:
+                raise ParameterError("circle", fields["arm"], "needs an arm with at least two actuated joints")
+    except ParameterError as error:
+        raise ParameterError(_SPEC_KEYS.get(error.name, f"options.{error.name}"), error.value, error.valid) from None
+
+
 def task_row(fields: dict, grid) -> dict:
     """The :data:`TASK_COLUMNS` of a task's rows."""
     from dep_arm.sweep.spec import canonical
@@ -226,7 +276,7 @@ COVERAGE = Kind(
              # auto: as dep-arm coverage, the paper's grid up to 2 joints, Sobol beyond (8^9 grid candidates for 3)
              "sampler": ("auto", choice("auto", "grid", "random", "sobol")), "candidates": (None, check_count),
              **_SEARCH_OPTIONS},
-    axes=COMMON_AXES,
+    axes=COMMON_AXES, check_task=check_search_task,
     columns={"resolution": "float64", "tolerance": "float64", "cell_u": "int64", "cell_v": "int64",
              "target_x": "float64", "target_y": "float64", "target_z": "float64", "first_candidate": "int64",
              "first_step": "int64", "fastest_candidate": "int64", "fastest_step": "int64"})
@@ -234,7 +284,7 @@ REACH_PROTOCOL = Kind(
     "reach-protocol", run_reach_protocol,
     options={"tolerance": (0.01, check_length), "targets": (10, check_count), "starts": (10, check_count),
              **_SEARCH_OPTIONS},
-    axes=COMMON_AXES,
+    axes=COMMON_AXES, check_task=check_search_task,
     columns={"target_index": "int64", "target_x": "float64", "target_y": "float64", "target_z": "float64",
              "tolerance": "float64", **_OUTCOME},
     own_starts=True, protocol_starts=("starts", 0))
@@ -243,7 +293,7 @@ CIRCLE_PROTOCOL = Kind(
     options={"tolerance": (0.01, check_positive), "radii": (5, check_count), "starts": (5, check_count),
              **_SEARCH_OPTIONS},
     axes={**COMMON_AXES, "omega": (2 * math.pi / 100, check_positive),
-          "degenerate": ("miss", choice("miss", "hold"))},
+          "degenerate": ("miss", choice("miss", "hold"))}, check_task=check_search_task,
     columns={"radius_index": "int64", "radius": "float64", "omega": "float64", "degenerate": "string",
              "tolerance": "float64", **_OUTCOME},
     own_starts=True, protocol_starts=("starts", 3))
