@@ -22,6 +22,15 @@ _PUSH_FORMAT = "T:JOINT:NM: time [s], a joint index (0-based) or name, torque [N
 _OBSTACLE_FORMAT = "JOINT:ANGLE[:above|below]: a joint index or name, the stop's angle [rad], which side it blocks"
 
 
+#: The library's names (BodyOptions' fields, the simulator's checks) → this command's options.
+_OPTION = {"seconds": "--seconds", "physics_hz": "--physics-hz", "control_hz": "--control-hz",
+           "servo_hz": "--servo-hz", "sensor_noise": "--noise", "damping": "--damping", "friction": "--friction",
+           "effort": "--effort", "plane": "--plane", "push joint": "--push", "push time": "--push",
+           "push torque": "--push", "push duration": "--push-duration", "obstacle joint": "--obstacle",
+           "obstacle angle": "--obstacle", "obstacle side": "--obstacle", "tau": "--tau", "kappa": "--kappa",
+           "rho": "--rho", "h": "--h"}
+
+
 def _joint(text: str, names, option: str, what: str) -> int:
     text = text.strip()
     if text in names:
@@ -159,8 +168,11 @@ def body(
                           plane=plane, pushes=pushes, obstacles=tuple(parse_obstacle(t, names) for t in obstacle or ()),
                           seed=seed, damping=damping, friction=friction, effort=effort, servo_hz=servo_hz,
                           sensor_noise=noise)
-    run = run_body(arm, params, options, record=record if record is not None else not no_record,
-                   notice=lambda text: typer.echo(text, err=True))
+    try:
+        run = run_body(arm, params, options, record=record if record is not None else not no_record,
+                       notice=lambda text: typer.echo(text, err=True))
+    except ParameterError as error:  # named as the option the user typed, not the library's field
+        raise ParameterError(_OPTION.get(error.name, error.name), error.value, error.valid) from None
     _report(run.result, as_json, run.recording_error)
     if run.recording_error:
         raise fail(run.recording_error, EXIT_OUTPUT)

@@ -96,6 +96,8 @@ class GuardedGroup(TyperGroup):
         args = [a for a in args if a != "--debug"]
         if not debug:  # rerun's Rust log lines (e.g. its file writer on a full disk) are not the interface
             os.environ.setdefault("RUST_LOG", "off")
+        else:  # the library's own switch: Ray's log lines reach the terminal (dep_arm.sweep.cluster)
+            os.environ["DEP_ARM_DEBUG"] = "1"
         code = self._run(args, prog_name, complete_var, debug, extra)
         if not standalone_mode:
             return code

@@ -19,11 +19,13 @@ from dep_arm_cli.guard import fail, strict_json
 EXIT_SOME_FAILED = 1
 
 Address = Annotated[Optional[str], typer.Option(help="Join a Ray cluster: auto (the one `ray start` began on this "
-                                                     "machine), HOST:PORT of its head, or ray://HOST:PORT (Ray "
-                                                     "client; default: a local Ray inside this command).",
+                                                     "machine) or HOST:PORT of its head (default: a local Ray "
+                                                     "inside this command). A head that does not answer within "
+                                                     "10 s is an error.",
                                                 show_default=False)]
-Workers = Annotated[Optional[int], typer.Option(help="CPUs of the local Ray (default: all); with --address, the "
-                                                     "most CPUs the sweep's tasks take.", min=1, show_default=False)]
+Workers = Annotated[Optional[int], typer.Option(help="CPUs of the local Ray (default: all this process may use, and "
+                                                     "at most those); with --address, the most CPUs the sweep's "
+                                                     "tasks take.", min=1, show_default=False)]
 Threads = Annotated[int, typer.Option(help="numba threads per task (Ray reserves as many CPUs for it).", min=1)]
 Retries = Annotated[int, typer.Option(help="Re-runs of a task that raised an unexpected error.", min=0)]
 

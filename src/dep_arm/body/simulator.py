@@ -69,8 +69,9 @@ def check_options(arm, params: DepParams, options: BodyOptions) -> None:
             raise ParameterError("push time", push.time, f"must be within [0, {options.seconds:g}) s, the run")
         if not _real(push.torque) or abs(push.torque) > MAX_TORQUE:
             raise ParameterError("push torque", push.torque, f"must be a finite torque within ±{MAX_TORQUE:g} N m")
-        if not _real(push.duration) or push.duration <= 0:
-            raise ParameterError("push duration", push.duration, "must be a number of seconds > 0")
+        if not _real(push.duration) or not 0 < push.duration <= options.seconds:
+            raise ParameterError("push duration", push.duration, f"must be a number of seconds in (0, "
+                                 f"{options.seconds:g}], the run")
     for obstacle in options.obstacles:
         j = obstacle.joint
         if isinstance(j, bool) or not isinstance(j, numbers.Integral) or not 0 <= j < n:

@@ -280,7 +280,17 @@ def check_protocol(kappas, seeds, seconds, push_torque) -> tuple[tuple[float, ..
                              "comes at half time, and the recovery needs time after it), e.g. 30")
     if isinstance(push_torque, bool) or not isinstance(push_torque, (int, float)) or not np.isfinite(push_torque):
         raise ParameterError("push_torque", push_torque, f"must be a finite torque [N m], e.g. {PUSH_TORQUE:g}")
+    runs = 2 * len(PLANES) * len(kappas) * seeds  # each pushed run beside its control
+    if runs > MAX_RUNS:  # refused before the first run, not hours into them
+        raise ParameterError("seeds", seeds, f"makes {runs:,} runs of {seconds:g} s ({len(kappas)} κ × "
+                             f"{len(PLANES)} planes × {seeds:,} seeds × 2 with the controls), more than the protocol "
+                             f"runs ({MAX_RUNS:,}); give at most {MAX_RUNS // (runs // seeds):,} seeds, or a sweep of "
+                             "kind body on a cluster")
     return kappas, seeds, float(seconds), float(push_torque)
+
+
+#: Most runs of one protocol in one process (pushed and control).
+MAX_RUNS = 20_000
 
 
 def short_circuit_contrast(kappa: float, starts: np.ndarray, seeds: int, steps: int) -> dict:

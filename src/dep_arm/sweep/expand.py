@@ -23,6 +23,23 @@ def task_key(kind: str, fields: dict) -> str:
     return f"{kind}-{hashlib.sha256(canonical(fields).encode()).hexdigest()[:16]}"
 
 
+def check_values(spec: SweepSpec) -> None:
+    """The kind's checks (the commands' own) on one task per arm and combination of the kind's own axes,
+    with the first of the other values: what a spec gets wrong is refused before its cost is estimated
+    or a task expanded. :func:`expand_tasks` then checks every combination."""
+    kind = KINDS[spec.kind]
+    if kind.check_task is None:
+        return
+    names = [a for a in _PARAMS if a in spec.axes]
+    own = [a for a in spec.axes if a not in ("arm", "seed", *_PARAMS)]
+    params = {a: spec.axes[a][0] for a in names}
+    for arm_name in spec.axes["arm"]:
+        arm = load_arm(arm_name)
+        for extra in itertools.product(*(spec.axes[a] for a in own)):
+            kind.check_task(arm, {"arm": arm_name, "params": params, "seed": spec.axes["seed"][0],
+                                  "options": spec.options, **dict(zip(own, extra))})
+
+
 def expand_tasks(spec: SweepSpec) -> list[Task]:
     """The tasks of ``spec``: arm × the other axes × seed × start, in that order."""
     from dep_arm.params import DepParams

@@ -147,7 +147,7 @@ def run_sweep(spec, out: Path | str, *, address: str | None = None, workers: int
     from dep_arm.experiments.study import ensure_out, prepare_out
     from dep_arm.sweep import cluster
     from dep_arm.sweep.cost import check_cost
-    from dep_arm.sweep.expand import expand_tasks
+    from dep_arm.sweep.expand import check_values, expand_tasks
     from dep_arm.sweep.lock import SweepLock
 
     notice = notice or (lambda line: None)
@@ -159,6 +159,7 @@ def run_sweep(spec, out: Path | str, *, address: str | None = None, workers: int
     cluster.check_address(address)
     cpus = cluster.check_local_request(workers, threads) if address is None else None
     out = prepare_out(out)
+    check_values(spec)
     check_cost(spec, cpus or workers or 1, threads)
     tasks = expand_tasks(spec)
     lock = SweepLock(out)

@@ -90,10 +90,12 @@ def load_spec(path: Path | str) -> SweepSpec:
     """Read and validate the TOML spec at ``path``."""
     path = Path(path)
     try:
-        text = path.read_text()
+        text = path.read_bytes().decode("utf-8")
     except OSError as error:
         raise ParameterError("SPEC", str(path), f"cannot be read ({error.strerror or error}); give a TOML file") \
             from None
+    except UnicodeDecodeError as error:
+        raise ParameterError("SPEC", str(path), f"is not UTF-8 text (byte {error.start}); give a TOML file") from None
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as error:
@@ -208,4 +210,9 @@ def _starts(kind: Kind, table: dict) -> dict:
     points = table["list"]
     if not isinstance(points, list) or not points:
         raise ParameterError("starts.list", points, "must be a non-empty list of positions [x, y] or [x, y, z] [m]")
-    return {"list": [check_point(f"starts.list[{k}]", p) for k, p in enumerate(points)]}
+    checked = [check_point(f"starts.list[{k}]", p) for k, p in enumerate(points)]
+    for k, point in enumerate(checked):
+        if point in checked[:k]:
+            raise ParameterError(f"starts.list[{k}]", points[k], f"repeats starts.list[{checked.index(point)}]; give "
+                                 "each start once (as each axis value)")
+    return {"list": checked}
