@@ -87,6 +87,23 @@ def _flush_stdout() -> None:
         raise OutputError(f"cannot write to standard output: {describe_os_error(error)}") from None
 
 
+def _say(line: str) -> None:
+    """One line on stderr, written straight to its file descriptor: the process may end with os._exit right
+    after (which flushes nothing), and a library may have replaced or closed ``sys.stderr`` meanwhile."""
+    try:
+        sys.stderr.flush()
+    except (OSError, ValueError, AttributeError):
+        pass
+    for attempt in range(2):
+        try:
+            os.write(2, (line + "\n").encode())
+            return
+        except (KeyboardInterrupt, Terminated):  # a second signal during the write: write it again
+            continue
+        except OSError:
+            return
+
+
 class GuardedGroup(TyperGroup):
     """The root command group: runs a command and turns whatever happens into an exit code."""
 
@@ -121,6 +138,9 @@ class GuardedGroup(TyperGroup):
                     warnings.simplefilter("ignore")
                 rv = super().main(args=args, prog_name=prog_name, complete_var=complete_var,
                                   standalone_mode=False, **extra)
+            if rv == EXIT_SIGINT:  # typer turns KeyboardInterrupt into Exit(130), returned here without a word
+                _say("interrupted")
+                return EXIT_SIGINT
             _flush_stdout()
             return rv if isinstance(rv, int) else EXIT_FOUND
         except typer.Exit as e:
@@ -131,10 +151,10 @@ class GuardedGroup(TyperGroup):
                 return EXIT_OUTPUT
             return e.exit_code
         except (typer.Abort, KeyboardInterrupt):  # typer.Abort: click's form of KeyboardInterrupt
-            typer.echo("interrupted", err=True)
+            _say("interrupted")
             return EXIT_SIGINT
         except Terminated:
-            typer.echo("terminated", err=True)
+            _say("terminated")
             return EXIT_SIGTERM
         except _click.ClickException as e:
             if not e.format_message():  # no_args_is_help: the help was the answer

@@ -71,27 +71,31 @@ def test_a_recording_that_cannot_be_written_keeps_the_result_and_leaves_nothing(
     assert list(tmp_path.iterdir()) == []
 
 
-def test_a_dead_rerun_writer_on_a_full_disk_ends_the_write_at_once(tmp_path, monkeypatch):
-    # rerun's flush never returns once its file writer has died; the writer waits in slices.
-    import shutil
+def _no_partial(folder: Path) -> list[str]:
+    return [p.name for p in folder.rglob("*") if ".partial" in p.name]
 
-    import rerun as rr
 
-    from dep_arm.recording import files as recording_files
+def test_coverage_on_a_real_full_disk_ends_with_exit_74_and_no_partial_file(full_disk):
+    # rerun 0.41's own file sink deadlocks on ENOSPC (its writer dies, disconnect waits forever, SIGTERM
+    # cannot stop it); the recording's bytes are written by dep_arm, so a full disk is an error at once.
+    disk = full_disk(free=200_000)  # the figure fits, the recording does not
+    done = subprocess.run([sys.executable, "-m", "dep_arm_cli", "coverage", *START, "--steps", "200", "--out",
+                           str(disk / "c"), "--json"], capture_output=True, text=True, timeout=300)
+    assert done.returncode == 74, done.stderr
+    out = strict(done.stdout)
+    assert out["recording"] is None and "no space left on device" in out["recording_error"]
+    assert "no space left on device" in done.stderr.strip().splitlines()[-1]
+    assert _no_partial(disk) == [] and not (disk / "c" / "coverage.rrd").exists()
 
-    def never_done(self, *, timeout_sec=1e38):
-        time.sleep(min(timeout_sec, 0.05))
-        raise RuntimeError("flush timed out")
 
-    real_usage = shutil.disk_usage
-    monkeypatch.setattr(rr.RecordingStream, "flush", never_done)
-    monkeypatch.setattr(shutil, "disk_usage", lambda p: real_usage(p)._replace(free=0))
-    t0 = time.perf_counter()
-    result = run(*REACH, "--record", tmp_path / "r.rrd")
-    assert result.exit_code == 74 and time.perf_counter() - t0 < 30
-    assert "found C0" in result.stdout and "no space left on device" in one_line_error(result)
-    assert list(tmp_path.iterdir()) == []
-    assert recording_files.FLUSH_TIMEOUT_S < 1e30  # the wait is bounded even when the disk is not full
+def test_a_recording_on_a_real_full_disk_is_exit_74_with_the_result_and_no_file(full_disk):
+    disk = full_disk(free=4096)
+    done = subprocess.run([sys.executable, "-m", "dep_arm_cli", *REACH, "--record", str(disk / "r.rrd"), "--json"],
+                          capture_output=True, text=True, timeout=300)
+    assert done.returncode == 74, done.stderr
+    out = strict(done.stdout)
+    assert out["found"] and out["recording"] is None and "no space left on device" in out["recording_error"]
+    assert _no_partial(disk) == [] and not (disk / "r.rrd").exists()
 
 
 def test_coverage_prints_its_map_when_a_file_cannot_be_written(tmp_path, monkeypatch):

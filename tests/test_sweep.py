@@ -244,6 +244,7 @@ def interrupt(path, out, signum, code, *where):
     _, stderr = proc.communicate(timeout=60)
     assert proc.returncode == code, stderr
     assert "re-running the same command resumes" in stderr
+    assert stderr.strip().splitlines()[-1] == ("interrupted" if signum == signal.SIGINT else "terminated"), stderr
     done = SweepStore(out).done_keys()
     assert 0 < len(done) < len(expand_tasks(load_spec(path)))
     assert not [p for p in (out / "parts").iterdir() if p.name.startswith(".")]  # no partial part left
@@ -304,8 +305,30 @@ def test_a_full_disk_stops_the_sweep_with_exit_74_and_leaves_no_part(tmp_path, m
     monkeypatch.setattr(pq, "write_table", half_then_full)
     result = CliRunner().invoke(app, ["sweep", str(write(tmp_path, COVERAGE)), "--out", str(tmp_path / "out")])
     assert result.exit_code == 74 and "no space left on device" in result.output
-    assert list((tmp_path / "out" / "parts").iterdir()) == []
+    assert not (tmp_path / "out").exists()  # nothing done: the folder it made is gone, not left empty
     assert "re-running the same command resumes" in result.output
+
+
+def test_a_sweep_on_a_real_full_disk_is_exit_74_and_leaves_no_folder(tmp_path, full_disk):
+    disk = full_disk(free=6000)  # the manifest fits, a part does not
+    result = CliRunner().invoke(app, ["sweep", str(write(tmp_path, COVERAGE)), "--out", str(disk / "out")])
+    assert result.exit_code == 74 and "no space left on device" in result.output, result.output
+    assert not (disk / "out").exists()
+
+
+def test_a_truncated_part_is_recomputed_and_the_folder_then_reads_as_one_table(tmp_path):
+    path, out = write(tmp_path, COVERAGE), tmp_path / "out"
+    tasks = expand_tasks(load_spec(path))
+    assert run_sweep(load_spec(path), out).done == len(tasks)
+    store = SweepStore(out)
+    victim = store.part_path(sorted(t.key for t in tasks)[0])
+    victim.write_bytes(victim.read_bytes()[:-100])  # a copy cut short: the name exists, the footer does not
+    result = CliRunner().invoke(app, ["sweep", str(path), "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    assert f"part {victim.name} is damaged" in result.stderr and "3 already done, 1 to run" in result.stderr
+    reference = run_tasks_here(sorted(tasks, key=lambda t: t.key))
+    assert table_by_key(out, sorted(t.key for t in tasks)).equals(reference)
+    assert ds.dataset(out / "parts").to_table().num_rows == reference.num_rows
 
 
 def test_every_cell_leaves_out_only_the_start_where_dep_cannot_move():

@@ -20,8 +20,8 @@ pytest.importorskip("ray")
 pq = pytest.importorskip("pyarrow.parquet")
 
 from dep_arm.sweep.expand import expand_tasks  # noqa: E402
-from dep_arm.sweep.spec import load_spec, parse_spec  # noqa: E402
-from dep_arm.sweep.store import SweepFolderError, SweepStore, open_sweep  # noqa: E402
+from dep_arm.sweep.spec import parse_spec  # noqa: E402
+from dep_arm.sweep.store import SweepFolderError, open_sweep  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
 runner = CliRunner()

@@ -16,6 +16,7 @@ wait here is an Event's, whose interruption changes nothing about the worker.
 
 from __future__ import annotations
 
+import sys
 import threading
 
 #: Seconds between the main thread's checks for a signal while a worker runs.
@@ -51,9 +52,14 @@ def interruptible(fn, *args, **kwargs):
         return fn(*args, **kwargs)
     outcome: dict = {}
     finished = threading.Event()
+    # numba's thread count is per thread: the worker runs on the caller's (a sweep task's --threads).
+    numba = sys.modules.get("numba")
+    threads = numba.get_num_threads() if numba is not None else None
 
     def work():
         try:
+            if threads is not None:
+                numba.set_num_threads(threads)
             outcome["value"] = fn(*args, **kwargs)
         except BaseException as error:  # handed to the caller below
             outcome["error"] = error

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from dep_arm._interrupt import interruptible
 from dep_arm.errors import OutputError, ParameterError
 
 if TYPE_CHECKING:
@@ -101,7 +102,8 @@ def run_search(
     if notice is not None and not kernels_cached(engine, arm.n_joints):
         notice(f"compiling the {engine} search kernels for {arm.n_joints} joints "
                "(once per joint count, about 10-40 s)...")
-    result = search(arm, task, start, params, progress=progress, **search_options)
+    # The whole search in a worker (its kernels, sampler and replays alike), so Ctrl-C never waits on it.
+    result = interruptible(search, arm, task, start, params, progress=progress, **search_options)
     note_compiled(engine, arm.n_joints)
     if record_path is None:
         return SearchRun(result)
@@ -159,7 +161,8 @@ def run_coverage(
     from dep_arm.experiments.study import prepare_out
 
     out = prepare_out(out)  # checked writable, created only when the first file is written
-    cov = coverage_map(arm, start, params, resolution=resolution, tolerance=tolerance, grid=grid, **map_options)
+    cov = interruptible(coverage_map, arm, start, params, resolution=resolution, tolerance=tolerance, grid=grid,
+                        **map_options)
     summary, errors = write_coverage_files(cov, out, arm, record=record)
     return CoverageRun(cov, summary, tuple(errors))
 
@@ -234,7 +237,7 @@ def run_body(
     record_path = _recording_path(record, "body")
     if notice is not None and not kernel_cached():
         notice("compiling the body's simulation kernel (once, about 10-30 s)...")
-    result = simulate(arm, params, options)
+    result = interruptible(simulate, arm, params, options)
     if record_path is None:
         return BodyRun(result)
     from dep_arm.recording.body import record_body

@@ -202,12 +202,15 @@ def _open(out, spec, tasks, notice):
 
 
 def _stop_ray(ray, interrupted: bool) -> None:
-    """Ray's orderly shutdown after a finished sweep; after a signal, its processes killed at once."""
+    """Ray's orderly shutdown after a finished sweep. After a signal, no shutdown (2 s and more, under load):
+    a local Ray's processes are killed at once, a cluster notices its driver gone, and the process ends
+    with os._exit (the tasks in flight were cancelled already)."""
     from dep_arm._interrupt import abandon_process
     from dep_arm.sweep.cluster import kill_local_ray, quiet_stderr
 
-    if interrupted and kill_local_ray(ray):
-        abandon_process()  # the CLI ends with os._exit: nothing waits for the Ray just killed
+    if interrupted:
+        kill_local_ray(ray)
+        abandon_process()  # the CLI ends with os._exit: nothing waits for Ray
         return
     with quiet_stderr():
         ray.shutdown()
