@@ -6,7 +6,7 @@ place (a task's threads against the largest node's CPUs, ``--workers`` against t
 may use), so that a task Ray could never schedule is refused instead of waiting forever with 0 done.
 Ray's own log lines (its C++ core's retries, its start-up notes) go to a scratch file, not to the
 terminal, unless ``DEP_ARM_DEBUG`` is set (the CLI's ``--debug``). A sweep stopped by a signal takes
-its local Ray down at once (:func:`kill_local_ray`) instead of Ray's own orderly shutdown (2 s and
+its local Ray down at once (:func:`fast_shutdown`) instead of Ray's own graceful stop (2 s and
 more on a loaded machine).
 """
 
@@ -165,26 +165,20 @@ def check_placement(ray, threads: int, workers: int | None, address: str | None)
     return cpus
 
 
-def kill_local_ray(ray) -> bool:
-    """SIGKILL the processes of the Ray this process started (its GCS, raylet and their workers), at once;
-    False when there is none to kill here (then ``ray.shutdown()`` is the way)."""
+def fast_shutdown(ray) -> None:
+    """``ray.shutdown()`` with the processes this process started SIGKILLed, not stopped gracefully.
+
+    The order matters: the driver's core worker is shut down first (as ``ray.shutdown`` does), since a
+    driver whose GCS is killed under it retries for 60 s and then ends the process with exit 1 (measured:
+    killing the processes first made a Ctrl-C take 61 s)."""
     try:
         node = ray._private.worker._global_node
-        processes = [info.process for infos in node.all_processes.values() for info in infos]
-    except Exception:  # another Ray version's internals: fall back on its shutdown
-        return False
-    pids = [p.pid for p in processes if p is not None and p.poll() is None]
-    if not pids:
-        return False
-    try:
-        import psutil
+        graceful = node.kill_all_processes
 
-        for pid in list(pids):
-            with contextlib.suppress(Exception):
-                pids += [c.pid for c in psutil.Process(pid).children(recursive=True)]
-    except ImportError:  # the workers then end when they find their raylet gone
+        def kill_now(**_options):
+            graceful(check_alive=False, allow_graceful=False, wait=False)
+
+        node.kill_all_processes = kill_now
+    except Exception:  # no node of its own here (a joined cluster), or another Ray's internals
         pass
-    for pid in pids:
-        with contextlib.suppress(OSError):
-            os.kill(pid, signal.SIGKILL)
-    return True
+    ray.shutdown()

@@ -7,7 +7,7 @@ recorded as failed with its message: a dep_arm error (bad input for that task, e
 reach) is deterministic and is not retried; any other exception is retried up to ``retries`` times;
 a worker lost (killed, out of memory) is retried by Ray (``max_retries``). The other tasks go on.
 On SIGINT or SIGTERM the tasks in flight are cancelled, the manifest is written, a local Ray is
-killed (:func:`.cluster.kill_local_ray`, not its 2 s shutdown) and the exception goes on to the CLI
+killed (:func:`.cluster.fast_shutdown`, not its graceful stop) and the exception goes on to the CLI
 (exit 130 / 143, the process ending at once): only complete parts exist, and re-running the same
 command resumes. Each task's numba kernels run on as many threads as the CPUs Ray gives it.
 
@@ -157,7 +157,11 @@ def run_sweep(spec, out: Path | str, *, address: str | None = None, workers: int
             raise ParameterError(name, value, "must be a whole number ≥ 1" if name == "--threads" else
                                  "must be a whole number ≥ 0")
     cluster.check_address(address)
-    cpus = cluster.check_local_request(workers, threads) if address is None else None
+    # A Ray this process runs already (a notebook, the tests) is used as it is: its CPUs are checked once joined.
+    import ray as _ray
+
+    own_ray = address is None and not _ray.is_initialized()
+    cpus = cluster.check_local_request(workers, threads) if own_ray else None
     out = prepare_out(out)
     check_values(spec)
     check_cost(spec, cpus or workers or 1, threads)
@@ -202,18 +206,17 @@ def _open(out, spec, tasks, notice):
 
 
 def _stop_ray(ray, interrupted: bool) -> None:
-    """Ray's orderly shutdown after a finished sweep. After a signal, no shutdown (2 s and more, under load):
-    a local Ray's processes are killed at once, a cluster notices its driver gone, and the process ends
-    with os._exit (the tasks in flight were cancelled already)."""
+    """Ray's shutdown: the driver disconnected first, then Ray's processes stopped; after a signal they are
+    killed at once instead of Ray's graceful stop (2 s and more under load; :func:`.cluster.fast_shutdown`)."""
     from dep_arm._interrupt import abandon_process
-    from dep_arm.sweep.cluster import kill_local_ray, quiet_stderr
+    from dep_arm.sweep.cluster import fast_shutdown, quiet_stderr
 
-    if interrupted:
-        kill_local_ray(ray)
-        abandon_process()  # the CLI ends with os._exit: nothing waits for Ray
-        return
     with quiet_stderr():
-        ray.shutdown()
+        if interrupted:
+            fast_shutdown(ray)
+            abandon_process()  # the CLI then ends with os._exit, skipping the interpreter's slow teardown
+        else:
+            ray.shutdown()
 
 
 def _remove_if_empty(out: Path) -> None:
