@@ -52,14 +52,14 @@ def test_body_prints_a_readable_summary():
     (["--push", "1:5:2"], "give an index 0-1 or one of joint1, joint2"),
     (["--push", "abc"], "must be T:JOINT:NM"),
     (["--push", "1:0:nan"], "finite number"),
-    (["--push", "9:0:2"], "push time = 9.0 is invalid"),
-    (["--obstacle", "joint1:9"], "obstacle angle"),
+    (["--push", "9:0:2"], "--push = 9.0 is invalid"),
+    (["--obstacle", "joint1:9"], "--obstacle = 9.0 is invalid"),
     (["--obstacle", "joint1:0.5:left"], "above|below"),
     (["--physics-hz", "1010"], "whole multiple of control_hz"),
     (["--physics-hz", "100"], "--physics-hz ≥"),
     (["--plane", "yz"], "plane = 'yz' is invalid"),
     (["--seconds", "-1"], "seconds = -1.0 is invalid"),
-    (["--noise", "2"], "sensor_noise"),
+    (["--noise", "2"], "--noise = 2.0 is invalid"),
     (["--record", "x.rrd", "--no-record"], "cannot be combined"),
 ])
 def test_bad_body_input_is_one_line_and_exit_2(args, message):
