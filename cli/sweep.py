@@ -19,11 +19,13 @@ from dep_arm_cli.guard import fail, strict_json
 EXIT_SOME_FAILED = 1
 
 Address = Annotated[Optional[str], typer.Option(help="Join a Ray cluster: auto (the one `ray start` began on this "
-                                                     "machine), HOST:PORT of its head, or ray://HOST:PORT (Ray "
-                                                     "client; default: a local Ray inside this command).",
+                                                     "machine) or HOST:PORT of its head (default: a local Ray "
+                                                     "inside this command). A head that does not answer within "
+                                                     "10 s is an error.",
                                                 show_default=False)]
-Workers = Annotated[Optional[int], typer.Option(help="CPUs of the local Ray (default: all); with --address, the "
-                                                     "most CPUs the sweep's tasks take.", min=1, show_default=False)]
+Workers = Annotated[Optional[int], typer.Option(help="CPUs of the local Ray (default: all this process may use, and "
+                                                     "at most those); with --address, the most CPUs the sweep's "
+                                                     "tasks take.", min=1, show_default=False)]
 Threads = Annotated[int, typer.Option(help="numba threads per task (Ray reserves as many CPUs for it).", min=1)]
 Retries = Annotated[int, typer.Option(help="Re-runs of a task that raised an unexpected error.", min=0)]
 
@@ -83,27 +85,21 @@ def sweep(
 
 
 def status(folder: Path, as_json: bool) -> None:
-    from dep_arm.sweep.store import SweepStore, counts
+    from dep_arm.sweep.store import folder_status
 
-    store = SweepStore(folder)
-    manifest = store.read_manifest()
-    if manifest is None:
-        raise fail(f"{str(folder)!r} has no {store.manifest_path.name}: not a sweep folder")
-    done = store.done_keys()
-    for key, entry in manifest["tasks"].items():  # the parts are the truth; the manifest may lag a running sweep
-        if key in done:
-            entry["status"] = "done"
-        elif entry.get("status") in ("done", "running"):
-            entry["status"] = "pending"
-    c = counts(manifest)
-    failed = {k: e for k, e in manifest["tasks"].items() if e["status"] == "failed"}
+    st = folder_status(folder)
+    manifest, c, failed, damaged = st["manifest"], st["counts"], st["failed"], st["damaged"]
+    kind = manifest["spec"]["kind"]
     if as_json:
-        typer.echo(strict_json({**c, "total": len(manifest["tasks"]), "kind": manifest["spec"]["kind"],
+        typer.echo(strict_json({**c, "total": len(manifest["tasks"]), "kind": kind,
+                                "damaged_parts": [{"task": k, "problem": p} for k, p in damaged],
                                 "failed_tasks": [{"task": k, "error": e.get("error"), "attempts": e.get("attempts")}
                                                  for k, e in failed.items()]}))
         return
-    typer.echo(f"{folder}: {manifest['spec']['kind']} sweep of {len(manifest['tasks'])} tasks: {c['done']} done, "
+    typer.echo(f"{folder}: {kind} sweep of {len(manifest['tasks'])} tasks: {c['done']} done, "
                f"{c['failed']} failed, {c['pending']} pending")
+    for key, problem in damaged:
+        typer.echo(f"  damaged part {key} ({problem}): re-running the sweep recomputes it")
     for key, entry in failed.items():
         typer.echo(f"  failed {key} ({entry.get('attempts', 0)} attempts): {entry.get('error')}")
 

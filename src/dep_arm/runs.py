@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from dep_arm._interrupt import interruptible
 from dep_arm.errors import OutputError, ParameterError
 
 if TYPE_CHECKING:
@@ -116,14 +117,15 @@ def run_search(
     if notice is not None and not kernels_cached(engine, arm.n_joints):
         notice(f"compiling the {engine} search kernels for {arm.n_joints} joints "
                "(once per joint count, about 10-40 s)...")
+    # The whole search in a worker (its kernels, sampler and replays alike), so Ctrl-C never waits on it.
     answer = None
     if index is not None:
         from dep_arm.atlas import atlas_reach
 
-        answer = atlas_reach(setup, index=index, where=str(atlas))
+        answer = interruptible(atlas_reach, setup, index=index, where=str(atlas))
         result = answer.result
     else:
-        result = run_setup(setup, progress)
+        result = interruptible(run_setup, setup, progress)
     note_compiled(engine, arm.n_joints)
     if record_path is None:
         return SearchRun(result, atlas=answer)
@@ -198,7 +200,8 @@ def run_coverage(
     from dep_arm._files import prepare_out
 
     out = prepare_out(out)  # checked writable, created only when the first file is written
-    cov = coverage_map(arm, start, params, resolution=resolution, tolerance=tolerance, grid=grid, **map_options)
+    cov = interruptible(coverage_map, arm, start, params, resolution=resolution, tolerance=tolerance, grid=grid,
+                        **map_options)
     summary, errors = write_coverage_files(cov, out, arm, record=record)
     return CoverageRun(cov, summary, tuple(errors))
 
@@ -273,7 +276,7 @@ def run_body(
     record_path = _recording_path(record, "body")
     if notice is not None and not kernel_cached():
         notice("compiling the body's simulation kernel (once, about 10-30 s)...")
-    result = simulate(arm, params, options)
+    result = interruptible(simulate, arm, params, options)
     if record_path is None:
         return BodyRun(result)
     from dep_arm.recording.body import record_body

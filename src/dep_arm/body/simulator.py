@@ -85,8 +85,9 @@ def check_options(arm, params: DepParams, options: BodyOptions) -> None:
             raise ParameterError("push time", push.time, f"must be within [0, {options.seconds:g}) s, the run")
         if not _real(push.torque) or abs(push.torque) > MAX_TORQUE:
             raise ParameterError("push torque", push.torque, f"must be a finite torque within ±{MAX_TORQUE:g} N m")
-        if not _real(push.duration) or push.duration <= 0:
-            raise ParameterError("push duration", push.duration, "must be a number of seconds > 0")
+        if not _real(push.duration) or not 0 < push.duration <= options.seconds:
+            raise ParameterError("push duration", push.duration, f"must be a number of seconds in (0, "
+                                 f"{options.seconds:g}], the run")
     times = [p.time for p in options.pushes]
     if times != sorted(times):
         raise ParameterError("pushes", times, "must be in time order (each push is judged against the run "

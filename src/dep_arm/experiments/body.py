@@ -276,7 +276,17 @@ def check_protocol(rules, kappas, seeds, seconds, push_torque):
                              "comes at half time, and the recovery needs time after it), e.g. 30")
     if not is_real(push_torque) or not np.isfinite(push_torque):
         raise ParameterError("push_torque", push_torque, f"must be a finite torque [N m], e.g. {PUSH_TORQUE:g}")
+    runs = 2 * len(rules) * len(PLANES) * len(kappas) * seeds  # each pushed run beside its twin
+    if runs > MAX_RUNS:  # refused before the first run, not hours into them
+        raise ParameterError("seeds", seeds, f"makes {runs:,} runs of {seconds:g} s ({len(rules)} rules × "
+                             f"{len(kappas)} κ × {len(PLANES)} planes × {seeds:,} seeds × 2 with the twins), more "
+                             f"than the protocol runs ({MAX_RUNS:,}); give at most {MAX_RUNS // (runs // seeds):,} "
+                             "seeds, or a sweep of kind body on a cluster")
     return rules, kappas, seeds, float(seconds), float(push_torque)
+
+
+#: Most runs of one protocol in one process (pushed and unpushed twin).
+MAX_RUNS = 20_000
 
 
 def short_circuit_mode(rule: str, kappa: float, x0: np.ndarray, c0: str, ticks: int, window: slice,

@@ -23,6 +23,23 @@ def task_key(kind: str, fields: dict) -> str:
     return f"{kind}-{hashlib.sha256(canonical(fields).encode()).hexdigest()[:16]}"
 
 
+def check_values(spec: SweepSpec) -> None:
+    """The kind's checks (the commands' own) on one task per arm and combination of the kind's own axes,
+    with the first of the other values: what a spec gets wrong is refused before its cost is estimated
+    or a task expanded. :func:`expand_tasks` then checks every combination."""
+    kind = KINDS[spec.kind]
+    if kind.check_task is None:
+        return
+    names = [a for a in _PARAMS if a in spec.axes]
+    own = [a for a in spec.axes if a not in ("arm", "seed", *_PARAMS)]
+    params = {a: spec.axes[a][0] for a in names}
+    for arm_name in spec.axes["arm"]:
+        arm = load_arm(arm_name)
+        for extra in itertools.product(*(spec.axes[a] for a in own)):
+            kind.check_task(arm, {"arm": arm_name, "params": params, "seed": spec.axes["seed"][0],
+                                  "options": spec.options, **dict(zip(own, extra))})
+
+
 def expand_tasks(spec: SweepSpec) -> list[Task]:
     """The tasks of ``spec``: arm (for the kinds that have one) × the other axes × seed × start, in that order."""
     from dep_arm.params import DepParams
@@ -31,6 +48,7 @@ def expand_tasks(spec: SweepSpec) -> list[Task]:
     names = [a for a in _PARAMS if a in spec.axes]  # the body has no c_reset
     own = [a for a in spec.axes if a not in ("arm", "seed", *_PARAMS)]
     tasks: list[Task] = []
+    checked: set[str] = set()  # the kind's checks do not look at the start: once per other fields
     for arm_name in spec.axes.get("arm", (None,)):  # a census has no arm
         arm = None if arm_name is None else load_arm(arm_name)
         for values in itertools.product(*(spec.axes[a] for a in names)):
@@ -45,7 +63,11 @@ def expand_tasks(spec: SweepSpec) -> list[Task]:
                         fields = {**({} if arm_name is None else {"arm": arm_name}), "params": params, "seed": seed,
                                   **start, "options": spec.options, **dict(zip(own, extra))}
                         if kind.check_task is not None:
-                            kind.check_task(arm, fields)
+                            once = canonical({k: v for k, v in fields.items()
+                                              if k not in ("start", "start_index", "start_cell")})
+                            if once not in checked:
+                                kind.check_task(arm, fields)
+                                checked.add(once)
                         tasks.append(Task(task_key(spec.kind, fields), spec.kind, fields))
     return tasks
 
