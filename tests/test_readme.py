@@ -12,7 +12,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 README = ROOT / "README.md"
-PAGES = [README, *sorted((ROOT / "docs").glob("*.md"))]
+PAGES = [README, *sorted((ROOT / "docs").rglob("*.md"))]
 # The CI command, which CI reads from the README: it must stay there verbatim, in a bash block.
 TEST_COMMAND = "pip install -e '.[test]' && ruff check . && lint-imports && python -m pytest -n auto --dist loadfile"
 # A print whose line ends in "# → TEXT" must print exactly TEXT.

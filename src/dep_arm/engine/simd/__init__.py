@@ -7,7 +7,7 @@ and their wrappers), :mod:`.inputs`.
 :func:`reach_search` and :func:`circle_search` take the same arguments and return the same
 results as the straightforward kernels of :mod:`dep_arm.engine.scalar`, bit for bit. How the
 engine vectorises, finishes candidates early (lane queues, repeats), rounds, computes forward
-kinematics and evaluates the tasks is docs/engine.md's subject; ``tests/test_simd.py`` checks it.
+kinematics and evaluates the tasks is docs/simd-engine.md's subject; ``tests/test_simd.py`` checks it.
 """
 
 from dep_arm.engine.simd.circle import circle_search
