@@ -148,6 +148,12 @@ def circle(
                                                  "counts as an infinite error so no window holding it succeeds (the "
                                                  "paper's arithmetic, DESIGN.md §2); hold, θ2 keeps its last value and "
                                                  "the step counts (the earlier convention).")] = "miss",
+    min_motion: Annotated[float, typer.Option(help="Motion floor F [DEP units/step] of the miss rule: a step where "
+                                                   "DEP moved by less than F (|x^{t+1} − x^t| or |x^t − x^{t−1}|) "
+                                                   "is degenerate, so the circle must be traced by a moving DEP; "
+                                                   "0, the default, is the paper's exact arithmetic; 1e-6 is the "
+                                                   "finest a 20-bit joint encoder resolves.",
+                                              callback=finite("min-motion", positive=False))] = 0.0,
     tolerance: Tolerance = 0.01,
     steps: Steps = None,
     urdf: Urdf = None,
@@ -183,7 +189,7 @@ def circle(
         from dep_arm.tasks import as_point
 
         q_start = start_pose(arm, as_point(start_point, "start"))
-        return make_circle_task(arm, q_start, radius, omega, tolerance, degenerate)
+        return make_circle_task(arm, q_start, radius, omega, tolerance, degenerate, min_motion)
 
     _run("circle", start=start, urdf=urdf, ee_frame=ee_frame, robot=robot, steps=steps,
          params=dep_params(tau, kappa, rho, h, c_reset),

@@ -26,6 +26,13 @@ DEGENERATE_SPEED = 1e-12
 MAX_ROTATION_STEPS = 10**9
 #: The paper's joint-1 speed (§2.4: 100 steps per rotation) [rad/step].
 DEFAULT_OMEGA = 2 * math.pi / 100
+#: The motion floor the experiments report the moving-DEP reading at [DEP units/step]: below
+#: it, a step of DEP is finer than any joint encoder can resolve. DEP's x is a joint angle over
+#: π (eq 11: θ = π x); a 20-bit absolute encoder, about the finest sold, resolves 2π/2^20 rad,
+#: that is 2/2^20 = 1.9e-6 DEP units. A triangle whose sides are below 1e-6 DEP units is
+#: therefore not a triangle any sensor reading this arm could draw. (The attractor classifier's
+#: "at rest" threshold is the same 1e-6.) The search's own default is 0, the paper's arithmetic.
+MOTION_FLOOR = 1e-6
 
 
 def rotation_steps(omega: float) -> int:
@@ -91,15 +98,22 @@ class CircleDriver:
       :data:`DEGENERATE_SPEED`; θ2 holds its previous value and the step counts like any other, so
       a DEP at rest plus θ1 = ω t traces a circle with a frozen elbow.
 
+    ``min_motion`` F (the "miss" rule only): a step is also degenerate where b < F or c < F, so that
+    a window counts only when DEP moves by at least F per step throughout (eq 12 is scale-free: a
+    rotation decaying towards 0 draws the same angle at 1e-100 as at 1). F = 0 is the exact rule
+    above, bit for bit.
+
     In both, θ2 starts from the start pose's θ2 (t = 0 has zero velocities).
 
     Attributes:
         omega: angular speed of joint 1 [rad/step], > 0.
         degenerate: "miss" or "hold".
+        min_motion: the motion floor F [DEP units/step], ≥ 0 (0: the paper's arithmetic).
     """
 
     omega: float = DEFAULT_OMEGA
     degenerate: str = "miss"
+    min_motion: float = 0.0
     name = "circle"
 
     def __post_init__(self) -> None:
@@ -117,6 +131,14 @@ class CircleDriver:
         if self.degenerate not in DEGENERATE_RULES:
             raise ParameterError("degenerate", self.degenerate, f"must be one of {', '.join(DEGENERATE_RULES)} "
                                  "(what eq 12 does where its triangle is degenerate)")
+        floor = self.min_motion
+        if isinstance(floor, bool) or not isinstance(floor, numbers.Real) or not math.isfinite(floor) or floor < 0:
+            raise ParameterError("min_motion", floor, "must be a finite step size ≥ 0 [DEP units/step] (0: the "
+                                 f"paper's exact rule; {MOTION_FLOOR:g}: the finest a joint encoder resolves)")
+        if floor > 0 and self.degenerate != "miss":
+            raise ParameterError("min_motion", floor, "applies to the miss rule only (hold has its own fixed floor, "
+                                 f"{DEGENERATE_SPEED:g}, and counts the step): use degenerate miss, or min_motion 0")
+        object.__setattr__(self, "min_motion", float(floor))
 
     @property
     def rotation_steps(self) -> int:
@@ -134,7 +156,7 @@ class CircleDriver:
         b, c = math.sqrt(b2), math.sqrt(c2)
         if self.degenerate == "hold" and (b < DEGENERATE_SPEED or c < DEGENERATE_SPEED):
             return None
-        if b2 == 0.0 or c2 == 0.0:
+        if b2 == 0.0 or c2 == 0.0 or b < self.min_motion or c < self.min_motion:  # F = 0: never below
             return None
         cos_angle = (b2 + c2 - a2) / (2.0 * b * c)
         if not math.isfinite(cos_angle):  # b² or c² underflowed to a subnormal: 0/0 or x/0

@@ -120,6 +120,11 @@ class CircleTask:
     def degenerate(self) -> str:
         return self.driver.degenerate
 
+    @property
+    def min_motion(self) -> float:
+        """The driver's motion floor F [DEP units/step] (0: the paper's exact rule)."""
+        return self.driver.min_motion
+
     def radial_distance(self, ee: np.ndarray) -> np.ndarray:
         """Distance of each position (N, 3) from the first joint's axis [m]."""
         d = np.asarray(ee, dtype=float) - self.axis_origin

@@ -48,10 +48,10 @@ def _dep_step(x_prev, x, x_next, C, C_hat, y, tau, kappa, rho, h):
 
 
 @jit
-def _elbow_angle(x_prev, x, x_next, previous, miss):
+def _elbow_angle(x_prev, x, x_next, previous, miss, floor):
     """Eq 12's θ2 = arccos((b² + c² − a²)/(2bc)) and whether the triangle is degenerate, as
-    ``drivers.CircleDriver.elbow_angle`` under the "miss" (``miss``) or "hold" rule; a degenerate
-    triangle gives ``previous``."""
+    ``drivers.CircleDriver.elbow_angle`` under the "miss" (``miss``, with the motion floor ``floor``
+    [DEP units/step], 0 for none) or "hold" rule; a degenerate triangle gives ``previous``."""
     b2, c2, a2 = 0.0, 0.0, 0.0
     for i in range(x.shape[0]):
         b2 += (x_next[i] - x[i]) ** 2
@@ -60,7 +60,7 @@ def _elbow_angle(x_prev, x, x_next, previous, miss):
     b, c = math.sqrt(b2), math.sqrt(c2)
     if not miss and (b < DEGENERATE_SPEED or c < DEGENERATE_SPEED):
         return previous, True
-    if b2 == 0.0 or c2 == 0.0:
+    if b2 == 0.0 or c2 == 0.0 or b < floor or c < floor:
         return previous, True
     cos_angle = (b2 + c2 - a2) / (2.0 * b * c)
     if not math.isfinite(cos_angle):
@@ -73,20 +73,22 @@ def reach_search(C0s, x0, dep, steps, joints, chain, target, tol):
     return _reach_kernel(C0s, x0, *dep_constants(dep), steps, *joint_arrays(joints), *chain_arrays(chain), target, tol)
 
 
-def circle_search(C0s, x0, dep, steps, q_start, omega, chain, axis_origin, axis_dir, radius, tol, miss=True):
+def circle_search(C0s, x0, dep, steps, q_start, omega, chain, axis_origin, axis_dir, radius, tol, miss=True, *,
+                  min_motion=0.0):
     """As :func:`dep_arm.engine.simd.circle.circle_search` (same arguments, same results)."""
     return _circle_kernel(C0s, x0, *dep_constants(dep), steps, q_start, omega, rotation_steps(omega),
-                          *chain_arrays(chain), axis_origin, axis_dir, radius, tol, miss)
+                          *chain_arrays(chain), axis_origin, axis_dir, radius, tol, miss, float(min_motion))
 
 
-def trace_candidates(circle, C0s, x0, dep, steps, every, joints, q_start, omega, chain, miss=True):
+def trace_candidates(circle, C0s, x0, dep, steps, every, joints, q_start, omega, chain, miss=True, *,
+                     min_motion=0.0):
     """DEP-space and end-effector paths of every candidate at steps 0, every, 2·every, …
 
     Returns x (K, m, n) and ee (K, m, 3) with m = steps // every + 1. ``circle`` selects the
     circle driver (eq 12) instead of the reach driver (eq 11).
     """
     return _trace_kernel(circle, C0s, x0, *dep_constants(dep), steps, every, *joint_arrays(joints), q_start, omega,
-                         *chain_arrays(chain), miss)
+                         *chain_arrays(chain), miss, float(min_motion))
 
 
 @parallel_jit
@@ -119,7 +121,7 @@ def _reach_kernel(C0s, x0, tau, kappa, rho, h, c_reset, steps, centre, half,
 @parallel_jit
 def _circle_kernel(C0s, x0, tau, kappa, rho, h, c_reset, steps, q_start, omega, T,
                    joint_origin, joint_rot, joint_axis, joint_index, ee_offset,
-                   axis_origin, axis_dir, radius, tol, miss):
+                   axis_origin, axis_dir, radius, tol, miss, floor):
     K, n = C0s.shape[0], x0.shape[0]
     hit_step = np.full(K, -1, dtype=np.int64)
     best = np.full(K, np.inf)
@@ -136,7 +138,7 @@ def _circle_kernel(C0s, x0, tau, kappa, rho, h, c_reset, steps, q_start, omega, 
                 C[:, :] = 0.0
             _dep_step(x_prev, x, x_next, C, C_hat, y, tau, kappa, rho, h)
             theta[0] = q_start[0] + omega * t
-            theta[1], degenerate = _elbow_angle(x_prev, x, x_next, theta[1], miss)
+            theta[1], degenerate = _elbow_angle(x_prev, x, x_next, theta[1], miss, floor)
             chain_position(theta, joint_origin, joint_rot, joint_axis, joint_index, ee_offset, p)
             d0, d1, d2 = p[0] - axis_origin[0], p[1] - axis_origin[1], p[2] - axis_origin[2]
             along = d0 * axis_dir[0] + d1 * axis_dir[1] + d2 * axis_dir[2]
@@ -161,7 +163,7 @@ def _circle_kernel(C0s, x0, tau, kappa, rho, h, c_reset, steps, q_start, omega, 
 
 @parallel_jit
 def _trace_kernel(circle, C0s, x0, tau, kappa, rho, h, c_reset, steps, every, centre, half,
-                  q_start, omega, joint_origin, joint_rot, joint_axis, joint_index, ee_offset, miss):
+                  q_start, omega, joint_origin, joint_rot, joint_axis, joint_index, ee_offset, miss, floor):
     K, n = C0s.shape[0], x0.shape[0]
     m = steps // every + 1
     xs = np.empty((K, m, n))
@@ -179,7 +181,7 @@ def _trace_kernel(circle, C0s, x0, tau, kappa, rho, h, c_reset, steps, every, ce
                 _dep_step(x_prev, x, x_next, C, C_hat, y, tau, kappa, rho, h)
             if circle:  # every step: a degenerate triangle holds the previous θ2 (for display)
                 theta[0] = q_start[0] + omega * t
-                theta[1] = _elbow_angle(x_prev, x, x_next, theta[1], miss)[0]
+                theta[1] = _elbow_angle(x_prev, x, x_next, theta[1], miss, floor)[0]
             if t % every:
                 continue
             if not circle:

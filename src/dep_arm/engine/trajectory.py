@@ -14,7 +14,7 @@ import numpy as np
 
 from dep_arm.drivers import JointRange
 from dep_arm.engine.arguments import chain_arrays, dep_constants, joint_arrays
-from dep_arm.engine.simd.circle import _circle_inputs, _smallest_sum_reaching
+from dep_arm.engine.simd.circle import _circle_inputs, _floor, _smallest_sum_reaching
 from dep_arm.engine.simd.inputs import _array
 from dep_arm.engine.simd.kinematics import _chain_in_axis_frames
 from dep_arm.engine.simd.lanes import (
@@ -160,11 +160,12 @@ def reach_trajectories(X0, C0s, dep, steps, joints, chain, target, tol, *,
 
 def circle_trajectories(X0, C0s, dep, steps, q_start, omega, chain, axis_origin, axis_dir, radius, tol,
                         miss=True, *, libm_tanh=None, sigma=None, seed=0, stream=None, reference=None, band=1e-3,
-                        every=0, until="decided", cycles=True) -> Trajectories:
+                        every=0, until="decided", cycles=True, min_motion=0.0) -> Trajectories:
     """Replay L rollouts under the circle driver (eq 12) and the windowed mse test (< tol [m²]).
 
     Arguments as :func:`reach_trajectories` and :func:`dep_arm.engine.simd.circle.circle_search`.
     """
+    floor = _floor(min_motion, miss)
     tau, kappa, rho, h, c_reset = dep_constants(dep)
     X0, C0s, L, n, steps, libm, sig, streams, ref, seed, band, every, dep, out, paths = _inputs(
         X0, C0s, tau, kappa, rho, h, steps, libm_tanh, sigma, seed, stream, reference, band, every, until)
@@ -174,7 +175,7 @@ def circle_trajectories(X0, C0s, dep, steps, q_start, omega, chain, axis_origin,
         _circle_kernel((0,) * n, X0, C0s, libm, sig, streams, ref, seed, *dep, bool(c_reset), steps,
                        _array(q_start).reshape(n), omega, chain, arm_chain, float(radius), T,
                        _smallest_sum_reaching(float(tol), T), bool(miss), band, every,
-                       CYCLE_WINDOW if cycles else 0, until == "decided", *out, *paths)
+                       CYCLE_WINDOW if cycles else 0, until == "decided", *out, *paths, floor)
     return _result(out, paths, every)
 
 
@@ -199,6 +200,7 @@ def replay(arm, task, params, C0s, X0, *, q_start=None, steps: int, **options) -
         if q_start is None:
             raise ParameterError("q_start", None, "the circle driver needs the start pose's joint angles [rad]")
         return circle_trajectories(X0, C0s, params, steps, q_start, task.omega, arm.chain, task.axis_origin,
-                                   task.axis_dir, task.radius, task.tolerance, task.degenerate == "miss", **options)
+                                   task.axis_dir, task.radius, task.tolerance, task.degenerate == "miss",
+                                   min_motion=task.min_motion, **options)
     return reach_trajectories(X0, C0s, params, steps, JointRange.of(arm), arm.chain, task.target, task.tolerance,
                               **options)

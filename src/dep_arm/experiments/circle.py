@@ -16,6 +16,7 @@ from dep_arm.experiments.plotting import (
 from dep_arm.experiments.reach import default_arm
 from dep_arm.experiments.study import (Progress, SearchStudy, TrialSpec, add_robustness, point_columns,
                                        prepare_out, run_trials, to_stderr, write_outputs)
+from dep_arm.drivers import MOTION_FLOOR, rotation_steps
 from dep_arm.params import DEFAULT_STEPS, DepParams
 
 if TYPE_CHECKING:
@@ -29,17 +30,18 @@ DEFAULT_OMEGA = 2 * math.pi / 100
 
 
 def circle_specs(arm: Arm, protocol: protocols.CircleProtocol, omega: float, tolerance: float,
-                 degenerate: str = "miss") -> list[TrialSpec]:
-    """One circle trial per (start, radius) of ``protocol``, start-major."""
+                 degenerate: str = "miss", min_motion: float = 0.0, prefix: str = "circle") -> list[TrialSpec]:
+    """One circle trial per (start, radius) of ``protocol``, start-major; ``min_motion``: the motion
+    floor of eq 12's miss rule [DEP units/step] (0: the paper's arithmetic)."""
     from dep_arm.search.search import make_circle_task
 
     width = len(str(max(len(protocol.starts), len(protocol.radii)) - 1))
     specs = []
     for i, j, start, radius in protocol.pairs():
-        task = make_circle_task(arm, protocol.q_starts[i], radius, omega, tolerance, degenerate)
+        task = make_circle_task(arm, protocol.q_starts[i], radius, omega, tolerance, degenerate, min_motion)
         label = {"trial": len(specs), "start_index": i, "radius_index": j, "radius": radius,
                  "omega": omega, "tolerance": tolerance, "degenerate": degenerate, **point_columns("start", start)}
-        specs.append(TrialSpec(f"circle-s{i:0{width}d}-r{j:0{width}d}", task, start, label))
+        specs.append(TrialSpec(f"{prefix}-s{i:0{width}d}-r{j:0{width}d}", task, start, label))
     return specs
 
 
@@ -60,8 +62,32 @@ def elbow_analysis(r) -> dict:
     speed = row_norms(np.diff(x, axis=0)) if len(x) > 1 else np.zeros(0)  # speed[t-1] = |x^{t+1} − x^t|
     held = (speed[1:] < DEGENERATE_SPEED) | (speed[:-1] < DEGENERATE_SPEED)
     window = held[-T:] if len(held) else held
+    # Step t's triangle has sides b = speed[t-1] and c = speed[t-2]; the window is t = hit-T+1 … hit.
+    # Its smallest side decides the motion floors F under which the solution still counts (≥ F).
+    sides = speed[-T - 1:] if r.found and len(speed) > T else np.zeros(0)
     return {"elbow_held_fraction": float(window.mean()) if window.size else 0.0,
-            "dep_amplitude_at_hit": float(np.abs(x[-1]).max())}
+            "dep_amplitude_at_hit": float(np.abs(x[-1]).max()),
+            "window_min_step": float(sides.min()) if sides.size else None}
+
+
+def moving_analysis(paper, moving, floor: float) -> list[dict]:
+    """Per trial, the three readings of the circle protocol: found under the paper's arithmetic
+    (``paper``: the searches with F = 0), whether that solution's window has DEP moving by ≥ F per
+    step throughout (``found_moving``: the same C0, read with the floor), and the search's own answer
+    when motion is required (``moving``: the searches with the floor F)."""
+    rows = []
+    for r, m in zip(paper, moving):
+        a = elbow_analysis(r)
+        row = {**a, "min_motion": floor,
+               "found_moving": bool(r.found and a["window_min_step"] is not None and a["window_min_step"] >= floor),
+               "moving_found": m.found, "moving_search_steps": m.search_steps, "moving_hit_step": m.hit_step,
+               "moving_error_at_hit": m.error_at_hit,
+               "moving_window_min_step": elbow_analysis(m)["window_min_step"] if m.found else None,
+               "moving_dep_amplitude_at_hit": float(np.abs(m.rollout.x[-1]).max()) if m.found else None}
+        n = m.C0.shape[0]
+        row.update({f"moving_C0_{i}{j}": float(m.C0[i, j]) if m.found else None for i in range(n) for j in range(n)})
+        rows.append(row)
+    return rows
 
 
 def run_circle(
@@ -73,6 +99,7 @@ def run_circle(
     omega: float = DEFAULT_OMEGA,
     tolerance: float = DEFAULT_TOLERANCE,
     degenerate: str = "miss",
+    min_motion: float | None = MOTION_FLOOR,
     params: DepParams | None = None,
     steps: int = DEFAULT_STEPS,
     grid: Grid | None = None,
@@ -88,6 +115,9 @@ def run_circle(
         omega: joint 1 speed ω [rad/step].
         tolerance: ε on the mean squared radius error over one rotation [m²].
         degenerate: eq 12's degenerate steps: "miss" (the paper's arithmetic) or "hold".
+        min_motion: the motion floor F [DEP units/step] of the moving-DEP reading (default
+            drivers.MOTION_FLOOR, 1e-6): every trial is also searched with it (``moving`` in each
+            trial's analysis), and Fig. 6 shows those solutions; None (or "hold") leaves it out.
         out: folder for ``circle.csv``, ``circle.json``, the figures and (with ``record``)
             one recording per trial under ``recordings/``; None writes nothing.
         robust: also measure each solution's robustness (:func:`study.add_robustness`).
@@ -112,6 +142,20 @@ def run_circle(
         "paper": {"trials": 25, "successes": 25, "tolerance": 0.01, "example_search_steps": [50, 3412]},
     })
     study.analysis = [elbow_analysis(r) for r in results]
+    study.moving = []
+    if min_motion and degenerate == "miss":  # F = 0 would repeat the paper's searches
+        moving_specs = circle_specs(arm, protocol, omega, tolerance, degenerate, min_motion, prefix="circle-moving")
+        moving, seconds = run_trials(arm, moving_specs, "circle (moving DEP)", params=params, steps=steps, grid=grid,
+                                     engine=engine, record_dir=record_dir, progress=progress)
+        study.elapsed_s += seconds
+        study.moving = moving
+        study.analysis = moving_analysis(results, moving, float(min_motion))
+        study.info["moving"] = {
+            "min_motion": float(min_motion),
+            "rule": "a step is degenerate where |x^{t+1} − x^t| or |x^t − x^{t-1}| is below min_motion [DEP units]",
+            "found": sum(1 for m in moving if m.found),
+            "found_moving": sum(1 for a in study.analysis if a["found_moving"]),
+            "trials": [m.to_json() for m in moving]}
     if robust:
         add_robustness(study, arm, specs, progress)
     if out is not None:
@@ -124,17 +168,20 @@ def run_circle(
 
 
 def circle_examples(study: SearchStudy, arm: Arm, path: Path, count: int = 3) -> Path:
-    """Fig. 6: per example (A) search progress, (B) the solution in DEP space, (C) the
-    solution in robot space with the requested circle."""
+    """Fig. 6: per example (A) search progress, (B) the solution in DEP space, (C) the solution in
+    robot space with the requested circle and its band r ± √ε.
+
+    The examples are the searches that required a moving DEP (``study.moving``, motion floor F),
+    when they were run: under the paper's arithmetic alone a spiral decaying to 0 traces a perfect
+    circle with DEP at rest (eq 12 is scale-free), which is not the behaviour Fig. 6 is about."""
+    moving = getattr(study, "moving", [])
+    trials = moving or study.trials
+    floor = study.info.get("moving", {}).get("min_motion")
+    found = sorted((k for k, r in enumerate(trials) if r.found), key=lambda k: (trials[k].search_steps, k))
     picks = []
-    found = sorted((k for k, r in enumerate(study.trials) if r.found), key=lambda k: (study.trials[k].search_steps, k))
-    # The rows are chosen among the solutions where DEP is still moving at the hit (the paper's
-    # limit cycles), when there are any: a decaying DEP traces its circle with a nearly frozen elbow.
-    moving = [k for k in found if study.analysis and study.analysis[k]["dep_amplitude_at_hit"] > 0.01]
-    pool = moving or found
-    for why, k in (("fewest search steps", pool[0] if pool else None),
-                   ("most search steps", pool[-1] if pool else None),
-                   ("median search steps", pool[len(pool) // 2] if pool else None)):
+    for why, k in (("fewest search steps", found[0] if found else None),
+                   ("most search steps", found[-1] if found else None),
+                   ("median search steps", found[len(found) // 2] if found else None)):
         if k is not None and k not in [p[1] for p in picks]:
             picks.append((why, k))
     if not picks:
@@ -143,7 +190,7 @@ def circle_examples(study: SearchStudy, arm: Arm, path: Path, count: int = 3) ->
     fig = figure(14, 4.3 * len(picks))
     axes = fig.subplots(len(picks), 3, squeeze=False)
     for row, (why, k) in enumerate(picks):
-        r = study.trials[k]
+        r = trials[k]
         a, b, c = axes[row]
         search_progress(a, r, "m²")
         found_text = f"found at search step {r.search_steps}" if r.found else "not found"
@@ -153,29 +200,30 @@ def circle_examples(study: SearchStudy, arm: Arm, path: Path, count: int = 3) ->
         lines = time_path(b, r.rollout.x, linewidth=0.8)
         b.plot(*r.x0, "o", color=START, markersize=7, zorder=4)
         time_colorbar(fig, b, lines, steps)
-        how = ""
-        if study.analysis:
-            a = study.analysis[k]
-            amplitude = a["dep_amplitude_at_hit"]
-            how = (f"\nDEP decayed to 0: elbow held {100 * a['elbow_held_fraction']:.0f} % of the last turn"
-                   if amplitude < 1e-6 else
-                   f"\nDEP decaying, near rest at the hit (|x| ≤ {amplitude:.0e})" if amplitude < 1e-2
-                   else "\nDEP moving at the hit (max |x| = %.2f)" % amplitude)
+        info = elbow_analysis(r)
+        how = (f"\nsmallest DEP step in the last turn {info['window_min_step']:.1e}, max |x| at the hit "
+               f"{info['dep_amplitude_at_hit']:.2g}" if r.found and info["window_min_step"] is not None else "")
         b.set_title(f"(B) DEP space, {steps_text(steps)}" + (" to the hit" if r.found else "") + how, fontsize=9)
         workspace(c, arm)
         ring = np.linspace(0, 2 * math.pi, 256)
-        c.plot(r.radius * np.cos(ring), r.radius * np.sin(ring), "--", color=TARGET, linewidth=1,
-               label=f"r = {r.radius:.3f} m", zorder=1)
+        band = math.sqrt(r.tolerance)
+        for edge in (max(r.radius - band, 0.0), r.radius + band):
+            c.plot(edge * np.cos(ring), edge * np.sin(ring), ":", color=TARGET, linewidth=0.6, zorder=1)
+        c.plot(r.radius * np.cos(ring), r.radius * np.sin(ring), "--", color=TARGET, linewidth=1.2,
+               label=f"requested r = {r.radius:.3f} m (dotted: ± √ε = {band:.2g} m)", zorder=1)
         lines = time_path(c, project(arm, r.rollout.ee), linewidth=0.8)
+        if r.found:  # the window that passed the test: the last rotation up to the hit
+            turn = r.rollout.ee[-rotation_steps(r.omega):]
+            c.plot(*project(arm, turn).T, "-", color="#08306b", linewidth=1.6, zorder=3, label="the scored turn")
         c.plot(*project(arm, r.start)[0], "o", color=START, markersize=8, zorder=4, label="start")
         c.legend(loc="lower left", fontsize=7)
         time_colorbar(fig, c, lines, steps)
-        mse = "" if r.error_at_hit is None else f", MSE {r.error_at_hit:.2g} m²"
+        mse = "" if r.error_at_hit is None else f", MSE {r.error_at_hit:.2g} m² (RMS {math.sqrt(r.error_at_hit):.3f} m)"
         c.set_title(f"(C) robot space{mse}", fontsize=9)
-    among = (f"; rows chosen among the {len(moving)} solutions where DEP still moves at the hit (max |x| > 0.01)"
-             if moving else "")
-    fig.suptitle(f"Circle examples (cf. paper Fig. 6): {study.successes}/{study.total} trials found a C0, "
-                 f"ε = {study.trials[0].tolerance:g} m²{among}", fontsize=11)
+    which = (f"searched with DEP moving (every step of the scored turn ≥ {floor:g} DEP units): "
+             f"{sum(1 for m in moving if m.found)}/{len(moving)} found; the paper's arithmetic: "
+             f"{study.successes}/{study.total}" if moving else f"{study.successes}/{study.total} trials found a C0")
+    fig.suptitle(f"Circle examples (cf. paper Fig. 6), ε = {study.trials[0].tolerance:g} m², {which}", fontsize=11)
     return save(fig, path)
 
 

@@ -55,6 +55,8 @@ class Suite:
 
                 entry.update(summary(s.trials))
                 entry.update(s.robust_summary())
+                if s.info.get("moving"):
+                    entry["moving"] = {k: s.info["moving"][k] for k in ("min_motion", "found", "found_moving")}
             if s.experiment == "tolerance":
                 entry["rows"] = s.summary_rows()
                 entry["reduction_0.01_to_0.025"] = s.reduction()
@@ -88,12 +90,14 @@ def run_all(
     sensitivity: bool = False,
     body: bool = False,
     robust: bool = True,
+    min_motion: float | None = None,
     progress: Progress | None = to_stderr,
     sizes: dict | None = None,
 ) -> Suite:
     """Reach, circle, tolerance, attractors and limit cycles (and, with ``sensitivity``, the
     kappa × tau study; with ``body``, classic DEP through the body, :mod:`.body`) on their
-    paper-sized protocols, all written into ``out``.
+    paper-sized protocols, all written into ``out``. ``params`` (default DepParams()) is every
+    experiment's DEP; ``min_motion`` the circle's moving-DEP floor (default drivers.MOTION_FLOOR).
 
     The tolerance study's pairs at ε = 0.01 m are reach trials already run: they are reused.
     ``sizes`` overrides protocol sizes for a quick run (keys: reach, circle, tolerance,
@@ -121,7 +125,8 @@ def run_all(
     n, m = z.get("reach", (10, 10))
     studies = [run_reach(arm, n_starts=n, n_targets=m, robust=robust, **common)]
     n, m = z.get("circle", (5, 5))
-    studies.append(run_circle(arm, n_starts=n, n_radii=m, robust=robust, **common))
+    floor = {} if min_motion is None else {"min_motion": min_motion or None}
+    studies.append(run_circle(arm, n_starts=n, n_radii=m, robust=robust, **floor, **common))
     n, m = z.get("tolerance", (5, 5))
     studies.append(run_tolerance(arm, n_starts=n, n_targets=m, reuse=studies[0].trials, **common))
     map_steps = z.get("map_steps", DEFAULT_MAP_STEPS)
@@ -174,6 +179,14 @@ def _robust_cell(entry: dict) -> str:
             f"{entry['robust_successes']}/{entry['successes']}")
 
 
+def _moving_cell(entry: dict) -> str:
+    m = entry.get("moving")
+    if not m:
+        return ""
+    return (f"; with DEP moving (every step of the scored turn ≥ {m['min_motion']:g} DEP units): the search finds "
+            f"{m['found']}/{entry['total']}, and {m['found_moving']} of the paper-arithmetic solutions qualify")
+
+
 def _modes(counts: dict) -> str:
     """Mode counts as "rest 3, oscillation 17", leaving out modes no run was in."""
     return ", ".join(f"{mode} {n}" for mode, n in counts.items() if n) or "–"
@@ -199,7 +212,8 @@ def summary_markdown(suite: Suite) -> str:
         c = s["circle"]
         lines.append(f"| circle, ε = 0.01 m² | 25/25; examples 50 and 3,412 search steps | "
                      f"{c['successes']}/{c['total']}; median {_fmt(c['median_search_steps'])} search steps "
-                     f"(range {_fmt(c['min_search_steps'])}–{_fmt(c['max_search_steps'])}){_robust_cell(c)} |")
+                     f"(range {_fmt(c['min_search_steps'])}–{_fmt(c['max_search_steps'])}){_robust_cell(c)}"
+                     f"{_moving_cell(c)} |")
     if "tolerance" in s:
         t = s["tolerance"]
         cells = ", ".join(f"{row['tolerance']:g}: {_fmt(row['median_search_steps'])} "

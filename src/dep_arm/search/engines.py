@@ -119,7 +119,7 @@ def run_kernel(engine_name, task, arm, params, C0s, x0, q_start, steps, *, first
     else:
         hit, best, _ = interruptible(engine.circle_search, C0s, x0, params, int(steps), q_start, task.omega,
                                      arm.chain, task.axis_origin, task.axis_dir, task.radius, task.tolerance,
-                                     task.degenerate == "miss", **options)
+                                     task.degenerate == "miss", min_motion=task.min_motion, **options)
     simulated = np.ones(len(C0s), dtype=bool) if steps_out is None or steps <= 0 else steps_out > 0
     return hit, best, simulated
 
@@ -138,6 +138,6 @@ def candidate_paths(arm: Arm, task, result: SearchResult, every: int):
 
     xs, ees = interruptible(trace_candidates, isinstance(task, CircleTask), C0s, result.x0, result.params,
                             result.rollout_steps, int(every), JointRange.of(arm), result.q_start, omega, arm.chain,
-                            getattr(task, "degenerate", "miss") == "miss")
+                            getattr(task, "degenerate", "miss") == "miss", min_motion=getattr(task, "min_motion", 0.0))
     return [CandidatePath(index=k + 1, x=xs[k], ee=ees[k], hit=bool(result.candidate_hit[k] >= 0))
             for k in range(result.candidates_tried)]

@@ -64,6 +64,7 @@ class SearchResult:
     radius: float | None = None
     omega: float | None = None
     degenerate: str | None = None
+    min_motion: float | None = None
     axis: np.ndarray | None = None
     recording: str | None = None
     robustness: dict | None = None
@@ -105,7 +106,8 @@ class SearchResult:
         if self.task == "circle":
             out.update(radius=self.radius, omega=self.omega, axis=self.axis.tolist(),
                        rotation_steps=rotation_steps(self.omega),
-                       mse_at_hit=self.error_at_hit, degenerate=self.degenerate)
+                       mse_at_hit=self.error_at_hit, degenerate=self.degenerate,
+                       min_motion=self.min_motion)
         return out
 
 

@@ -90,9 +90,12 @@ def start_pose(arm: Arm, start) -> np.ndarray:
         raise OutOfReachError(f"start {error}") from None
 
 
-def make_circle_task(arm: Arm, q_start, radius, omega=None, tolerance=0.01, degenerate: str = "miss") -> CircleTask:
+def make_circle_task(arm: Arm, q_start, radius, omega=None, tolerance=0.01, degenerate: str = "miss",
+                     min_motion: float = 0.0) -> CircleTask:
     """A circle task about the arm's first joint axis, refusing radii it cannot trace (omega None:
-    the circle driver's default, the paper's 2π/100 rad/step)."""
+    the circle driver's default, the paper's 2π/100 rad/step; min_motion: the "miss" rule's motion
+    floor [DEP units/step], 0 for the paper's exact rule)."""
+    from dep_arm.drivers import DEFAULT_OMEGA
     from dep_arm.drivers import CircleDriver
 
     if arm.n_joints < 2:
@@ -100,7 +103,7 @@ def make_circle_task(arm: Arm, q_start, radius, omega=None, tolerance=0.01, dege
                              "needs an arm with at least two actuated joints (eq 12 drives joints 1 and 2)")
     origin, direction = arm.base_axis
     task = CircleTask(radius=radius, axis_origin=origin, axis_dir=direction, tolerance=tolerance,
-                      driver=CircleDriver(degenerate=degenerate) if omega is None else CircleDriver(omega, degenerate))
+                      driver=CircleDriver(DEFAULT_OMEGA if omega is None else omega, degenerate, min_motion))
     low, high = circle_radius_range(arm, q_start, task.axis_origin, task.axis_dir)
     if high - low < 1e-9:
         raise ParameterError("circle", arm.urdf_path.name,
@@ -327,6 +330,7 @@ def search(
         radius=task.radius if circle else None,
         omega=task.omega if circle else None,
         degenerate=task.degenerate if circle else None,
+        min_motion=task.min_motion if circle else None,
         axis=task.axis_dir if circle else None,
         robustness=reported,
     )

@@ -62,7 +62,7 @@ def _update_windows(S, slot, T, ring, radius, fk, window, lane_t, tmp, last_unco
 @jit
 def _circle_queue(shape_n, C0s, lo, hi, x0, tau, kappa, rho, h, c_reset, steps, q_start,
                   arm_chain, radius, T, sum_hit, hit_out, best_out, mse_out, steps_out, cycle_window, miss,
-                  first_hit, first_only):
+                  first_hit, first_only, floor):
     # shape_n: see _reach_queue. arm_chain is the chain after the first joint: its FK gives the
     # tip in the first joint's axis frame, whose distance from the axis is independent of θ_0.
     n = len(shape_n)
@@ -87,7 +87,7 @@ def _circle_queue(shape_n, C0s, lo, hi, x0, tau, kappa, rho, h, c_reset, steps, 
         if c_reset:
             _reset_lanes_at_c_reset_step(S, n, 2)
         _dep_step(S, n, tau, kappa, rho, h)
-        _elbow(S, n, cos_row + 1, sin_row + 1, tmp, miss)
+        _elbow(S, n, cos_row + 1, sin_row + 1, tmp, miss, floor)
         _forward_kinematics(S, cos_row, sin_row, fk, arm_chain)
         block_t += 1
         slot = (block_t - 1) % T  # lanes start at multiples of T, so this is (t - 1) % T for each
@@ -123,13 +123,23 @@ def _circle_queue(shape_n, C0s, lo, hi, x0, tau, kappa, rho, h, c_reset, steps, 
 @parallel_jit
 def _circle_kernel(shape_n, C0s, x0, tau, kappa, rho, h, c_reset, steps, q_start,
                    arm_chain, radius, T, sum_hit, hit_out, best_out, mse_out, steps_out, queues, cycle_window, miss,
-                   first_only):
+                   first_only, floor):
     K = C0s.shape[0]
     first_hit = np.full(1, K, dtype=np.int64)
     for q in prange(queues):
         _circle_queue(shape_n, C0s, q * K // queues, (q + 1) * K // queues, x0, tau, kappa, rho, h, c_reset,
                       steps, q_start, arm_chain, radius, T, sum_hit, hit_out, best_out, mse_out, steps_out,
-                      cycle_window, miss, first_hit, first_only)
+                      cycle_window, miss, first_hit, first_only, floor)
+
+
+def _floor(min_motion, miss) -> float:
+    """The motion floor as the kernels take it: a finite float ≥ 0, and 0 unless the rule is "miss"."""
+    floor = float(min_motion)
+    if not (math.isfinite(floor) and floor >= 0.0):
+        raise ParameterError("min_motion", min_motion, "must be a finite step size ≥ 0 [DEP units/step]")
+    if floor > 0.0 and not miss:
+        raise ParameterError("min_motion", min_motion, "applies to the miss rule only")
+    return floor
 
 
 def _smallest_sum_reaching(tol: float, T: int) -> float:
@@ -169,7 +179,7 @@ def _circle_inputs(n, omega, chain, axis_origin, axis_dir):
 
 
 def circle_search(C0s, x0, dep, steps, q_start, omega, chain, axis_origin, axis_dir, radius, tol, miss=True, *,
-                  cycles=True, steps_out=None, first_only=False):
+                  cycles=True, steps_out=None, first_only=False, min_motion=0.0):
     """Roll out every candidate under the circle driver (eq 12) and test the windowed MSE.
 
     Args:
@@ -177,6 +187,8 @@ def circle_search(C0s, x0, dep, steps, q_start, omega, chain, axis_origin, axis_
         q_start: (n,) [rad] start pose; omega: [rad/step] > 0; T = ceil(2π/omega) [steps].
         axis_origin, axis_dir: (3,) [m], (3,) unit: the first joint's axis; radius [m]; tol [m²].
         miss: eq 12's degenerate steps do not count (the driver's "miss" rule), else "hold".
+        min_motion: the "miss" rule's motion floor F [DEP units/step]: b or c below it is degenerate
+            (0: the exact rule; drivers.CircleDriver).
         cycles, steps_out, first_only: as :func:`~dep_arm.engine.simd.reach.reach_search`.
 
     Returns:
@@ -199,5 +211,5 @@ def circle_search(C0s, x0, dep, steps, q_start, omega, chain, axis_origin, axis_
         _circle_kernel((0,) * n, C0s, x0, tau, kappa, rho, h, bool(c_reset), steps, q_start,
                        arm_chain, float(radius), T, _smallest_sum_reaching(float(tol), T),
                        hit, best, mse, steps_out, _queues(K), CYCLE_WINDOW if cycles else 0, bool(miss),
-                       bool(first_only))
+                       bool(first_only), _floor(min_motion, miss))
     return hit, best, mse

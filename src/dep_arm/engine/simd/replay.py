@@ -130,7 +130,7 @@ def _reach_block(shape_n, lo, hi, X0, C0s, libm_in, sigma_in, stream_in, ref_in,
 def _circle_block(shape_n, lo, hi, X0, C0s, libm_in, sigma_in, stream_in, ref_in, seed, tau, kappa, rho, h,
                   c_reset, steps, q_start, omega, chain, arm_chain, radius, T, sum_hit, miss, band, every,
                   cycle_window, stop_early, hit_out, best_out, best_step_out, div_out, decided_out, ran_out,
-                  xs_out, C_out, q_out, ee_out, err_out):
+                  xs_out, C_out, q_out, ee_out, err_out, floor):
     # circle._circle_queue's step, with every lane starting at t = 0 (so slot = (t - 1) % T in every lane).
     n = len(shape_n)
     rows = _layout(n)
@@ -161,7 +161,7 @@ def _circle_block(shape_n, lo, hi, X0, C0s, libm_in, sigma_in, stream_in, ref_in
             _reset_lanes_at_c_reset_step(S, n, 2)
         _dep_step(S, n, tau, kappa, rho, h)
         _perturb(S, n, 2, seed, stream, t, flagged, counts)
-        _elbow(S, n, cos_row + 1, sin_row + 1, tmp, miss)
+        _elbow(S, n, cos_row + 1, sin_row + 1, tmp, miss, floor)
         _forward_kinematics(S, cos_row, sin_row, fk, arm_chain)
         if every > 0:  # θ2 has been read from the triangle once a step was not degenerate (under its rule)
             for lane in range(LANES):
@@ -213,10 +213,10 @@ def _reach_kernel(shape_n, X0, C0s, libm_in, sigma_in, stream_in, ref_in, seed, 
 def _circle_kernel(shape_n, X0, C0s, libm_in, sigma_in, stream_in, ref_in, seed, tau, kappa, rho, h, c_reset, steps,
                    q_start, omega, chain, arm_chain, radius, T, sum_hit, miss, band, every, cycle_window, stop_early,
                    hit_out, best_out, best_step_out, div_out, decided_out, ran_out, xs_out, C_out, q_out, ee_out,
-                   err_out):
+                   err_out, floor):
     L = X0.shape[0]
     for b in prange((L + LANES - 1) // LANES):
         _circle_block(shape_n, b * LANES, min((b + 1) * LANES, L), X0, C0s, libm_in, sigma_in, stream_in, ref_in,
                       seed, tau, kappa, rho, h, c_reset, steps, q_start, omega, chain, arm_chain, radius, T, sum_hit,
                       miss, band, every, cycle_window, stop_early, hit_out, best_out, best_step_out, div_out,
-                      decided_out, ran_out, xs_out, C_out, q_out, ee_out, err_out)
+                      decided_out, ran_out, xs_out, C_out, q_out, ee_out, err_out, floor)

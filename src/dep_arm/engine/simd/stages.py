@@ -143,12 +143,13 @@ def _dep_step(S, n, tau, kappa, rho, h):
 
 
 @jit(forceinline=True, cache=False)
-def _elbow(S, n, cos1, sin1, tmp, miss):
+def _elbow(S, n, cos1, sin1, tmp, miss, floor):
     """cos θ_1, sin θ_1 of the circle driver (eq 12) into rows cos1, sin1, held where the triangle is
     degenerate; row tmp + 3 gets 1.0 where the step must not count (the "miss" rule), else 0.0.
 
-    "miss": degenerate where b² or c² is exactly 0 or the cosine is not finite; "hold": where b or c
-    is below DEGENERATE_SPEED, and the step counts (drivers.CircleDriver)."""
+    "miss": degenerate where b² or c² is exactly 0, b or c is below the motion floor ``floor``
+    (0: never) or the cosine is not finite; "hold": where b or c is below DEGENERATE_SPEED, and the
+    step counts (drivers.CircleDriver)."""
     rows = _layout(n)
     xp, x, xn = rows.x_prev, rows.x, rows.x_next
     b2, c2, a2, uncounted = tmp, tmp + 1, tmp + 2, tmp + 3
@@ -173,7 +174,7 @@ def _elbow(S, n, cos1, sin1, tmp, miss):
         c = math.sqrt(cc)
         raw = (bb + cc - S[a2, lane]) / (2.0 * b * c)
         u = min(1.0, max(-1.0, raw))
-        degenerate = bb == 0.0 or cc == 0.0 or not abs(raw) <= math.inf
+        degenerate = bb == 0.0 or cc == 0.0 or b < floor or c < floor or not abs(raw) <= math.inf
         moving = not degenerate if miss else (b >= DEGENERATE_SPEED and c >= DEGENERATE_SPEED)
         S[cos1, lane] = u if moving else S[cos1, lane]
         S[sin1, lane] = math.sqrt((1.0 - u) * (1.0 + u)) if moving else S[sin1, lane]
