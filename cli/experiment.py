@@ -14,7 +14,8 @@ from typing import Annotated, Optional
 
 import typer
 
-from dep_arm_cli.common import Engine, GridSize, Json, Kappa, Steps, Tau, dep_params, given, parse_floats
+from dep_arm_cli.common import (Bias, Engine, GridSize, Json, Kappa, Rho, Steps, Tau, dep_params, finite, given,
+                                parse_floats)
 from dep_arm_cli.guard import GuardedGroup
 
 # GuardedGroup: one-line errors and exit codes also when this group is invoked on its own (tests).
@@ -41,6 +42,12 @@ Starts = Annotated[Optional[int], typer.Option(help="Random start positions (def
                                                show_default=False)]
 Targets = Annotated[Optional[int], typer.Option(help="Random targets (default: the paper's count).", min=1,
                                                 show_default=False)]
+MinMotion = Annotated[Optional[float], typer.Option(
+    "--min-motion", help="Motion floor F [DEP units/step] of the moving-DEP reading: every trial is also searched "
+                         "with steps where DEP moved by less than F counted as degenerate (default 1e-6, the finest a "
+                         "20-bit joint encoder resolves in DEP units; 0 leaves the reading out). The paper's "
+                         "arithmetic (F = 0) is always searched.", callback=finite("min-motion", positive=False),
+    show_default=False)]
 
 
 def _finish(study, as_json: bool) -> None:
@@ -126,16 +133,74 @@ def circle(seed: Seed = 0, out: Out = Path("results"), no_record: NoRecord = Fal
            engine: Engine = "simd",
            degenerate: Annotated[str, typer.Option(help="Eq 12's degenerate steps: miss (the paper's arithmetic) "
                                                         "or hold (the earlier convention).")] = "miss",
+           min_motion: MinMotion = None, rho: Rho = None, h: Bias = None,
            no_robust: NoRobust = False) -> None:
-    """Circle: 5 random starts × 5 random radii (paper Fig. 6: 25/25)."""
+    """Circle: 5 random starts × 5 random radii (paper Fig. 6: 25/25), under the paper's arithmetic and with DEP
+    moving (--min-motion)."""
     from dep_arm.experiments.circle import run_circle
     from dep_arm.experiments.study import to_stderr
 
     _finish(run_circle(_arm(), seed=seed, n_starts=_reduced(starts, 5), n_radii=_reduced(radii, 5),
-                       tolerance=tolerance, degenerate=degenerate, params=dep_params(tau, kappa), **given(steps=steps),
+                       tolerance=tolerance, degenerate=degenerate, params=dep_params(tau, kappa, rho, h),
+                       **_floor(min_motion, degenerate), **given(steps=steps),
                        grid=_grid(grid_size), engine=engine, out=out, record=not no_record, robust=not no_robust,
                        progress=to_stderr),
             as_json)
+
+
+def _floor(min_motion: Optional[float], degenerate: str = "miss") -> dict:
+    """run_circle's min_motion: the library's default when not given; 0 (or the hold rule) leaves the reading out."""
+    if min_motion is None:
+        return {} if degenerate == "miss" else {"min_motion": None}
+    return {"min_motion": min_motion or None}
+
+
+@experiment_app.command("circle-floors")
+def circle_floors(out: Out = Path("results"), as_json: Json = False,
+                  seeds: Annotated[str, typer.Option(help="Protocol seeds, comma-separated.")] = "0,3",
+                  floors: Annotated[str, typer.Option(help="Motion floors F [DEP units/step], comma-separated.")] = (
+                      "0,1e-12,1e-9,1e-6,1e-3"),
+                  tolerances: Annotated[str, typer.Option(help="ε on the mean squared radius error [m²], "
+                                                               "comma-separated (1e-4: RMS 0.01 m).")] = "0.01,1e-4",
+                  steps: Steps = None, tau: Tau = None, kappa: Kappa = None, rho: Rho = None, h: Bias = None,
+                  engine: Engine = "simd") -> None:
+    """The circle protocol over motion floors F and tolerances, every C0 of the grid run (order-free counts)."""
+    from dep_arm.experiments.circle_floors import run_circle_floors
+    from dep_arm.experiments.study import to_stderr
+
+    seed_values = parse_floats("--seeds", seeds, example="0,3")
+    if any(v != int(v) or v < 0 for v in seed_values):
+        raise typer.BadParameter(f"--seeds {seeds!r}: seeds are whole numbers ≥ 0, e.g. 0,3")
+    _finish(run_circle_floors(_arm(), seeds=tuple(int(v) for v in seed_values),
+                              floors=parse_floats("--floors", floors, example="0,1e-6"),
+                              tolerances=parse_floats("--tolerances", tolerances, example="0.01,1e-4"),
+                              params=dep_params(tau, kappa, rho, h), **given(steps=steps), engine=engine, out=out,
+                              progress=to_stderr), as_json)
+
+
+@experiment_app.command("null-models")
+def null_models(seed: Seed = 0, out: Out = Path("results"), as_json: Json = False,
+                coverage_starts: Annotated[int, typer.Option(help="Starts whose full coverage maps are made "
+                                                                   "(each: 4,096 candidates × the steps).",
+                                                              min=1)] = 2,
+                steps: Steps = None, tau: Tau = None, kappa: Kappa = None, rho: Rho = None, h: Bias = None) -> None:
+    """Reach protocol and coverage under DEP and its null models: random poses, C frozen, Hebbian (same budget)."""
+    from dep_arm.experiments.null_models import run_null_models
+    from dep_arm.experiments.study import to_stderr
+
+    _finish(run_null_models(_arm(), seed=seed, coverage_starts=coverage_starts, params=dep_params(tau, kappa, rho, h),
+                            **given(steps=steps), out=out, progress=to_stderr), as_json)
+
+
+@experiment_app.command("basins")
+def basins(out: Out = Path("results"), as_json: Json = False,
+           sample: Annotated[int, typer.Option(help="Other C0 of the grid to measure (seeded sample).", min=0)] = 12
+           ) -> None:
+    """Basins measured: neighbour agreement and basin entropy of the attractor maps against shuffled maps."""
+    from dep_arm.experiments.basin_study import run_basins
+    from dep_arm.experiments.study import to_stderr
+
+    _finish(run_basins(sample=sample, out=out, progress=to_stderr), as_json)
 
 
 @experiment_app.command()
@@ -230,13 +295,17 @@ def all_experiments(seed: Seed = 0, out: Out = Path("results"), no_record: NoRec
                                                             help="Also run classic DEP through the body "
                                                                  "(experiment body: 120 runs, each with its "
                                                                  "unpushed control).")] = False,
+                    tau: Tau = None, kappa: Kappa = None, rho: Rho = None, h: Bias = None,
+                    min_motion: MinMotion = None,
                     no_robust: NoRobust = False) -> None:
-    """Every experiment above on the paper's protocols, into one folder (with summary.md)."""
+    """Every experiment above on the paper's protocols, into one folder (with summary.md); --kappa --tau --rho --h
+    run them all with other DEP parameters (e.g. the earlier κ = 2, τ = 10)."""
     from dep_arm.experiments.study import to_stderr
     from dep_arm.experiments.suite import run_all
 
     _finish(run_all(_arm(), seed=seed, out=out, record=not no_record, engine=engine, sensitivity=with_sensitivity,
-                    body=with_body, robust=not no_robust, progress=to_stderr), as_json)
+                    body=with_body, robust=not no_robust, params=dep_params(tau, kappa, rho, h),
+                    **_floor(min_motion), progress=to_stderr), as_json)
 
 
 @experiment_app.command("coverage")
