@@ -232,12 +232,24 @@ class AttractorMap:
             r["fraction"] = r["cells"] / self.cells
         return rows
 
+    def classes(self) -> np.ndarray:
+        """Each cell's attractor as an integer class (:func:`dep_arm.experiments.basins.attractor_classes`)."""
+        from dep_arm.experiments.basins import attractor_classes
+
+        return attractor_classes(self.label, self.angle, ANGLE_BIN)
+
+    def basins(self) -> dict:
+        """Neighbour agreement and basin entropy beside the shuffled map (:mod:`dep_arm.experiments.basins`)."""
+        from dep_arm.experiments.basins import basin_report
+
+        return basin_report(self.classes())
+
     def to_json(self) -> dict:
         return {"variant": self.variant, "C0": self.C0.tolist(), "params": self.params.to_dict(),
                 "steps": self.steps, "window": self.window, "resolution": len(self.x1),
                 "x_range": [float(self.x1[0]), float(self.x1[-1])], "cells": self.cells,
                 "counts": self.counts(), "settled_fraction": float(self.settled.mean()),
-                "attractors": self.attractors(), "thresholds": vars(self.thresholds),
+                "attractors": self.attractors(), "basins": self.basins(), "thresholds": vars(self.thresholds),
                 "angle": "atan2(Ĉ10 − Ĉ01, Ĉ00 + Ĉ11) of Ĉ averaged over the last `window` steps [rad]",
                 "elapsed_s": self.elapsed_s}
 
