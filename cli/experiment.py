@@ -203,6 +203,41 @@ def basins(out: Out = Path("results"), as_json: Json = False,
     _finish(run_basins(sample=sample, out=out, progress=to_stderr), as_json)
 
 
+@experiment_app.command("tolerance-orderfree")
+def tolerance_orderfree(out: Out = Path("results"), as_json: Json = False,
+                        seeds: Annotated[str, typer.Option(help="Protocol seeds, comma-separated.")] = "0,1,2,3",
+                        steps: Steps = None, tau: Tau = None, kappa: Kappa = None, rho: Rho = None, h: Bias = None,
+                        engine: Engine = "simd") -> None:
+    """Tolerance without grid order: per pair and ε the C0 that succeed, and the 0.01 → 0.025 m change with a
+    bootstrap over starts within seeds."""
+    from dep_arm.experiments.study import to_stderr
+    from dep_arm.experiments.tolerance_orderfree import run_tolerance_orderfree
+
+    seed_values = parse_floats("--seeds", seeds, example="0,1,2,3")
+    if any(v != int(v) or v < 0 for v in seed_values):
+        raise typer.BadParameter(f"--seeds {seeds!r}: seeds are whole numbers ≥ 0, e.g. 0,1,2,3")
+    _finish(run_tolerance_orderfree(_arm(), seeds=tuple(int(v) for v in seed_values),
+                                    params=dep_params(tau, kappa, rho, h), **given(steps=steps), engine=engine,
+                                    out=out, progress=to_stderr), as_json)
+
+
+@experiment_app.command("robustness-radius")
+def robustness_radius(out: Out = Path("results"), as_json: Json = False,
+                      results: Annotated[Path, typer.Option(help="Folder with reach.json and circle.json (from "
+                                                                 "experiment all) whose solutions are measured.")] = (
+                          Path("docs/results")),
+                      k: Annotated[int, typer.Option("--k", help="Perturbed rollouts per δ.", min=1)] = 16) -> None:
+    """Per solution: the largest δ (1e-12 … 1e-2) at which ≥ 90 % of K perturbed rollouts still succeed, and the
+    finite-time Lyapunov exponent of the DEP map along its rollout."""
+    from dep_arm.experiments.robustness_radius import run_robustness_radius
+    from dep_arm.experiments.study import to_stderr
+
+    for name in ("reach.json", "circle.json"):
+        if not (results / name).is_file():
+            raise typer.BadParameter(f"--results {str(results)!r} has no {name}: run dep-arm experiment all there")
+    _finish(run_robustness_radius(_arm(), results=results, K=k, out=out, progress=to_stderr), as_json)
+
+
 @experiment_app.command()
 def tolerance(seed: Seed = 0, out: Out = Path("results"), no_record: NoRecord = False, as_json: Json = False,
               starts: Starts = None, targets: Targets = None,

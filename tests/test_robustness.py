@@ -259,3 +259,25 @@ def test_robust_solutions_of_the_reach_protocol_are_reproduced_by_the_libm_tanh_
         task = ReachTask(target=result.target, tolerance=result.tolerance)
         libm = simulate(arm, task, result.params, result.C0, result.x0, result.q_start, result.rollout_steps)
         assert libm.hit_step is not None, (result.start.tolist(), result.target.tolist(), result.search_steps)
+
+
+def test_the_robustness_radius_is_the_largest_delta_up_to_which_the_share_succeeds(arm):
+    """Each δ of the ladder counts what solution_robustness counts with x0 alone; the radius is the last
+    δ before the first one below the share: an early hit holds at 1e-12, x0 moved by 30 % loses it."""
+    from dep_arm.robustness import robustness_radius
+    from dep_arm.search.search import start_pose
+
+    params = DepParams()
+    q = start_pose(arm, np.array([0.6, 0.3, 0.0]))
+    x0 = q / np.pi
+    task = ReachTask(target=np.array([-0.5, 0.5, 0.0]), tolerance=0.05)
+    C0s = Grid(2).candidates(0, 4096)
+    hit, _, _ = run_kernel("simd", task, arm, params, C0s, x0, q, 400)
+    C0 = C0s[int(np.flatnonzero((hit >= 1) & (hit < 60))[0])]
+    ladder = (1e-12, 1e-6, 0.3)
+    out = robustness_radius(arm, task, params, C0, x0, q_start=q, deltas=ladder, steps=400)
+    ks = [solution_robustness(arm, task, params, C0, x0, q_start=q, perturb=("x0",), delta=d, steps=400).k
+          for d in ladder]
+    assert [s["k"] for s in out["ladder"]] == ks
+    assert ks[0] == 16 and ks[-1] < 15
+    assert out["radius"] == (1e-6 if ks[1] >= 15 else 1e-12)

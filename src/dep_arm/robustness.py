@@ -297,3 +297,40 @@ def robust_first(arm, task, params: DepParams, C0s, x0, *, q_start=None, nominal
                                                  perturb=names, delta=delta, sigma=sigma, seed=seed, steps=steps)
                 return RobustFirst(int(index), robustness, checked, nominal_hits)
     return RobustFirst(None, None, checked, nominal_hits)
+
+
+#: The δ ladder of :func:`robustness_radius`: 1e-12 … 1e-2, one per decade.
+DELTA_LADDER = tuple(10.0 ** e for e in range(-12, -1))
+#: The share of perturbed rollouts that must still succeed at a δ for the solution to hold there.
+RADIUS_SHARE = 0.9
+
+
+def robustness_radius(arm, task, params: DepParams, C0, x0, *, q_start=None, K: int = DEFAULT_K,
+                      deltas=DELTA_LADDER, share: float = RADIUS_SHARE, seed: int = 0,
+                      steps: int = DEFAULT_STEPS) -> dict:
+    """The largest δ of ``deltas`` (ascending) up to which the solution holds: at it and at every smaller
+    δ of the ladder, at least ``share`` of K rollouts with x0 moved by a relative δ (``"x0"`` of
+    :func:`solution_robustness`, the same seeded directions at every δ) still succeed.
+
+    Returns {"radius": δ or None (already fails at the smallest), "ladder": [{"delta", "k", "K"}, …],
+    "K", "share"}; the ladder is run to its end, so a solution that fails at some δ and holds again at
+    a larger one shows it. Every δ's rollouts go through one replay call (the successes are those of
+    :func:`solution_robustness` with ``perturb=("x0",)``, rollout for rollout).
+    """
+    from dep_arm.engine.trajectory import replay
+
+    deltas = sorted(float(d) for d in deltas)
+    C0, x0, q_start, K, _, _, _, seed, steps = _check(arm, task, params, C0, x0, q_start, K, ("x0",), deltas[0],
+                                                      0.0, seed, steps)
+    for delta in deltas:
+        _check(arm, task, params, C0, x0, q_start, K, ("x0",), delta, 0.0, seed, steps)
+    X0 = np.concatenate([perturbed_starts(x0, K, delta, seed) for delta in deltas])
+    hits = replay(arm, task, params, C0, X0, q_start=q_start, steps=steps).hit_step.reshape(len(deltas), K)
+    ladder, radius, holding = [], None, True
+    for delta, row in zip(deltas, hits):
+        k = int(np.sum(row >= 0))
+        ladder.append({"delta": delta, "k": k, "K": K})
+        holding = holding and k >= share * K
+        if holding:
+            radius = delta
+    return {"radius": radius, "ladder": ladder, "K": K, "share": share}
