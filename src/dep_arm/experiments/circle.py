@@ -194,7 +194,7 @@ def circle_examples(study: SearchStudy, arm: Arm, path: Path, count: int = 3) ->
         a, b, c = axes[row]
         search_progress(a, r, "m²")
         found_text = f"found at search step {r.search_steps}" if r.found else "not found"
-        a.set_title(f"(A) trial {k}, r = {r.radius:.3f} m: {found_text} — {why}", fontsize=9)
+        a.set_title(f"(A) trial {k}, r = {r.radius:.3f} m: {found_text}\n({why})", fontsize=9)
         steps = r.rollout.steps
         dep_axes(b)
         lines = time_path(b, r.rollout.x, linewidth=0.8)
