@@ -328,7 +328,7 @@ def robustness_radius(arm, task, params: DepParams, C0, x0, *, q_start=None, K: 
     hits = replay(arm, task, params, C0, X0, q_start=q_start, steps=steps).hit_step.reshape(len(deltas), K)
     ladder, radius, holding = [], None, True
     for delta, row in zip(deltas, hits):
-        k = int(np.sum(row >= 0))
+        k = int(np.count_nonzero(row >= 0))
         ladder.append({"delta": delta, "k": k, "K": K})
         holding = holding and k >= share * K
         if holding:

@@ -36,6 +36,8 @@ KERNEL_SOURCES = (
     "engine/simd/noise.py",
     "engine/simd/replay.py",
     "engine/simd/replay_stages.py",
+    "engine/null_models.py",
+    "rules.py",
     "body/dynamics.py",
     "body/kernel.py",
     "body/model.py",
