@@ -2,6 +2,7 @@
 
     PYTHONPATH=src python bench/defaults_study.py --out docs/results          # ~25 min on 2 cores
     PYTHONPATH=src python bench/defaults_study.py --confirm 3 --kappa 3 --tau 20 --out docs/results
+    PYTHONPATH=src python bench/defaults_study.py --holdout 3 --out docs/results     # the winner and its neighbours
 
 For every κ ∈ {1.5, 2, 2.5, 3, 4} and τ ∈ {5, 10, 20, 50, 100}: the reach protocol (10 starts × 10
 targets, ε = 0.01 m) and the circle protocol (5 starts × 5 radii, ε = 0.01 m², eq 12's degenerate steps
@@ -9,7 +10,10 @@ never counting) at each seed, nothing recorded, the other parameters at their de
 ``defaults-study.csv`` (one row per κ, τ, seed and task: successes, median search steps) and prints
 the ranking: most successes over all seeds and both tasks, ties broken by the fewer median search
 steps over all successful trials. ``--confirm SEED`` runs one setting (and κ = 2, τ = 10 beside it) on
-a seed that played no part in the choice, into ``defaults-confirmation.csv``.
+a seed that played no part in the choice, into ``defaults-confirmation.csv``. ``--holdout SEED`` runs the
+winner (κ = 2.5, τ = 100) and its two nearest rivals of seeds 0-2 (κ = 2.5, τ = 50: 364/375; κ = 2, τ = 100:
+359/375) on a held-out seed, one row per trial (found, search steps), into ``defaults-holdout.csv``, so
+that the settings can be compared trial by trial.
 
 Not part of the unit tests: it is the evidence behind ``DepParams``' defaults (README "Parameters").
 """
@@ -52,9 +56,11 @@ def _trials(seed: int):
 
 _CACHE: dict = {}
 CHUNK = 1024
+#: The winner of seeds 0-2 and its nearest rivals (README "Parameters").
+HOLDOUT_SETTINGS = ((2.5, 100.0), (2.5, 50.0), (2.0, 100.0))
 
 
-def run_setting(kappa: float, tau: float, seed: int) -> list[dict]:
+def run_setting(kappa: float, tau: float, seed: int, per_trial: list | None = None, chunk: int = CHUNK) -> list[dict]:
     """One setting on one seed's protocols. Each trial is one engine call on the whole grid, the search
     step the first candidate the kernel claims (the search verifies claims with the reference rollout,
     which only refuses one within ~1e-16 of ε; the chosen setting is re-run in full by the experiments)."""
@@ -70,14 +76,19 @@ def run_setting(kappa: float, tau: float, seed: int) -> list[dict]:
     for name, trials in tasks:
         t0 = time.perf_counter()
         steps = []
-        for task, start in trials:
+        for k, (task, start) in enumerate(trials):
             _, _, _, q_start, x0 = check_search(arm, task, start, params, grid=grid)
-            for lo in range(0, len(C0s), CHUNK):  # in grid order, stopping at the first claim
-                hit, _, _ = run_kernel("simd", task, arm, params, C0s[lo:lo + CHUNK], x0, q_start, 20_000)
+            found = None
+            for lo in range(0, len(C0s), chunk):  # in grid order, stopping at the first claim
+                hit, _, _ = run_kernel("simd", task, arm, params, C0s[lo:lo + chunk], x0, q_start, 20_000)
                 claims = np.flatnonzero(hit >= 0)
                 if claims.size:
-                    steps.append(lo + int(claims[0]) + 1)
+                    found = lo + int(claims[0]) + 1
+                    steps.append(found)
                     break
+            if per_trial is not None:
+                per_trial.append({"kappa": kappa, "tau": tau, "seed": seed, "task": name, "trial": k,
+                                  "found": found is not None, "search_steps": "" if found is None else found})
         rows.append({"kappa": kappa, "tau": tau, "seed": seed, "task": name, "trials": len(trials),
                      "successes": len(steps), "median_search_steps": float(np.median(steps)) if steps else "",
                      "search_steps": " ".join(map(str, steps)), "elapsed_s": round(time.perf_counter() - t0, 1)})
@@ -109,8 +120,17 @@ def main() -> None:
     parser.add_argument("--confirm", type=int, default=None, help="a seed for one setting's confirmation")
     parser.add_argument("--kappa", type=float, default=None)
     parser.add_argument("--tau", type=float, default=None)
+    parser.add_argument("--holdout", type=int, default=None, help="a held-out seed for the winner and its rivals")
     args = parser.parse_args()
     args.out.mkdir(parents=True, exist_ok=True)
+    if args.holdout is not None:
+        trials: list = []
+        for kappa, tau in HOLDOUT_SETTINGS:
+            for r in run_setting(kappa, tau, args.holdout, trials, chunk=256):
+                print(f"κ = {r['kappa']:g}, τ = {r['tau']:g}, seed {r['seed']}, {r['task']}: "
+                      f"{r['successes']}/{r['trials']}, median search steps {r['median_search_steps']}", flush=True)
+            write(args.out / f"defaults-holdout-seed{args.holdout}.csv", trials)
+        return
     if args.confirm is not None:
         rows = run_setting(args.kappa, args.tau, args.confirm)
         if (args.kappa, args.tau) != (2.0, 10.0):
