@@ -181,6 +181,7 @@ def orderfree_figure(study: OrderFreeToleranceStudy, path: Path) -> Path:
     a.set_xscale("log")
     a.set_yscale("log")
     a.set_xticks(tols, [f"{t:g}" for t in tols])
+    a.minorticks_off()  # the log axis' own minor labels would overlap the ε ticks
     a.set_xlabel("tolerance ε [m]")
     a.set_ylabel("C0 of the 4,096 that reach the target (0 drawn at 0.5)")
     a.set_title(f"(A) order-free: successes per pair, {len(keys)} pairs, seeds {study.info['seeds']}", fontsize=10)
