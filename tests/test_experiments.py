@@ -285,6 +285,18 @@ def test_circle_on_a_reduced_protocol(tmp_path):
         if trial["found"]:
             assert trial["robustness"]["nominal_hit_step"] == trial["hit_step"]
     assert out["summary"]["robust_successes"] == study.robust_successes <= study.successes
+    # The moving-DEP reading: the paper's solution qualifies only if its scored turn moves by ≥ F throughout,
+    # and the search with the floor answers with such a turn (its recordings under recordings/moving/).
+    floor = out["moving"]["min_motion"]
+    assert floor == 1e-6 and len(out["moving"]["trials"]) == 4
+    for row, trial, moved in zip(rows, out["trials"], out["moving"]["trials"]):
+        a = trial["analysis"]
+        assert a["found_moving"] == (trial["found"] and a["window_min_step"] >= floor)
+        assert row["moving_found"] == str(moved["found"]) and moved["min_motion"] == floor
+        if moved["found"]:
+            assert a["moving_window_min_step"] >= floor and moved["mse_at_hit"] < 0.01
+    assert out["moving"]["found"] == sum(m["found"] for m in out["moving"]["trials"])
+    assert len(list((tmp_path / "recordings" / "moving").glob("circle-moving*.rrd"))) == 4
     assert_figure(tmp_path / "fig6-circle-examples.png", 1000, 800)
     assert_figure(tmp_path / "circle-overview.png", 900, 300)
 

@@ -146,7 +146,8 @@ def run_circle(
     if min_motion and degenerate == "miss":  # F = 0 would repeat the paper's searches
         moving_specs = circle_specs(arm, protocol, omega, tolerance, degenerate, min_motion, prefix="circle-moving")
         moving, seconds = run_trials(arm, moving_specs, "circle (moving DEP)", params=params, steps=steps, grid=grid,
-                                     engine=engine, record_dir=record_dir, progress=progress)
+                                     engine=engine, record_dir=None if record_dir is None else record_dir / "moving",
+                                     progress=progress)
         study.elapsed_s += seconds
         study.moving = moving
         study.analysis = moving_analysis(results, moving, float(min_motion))
