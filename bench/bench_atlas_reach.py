@@ -45,7 +45,8 @@ def main() -> None:
     prepared = []
     for start, target in zip(starts, targets):
         task = ReachTask(target=target, tolerance=args.tolerance)
-        _, _, _, q_start, x0 = check_search(arm, task, start, params, steps=steps, grid=grid)
+        setup = check_search(arm, task, start, params, steps=steps, grid=grid)
+        q_start, x0 = setup.q_start, setup.x0
         prepared.append((start, task, q_start, x0))
     # Warm-up: the kernels loaded, the index pages read once.
     start, task, q_start, x0 = prepared[0]

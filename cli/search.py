@@ -172,6 +172,12 @@ def circle(
                                                  "counts as an infinite error so no window holding it succeeds (the "
                                                  "paper's arithmetic, DESIGN.md §2); hold, θ2 keeps its last value and "
                                                  "the step counts (the earlier convention).")] = "miss",
+    min_motion: Annotated[float, typer.Option(help="Motion floor F [DEP units/step] of the miss rule: a step where "
+                                                   "DEP moved by less than F (|x^{t+1} − x^t| or |x^t − x^{t−1}|) "
+                                                   "is degenerate, so the circle must be traced by a moving DEP; "
+                                                   "0, the default, is the paper's exact arithmetic; 1e-6 is the "
+                                                   "finest a 20-bit joint encoder resolves.",
+                                              callback=finite("min-motion", positive=False))] = 0.0,
     *,
     args: SearchArgs,
 ) -> None:
@@ -180,7 +186,7 @@ def circle(
         from dep_arm.search.search import make_circle_task
 
         # The start pose, and the radii it can trace, are checked with the search's other inputs (one IK).
-        return make_circle_task(arm, None, radius, omega, degenerate=degenerate, **tolerance)
+        return make_circle_task(arm, None, radius, omega, degenerate=degenerate, min_motion=min_motion, **tolerance)
 
     _run(args, start, make_task)
 

@@ -93,7 +93,8 @@ def test_atlas_answers_are_fresh_rollouts_and_misses_fall_back_to_the_search(arm
         sources.add(answer.source)
         result = answer.result
         if answer.source == "atlas":
-            _, _, _, q_start, x0 = check_search(arm, task, start, DepParams(), steps=STEPS)
+            setup = check_search(arm, task, start, DepParams(), steps=STEPS)
+            q_start, x0 = setup.q_start, setup.x0
             fresh = simulate(arm, task, DepParams(), result.C0, x0, q_start, STEPS)
             assert fresh.hit_step == result.hit_step
             for name in ("x", "C", "joint_angles", "ee", "error"):
@@ -164,7 +165,8 @@ def test_the_generalise_study_scores_each_method_by_re_execution(arm, index, tmp
             start = [row["start_x"], row["start_y"]]
             target = [row["target_x"], row["target_y"], 0.0]
             task = ReachTask(target=target, tolerance=0.05)
-            _, _, _, q_start, x0 = check_search(arm, task, start, DepParams(), steps=STEPS)
+            setup = check_search(arm, task, start, DepParams(), steps=STEPS)
+            q_start, x0 = setup.q_start, setup.x0
             picked = index.query(start, target, 0.05, 64)[row["position"] - 1]
             hit, _, _ = run_kernel("simd", task, arm, DepParams(), picked.C0[None], x0, q_start, STEPS)
             assert hit[0] >= 0

@@ -43,7 +43,8 @@ def test_one_pass_equals_one_map_per_tolerance(arm, tolerances, simd_maps):
 def test_the_kept_list_is_the_fewest_step_candidates_of_a_reach_search_for_the_cell(arm, simd_maps):
     cov = simd_maps[0]
     task0 = ReachTask(target=cov.centre(0, 0), tolerance=cov.tolerance)
-    _, _, _, q_start, x0 = check_search(arm, task0, START, steps=STEPS, grid=GRID)
+    setup = check_search(arm, task0, START, steps=STEPS, grid=GRID)
+    q_start, x0 = setup.q_start, setup.x0
     C0s = GRID.candidates(0, len(GRID))
     cells = np.argwhere(cov.covered)
     for i, j in cells[np.random.default_rng(3).choice(len(cells), size=12, replace=False)]:

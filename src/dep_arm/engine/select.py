@@ -55,6 +55,6 @@ def run_kernel(engine_name, task, arm, params, C0s, x0, q_start, steps, *, first
     else:
         hit, best, _ = interruptible(engine.circle_search, C0s, x0, params, int(steps), q_start, task.omega,
                                      arm.chain, task.axis_origin, task.axis_dir, task.radius, task.tolerance,
-                                     task.degenerate == "miss", **options)
+                                     task.degenerate == "miss", min_motion=task.min_motion, **options)
     simulated = np.ones(len(C0s), dtype=bool) if steps_out is None or steps <= 0 else steps_out > 0
     return hit, best, simulated

@@ -289,13 +289,15 @@ Plan = Callable[["Arm", int, "DepParams"], "tuple[list[TrialSpec], dict]"]
 def run_study(experiment: str, arm: Arm | None, plan: Plan, *, seed: int, params: DepParams | None, steps: int,
               grid: Grid | None, engine: str, out: Path | str | None, record: bool, progress: Progress | None,
               study_type: type[SearchStudy] = SearchStudy, reuse: Sequence[SearchResult] = (),
-              analyse: Callable[[SearchResult], dict] | None = None, robust: bool = False,
+              analyse: Callable[[SearchResult], dict] | None = None,
+              extend: Callable[[SearchStudy, Arm, DepParams, Path | None], None] | None = None, robust: bool = False,
               outputs: Callable[[SearchStudy, Arm, Path], None] | None = None, **fields) -> SearchStudy:
     """What every search experiment does, in its order: the defaults (the paper's arm, DepParams()),
     the seed and the results folder checked before any work, the trials of ``plan``, each searched
     (:func:`run_trials`; recorded under ``out/recordings`` with ``record``), the study (a
-    ``study_type`` with ``fields``), each trial's ``analyse``, the solutions' robustness (with
-    ``robust``, :func:`add_robustness`), then ``outputs(study, arm, out)`` (with ``out``)."""
+    ``study_type`` with ``fields``), each trial's ``analyse``, ``extend(study, arm, params,
+    record_dir)`` (further searches of the same trials), the solutions' robustness (with ``robust``,
+    :func:`add_robustness`), then ``outputs(study, arm, out)`` (with ``out``)."""
     from dep_arm.experiments.protocols import check_seed
     from dep_arm.params import DepParams
 
@@ -310,6 +312,8 @@ def run_study(experiment: str, arm: Arm | None, plan: Plan, *, seed: int, params
     study = study_type(experiment, seed, results, [s.label for s in specs], elapsed, info=info, **fields)
     if analyse is not None:
         study.analysis = [analyse(r) for r in results]
+    if extend is not None:
+        extend(study, arm, params, record_dir)
     if robust:
         add_robustness(study, arm, specs, progress)
     if out is not None and outputs is not None:

@@ -93,6 +93,6 @@ def candidate_paths(arm: Arm, task, result: SearchResult, every: int):
 
     xs, ees = interruptible(trace_candidates, isinstance(task, CircleTask), C0s, result.x0, result.params,
                             result.rollout_steps, int(every), JointRange.of(arm), result.q_start, omega, arm.chain,
-                            getattr(task, "degenerate", "miss") == "miss")
+                            getattr(task, "degenerate", "miss") == "miss", min_motion=getattr(task, "min_motion", 0.0))
     return [CandidatePath(index=k + 1, x=xs[k], ee=ees[k], hit=bool(result.candidate_hit[k] >= 0))
             for k in range(result.candidates_tried)]

@@ -114,7 +114,8 @@ class SearchResult:
         if isinstance(self.task, CircleTask):
             task = self.task
             out.update(radius=task.radius, omega=task.omega, axis=task.axis_dir.tolist(),
-                       rotation_steps=task.rotation_steps, mse_at_hit=self.error_at_hit, degenerate=task.degenerate)
+                       rotation_steps=task.rotation_steps, mse_at_hit=self.error_at_hit, degenerate=task.degenerate,
+                       min_motion=task.min_motion)
         return out
 
 

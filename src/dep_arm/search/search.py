@@ -75,18 +75,19 @@ def start_pose(arm: Arm, start) -> np.ndarray:
 
 
 def make_circle_task(arm: Arm, q_start, radius, omega=None, tolerance: float = TOLERANCE,
-                     degenerate: str = "miss") -> CircleTask:
+                     degenerate: str = "miss", min_motion: float = 0.0) -> CircleTask:
     """A circle task about the arm's first joint axis (omega None: the circle driver's default, the
-    paper's 2π/100 rad/step), refusing radii it cannot trace from ``q_start`` [rad]; with ``q_start``
-    None that is left to :func:`check_search`, which solves the start pose."""
-    from dep_arm.drivers import CircleDriver
+    paper's 2π/100 rad/step; min_motion: the "miss" rule's motion floor [DEP units/step], 0 for the
+    paper's exact rule), refusing radii it cannot trace from ``q_start`` [rad]; with ``q_start`` None
+    that is left to :func:`check_search`, which solves the start pose."""
+    from dep_arm.drivers import DEFAULT_OMEGA, CircleDriver
 
     if arm.n_joints < 2:
         raise ParameterError("circle", arm.urdf_path.name,
                              "needs an arm with at least two actuated joints (eq 12 drives joints 1 and 2)")
     origin, direction = arm.base_axis
     task = CircleTask(radius=radius, axis_origin=origin, axis_dir=direction, tolerance=tolerance,
-                      driver=CircleDriver(degenerate=degenerate) if omega is None else CircleDriver(omega, degenerate))
+                      driver=CircleDriver(DEFAULT_OMEGA if omega is None else omega, degenerate, min_motion))
     if q_start is not None:
         check_traceable(arm, q_start, task)
     return task
