@@ -19,8 +19,8 @@ from pathlib import Path
 import numpy as np
 
 from dep_arm.census.classify import CLASSES
+from dep_arm.experiments.intervals import wilson
 
-Z95 = 1.959963984540054
 #: The classes whose settling step is defined (the classifier's rules 1-3).
 SETTLING_CLASSES = ("zero", "fixed", "periodic")
 #: Bins of the leading rotation angle [rad] in the angle table: π/32 wide over (0, π].
@@ -28,15 +28,6 @@ ANGLE_BINS = 32
 #: A run traces a circle on the paper's arm (eq 12) when its radius varies by less than this [m] (std).
 CIRCLE_STD = 1e-3
 
-
-def wilson(k: int, n: int, z: float = Z95) -> tuple[float, float]:
-    """Wilson's score interval of a proportion k/n."""
-    if n == 0:
-        return 0.0, 1.0
-    p = k / n
-    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
-    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
-    return max(0.0, centre - half), min(1.0, centre + half)
 
 
 def load(folder: Path | str) -> dict:

@@ -30,6 +30,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from dep_arm.experiments.intervals import wilson
+
 if TYPE_CHECKING:
     from dep_arm.atlas.index import AtlasIndex
     from dep_arm.kinematics import Arm
@@ -82,15 +84,6 @@ class GeneraliseStudy:
         return {"experiment": self.experiment, **self.meta, "summary": self.summary(), "files": self.files,
                 "elapsed_s": self.elapsed_s}
 
-
-def wilson(k: int, n: int, z: float = 1.959964) -> tuple[float, float]:
-    """Wilson score interval of k successes in n trials (95 % by default)."""
-    if n == 0:
-        return 0.0, 1.0
-    p = k / n
-    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
-    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
-    return max(0.0, centre - half), min(1.0, centre + half)
 
 
 def vote_ranking(index: AtlasIndex, start, target, tolerance: float, count: int = MAX_PROPOSALS) -> list[int]:
