@@ -123,10 +123,11 @@ def test_an_unreachable_target_is_refused_with_the_cli_s_message_before_any_sear
 
 
 def test_a_radius_the_arm_cannot_trace_is_refused_with_the_cli_s_message(monkeypatch):
-    import dep_arm.runs
+    import dep_arm.search.search
     from dep_arm.tasks import CircleTask
 
-    monkeypatch.setattr(dep_arm.runs, "run_search", lambda *a, **k: pytest.fail("the search ran"))
+    # The refusal comes from the checks, before any search (run_setup is the search that was checked).
+    monkeypatch.setattr(dep_arm.search.search, "run_setup", lambda *a, **k: pytest.fail("the search ran"))
     with pytest.raises(OutOfReachError) as refused:
         dep_arm.circle(START, 5.0)
     command = cli("circle", "--start", "0.6,0.3", "--radius", "5", "--no-record")

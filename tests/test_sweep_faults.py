@@ -251,11 +251,12 @@ def _urdf(tmp_path, old, new):
     return path
 
 
-def test_a_body_spec_on_an_arm_the_body_cannot_drive_is_refused_before_ray(tmp_path):
-    urdf = _urdf(tmp_path, 'name="joint1" type="revolute"', 'name="joint1" type="continuous"')
+def test_a_body_spec_on_an_arm_the_body_cannot_simulate_is_refused_before_ray(tmp_path):
+    urdf = _urdf(tmp_path, '<mass value="1.08"/>', '<mass value="-1.08"/>')
     text = f'kind = "body"\n[options]\nseconds = 2.0\n[axes]\narm = ["{urdf}"]\nseed = 0\n'
     result = sweep(tmp_path, text)
-    assert result.exit_code == 2 and "joint 'joint1' is 'continuous'" in one_line_error(result)
+    assert result.exit_code == 2
+    assert "link 'link1' (moved by joint 'joint1') has mass -1.08 kg" in one_line_error(result)
     assert not (tmp_path / "out").exists()
 
 

@@ -120,9 +120,9 @@ def run_search(
     # The whole search in a worker (its kernels, sampler and replays alike), so Ctrl-C never waits on it.
     answer = None
     if index is not None:
-        from dep_arm.atlas import atlas_reach
+        from dep_arm.atlas.reach import answer_setup
 
-        answer = interruptible(atlas_reach, setup, index=index, where=str(atlas))
+        answer = interruptible(answer_setup, setup, index=index, where=str(atlas))
         result = answer.result
     else:
         result = interruptible(run_setup, setup, progress)

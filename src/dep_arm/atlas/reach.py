@@ -19,7 +19,7 @@ import numpy as np
 
 from dep_arm.atlas.identity import check_identity
 from dep_arm.errors import ParameterError
-from dep_arm.params import DepParams
+from dep_arm.params import DEFAULT_STEPS, DepParams
 
 if TYPE_CHECKING:
     from dep_arm.atlas.index import AtlasIndex
@@ -102,18 +102,31 @@ def verify_candidates(arm: Arm, task: ReachTask, params: DepParams, C0s: np.ndar
     return None, None, used, hit[:used], best[:used]
 
 
-def atlas_reach(setup: SearchSetup, *, index: AtlasIndex, tries: int = DEFAULT_TRIES, where: str = "") -> AtlasAnswer:
-    """Reach the checked search ``setup``'s target with the atlas ``index``: its ``tries`` candidates
-    for the nearest cells, verified from the actual start; when none succeeds, the full search of
-    ``setup`` (:func:`dep_arm.search.search.check_search`; its grid must be the atlas' grid).
+def atlas_reach(arm: Arm, task: ReachTask, start, params: DepParams | None = None, *, index: AtlasIndex,
+                steps: int = DEFAULT_STEPS, grid=None, tries: int = DEFAULT_TRIES, engine: str = "simd",
+                where: str = "", **search_options) -> AtlasAnswer:
+    """Reach ``task.target`` from ``start`` with the atlas ``index``: its ``tries`` candidates for
+    the nearest cells, verified from ``start``; when none succeeds, the full search.
 
     Args:
+        grid: the grid the user asked for (default: the atlas' own); it must be the atlas' grid.
+        search_options: the fallback search's other options (objective, chunk_size, robust).
         where: the atlas' folder, named in a refusal.
 
     Raises:
         AtlasMismatchError: the atlas was made for another arm, DEP parameters, rollout length,
             grid or ε (one line naming the difference).
     """
+    from dep_arm.search.search import check_search
+
+    setup = check_search(arm, task, start, params, steps=steps, grid=grid if grid is not None else index.grid(),
+                         engine=engine, **search_options)
+    return answer_setup(setup, index=index, tries=tries, where=where)
+
+
+def answer_setup(setup: SearchSetup, *, index: AtlasIndex, tries: int = DEFAULT_TRIES, where: str = "") -> AtlasAnswer:
+    """:func:`atlas_reach` for a search already checked (:func:`dep_arm.search.search.check_search`;
+    its grid must be the atlas' grid): the atlas' candidates first, then ``setup``'s search."""
     from dep_arm.search.result import SearchResult
     from dep_arm.search.search import run_setup
 

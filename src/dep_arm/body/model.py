@@ -47,6 +47,8 @@ STOP_HZ = 50.0
 FRICTION_SPEED = 0.05
 #: Largest (rate × physics step) of any joint's stiffest term that is accepted (RK4's limit: 2.78).
 STIFFNESS_LIMIT = 2.0
+#: Highest physics rate a run may ask for [Hz].
+MAX_PHYSICS_HZ = 100_000.0
 
 
 class BodyArrays(NamedTuple):
@@ -176,7 +178,6 @@ def check_stability(arm, options: BodyOptions) -> None:
     before the options are checked."""
     import pinocchio as pin
 
-    from dep_arm.body.simulator import MAX_PHYSICS_HZ
 
     check_memory(arm, options)
 

@@ -15,6 +15,7 @@ from typing import NamedTuple
 import numpy as np
 
 from dep_arm._interrupt import interruptible
+from dep_arm.body.model import MAX_PHYSICS_HZ
 from dep_arm.body.result import PLANE_ROTATIONS, BodyOptions, BodyResult, BodyTrajectory
 from dep_arm.checks import is_real, is_whole
 from dep_arm.errors import ParameterError, SimulationError
@@ -24,7 +25,7 @@ from dep_arm.params import DepParams
 #: Longest simulated run accepted [s] (an hour: ~0.6 GB of trajectory at 50 Hz for 2 joints is far beyond).
 MAX_SECONDS = 3600.0
 #: Physics and control rates accepted [Hz].
-MAX_PHYSICS_HZ, MAX_CONTROL_HZ = 100_000.0, 1000.0
+MAX_CONTROL_HZ = 1000.0
 #: Largest push torque and servo frequency accepted [N m], [Hz].
 MAX_TORQUE, MAX_SERVO_HZ = 1e6, 100.0
 #: The links' mass factors accepted (a tenth to ten times the URDF's).

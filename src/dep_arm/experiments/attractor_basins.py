@@ -25,6 +25,8 @@ import math
 
 import numpy as np
 
+from dep_arm.experiments.attractor_labels import PERIOD2, ROTATION, ZERO
+
 #: Box side [cells] of the basin entropy: 5 × 5 cells, as Daza et al.'s examples (25 runs per box).
 DEFAULT_BOX = 5
 #: Shuffled maps of the null.
@@ -34,8 +36,6 @@ DEFAULT_SHUFFLES = 20
 def attractor_classes(label: np.ndarray, angle: np.ndarray, angle_bin: float) -> np.ndarray:
     """Integer classes (R, R): 0 zero, 1 period-2, 2 + k a rotation whose angle rounds to k·angle_bin
     (the attractor table's binning), shifted to be ≥ 2."""
-    from dep_arm.experiments.attractors import PERIOD2, ROTATION, ZERO
-
     label = np.asarray(label)
     out = np.full(label.shape, -1, dtype=np.int64)
     out[label == ZERO] = 0

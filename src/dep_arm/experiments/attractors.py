@@ -27,14 +27,13 @@ from typing import NamedTuple
 import numpy as np
 
 from dep_arm.checks import check_integer
+# Class codes of :func:`classify` (shared with the basin measures).
+from dep_arm.experiments.attractor_labels import CLASS_NAMES, PERIOD2, ROTATION, ZERO  # noqa: F401
 from dep_arm.experiments.plotting import PERIOD2_RGB, ZERO_RGB, attractor_colours_for_angles, figure, save
 # The reference's own tanh (dep.tanh), so the kernel follows it if it ever changes.
 from dep_arm.errors import ParameterError
 from dep_arm.params import DepParams
 
-#: Class codes of :func:`classify`.
-ZERO, PERIOD2, ROTATION = 0, 1, 2
-CLASS_NAMES = {ZERO: "zero", PERIOD2: "period-2", ROTATION: "rotation"}
 
 #: C0 of the attractor map. The paper does not give its C0 (Pinneri & Martius (2018) held
 #: "all initial values constant except x1, x2"); the identity is DEP's neutral start (each

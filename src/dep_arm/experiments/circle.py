@@ -149,7 +149,7 @@ def run_circle(
                                      progress=progress)
         study.elapsed_s += seconds
         study.moving = moving
-        study.analysis = moving_analysis(study.results, moving, float(min_motion))
+        study.analysis = moving_analysis(study.trials, moving, float(min_motion))
         study.info["moving"] = {
             "min_motion": float(min_motion),
             "rule": "a step is degenerate where |x^{t+1} − x^t| or |x^t − x^{t-1}| is below min_motion [DEP units]",

@@ -62,8 +62,11 @@ def _candidates(options: dict, n_joints: int) -> int:
 
 
 def task_cost(spec, arm) -> tuple[int, float]:
-    """(rows, CPU seconds) of one task of ``spec`` on ``arm`` (upper bounds)."""
+    """(rows, CPU seconds) of one task of ``spec`` on ``arm`` (None for a census) (upper bounds)."""
     o, name = spec.options, spec.kind
+    if name == "census":  # runs × steps of an n × n network, n at its largest on the axis (an upper bound)
+        n = max(spec.axes["n"])
+        return o["runs"], o["runs"] * o["steps"] * n * n / STEPS_PER_CPU_S
     if name == "body":
         ticks = o["seconds"] * o["physics_hz"] * (1 if o["push"] is None else 2)  # a pushed run and its control
         return 1, ticks / (BODY_STEPS_PER_S * (2.0 / max(2, arm.n_joints)) ** 2)
@@ -85,8 +88,8 @@ def estimate(spec) -> dict:
     kind = KINDS[spec.kind]
     per_arm = math.prod(len(values) for key, values in spec.axes.items() if key != "arm")
     tasks = rows = cpu_s = 0.0
-    for arm_name in spec.axes["arm"]:
-        arm = load_arm(arm_name)
+    for arm_name in spec.axes.get("arm", (None,)):  # a census has no arm
+        arm = None if arm_name is None else load_arm(arm_name)
         n = per_arm * _starts(spec, kind, arm)
         r, s = task_cost(spec, arm)
         tasks, rows, cpu_s = tasks + n, rows + n * r, cpu_s + n * s

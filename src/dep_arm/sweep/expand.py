@@ -33,10 +33,11 @@ def check_values(spec: SweepSpec) -> None:
     names = [a for a in _PARAMS if a in spec.axes]
     own = [a for a in spec.axes if a not in ("arm", "seed", *_PARAMS)]
     params = {a: spec.axes[a][0] for a in names}
-    for arm_name in spec.axes["arm"]:
-        arm = load_arm(arm_name)
+    for arm_name in spec.axes.get("arm", (None,)):  # a census has no arm
+        arm = None if arm_name is None else load_arm(arm_name)
+        where = {} if arm_name is None else {"arm": arm_name}
         for extra in itertools.product(*(spec.axes[a] for a in own)):
-            kind.check_task(arm, {"arm": arm_name, "params": params, "seed": spec.axes["seed"][0],
+            kind.check_task(arm, {**where, "params": params, "seed": spec.axes["seed"][0],
                                   "options": spec.options, **dict(zip(own, extra))})
 
 
