@@ -72,7 +72,10 @@ def interruptible(fn, *args, **kwargs):
     try:
         worker.start()
     except BaseException:
-        _finished()
+        # A signal can land while start() waits for the new thread to come up; if it came up, its
+        # own finally counts it out when it ends (counting it out here said "not running" while it ran).
+        if worker.ident is None:
+            _finished()
         raise
     while not finished.wait(WAIT_SLICE_S):
         pass
