@@ -60,6 +60,10 @@ class SearchArgs:
     as_json: Json = False
 
 
+#: The robustness routine's argument names, as the options that set them.
+_ROBUST_OPTIONS = {"K": "--robust", "perturb": "--perturb", "delta": "--delta", "sigma": "--sigma"}
+
+
 def _progress_bar(json_mode: bool):
     """A rich progress bar on stderr, or nothing when stderr is not a terminal."""
     if not sys.stderr.isatty():
@@ -79,9 +83,17 @@ def _run(args: SearchArgs, start: str, make_task, atlas: Path | None = None) -> 
     from dep_arm.search.samplers import make_sampler
 
     check_record_options(args.record, args.no_record, args.record_candidates)
-    options = SearchOptions(**given(steps=args.steps, engine=args.engine, objective=args.objective),
-                            robust=robust_options(args.robust, args.perturb, args.delta, args.sigma,
-                                                  args.objective or "first"))
+    from dep_arm.errors import ParameterError
+
+    try:
+        options = SearchOptions(**given(steps=args.steps, engine=args.engine, objective=args.objective),
+                                robust=robust_options(args.robust, args.perturb, args.delta, args.sigma,
+                                                      args.objective or "first"))
+    except ParameterError as error:  # named as the option the user typed, with the value as typed
+        if error.name not in _ROBUST_OPTIONS:
+            raise
+        typed = args.perturb if error.name == "perturb" else error.value
+        raise ParameterError(_ROBUST_OPTIONS[error.name], typed, error.valid) from None
     params = dep_params(args.tau, args.kappa, args.rho, args.h, args.c_reset)
     start_point = parse_point(start)
     arm = load_arm(args.urdf, args.ee_frame, args.robot)

@@ -218,6 +218,22 @@ def test_robust_reports_the_solutions_robustness_and_perturb_alone_is_refused():
     assert "robustness" not in json.loads(runner.invoke(app, base).stdout)  # only when asked for
 
 
+@pytest.mark.parametrize("args, says", [
+    (["--robust", "10000000"], "--robust = 10000000 is invalid: must be a whole number from 1 to 4,096"),
+    (["--robust", "4", "--perturb", "x0,x0"], "--perturb = 'x0,x0' is invalid: must be one or more distinct"),
+    (["--robust", "4", "--delta", "5"], "--delta = 5.0 is invalid"),
+])
+def test_bad_robustness_options_are_refused_naming_the_option_as_typed(args, says):
+    from typer.testing import CliRunner
+
+    from dep_arm_cli import app
+
+    refused = CliRunner().invoke(app, ["reach", "--start", "0.6,0.3", "--target", "-0.5,0.5", "--no-record", *args])
+    assert refused.exit_code == 2
+    line = refused.output.replace("\n", " ")
+    assert says in line and "K = " not in line and "perturb = (" not in line
+
+
 def test_a_robust_recording_draws_the_perturbed_rollouts_on_the_solutions_timeline(tmp_path):
     pytest.importorskip("rerun")
     from typer.testing import CliRunner
