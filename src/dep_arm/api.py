@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from dep_arm.errors import OutputNotWritten, ParameterError
+from dep_arm.paper import TOLERANCE
 
 if TYPE_CHECKING:
     from dep_arm.coverage import CoverageMap
@@ -62,7 +63,7 @@ def load_arm(urdf: str | os.PathLike | None = None, *, robot: str | None = None,
                          package_dirs=list(description.package_dirs), lock_off_chain=True)
 
 
-def reach_task(arm: Arm, target: Point, tolerance: float = 0.01) -> ReachTask:
+def reach_task(arm: Arm, target: Point, tolerance: float = TOLERANCE) -> ReachTask:
     """A reach task for ``arm``, refusing a target it cannot attain (``dep-arm reach``'s check).
 
     Args:
@@ -92,7 +93,7 @@ def reach(
     start: Point,
     target: Point,
     *,
-    tolerance: float = 0.01,
+    tolerance: float = TOLERANCE,
     arm: Arm | str | os.PathLike | None = None,
     params: DepParams | None = None,
     steps: int | None = None,
@@ -128,7 +129,7 @@ def circle(
     *,
     omega: float | None = None,
     degenerate: str = "miss",
-    tolerance: float = 0.01,
+    tolerance: float = TOLERANCE,
     arm: Arm | str | os.PathLike | None = None,
     params: DepParams | None = None,
     steps: int | None = None,
@@ -200,14 +201,14 @@ def find_c0(
         OutputNotWritten: the recording could not be written; the result is ``error.result``.
     """
     from dep_arm.runs import run_search
-    from dep_arm.search.search import make_circle_task, start_pose
-    from dep_arm.tasks import CircleTask, ReachTask, as_point, for_arm
+    from dep_arm.search.search import make_circle_task
+    from dep_arm.tasks import CircleTask, ReachTask, for_arm
 
     arm = _arm(arm)
     if isinstance(task, CircleTask):
-        # dep-arm circle's checks: two joints, a radius the arm can trace about its first joint from start.
-        make_circle_task(arm, start_pose(arm, as_point(start, "start")), task.radius, task.omega, task.tolerance,
-                         task.degenerate)
+        # dep-arm circle's check of the arm (two joints); the radius against the start pose is checked
+        # by the search's own checks, after the one IK of the start (as for the command).
+        make_circle_task(arm, None, task.radius, task.omega, task.tolerance, task.degenerate, task.min_motion)
         task = for_arm(task, arm)
     elif isinstance(task, ReachTask):
         _check_target(arm, task.target)  # dep-arm reach's check: never 4,096 rollouts towards the unreachable
