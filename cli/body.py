@@ -16,6 +16,7 @@ from dep_arm_cli.common import (
     Bias, EeFrame, Json, Kappa, NoRecord, Robot, Urdf, dep_params, echo_json, echo_recording, finite, load_arm,
 )
 from dep_arm_cli.guard import EXIT_OUTPUT, fail
+from dep_arm_cli.progress import Phases
 from dep_arm.errors import ParameterError
 
 _PUSH_FORMAT = "T:JOINT:NM: time [s], a joint index (0-based) or name, torque [N m], e.g. 5:joint1:3"
@@ -78,15 +79,41 @@ def parse_obstacle(text: str, names):
                     side=parts[2] if len(parts) == 3 else "above")
 
 
-def _report(result, as_json: bool, recording_error: str | None) -> None:
+#: A dominant frequency is reported when the summary window holds at least this many of its periods;
+#: below it the spectral peak sits in the window's lowest bins and says only "slower than 1/W".
+RESOLVED_PERIODS = 1.5
+
+
+def _frequency_words(joint, window_s: float) -> str:
+    from dep_arm.body.modes import REST_AMPLITUDE
+
+    if joint.amplitude < REST_AMPLITUDE:
+        return f"at rest (amplitude below {REST_AMPLITUDE:g} rad)"
+    if joint.frequency * window_s >= RESOLVED_PERIODS:
+        return f"dominant frequency {joint.frequency:.3f} Hz"
+    return (f"dominant frequency not resolved: slower than 1/W = {1 / window_s:.3g} Hz (W = {window_s:g} s, the "
+            f"summary window, holds fewer than {RESOLVED_PERIODS:g} periods)")
+
+
+def _report(result, as_json: bool, recording_error: str | None, phases: Phases) -> None:
     if as_json:
-        echo_json(result, recording_error)
+        echo_json(result, recording_error, phases.timings)
         return
+    from dep_arm.body.modes import SUMMARY_SECONDS
+
+    window_s = min(SUMMARY_SECONDS, result.sim_seconds)
     typer.echo(f"body ({result.options.rule}): {result.sim_seconds:g} s simulated in {result.wall_s:.3f} s "
-               f"({result.realtime_factor:.0f}x real time); mode over the last 10 s: {result.mode}")
+               f"({result.realtime_factor:.0f}x real time); mode over the last {window_s:g} s: {result.mode} "
+               f"({phases.split()})")
     for joint in result.joints:
-        typer.echo(f"  {joint.name}: amplitude {joint.amplitude:.3f} rad, dominant frequency {joint.frequency:.3f} Hz")
-    typer.echo(f"  energy at the end: {result.energy_end:.4g} J (kinetic + potential)")
+        typer.echo(f"  {joint.name}: amplitude {joint.amplitude:.3f} rad, {_frequency_words(joint, window_s)}")
+    trajectory = result.trajectory
+    start = float(trajectory.kinetic[0] + trajectory.potential[0])
+    kinetic = float(trajectory.kinetic[-1])
+    potential = float(trajectory.potential[-1]) - float(trajectory.potential[0])
+    typer.echo(f"  energy at the end, relative to the start (the arm at rest in its initial pose, "
+               f"{start:.4g} J on the model's scale): {result.energy_end - start:+.4g} J = kinetic {kinetic:.4g} J "
+               f"+ potential {potential:+.4g} J")
     for outcome in result.pushes:
         push = outcome.push
         if outcome.outcome == "rejoined":
@@ -176,10 +203,11 @@ def body(
                           seed=seed, damping=damping, friction=friction, effort=effort, servo_hz=servo_hz,
                           sensor_noise=noise, rule=rule)
     try:
-        run = run_body(arm, params, options, record=record if record is not None else not no_record,
-                       notice=lambda text: typer.echo(text, err=True))
+        with Phases() as phases:
+            run = run_body(arm, params, options, record=record if record is not None else not no_record,
+                           notice=phases.notice, phase=phases.phase)
     except ParameterError as error:  # named as the option the user typed, not the library's field
         raise ParameterError(_OPTION.get(error.name, error.name), error.value, error.valid) from None
-    _report(run.result, as_json, run.recording_error)
+    _report(run.result, as_json, run.recording_error, phases)
     if run.recording_error:
         raise fail(run.recording_error, EXIT_OUTPUT)

@@ -54,17 +54,23 @@ def parse_floats(option: str, text: str, count: int | None = None, example: str 
     return values
 
 
-def robust_options(robust, perturb, delta, sigma, objective="first") -> dict | None:
-    """The options of the perturbed rollouts (dep_arm.robustness), or None when none are asked for;
-    ParameterError for a perturbation option given without --robust or --objective robust."""
-    if robust is None and objective != "robust":
-        for option, value in (("--perturb", perturb), ("--delta", delta), ("--sigma", sigma)):
+def robust_options(robust, perturb, delta, sigma, objective="first", no_robust: bool = False) -> dict | None:
+    """The options of the perturbed rollouts (dep_arm.robustness): by default K = 16 with x0 and tanh
+    (the routine's defaults), None with ``--no-robust``; ParameterError for an option that
+    ``--no-robust`` contradicts."""
+    if no_robust:
+        for option, value in (("--robust", robust), ("--perturb", perturb), ("--delta", delta), ("--sigma", sigma)):
             if value is not None:
-                raise ParameterError(option, value, "sets the perturbed rollouts of --robust K or --objective robust; "
+                raise ParameterError(option, value, "sets the perturbed rollouts, which --no-robust turns off; "
                                      "give one of them")
+        if objective == "robust":
+            raise ParameterError("--no-robust", True, "contradicts --objective robust, which needs the perturbed "
+                                 "rollouts; give one of them")
         return None
+    from dep_arm.robustness import DEFAULT_K
+
     names = None if perturb is None else tuple(name.strip() for name in perturb.split(","))
-    return given(K=robust, perturb=names, delta=delta, sigma=sigma)
+    return given(K=DEFAULT_K if robust is None else robust, perturb=names, delta=delta, sigma=sigma)
 
 
 def given(**options):
@@ -148,15 +154,18 @@ Objective = Annotated[Optional[str], typer.Option(help="first (the default): the
                                                        "in all K perturbed rollouts (K = --robust, default 16; "
                                                        "--perturb, default x0,tanh).", show_default=False)]
 Robust = Annotated[Optional[int], typer.Option("--robust", metavar="K",
-                                               help="Also re-run the solution K times, perturbed (--perturb), and "
-                                                    "report how many still succeed and when DEP diverges "
-                                                    "(JSON: robustness).",
+                                               help="Perturbed re-runs of the answer (default 16): every answer "
+                                                    "reports how many of K rollouts, perturbed (--perturb), still "
+                                                    "succeed and when DEP diverges (JSON: robustness); fewer than "
+                                                    "all K is a fragile answer.",
                                                min=1, show_default=False)]
+NoRobust = Annotated[bool, typer.Option("--no-robust", help="Do not re-run the answer perturbed (no robustness, "
+                                                            "no fragile label).")]
 Perturb = Annotated[Optional[str], typer.Option("--perturb",
-                                                help="Perturbations of --robust, comma-separated: x0 (x0 moved by "
-                                                     "a relative --delta), tanh (libm's tanh: another valid "
-                                                     "rounding), noise (sensor noise of σ = --sigma at every "
-                                                     "step). Default x0,tanh.",
+                                                help="Perturbations of the robustness re-runs, comma-separated: "
+                                                     "x0 (x0 moved by a relative --delta), tanh (libm's tanh: "
+                                                     "another valid rounding), noise (sensor noise of σ = --sigma "
+                                                     "at every step). Default x0,tanh.",
                                                 show_default=False)]
 Delta = Annotated[Optional[float], typer.Option("--delta", help="Relative size of the x0 perturbation "
                                                                 "(default 1e-9).",
@@ -187,12 +196,14 @@ Engine = Annotated[Optional[str], typer.Option(help="Search kernel: simd (the de
                                                     "reference.", show_default=False)]
 
 
-def echo_json(result, recording_error: str | None) -> None:
+def echo_json(result, recording_error: str | None, timings: dict | None = None) -> None:
     """The command's one JSON object (``result.to_json()``); a recording that could not be written is
-    null there, with the reason beside it."""
+    null there, with the reason beside it; ``timings``: seconds per phase of the command, and total."""
     out = result.to_json()
     if recording_error:
         out["recording"], out["recording_error"] = None, recording_error
+    if timings is not None:
+        out["timings"] = timings
     typer.echo(strict_json(out))
 
 
@@ -233,3 +244,37 @@ def shared_options(options_class):
         return run
 
     return decorate
+
+
+def _click():
+    try:  # typer >= 0.2x carries its own copy of click (as dep_arm_cli.guard)
+        from typer._click import core, globals as click_globals
+    except ImportError:  # pragma: no cover - depends on the installed typer
+        from click import core, globals as click_globals
+    return core, click_globals
+
+
+def command_line(drop: tuple[str, ...] = (), add: tuple[str, ...] = ()) -> str | None:
+    """The running command as the user typed its options (those given on the command line, in the
+    command's order), without the options ``drop`` (as parameter names) and with ``add`` appended:
+    a command to copy, e.g. the same search with ``--objective robust``. None outside a command."""
+    import shlex
+
+    core, click_globals = _click()
+    ctx = click_globals.get_current_context(silent=True)
+    if ctx is None:
+        return None
+    words = ["dep-arm", *ctx.command_path.split()[1:]]
+    for param in ctx.command.params:
+        if param.name in drop or getattr(param, "param_type_name", "") != "option" or not param.opts:
+            continue
+        if ctx.get_parameter_source(param.name) != core.ParameterSource.COMMANDLINE:
+            continue
+        value, flag = ctx.params.get(param.name), param.opts[0]
+        if getattr(param, "is_flag", False):
+            words += [flag] if value else []
+            continue
+        for item in value if isinstance(value, (list, tuple)) else [value]:
+            text = str(item)
+            words += [f"{flag}={text}"] if text.startswith("-") else [flag, text]
+    return shlex.join([*words, *add])

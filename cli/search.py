@@ -8,8 +8,6 @@ reach and circle share are declared once, as the fields of :class:`SearchArgs`.
 
 from __future__ import annotations
 
-import contextlib
-import sys
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Annotated, Optional
@@ -18,11 +16,13 @@ import typer
 
 from dep_arm_cli.common import (
     Bias, Candidates, CmaesPopulation, CmaesSigma, CReset, Delta, EeFrame, Engine, GridHigh, GridLow, GridSize, Json,
-    Kappa, NoRecord, Objective, Perturb, Record, RecordCandidates, Rho, Robot, Robust, Sampler, Seed, Sigma, Start,
-    Steps, Tau, Tolerance, Urdf, dep_params, echo_json, echo_recording, finite, given, load_arm, parse_point,
-    robust_options, shared_options,
+    Kappa, NoRecord, NoRobust, Objective, Perturb, Record, RecordCandidates, Rho, Robot, Robust, Sampler, Seed, Sigma,
+    Start, Steps, Tau, Tolerance, Urdf, command_line, dep_params, echo_json, echo_recording, finite, given, load_arm,
+    parse_point, robust_options, shared_options,
 )
 from dep_arm_cli.guard import EXIT_NOT_FOUND, EXIT_OUTPUT, fail, strict_json
+from dep_arm_cli.lines import coverage_lines, result_lines
+from dep_arm_cli.progress import Phases
 
 
 @dataclass(frozen=True)
@@ -53,6 +53,7 @@ class SearchArgs:
     cmaes_population: CmaesPopulation = None
     objective: Objective = None
     robust: Robust = None
+    no_robust: NoRobust = False
     perturb: Perturb = None
     delta: Delta = None
     sigma: Sigma = None
@@ -64,31 +65,30 @@ class SearchArgs:
 _ROBUST_OPTIONS = {"K": "--robust", "perturb": "--perturb", "delta": "--delta", "sigma": "--sigma"}
 
 
-def _progress_bar(json_mode: bool):
-    """A rich progress bar on stderr, or nothing when stderr is not a terminal."""
-    if not sys.stderr.isatty():
-        return None
-    from rich.console import Console
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
-
-    return Progress(TextColumn("searching C0"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
-                    console=Console(stderr=True), transient=json_mode)
-
-
 def _run(args: SearchArgs, start: str, make_task, atlas: Path | None = None) -> None:
     """Search the task ``make_task(arm, start_point)`` with ``args`` (first trying the C0 of ``atlas``,
     a folder, when given), print the result, exit as it says."""
+    with Phases() as phases:  # "setup" until the search's own phases begin
+        run, grid_size = _search(args, start, make_task, atlas, phases)
+    _report(run, args, phases, grid_size)
+    if run.recording_error:
+        raise fail(run.recording_error, EXIT_OUTPUT)
+    if not run.result.found:
+        raise typer.Exit(EXIT_NOT_FOUND)
+
+
+def _search(args: SearchArgs, start: str, make_task, atlas, phases: Phases):
+    from dep_arm.errors import ParameterError
     from dep_arm.runs import check_record_options, run_search
     from dep_arm.search.options import SearchOptions
     from dep_arm.search.samplers import make_sampler
 
     check_record_options(args.record, args.no_record, args.record_candidates)
-    from dep_arm.errors import ParameterError
-
     try:
+        robust = robust_options(args.robust, args.perturb, args.delta, args.sigma, args.objective or "first",
+                                args.no_robust)
         options = SearchOptions(**given(steps=args.steps, engine=args.engine, objective=args.objective),
-                                robust=robust_options(args.robust, args.perturb, args.delta, args.sigma,
-                                                      args.objective or "first"))
+                                robust=robust)
     except ParameterError as error:  # named as the option the user typed, with the value as typed
         if error.name not in _ROBUST_OPTIONS:
             raise
@@ -102,46 +102,47 @@ def _run(args: SearchArgs, start: str, make_task, atlas: Path | None = None) -> 
                                                              high=args.grid_high, cmaes_sigma=args.cmaes_sigma,
                                                              cmaes_population=args.cmaes_population))
     task = make_task(arm, start_point, given(tolerance=args.tolerance))
-    bar = _progress_bar(args.as_json)
-    job = None if bar is None else bar.add_task("search", total=len(grid))
-    with bar or contextlib.nullcontext():
-        run = run_search(arm, task, start_point, params, options.replace(grid=grid),
-                         record=args.record if args.record is not None else not args.no_record,
-                         record_candidates=args.record_candidates, notice=lambda text: typer.echo(text, err=True),
-                         progress=None if bar is None else lambda done, total: bar.update(job, completed=done),
-                         atlas=atlas)
-    _report(run.result, args.as_json, run.recording_error, run.atlas)
-    if run.recording_error:
-        raise fail(run.recording_error, EXIT_OUTPUT)
-    if not run.result.found:
-        raise typer.Exit(EXIT_NOT_FOUND)
+    K = options.robust_options.get("K")
+    labels = {"search": None, "robustness": f"re-running the answer {K} times, perturbed (robustness)"}
+
+    def phase(name: str) -> None:
+        phases.phase(name, labels.get(name), total=len(grid) if name == "search" else None)
+
+    run = run_search(arm, task, start_point, params, options.replace(grid=grid),
+                     record=args.record if args.record is not None else not args.no_record,
+                     record_candidates=args.record_candidates, notice=phases.notice, progress=phases.advance,
+                     phase=phase, atlas=atlas)
+    return run, getattr(grid, "size", None)
 
 
-def _report(result, as_json: bool, recording_error: str | None = None, atlas=None) -> None:
-    if as_json:
-        echo_json(atlas or result, recording_error)
+def _report(run, args: SearchArgs, phases: Phases, grid_size: int | None) -> None:
+    result, atlas = run.result, run.atlas
+    if args.as_json:
+        from dep_arm.recording.focus import focus_of
+
+        extra = {"transient": focus_of(result).transient} if result.found else {}
+        if result.fragile:
+            extra["robust_command"] = _robust_command()
+        echo_json(_Extended(atlas or result, extra), run.recording_error, phases.timings)
         return
-    if atlas is not None:
-        typer.echo(f"atlas: {'answered' if atlas.source == 'atlas' else 'no candidate verified'} after "
-                   f"{atlas.atlas_tries} tries" + ("" if atlas.source == "atlas" else ", searched the grid")
-                   + f" ({atlas.elapsed_s:.3f} s)")
-    if result.found:
-        typer.echo(f"{result.kind}: found C0 at search step {result.search_steps} of {len(result.grid)}, "
-                   f"success at DEP step {result.hit_step} ({result.elapsed_s:.2f} s)")
-        typer.echo(f"  C0 = {result.C0.tolist()}")
-        typer.echo(f"  end effector at hit: {[round(float(v), 4) for v in result.rollout.ee[result.hit_step]]}")
-        if result.robustness is not None:
-            r = result.robustness
-            names = "+".join(r["perturbation"]["names"])
-            diverges = ("never leaves" if r["divergence_step"] is None
-                        else f"leaves the 1e-3 band at step {r['divergence_step']} (median)")
-            typer.echo(f"  robustness: {r['k']}/{r['K']} perturbed rollouts ({names}) succeed; DEP {diverges}")
-    else:
-        robustly = " in every perturbed rollout" if result.objective == "robust" else ""
-        typer.echo(f"{result.kind}: no C0 in {result.candidates_tried} candidates succeeded{robustly} within "
-                   f"{result.rollout_steps} steps; best was candidate {result.best_candidate} "
-                   f"with error {result.rollout.best:.4g} ({result.elapsed_s:.2f} s)")
-    echo_recording(result.recording, recording_error)
+    for line in result_lines(result, atlas, phases.split(), grid_size, _robust_command):
+        typer.echo(line)
+    echo_recording(result.recording, run.recording_error)
+
+
+class _Extended:
+    """A result whose JSON object gains a few keys the command knows (transient, robust_command)."""
+
+    def __init__(self, result, extra: dict) -> None:
+        self.result, self.extra = result, extra
+
+    def to_json(self) -> dict:
+        return {**self.result.to_json(), **self.extra}
+
+
+def _robust_command() -> str:
+    """This command with ``--objective robust`` in place of any --objective it was given."""
+    return command_line(drop=("objective", "as_json"), add=("--objective", "robust")) or "--objective robust"
 
 
 @shared_options(SearchArgs)
@@ -217,12 +218,12 @@ def coverage(
     rho: Rho = None,
     h: Bias = None,
     c_reset: CReset = False,
-    grid_size: GridSize = 8,
-    grid_low: GridLow = -1.0,
-    grid_high: GridHigh = 1.0,
+    grid_size: GridSize = None,
+    grid_low: GridLow = None,
+    grid_high: GridHigh = None,
     sampler: Sampler = None,
     candidates: Candidates = None,
-    seed: Seed = 0,
+    seed: Seed = None,
     out: Annotated[Path, typer.Option(help="Folder for coverage.json, coverage.png and "
                                            "coverage.rrd.")] = Path("recordings/coverage"),
     no_record: NoRecord = False,
@@ -238,19 +239,21 @@ def coverage(
 
         raise ParameterError("--sampler", sampler, "adapts its candidates to one task's errors; a coverage map needs "
                              "a fixed candidate set: use grid, random or sobol")
-    params = dep_params(tau, kappa, rho, h, c_reset)
-    start_point = parse_point(start)
-    arm = Arm.from_urdf(urdf or default_urdf_path(), ee_frame=ee_frame)
-    grid = make_sampler(sampler, arm.n_joints, candidates=candidates, seed=seed, grid_size=grid_size,
-                        low=grid_low, high=grid_high)
-    run = run_coverage(arm, start_point, params, out=out, record=not no_record, resolution=resolution,
-                       tolerance=tolerance, grid=grid, **given(steps=steps))
+    with Phases() as phases:
+        params = dep_params(tau, kappa, rho, h, c_reset)
+        start_point = parse_point(start)
+        arm = Arm.from_urdf(urdf or default_urdf_path(), ee_frame=ee_frame)
+        # The sampler's defaults (the paper's grid, seed 0) live in make_sampler alone, as for reach and circle.
+        grid = make_sampler(sampler, arm.n_joints, **given(candidates=candidates, seed=seed, grid_size=grid_size,
+                                                           low=grid_low, high=grid_high))
+        run = run_coverage(arm, start_point, params, out=out, record=not no_record, resolution=resolution,
+                           tolerance=tolerance, grid=grid, phase=phases.phase, **given(steps=steps))
     cov, summary = run.coverage, run.summary
     if as_json:
-        typer.echo(strict_json(summary))
+        typer.echo(strict_json({**summary, "timings": phases.timings}))
     else:
-        typer.echo(f"coverage from {cov.start.tolist()}: {100 * cov.fraction:.2f} % of {summary['cells_reachable']} "
-                   f"reachable cells ({cov.elapsed_s:.2f} s)")
+        for line in coverage_lines(cov, summary, phases.split()):
+            typer.echo(line)
         for name in ("json", "figure", "recording"):
             if summary.get(name):
                 typer.echo(f"  {name}: {summary[name]}" + ("  (open it: dep-arm view " + summary[name] + ")"

@@ -200,7 +200,7 @@ def test_the_robust_objective_returns_the_first_success_that_survives_every_pert
     assert json.loads(json.dumps(robust.to_json()))["robustness"] == robust.robustness
 
 
-def test_robust_reports_the_solutions_robustness_and_perturb_alone_is_refused():
+def test_robust_reports_the_solutions_robustness_and_no_robust_refuses_perturbation_options():
     from typer.testing import CliRunner
 
     from dep_arm_cli import app
@@ -213,9 +213,12 @@ def test_robust_reports_the_solutions_robustness_and_perturb_alone_is_refused():
     assert set(robustness) == {"k", "K", "perturbation", "hit_steps", "divergence_step"}
     assert robustness["K"] == 4 == len(robustness["hit_steps"])
     assert robustness["perturbation"]["names"] == ["x0"] and robustness["perturbation"]["delta"] == 1e-6
-    refused = runner.invoke(app, [*base, "--perturb", "x0"])
-    assert refused.exit_code == 2 and "--robust" in refused.output
-    assert "robustness" not in json.loads(runner.invoke(app, base).stdout)  # only when asked for
+    # --perturb alone sets the default K = 16 rollouts' perturbation; --no-robust turns them off
+    alone = json.loads(runner.invoke(app, [*base, "--perturb", "x0"]).stdout)["robustness"]
+    assert alone["K"] == 16 and alone["perturbation"]["names"] == ["x0"]
+    refused = runner.invoke(app, [*base, "--no-robust", "--perturb", "x0"])
+    assert refused.exit_code == 2 and "--perturb" in refused.output and "--no-robust" in refused.output
+    assert "robustness" not in json.loads(runner.invoke(app, [*base, "--no-robust"]).stdout)  # only when not refused
 
 
 @pytest.mark.parametrize("args, says", [

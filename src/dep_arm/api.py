@@ -31,6 +31,8 @@ if TYPE_CHECKING:
 
 #: A position: 2 coordinates (z = 0) or 3 [m].
 Point = Sequence[float]
+#: Perturbed re-runs of every answer unless ``robust=None`` (dep_arm.robustness.DEFAULT_K, as the commands').
+DEFAULT_ROBUST_K = 16
 
 
 def paper_arm() -> Arm:
@@ -100,7 +102,7 @@ def reach(
     grid=None,
     engine: str = "simd",
     objective: str = "first",
-    robust: int | dict | None = None,
+    robust: int | dict | bool | None = DEFAULT_ROBUST_K,
     record: bool | str | os.PathLike = False,
     record_candidates: int = 0,
     progress: Callable[[int, int], None] | None = None,
@@ -136,7 +138,7 @@ def circle(
     grid=None,
     engine: str = "simd",
     objective: str = "first",
-    robust: int | dict | None = None,
+    robust: int | dict | bool | None = DEFAULT_ROBUST_K,
     record: bool | str | os.PathLike = False,
     record_candidates: int = 0,
     progress: Callable[[int, int], None] | None = None,
@@ -171,7 +173,7 @@ def find_c0(
     grid=None,
     engine: str = "simd",
     objective: str = "first",
-    robust: int | dict | None = None,
+    robust: int | dict | bool | None = DEFAULT_ROBUST_K,
     record: bool | str | os.PathLike = False,
     record_candidates: int = 0,
     progress: Callable[[int, int], None] | None = None,
@@ -190,8 +192,10 @@ def find_c0(
         engine: "simd" or "scalar"; bit-identical answers.
         objective: "first" (the paper's), "fastest" (fewest DEP steps) or "robust" (the first that
             also succeeds in all K perturbed rollouts).
-        robust: re-run the solution K times perturbed and report it (``result.robustness``): K, or a
-            dict of :func:`dep_arm.robustness.solution_robustness`'s options (K, perturb, delta, sigma, seed).
+        robust: re-run the answer K times perturbed and report it (``result.robustness``, and
+            ``result.fragile``: fewer than all K succeed): K (default 16, with x0 moved by 1e-9 and
+            libm's tanh, as the commands), a dict of :func:`dep_arm.robustness.solution_robustness`'s
+            options (K, perturb, delta, sigma, seed), or None / False for none (``--no-robust``).
         record: True for ``recordings/<task>-<UTC time>.rrd`` (relative to the working directory), a
             ``.rrd`` path, or False for none.
         record_candidates: also record every tried candidate's paths every this many steps (0: off).
@@ -292,11 +296,11 @@ def _record(record):
 
 
 def _robust(robust) -> dict | None:
-    if robust is None:
+    if robust is None or robust is False:
         return None
     if isinstance(robust, dict):
         return dict(robust)
     if isinstance(robust, int) and not isinstance(robust, bool):
         return {"K": robust}
-    raise ParameterError("robust", robust, "must be a number of perturbed rollouts K ≥ 1, or a dict of "
-                         "dep_arm.robustness options (K, perturb, delta, sigma, seed)")
+    raise ParameterError("robust", robust, "must be a number of perturbed rollouts K ≥ 1, a dict of "
+                         "dep_arm.robustness options (K, perturb, delta, sigma, seed), or None for none")

@@ -331,3 +331,32 @@ def robustness_radius(arm, task, params: DepParams, C0, x0, *, q_start=None, K: 
         if holding:
             radius = delta
     return {"radius": radius, "ladder": ladder, "K": K, "share": share}
+
+
+class RobustnessAhead:
+    """:func:`solution_robustness` of one C0, started in a thread now and collected with :meth:`result`:
+    the search starts it when the kernel claims a solution, so that the K perturbed rollouts (a
+    compiled replay that releases the GIL) run while the Python reference verifies the claim, and the
+    answer carries its robustness at little more than the verification's cost. The same call, so the
+    same result, bit for bit, as calling it afterwards."""
+
+    def __init__(self, *args, **kwargs) -> None:
+        import threading
+
+        self._outcome: dict = {}
+
+        def work() -> None:
+            try:
+                self._outcome["value"] = solution_robustness(*args, **kwargs)
+            except BaseException as error:  # handed to result()
+                self._outcome["error"] = error
+
+        self._thread = threading.Thread(target=work, name="dep_arm-robustness", daemon=True)
+        self._thread.start()
+
+    def result(self) -> Robustness:
+        """The robustness (waits for it); what :func:`solution_robustness` raised, raised here."""
+        self._thread.join()
+        if "error" in self._outcome:
+            raise self._outcome["error"]
+        return self._outcome["value"]

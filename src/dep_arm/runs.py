@@ -82,6 +82,7 @@ def run_search(
     record_candidates: int = 0,
     notice: Callable[[str], None] | None = None,
     progress=None,
+    phase: Callable[[str], None] | None = None,
     atlas: Path | str | None = None,
     **search_options,
 ) -> SearchRun:
@@ -96,6 +97,8 @@ def run_search(
         record_candidates: also record every tried candidate's paths every this many steps (0: off).
         notice: told, before a long compile, what is happening (the CLI prints it).
         progress: as :func:`~dep_arm.search.search.search`.
+        phase: told the name of each phase as it starts: those of :func:`~dep_arm.search.search.search`
+            ("kernels", "search", "robustness"), "atlas" (with ``atlas``) and "recording".
         atlas: an atlas folder (``dep-arm atlas --out``): its candidates for this start and target are
             verified first and the search runs only when none succeeds (:func:`dep_arm.atlas.atlas_reach`).
     """
@@ -122,15 +125,25 @@ def run_search(
     if index is not None:
         from dep_arm.atlas.reach import answer_setup
 
-        answer = interruptible(answer_setup, setup, index=index, where=str(atlas))
+        # The atlas answers the plain search; the robustness of its answer, whichever source, follows.
+        robust = setup.options.robust_options
+        plain = dataclasses.replace(setup, options=setup.options.replace(robust=None))
+        if phase is not None:
+            phase("atlas")
+        answer = interruptible(answer_setup, plain, index=index, where=str(atlas))
         result = answer.result
+        if robust and result.found:
+            result = _with_robustness(result, arm, robust, phase)
+            answer = dataclasses.replace(answer, result=result)
     else:
-        result = interruptible(run_setup, setup, progress)
+        result = interruptible(run_setup, setup, progress, phase)
     note_compiled(engine, arm.n_joints)
     if record_path is None:
         return SearchRun(result, atlas=answer)
     from dep_arm.recording import record_search
 
+    if phase is not None:
+        phase("recording")
     try:
         candidates = None
         if record_candidates:
@@ -159,6 +172,17 @@ def run_search(
     return SearchRun(dataclasses.replace(result, recording=str(written)), atlas=answer)
 
 
+def _with_robustness(result, arm, robust: dict, phase):
+    """``result`` with the robustness of its answer (:func:`dep_arm.robustness.solution_robustness`)."""
+    from dep_arm.robustness import solution_robustness
+
+    if phase is not None:
+        phase("robustness")
+    robustness = interruptible(solution_robustness, arm, result.task, result.params, result.C0, result.x0,
+                               q_start=result.q_start, steps=result.rollout_steps, **robust)
+    return dataclasses.replace(result, robustness=robustness.to_json())
+
+
 def _open_atlas(atlas, task, options):
     """The index of an atlas folder for a reach with the first objective (what an atlas answers)."""
     from dep_arm.atlas import open_atlas
@@ -166,9 +190,8 @@ def _open_atlas(atlas, task, options):
 
     if not isinstance(task, ReachTask):
         raise ParameterError("--atlas", str(atlas), "answers reach tasks only")
-    if options.objective != "first" or options.robust_options:
-        raise ParameterError("--atlas", str(atlas), "answers the first objective without --robust; drop --atlas, "
-                             "or --objective and --robust")
+    if options.objective != "first":
+        raise ParameterError("--atlas", str(atlas), "answers the first objective; drop --atlas, or --objective")
     return open_atlas(atlas)
 
 
@@ -192,16 +215,22 @@ def run_coverage(
     resolution: float = 0.02,
     tolerance: float | None = None,
     grid: Grid | None = None,
+    phase: Callable[[str], None] | None = None,
     **map_options,
 ) -> CoverageRun:
     """:func:`dep_arm.coverage.coverage_map`, then coverage.png, coverage.rrd (with ``record``) and
-    coverage.json in folder ``out``, each written whole or not at all."""
+    coverage.json in folder ``out``, each written whole or not at all; ``phase`` is told "map", then
+    "files", as each starts."""
     from dep_arm.coverage import coverage_map
     from dep_arm._files import prepare_out
 
     out = prepare_out(out)  # checked writable, created only when the first file is written
+    if phase is not None:
+        phase("map")
     cov = interruptible(coverage_map, arm, start, params, resolution=resolution, tolerance=tolerance, grid=grid,
                         **map_options)
+    if phase is not None:
+        phase("files")
     summary, errors = write_coverage_files(cov, out, arm, record=record)
     return CoverageRun(cov, summary, tuple(errors))
 
@@ -253,6 +282,7 @@ def run_body(
     *,
     record: Path | str | bool | None = True,
     notice: Callable[[str], None] | None = None,
+    phase: Callable[[str], None] | None = None,
 ) -> BodyRun:
     """:func:`dep_arm.body.simulate` (classic DEP through the simulated body), then its recording.
 
@@ -261,6 +291,7 @@ def run_body(
         options: how the body is simulated (default ``BodyOptions()``).
         record: a ``.rrd`` path, True for ``recordings/body-<UTC time>.rrd``, or False/None for none.
         notice: told, before the one-off compile, what is happening (the CLI prints it).
+        phase: told "simulation" (the kernel's compile or load included), then "recording", as each starts.
     """
     from dep_arm.body import check_options, kernel_cached, simulate
     from dep_arm.body.controller import body_params
@@ -276,11 +307,15 @@ def run_body(
     record_path = _recording_path(record, "body")
     if notice is not None and not kernel_cached():
         notice("compiling the body's simulation kernel (once, about 10-30 s)...")
+    if phase is not None:
+        phase("simulation")
     result = interruptible(simulate, arm, params, options)
     if record_path is None:
         return BodyRun(result)
     from dep_arm.recording.body import record_body
 
+    if phase is not None:
+        phase("recording")
     try:
         written = record_body(result, record_path, arm)
     except OutputError as error:  # a fault never costs the result: report it, then say why

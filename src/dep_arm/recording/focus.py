@@ -108,6 +108,10 @@ def headline(result: SearchResult, focus: Focus) -> str:
                     else f"leaves the 1e-3 band around it at step {r['divergence_step']} (median)")
         lines.append(f"Robustness: {r['k']}/{r['K']} perturbed rollouts ({names}) succeed too (drawn faintly); "
                      f"their DEP path {diverges}.")
+        if result.fragile:  # fewer than all K: say so, and how to find one that survives them all
+            lines.append(f"⚠ **FRAGILE**: fewer than all {r['K']} perturbed rollouts succeed, so this answer may be "
+                         f"an accident of this code's rounding; the same search with `--objective robust` "
+                         f"(Python: objective=\"robust\") finds the first that succeeds in all {r['K']}.")
     if result.kind == "circle":
         lines.append(f"The task judges the mean over one rotation, so the tip may leave the drawn band "
                      f"r ± √ε = {result.task.radius:g} ± {np.sqrt(result.tolerance):.3g} m at a single step.")

@@ -37,6 +37,10 @@ class SearchResult:
         candidate_hit: per candidate tried, its hit step or -1, (candidates_tried,).
         robustness: with ``robust`` (or the "robust" objective), the solution's K perturbed
             rollouts (:meth:`dep_arm.robustness.Robustness.to_json`); None without a solution.
+
+    A found answer is *fragile* (:attr:`fragile`) when its robustness was measured and fewer than
+    all K perturbed rollouts succeed (k < K): the answer may be an accident of this code's exact
+    rounding; ``objective="robust"`` (``--objective robust``) finds the first that survives all K.
     """
 
     task: ReachTask | CircleTask
@@ -78,6 +82,14 @@ class SearchResult:
         return self.task.tolerance
 
     @property
+    def fragile(self) -> bool | None:
+        """True when fewer than all K perturbed rollouts of the answer succeed (k < K), False when all
+        do; None when nothing was found or the robustness was not measured."""
+        if not self.found or self.robustness is None:
+            return None
+        return self.robustness["k"] < self.robustness["K"]
+
+    @property
     def error_at_hit(self) -> float | None:
         return None if self.hit_step is None else float(self.rollout.error[self.hit_step])
 
@@ -111,6 +123,7 @@ class SearchResult:
         }
         if self.robustness is not None or self.objective == "robust":
             out["robustness"] = self.robustness
+            out["fragile"] = self.fragile
         if isinstance(self.task, CircleTask):
             task = self.task
             out.update(radius=task.radius, omega=task.omega, axis=task.axis_dir.tolist(),

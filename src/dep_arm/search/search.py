@@ -43,6 +43,9 @@ if TYPE_CHECKING:
 DEFAULT_CHUNK = 1 << 16
 FASTEST_CHUNK = 1024
 Progress = Callable[[int, int], None]
+#: Told the name of each phase of a search as it starts: "kernels" (compile or load them), "search",
+#: "robustness" (the answer's perturbed rollouts); a front end shows it and times it.
+Phase = Callable[[str], None]
 
 
 def circle_radius_range(arm: Arm, q_start: np.ndarray, axis_origin, axis_dir) -> tuple[float, float]:
@@ -217,6 +220,7 @@ def search(
     options: SearchOptions | None = None,
     *,
     progress: Progress | None = None,
+    phase: Phase | None = None,
     **keywords,
 ) -> SearchResult:
     """Search the C0 grid for a candidate that solves ``task`` from ``start``.
@@ -232,18 +236,25 @@ def search(
             candidate is simulated, each only as far as the best hit so far (so ``candidate_best``
             of later candidates covers shorter rollouts).
         progress: called as progress(candidates_tried, total) after each chunk.
+        phase: called with each phase's name as it starts (:data:`Phase`).
     """
-    return run_setup(check_search(arm, task, start, params, options, **keywords), progress)
+    return run_setup(check_search(arm, task, start, params, options, **keywords), progress, phase)
 
 
-def run_setup(setup: SearchSetup, progress: Progress | None = None) -> SearchResult:
-    """The search that :func:`check_search` checked."""
+def _quiet(name: str) -> None:
+    pass
+
+
+def run_setup(setup: SearchSetup, progress: Progress | None = None, phase: Phase | None = None) -> SearchResult:
+    """The search that :func:`check_search` checked (``progress``, ``phase``: as :func:`search`)."""
     arm, task, params, options = setup.arm, setup.task, setup.params, setup.options
     start, q_start, x0 = setup.start, setup.q_start, setup.x0
     steps, grid, chunk_size, engine, objective = (options.steps, options.grid, options.chunk_size, options.engine,
                                                   options.objective)
     robust_options = options.robust_options
+    phase = phase or _quiet
 
+    phase("kernels")
     # Compile (first run) or load the cached kernels before the clock starts, so that elapsed_s
     # is the search: one candidate, and for the circle one window (fewer steps skip the kernel);
     # the replay of the not-found path and of the robustness checks, one window.
@@ -253,6 +264,7 @@ def run_setup(setup: SearchSetup, progress: Progress | None = None) -> SearchRes
     if replay_kind not in _REPLAY_LOADED:  # ~8 ms a call once loaded: once per process is enough
         best_candidate_rollout(arm, task, params, grid.candidate(0), x0, q_start, warm_up)
         _REPLAY_LOADED.add(replay_kind)
+    phase("search")
     t0 = time.perf_counter()
     total = len(grid)
     hits, bests = [], []
@@ -260,6 +272,8 @@ def run_setup(setup: SearchSetup, progress: Progress | None = None) -> SearchRes
     verified: Rollout | None = None
     tried = 0
     horizon = steps  # "fastest": later candidates only need to beat the best hit so far
+    # "first" stops at its first verified claim, so that claim's robustness can start before the verification.
+    ahead_wanted, ahead = bool(robust_options) and objective == "first", None
     while tried < total and horizon >= 1 and (found_index is None or objective == "fastest"):
         C0s = grid.candidates(tried, tried + chunk_size)
         hit, best, simulated = run_kernel(engine, task, arm, params, C0s, x0, q_start, horizon,
@@ -274,6 +288,13 @@ def run_setup(setup: SearchSetup, progress: Progress | None = None) -> SearchRes
         claims = ((offset, None) for offset in claims) if objective != "robust" else \
             _robust_claims(arm, task, params, C0s[:used], x0, q_start, hit[:used], steps, robust_options)
         for offset, robustness in claims:
+            if ahead_wanted:  # the claim's robustness runs (compiled, another core) while the reference verifies it
+                from dep_arm.robustness import RobustnessAhead
+
+                if ahead is not None:
+                    ahead.result()  # the last claim's, rejected: one replay at a time
+                ahead = RobustnessAhead(arm, task, params, C0s[offset], x0, q_start=q_start, steps=steps,
+                                        **robust_options)
             # The reference only needs to run as far as the kernel's claim.
             rollout = simulate(arm, task, params, C0s[offset], x0, q_start, int(hit[offset]))
             if rollout.hit_step is None:
@@ -305,9 +326,15 @@ def run_setup(setup: SearchSetup, progress: Progress | None = None) -> SearchRes
     if found_index is not None and robust_options:
         from dep_arm.robustness import solution_robustness
 
-        reported = (found_robustness if objective == "robust" else
-                    solution_robustness(arm, task, params, verified.C0, x0, q_start=q_start, steps=steps,
-                                        **robust_options)).to_json()
+        if objective != "robust":
+            phase("robustness")
+        if objective == "robust":
+            reported = found_robustness.to_json()
+        elif ahead is not None:  # started with the verified claim, on the same C0 (C0s[offset] is verified.C0)
+            reported = ahead.result().to_json()
+        else:
+            reported = solution_robustness(arm, task, params, verified.C0, x0, q_start=q_start, steps=steps,
+                                           **robust_options).to_json()
     elapsed = time.perf_counter() - t0
 
     return SearchResult(
