@@ -79,9 +79,10 @@ def parse_obstacle(text: str, names):
                     side=parts[2] if len(parts) == 3 else "above")
 
 
-#: A dominant frequency is reported when the summary window holds at least this many of its periods;
-#: below it the spectral peak sits in the window's lowest bins and says only "slower than 1/W".
-RESOLVED_PERIODS = 1.5
+#: A dominant frequency is reported when the summary window W holds at least this many of its periods:
+#: the spectrum's bins are 1/W apart, so below two periods the peak sits in the lowest bin or the
+#: next and says only "slower than about 1/W" (0.1 Hz over 10 s).
+RESOLVED_PERIODS = 2.0
 
 
 def _frequency_words(joint, window_s: float) -> str:
@@ -90,7 +91,8 @@ def _frequency_words(joint, window_s: float) -> str:
     if joint.amplitude < REST_AMPLITUDE:
         return f"at rest (amplitude below {REST_AMPLITUDE:g} rad)"
     if joint.frequency * window_s >= RESOLVED_PERIODS:
-        return f"dominant frequency {joint.frequency:.3f} Hz"
+        return (f"dominant frequency {joint.frequency:.3f} Hz (bins of 1/W = {1 / window_s:.3g} Hz, "
+                f"W = {window_s:g} s)")
     return (f"dominant frequency not resolved: slower than 1/W = {1 / window_s:.3g} Hz (W = {window_s:g} s, the "
             f"summary window, holds fewer than {RESOLVED_PERIODS:g} periods)")
 
@@ -110,7 +112,7 @@ def _report(result, as_json: bool, recording_error: str | None, phases: Phases) 
     trajectory = result.trajectory
     start = float(trajectory.kinetic[0] + trajectory.potential[0])
     kinetic = float(trajectory.kinetic[-1])
-    potential = float(trajectory.potential[-1]) - float(trajectory.potential[0])
+    potential = float(trajectory.potential[-1]) - float(trajectory.potential[0]) + 0.0  # + 0.0: no "-0"
     typer.echo(f"  energy at the end, relative to the start (the arm at rest in its initial pose, "
                f"{start:.4g} J on the model's scale): {result.energy_end - start:+.4g} J = kinetic {kinetic:.4g} J "
                f"+ potential {potential:+.4g} J")
@@ -193,21 +195,21 @@ def body(
     from dep_arm.body.result import BodyOptions
     from dep_arm.runs import check_record_options, run_body
 
-    check_record_options(record, no_record)
-    params = dep_params(BODY_TAU if tau is None else tau, kappa, BODY_RHO if rho is None else rho, h)
-    arm = load_arm(urdf, ee_frame, robot)
-    names = list(arm.joint_names)
-    pushes = tuple(sorted((parse_push(text, names, push_duration) for text in push or ()), key=lambda p: p.time))
-    options = BodyOptions(seconds=seconds, physics_hz=physics_hz, control_hz=control_hz, gravity=not no_gravity,
-                          plane=plane, pushes=pushes, obstacles=tuple(parse_obstacle(t, names) for t in obstacle or ()),
-                          seed=seed, damping=damping, friction=friction, effort=effort, servo_hz=servo_hz,
-                          sensor_noise=noise, rule=rule)
-    try:
-        with Phases() as phases:
+    with Phases() as phases:  # "setup" (the arm, the options) until the simulation starts
+        check_record_options(record, no_record)
+        params = dep_params(BODY_TAU if tau is None else tau, kappa, BODY_RHO if rho is None else rho, h)
+        arm = load_arm(urdf, ee_frame, robot)
+        names = list(arm.joint_names)
+        pushes = tuple(sorted((parse_push(text, names, push_duration) for text in push or ()), key=lambda p: p.time))
+        obstacles = tuple(parse_obstacle(t, names) for t in obstacle or ())
+        options = BodyOptions(seconds=seconds, physics_hz=physics_hz, control_hz=control_hz, gravity=not no_gravity,
+                              plane=plane, pushes=pushes, obstacles=obstacles, seed=seed, damping=damping,
+                              friction=friction, effort=effort, servo_hz=servo_hz, sensor_noise=noise, rule=rule)
+        try:
             run = run_body(arm, params, options, record=record if record is not None else not no_record,
                            notice=phases.notice, phase=phases.phase)
-    except ParameterError as error:  # named as the option the user typed, not the library's field
-        raise ParameterError(_OPTION.get(error.name, error.name), error.value, error.valid) from None
+        except ParameterError as error:  # named as the option the user typed, not the library's field
+            raise ParameterError(_OPTION.get(error.name, error.name), error.value, error.valid) from None
     _report(run.result, as_json, run.recording_error, phases)
     if run.recording_error:
         raise fail(run.recording_error, EXIT_OUTPUT)

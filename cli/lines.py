@@ -82,7 +82,7 @@ def _next_steps(result, grid_size: int | None) -> str:
         tries.append(f"--candidates {4 * len(result.grid)} (now {len(result.grid):,})")
     if result.objective == "robust":
         tries.append("--objective first (a success that need not survive every perturbed re-run)")
-    return "  to try: " + ", ".join(tries[:-1]) + " or " + tries[-1]
+    return "  to try: " + ", ".join(tries[:-1]) + ", or " + tries[-1]
 
 
 def result_lines(result, atlas, time_text: str, grid_size: int | None, robust_command: Callable[[], str]) -> list[str]:

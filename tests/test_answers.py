@@ -3,6 +3,7 @@ labelled with the command that finds a robust one, units and ε on every error, 
 what to try when nothing was found, and the whole command's time split into phases (``timings``)."""
 
 import json
+import math
 import re
 import shlex
 
@@ -105,7 +106,9 @@ def test_a_search_that_finds_nothing_gives_its_best_error_against_eps_and_what_t
     tried = re.search(r"to try: --tolerance (\S+) \(the best came within \S+ m\), --steps 80 \(now 40\), "
                       r"or a finer --grid-size 10 \(now 8: 10,000 candidates\)", text)
     assert tried, text
-    assert out["best_error"] <= float(tried[1]) < 1.01 * out["best_error"]  # the tolerance its best would meet
+    # the tolerance its best would meet: the best error rounded up to two significant digits
+    best, suggested = out["best_error"], float(tried[1])
+    assert best <= suggested < best + 10 ** (math.floor(math.log10(best)) - 1)
 
 
 def test_json_timings_split_the_whole_command_into_its_phases(tmp_path):
@@ -124,12 +127,20 @@ def test_the_fragile_label_reaches_the_recording_s_headline(tmp_path):
     pytest.importorskip("rerun")
     from dep_arm.recording.focus import focus_of, headline
 
+
+    def document(path, entity):  # the text a rerun TextDocument holds, as the viewer reads it
+        from rerun.chunk import RrdReader
+
+        (chunk,) = list(RrdReader(path).stream().filter(content=entity, components="TextDocument:text"))
+        return str(chunk.to_record_batch().column("TextDocument:text")[0][0])
+
     result = dep_arm.circle((0.3, 0.5), 0.6, record=tmp_path / "c.rrd")
-    text = headline(result, focus_of(result))
-    assert "**FRAGILE**" in text and "--objective robust" in text
-    assert "**FRAGILE**".encode() in (tmp_path / "c.rrd").read_bytes()  # the headline, as written
-    robust_text = headline(dep_arm.reach((0.6, 0.3), (-0.5, 0.5)), focus_of(dep_arm.reach((0.6, 0.3), (-0.5, 0.5))))
-    assert "FRAGILE" not in robust_text and "16/16 perturbed rollouts" in robust_text
+    text = document(tmp_path / "c.rrd", "/headline")  # read back from the file
+    assert text == headline(result, focus_of(result))
+    assert "**FRAGILE**" in text and "`--objective robust`" in text and "1/16 perturbed rollouts" in text
+    reach = dep_arm.reach((0.6, 0.3), (-0.5, 0.5), record=tmp_path / "r.rrd")
+    robust_text = document(tmp_path / "r.rrd", "/headline")
+    assert "FRAGILE" not in robust_text and "16/16 perturbed rollouts" in robust_text and reach.fragile is False
 
 
 def test_coverage_says_eps_and_resolution_and_declares_no_sampler_defaults_of_its_own(tmp_path):
@@ -158,3 +169,22 @@ def test_phases_keep_the_seconds_of_each_phase_and_the_total():
     assert list(timings) == ["setup", "search", "recording", "total"]
     assert sum(v for k, v in timings.items() if k != "total") <= timings["total"]
     assert re.fullmatch(r"\d+\.\d\d s(: .*)?", phases.split())
+
+
+def test_a_claim_the_reference_rejects_does_not_lend_its_robustness_to_the_answer(arm, monkeypatch):
+    import dep_arm.search.search as search_module
+    from dep_arm.robustness import solution_robustness
+    from dep_arm.tasks import ReachTask
+
+    real, calls = search_module.simulate, []
+
+    def rejecting_the_first_claim(arm, task, params, C0, x0, q_start, steps):
+        calls.append(steps)  # the first claim is verified one step short: the reference misses it
+        return real(arm, task, params, C0, x0, q_start, steps - 1 if len(calls) == 1 else steps)
+
+    monkeypatch.setattr(search_module, "simulate", rejecting_the_first_claim)
+    result = search_module.search(arm, ReachTask(target=(-0.5, 0.5)), (0.6, 0.3), robust={"K": 4})
+    assert len(calls) >= 2 and result.found and result.search_steps > 967  # 967: the rejected claim
+    alone = solution_robustness(arm, result.task, result.params, result.C0, result.x0, q_start=result.q_start,
+                                steps=result.rollout_steps, K=4)
+    assert result.robustness == alone.to_json()

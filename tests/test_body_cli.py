@@ -119,3 +119,27 @@ def test_any_push_or_obstacle_text_parses_or_says_why(parse):
             assert 0 <= value.joint < 2
 
     check()
+
+
+def test_body_summary_gives_a_frequency_only_when_resolved_and_energy_relative_to_the_start():
+    import re
+
+    out = json.loads(run(*QUICK, "--no-record", "--json").stdout)
+    assert {"setup", "simulation", "total"} <= set(out["timings"])
+    text = run(*QUICK, "--no-record").stdout
+    window = 3.0  # the run is shorter than the 10 s summary window: W is the whole run
+    assert f"mode over the last {window:g} s" in text
+    for joint in out["joints"]:
+        line = next(line for line in text.splitlines() if line.strip().startswith(joint["name"] + ":"))
+        if joint["amplitude"] < 0.02:
+            assert "at rest" in line
+        elif joint["frequency"] * window >= 2:
+            assert f"dominant frequency {joint['frequency']:.3f} Hz (bins of 1/W = 0.333 Hz, W = 3 s)" in line
+        else:
+            assert "not resolved: slower than 1/W = 0.333 Hz (W = 3 s" in line and "Hz, W" not in line
+    energy = re.search(r"energy at the end, relative to the start \(the arm at rest in its initial pose, (\S+) J "
+                       r"on the model's scale\): (\S+) J = kinetic (\S+) J \+ potential (\S+) J", text)
+    assert energy, text
+    start, change, kinetic, potential = (float(v) for v in energy.groups())
+    assert change == pytest.approx(kinetic + potential, rel=1e-3, abs=1e-3)
+    assert start + change == pytest.approx(out["energy_end"], rel=1e-3, abs=1e-3)

@@ -354,6 +354,11 @@ class RobustnessAhead:
         self._thread = threading.Thread(target=work, name="dep_arm-robustness", daemon=True)
         self._thread.start()
 
+    def discard(self) -> None:
+        """Wait for the rollouts of a claim the reference rejected, and drop them (errors included): the
+        caller runs no other compiled call meanwhile."""
+        self._thread.join()
+
     def result(self) -> Robustness:
         """The robustness (waits for it); what :func:`solution_robustness` raised, raised here."""
         self._thread.join()

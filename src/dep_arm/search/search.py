@@ -292,7 +292,7 @@ def run_setup(setup: SearchSetup, progress: Progress | None = None, phase: Phase
                 from dep_arm.robustness import RobustnessAhead
 
                 if ahead is not None:
-                    ahead.result()  # the last claim's, rejected: one replay at a time
+                    ahead.discard()  # the last claim's, rejected: one compiled call at a time
                 ahead = RobustnessAhead(arm, task, params, C0s[offset], x0, q_start=q_start, steps=steps,
                                         **robust_options)
             # The reference only needs to run as far as the kernel's claim.
@@ -307,6 +307,9 @@ def run_setup(setup: SearchSetup, progress: Progress | None = None, phase: Phase
             else:
                 horizon = rollout.hit_step - 1
             break
+        if ahead is not None and found_index is None:
+            ahead.discard()  # every claim of this chunk rejected: done before the next kernel call
+            ahead = None
         hits.append(hit[:used])
         bests.append(best[:used])
         tried += used
