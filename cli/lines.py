@@ -116,4 +116,5 @@ def coverage_lines(cov, summary: dict, time_text: str) -> list[str]:
     return [f"coverage from {cov.start.tolist()} m: {100 * cov.fraction:.2f} % of {summary['cells_reachable']} "
             f"reachable cells reached ({summary['cells_covered']} cells; a cell counts when the end effector comes "
             f"within ε = {cov.tolerance:g} m of its centre; cells of {cov.resolution:g} m; "
-            f"{len(cov.grid):,} candidates × {cov.steps:,} steps) ({time_text})"]
+            f"{len(cov.grid):,} candidates × {cov.steps:,} steps) ({time_text}; the mapping itself "
+            f"{cov.elapsed_s:.2f} s once its kernel was loaded)"]

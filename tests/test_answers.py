@@ -151,7 +151,8 @@ def test_coverage_says_eps_and_resolution_and_declares_no_sampler_defaults_of_it
     result = run(*args)
     assert result.exit_code == 0, result.output
     assert re.search(r"a cell counts when the end effector comes within ε = 0\.05 m of its centre; cells of 0\.1 m; "
-                     r"4,096 candidates × 50 steps\) \(\S+ s", result.stdout), result.stdout
+                     r"4,096 candidates × 50 steps\) \(\S+ s(: [^;]*)?; the mapping itself \S+ s once its kernel was "
+                     r"loaded\)", result.stdout), result.stdout
     out = as_json(*args)
     assert out["grid"]["values_per_entry"] == 8 and {"map", "files", "total"} <= set(out["timings"])
     command = typer.main.get_command(app).commands["coverage"]
