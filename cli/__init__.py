@@ -17,7 +17,8 @@ command                     module                     library call
 ``atlas``                   :mod:`.sweep`              :mod:`dep_arm.sweep.atlas`, ``run_sweep``
 ==========================  =========================  ==========================================
 
-Options parsed the same way everywhere are :mod:`.common`'s.
+Options parsed the same way everywhere are :mod:`.common`'s; the search and coverage result lines
+:mod:`.lines`'; the live line of each phase and the timings :mod:`.progress`'.
 """
 
 from __future__ import annotations

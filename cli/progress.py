@@ -36,10 +36,12 @@ class Phases:
 
     Args:
         live: draw the live line (default: when stderr is a terminal).
+        console: the rich Console to draw on (default: stderr's).
     """
 
-    def __init__(self, live: bool | None = None) -> None:
+    def __init__(self, live: bool | None = None, console=None) -> None:
         self.live = sys.stderr.isatty() if live is None else live
+        self._console = console
         self._start = time.perf_counter()
         self._since = self._start
         self._current: str | None = "setup"
@@ -54,7 +56,7 @@ class Phases:
 
             self._bar = Progress(SpinnerColumn(), TextColumn("{task.description}"), BarColumn(),
                                  TextColumn("{task.fields[count]}"), TimeElapsedColumn(),
-                                 console=Console(stderr=True), transient=True)
+                                 console=self._console or Console(stderr=True), transient=True)
             self._bar.start()
             self._job = self._bar.add_task(LABELS["setup"], total=None, count="")
         return self
@@ -71,11 +73,12 @@ class Phases:
             self._bar.remove_task(self._job)
             self._job = self._bar.add_task(label or LABELS.get(name, name), total=total,
                                            count="" if total is None else f"0/{total:,}")
+            self._bar.refresh()  # drawn now, not at the next tick: a short phase is seen too
 
     def advance(self, done: int, total: int) -> None:
         """The current phase's bar at ``done`` of ``total`` (called from any thread)."""
         if self._bar is not None:
-            self._bar.update(self._job, completed=done, total=total, count=f"{done:,}/{total:,}")
+            self._bar.update(self._job, completed=done, total=total, count=f"{done:,}/{total:,}", refresh=True)
 
     def notice(self, text: str) -> None:
         """A line on stderr that stays (a long compile's notice), above the live line when there is one."""

@@ -189,3 +189,34 @@ def test_a_claim_the_reference_rejects_does_not_lend_its_robustness_to_the_answe
     alone = solution_robustness(arm, result.task, result.params, result.C0, result.x0, q_start=result.q_start,
                                 steps=result.rollout_steps, K=4)
     assert result.robustness == alone.to_json()
+
+
+def test_a_live_line_names_each_phase_and_the_search_s_bar_counts_candidates():
+    import io
+
+    from rich.console import Console
+
+    screen = io.StringIO()
+    with Phases(live=True, console=Console(file=screen, force_terminal=True, width=120)) as phases:
+        phases.phase("kernels")
+        phases.phase("search", total=4096)
+        phases.advance(967, 4096)
+        phases.notice("compiling ...")
+        phases.phase("recording")
+    drawn = re.sub(r"\x1b\[[0-9;?]*[a-zA-Z]", "", screen.getvalue())
+    for text in ("loading the arm, checking the inputs", "loading (or compiling) the search kernels",
+                 "searching C0", "967/4,096", "writing the recording", "compiling ..."):
+        assert text in drawn, text
+    assert list(phases.timings) == ["setup", "kernels", "search", "recording", "total"]
+
+
+def test_the_search_announces_its_phases_in_order_so_no_bar_waits_on_the_kernels(arm, tmp_path):
+    from dep_arm.runs import run_search
+    from dep_arm.tasks import ReachTask
+
+    names, progress = [], []
+    run_search(arm, ReachTask(target=(-0.5, 0.5)), (0.6, 0.3), record=tmp_path / "r.rrd", robust={"K": 4},
+               phase=names.append, progress=lambda done, total: progress.append((len(names), done, total)))
+    assert names == ["kernels", "search", "robustness", "recording"]
+    assert progress and all(at == 2 for at, _, _ in progress)  # the bar moves only in the "search" phase
+    assert progress[-1][1:] == (967, 4096)
