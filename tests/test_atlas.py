@@ -176,3 +176,21 @@ def test_the_generalise_study_scores_each_method_by_re_execution(arm, index, tmp
         assert fractions == sorted(fractions)
     files = write_generalise(study, tmp_path)
     assert len(files) == 4 and (tmp_path / "generalise.png").stat().st_size > 10_000
+
+
+def test_an_atlas_answer_carries_its_robustness_unless_asked_for_none(arm, atlas_dir):
+    from dep_arm.robustness import solution_robustness
+    from dep_arm.runs import run_search
+
+    def answer(start, target, robust):
+        return run_search(arm, ReachTask(target=target, tolerance=0.05), start, record=False, steps=STEPS,
+                          grid=Grid(2, GRID_SIZE), robust=robust, atlas=atlas_dir)
+
+    runs = (answer(start, target, {"K": 16}) for start, target in _pairs(arm, 8, seed=11))
+    run = next(run for run in runs if run.atlas.source == "atlas" and run.result.found)
+    result = run.result
+    alone = solution_robustness(arm, result.task, result.params, result.C0, result.x0, q_start=result.q_start,
+                                steps=STEPS)
+    assert result.robustness == alone.to_json() and run.atlas.to_json()["robustness"] == alone.to_json()
+    plain = answer(result.start[:2], result.task.target, None)
+    assert plain.result.robustness is None and np.array_equal(plain.result.C0, result.C0)
