@@ -72,7 +72,13 @@ def shot_recording(kind: str, work: Path, viewer_s: float) -> Path:
     result = simulate(arm, _params(BODY["kappa"]),
                       BodyOptions(plane=BODY["plane"], seed=BODY["seed"], pushes=(Push(*BODY["push"]),),
                                   effort=BODY["effort"]))
-    panel = rrb.TimePanel(timeline="time", state="collapsed", play_state="playing",
+    from dep_arm.recording.body_layout import push_window
+    from rerun.blueprint.components import AbsoluteTimeRange
+
+    # The recording's own loop around the push, reached within the viewer's first second.
+    low, high = push_window(result)
+    panel = rrb.TimePanel(timeline="time", state="collapsed", play_state="playing", loop_mode="selection",
+                          time_selection=AbsoluteTimeRange(min=int(low * 1e9), max=int(high * 1e9)),
                           playback_speed=SHOT_AT[kind] / viewer_s)
     return record_body(result, work / f"{kind}-shot.rrd", arm, time_panel=panel)
 
@@ -102,7 +108,7 @@ def record(kind: str, work: Path) -> tuple[Path, float]:
     out = work / rrd
     where = ["--out", str(out.parent)] if args[0] == "coverage" else ["--record", str(out)]
     began = time.perf_counter()
-    done = subprocess.run([sys.executable, "-m", "dep_arm", *args, *where], capture_output=True, text=True)
+    done = subprocess.run([sys.executable, "-m", "dep_arm_cli", *args, *where], capture_output=True, text=True)
     took = time.perf_counter() - began
     if done.returncode not in (0, 1) or not out.is_file():  # 1: searched, found nothing (still recorded)
         raise SystemExit(f"{kind}: dep-arm failed ({done.returncode}):\n{done.stdout}{done.stderr}")

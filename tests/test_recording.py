@@ -384,7 +384,7 @@ def test_the_coverage_recording_draws_the_arm_at_its_start_pose_top_down_with_a_
     out = record_coverage(cov, str(arm.urdf_path), tmp_path / "coverage.rrd", arm.joint_names, q_start)
     for name in arm.joint_names:
         assert rows(out, f"/world/tf/{name}", "Transform3D:quaternion") == 1
-    (chunk,) = list(RrdReader(out).stream().filter(content="/world/key", components="Points3D:labels"))
+    (chunk,) = list(RrdReader(out).stream().filter(content="/world/key/labels", components="Points3D:labels"))
     labels = chunk.to_record_batch().column("Points3D:labels").to_pylist()[0]
     assert labels[0] == "1 step" and labels[-1] == "not reached"
     assert document(out, "/description").startswith("**Reach-space coverage")

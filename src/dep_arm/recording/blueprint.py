@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
@@ -86,10 +87,20 @@ def description(result: SearchResult, joint_names: list[str]):
     return rr.TextDocument(text, media_type=rr.MediaType.MARKDOWN)
 
 
-def _top_down(centre: np.ndarray, extent: float):
+#: Vertical field of view of the viewer's 3D camera [rad] (~55°), and the narrowest width / height
+#: of the panels a top-down view sits in with the default layouts in a 1600 × 900 window.
+_FOV_Y = math.radians(55.0)
+_MIN_ASPECT = 1.2
+
+
+def _top_down(centre: np.ndarray, extent: float, width: float | None = None):
+    """A camera straight above ``centre`` that holds a ``width`` × ``extent`` rectangle (x × y) [m]
+    with a 10 % margin in a panel at least _MIN_ASPECT times as wide as high."""
     import rerun.blueprint as rrb
 
-    height = max(extent, 1e-3)  # the viewer's vertical field of view is ~55°: `extent` fills the view
+    width = extent if width is None else width
+    seen = max(extent, width / _MIN_ASPECT, 1e-3) * 1.1
+    height = seen / (2 * math.tan(_FOV_Y / 2))
     return rrb.EyeControls3D(position=(float(centre[0]), float(centre[1]), float(centre[2] + height)),
                              look_target=tuple(float(c) for c in centre), eye_up=(0.0, 1.0, 0.0))
 
@@ -101,60 +112,92 @@ def _time_axis(first: int, last: int):
                                                  end=rrb.TimeRangeBoundary.absolute(seq=max(last, first + 1))))
 
 
-def _range(values: np.ndarray, pad: float = 0.08) -> tuple[float, float]:
-    """A y range that holds every finite value with a margin, never of zero height."""
-    finite = values[np.isfinite(values)]
-    if not len(finite):
-        return (-1.0, 1.0)
-    low, high = float(finite.min()), float(finite.max())
-    margin = max((high - low) * pad, 1e-3 * max(abs(low), abs(high), 1e-9))
-    return (low - margin, high + margin)
+def _range(values: np.ndarray, pad: float = 0.05) -> tuple[float, float]:
+    """A y range that holds every finite value with a margin and shows at least two labelled ticks."""
+    from dep_arm.recording.readable import readable_range
+
+    return readable_range(values, pad=pad)
+
+
+def _hidden_legend():
+    """No legend: it covers the first seconds of a plot; the view's title names the colours and
+    hovering a line names it."""
+    import rerun.blueprint as rrb
+
+    return rrb.PlotLegend(visible=False)
 
 
 def _matrix_views(name: str, entity: str, values: np.ndarray, legend, whole):
-    """C or Ĉ entries: one plot for a 2×2 matrix, one plot per row beside each other for larger ones
-    (a 3×3 matrix's nine names overflow one legend)."""
+    """C or Ĉ entries in one plot, its title naming each entry's colour (no legend over the data)."""
     import rerun.blueprint as rrb
 
-    n = values.shape[1]
-    axis = rrb.ScalarAxis(range=_range(values))
-    if n <= 2:
-        return rrb.TimeSeriesView(name=f"{name} entries", origin=f"/dep/{entity}", plot_legend=legend,
-                                  axis_x=whole, axis_y=axis)
+    from dep_arm.recording.readable import colour_key
     from dep_arm.recording.style import entry_name
 
-    rows = [rrb.TimeSeriesView(name=f"{name} row {i}", origin=f"/dep/{entity}",
-                               contents=[f"+ /dep/{entity}/{entry_name(i, j, n)}" for j in range(n)],
-                               plot_legend=legend, axis_x=whole, axis_y=axis) for i in range(n)]
-    return rrb.Horizontal(*rows, name=f"{name} entries")
+    n = values.shape[1]
+    key = colour_key([entry_name(i, j, n) for i in range(n) for j in range(n)])
+    return rrb.TimeSeriesView(name=f"{name}: {key}", origin=f"/dep/{entity}", plot_legend=_hidden_legend(),
+                              axis_x=whole, axis_y=rrb.ScalarAxis(range=_range(values)))
+
+
+def shown_points(result: SearchResult, candidates: Sequence[CandidatePath] | None = None, fan=None) -> np.ndarray:
+    """Every point the top-down view must hold, (k, 3) [m]: the shown path, start, target (and
+    circle), the arm's base, candidates' paths and the perturbed rollouts' paths."""
+    end = focus_end(result) + 1
+    parts = [result.rollout.ee[:end], result.start[None], result.target[None], np.zeros((1, 3))]
+    if result.kind == "circle":
+        ring = result.task.radius * np.eye(3)
+        parts += [result.target + ring, result.target - ring]
+    parts += [np.asarray(c.ee, dtype=float) for c in candidates or []]
+    if fan is not None:
+        parts.append(np.asarray(fan[1], dtype=float).reshape(-1, 3))
+    points = np.vstack(parts)
+    return points[np.all(np.isfinite(points), axis=1)]
+
+
+def plot_key(result: SearchResult, joint_names: Sequence[str]) -> str:
+    """The headline's line naming the plots' colours (the plots have no legend over their data)."""
+    from dep_arm.recording.readable import colour_key
+    from dep_arm.recording.style import entry_name
+
+    n = result.rollout.C.shape[1]
+    entries = colour_key([entry_name(i, j, n) for i in range(n) for j in range(n)])
+    return (f"Plot colours: joints {colour_key(list(joint_names))}; C and Ĉ entries {entries}; "
+            f"error green, ε magenta. Hover a line for its name.")
+
+
+def focus_end(result: SearchResult) -> int:
+    from dep_arm.recording.focus import focus_of
+
+    return focus_of(result).end
 
 
 def build_blueprint(result: SearchResult, joint_names: Sequence[str],
-                    candidates: Sequence[CandidatePath] | None = None) -> rrb.Blueprint:
+                    candidates: Sequence[CandidatePath] | None = None, fan=None) -> rrb.Blueprint:
     """The default layout: arm, top-down path and DEP space on the left; the result headline, the
-    task error (whole and near ε), C, joints and the search chart on the right."""
+    task error (whole and near ε), joints, C and Ĉ side by side and the search chart on the right.
+    No plot has a legend (it covered the first fifth of the data): titles name the colours."""
     import rerun.blueprint as rrb
 
     from dep_arm.recording.chart import chart_bounds
     from dep_arm.recording.focus import focus_of
+    from dep_arm.recording.readable import colour_key, scale_geometry
 
     focus = focus_of(result)
     end = focus.end + 1
     ee = result.rollout.ee[:end]
-    points = np.vstack([ee, result.start[None], result.target[None], np.zeros((1, 3))])
-    if result.kind == "circle":
-        ring = result.task.radius * np.eye(3)
-        points = np.vstack([points, result.target + ring, result.target - ring])
+    points = shown_points(result, candidates, fan)
     low, high = points.min(axis=0), points.max(axis=0)
     centre = (low + high) / 2
     centre[2] = 0.0 if abs(centre[2]) < 1e-9 else centre[2]
-    extent = float(np.max((high - low)[:2])) * 1.15 + 0.1
+    spans = high - low
+    extent = float(np.max(spans[:2])) * 1.15 + 0.1
     oblique = centre + extent * np.array([-0.15, -0.55, 0.62])
-    world_contents = ["+ /world/**", "- /world/ee/trail", "+ /search/candidates/ee/**"]
     # The arm view shows the last steps before the cursor (for a circle: the rotation the task
-    # judges); the top-down view the whole path.
+    # judges); the top-down view the whole path, with a metre scale.
     trail = result.task.rotation_steps if result.kind == "circle" else TRAIL_STEPS
-    dep_contents = ["+ /dep/x/**", "+ /dep/bounds", "+ /search/candidates/dep/**"]
+    world_contents = ["+ /world/**", "- /world/ee/trail", "+ /search/candidates/ee/**"]
+    dep_contents = ["+ /dep/x/**", "+ /dep/bounds", "+ /dep/scale/**", "+ /search/candidates/dep/**"]
     unit = result.task.unit
     if result.kind == "circle":
         arm_name = (f"arm, trail of one rotation ({trail} steps); band r ± √ε: the task judges the mean "
@@ -163,57 +206,68 @@ def build_blueprint(result: SearchResult, joint_names: Sequence[str],
         arm_name = f"arm, end-effector trail of {trail} steps; target with its ε = {result.tolerance:g} m ring"
     arm = rrb.Spatial3DView(
         name=arm_name, origin="/world",
-        contents=["+ /world/**", "- /world/ee/path"],
+        contents=["+ /world/**", "- /world/ee/path", "- /world/scale/**"],
         overrides={"/world/ee/trail": rrb.VisibleTimeRanges([rrb.VisibleTimeRange(
             STEP, start=rrb.TimeRangeBoundary.cursor_relative(seq=-trail),
             end=rrb.TimeRangeBoundary.cursor_relative())])},
         eye_controls=rrb.EyeControls3D(position=tuple(float(c) for c in oblique),
                                        look_target=tuple(float(c) for c in centre), eye_up=(0.0, 0.0, 1.0)),
     )
-    path_name = "path, top-down (x right, y up)"
+    path_name = "path, top-down (x right, y up) [m]"
     if candidates:
-        path_name = "path; dots: candidates' closest points (yellow = close)"
+        path_name = "path [m]; dots: candidates' closest points (yellow = close)"
+    elif fan is not None:
+        path_name = "path [m]; perturbed rollouts: cyan succeed, red fail"
     elif not result.found:
-        path_name = f"path top-down, up to the best approach (step {focus.step})"
+        path_name = f"path top-down [m], up to the best approach (step {focus.step})"
+    # The metre scale's labels sit left of and below the data: the view holds both.
+    labels = scale_geometry(low, high)["labels"]
+    seen_low, seen_high = np.minimum(low[:2], labels.min(axis=0)), np.maximum(high[:2], labels.max(axis=0))
+    seen_centre = np.array([*(seen_low + seen_high) / 2, centre[2]])
     top = rrb.Spatial3DView(name=path_name, origin="/world", contents=world_contents,
-                            eye_controls=_top_down(centre, extent))
+                            eye_controls=_top_down(seen_centre, float(seen_high[1] - seen_low[1]) * 1.08,
+                                                   float(seen_high[0] - seen_low[0]) * 1.08),
+                            line_grid=rrb.LineGrid3D(visible=False))
     dep = rrb.Spatial3DView(name="DEP space (x1 right, x2 up)", origin="/dep", contents=dep_contents,
-                            eye_controls=_top_down(np.zeros(3), 2.3))
+                            eye_controls=_top_down(np.array([-0.08, -0.08, 0.0]), 2.45),
+                            line_grid=rrb.LineGrid3D(visible=False))
     what = "MSE over a rotation" if result.kind == "circle" else "distance to target"
-    # Legends at the left: the right end of every plot is the hit (or best approach) the user looks at.
-    legend = rrb.PlotLegend(rrb.Corner2D.LeftTop)
+    hidden = _hidden_legend()
     # A margin past the last step: the hit (or best approach) marker at the right end stays in view.
     whole = _time_axis(0, len(ee) - 1 + max(1, (len(ee) - 1) // 30))
     # The whole error range hides ε (0.01 m of 1 m reads as 0): a second plot zoomed to ε shows the crossing.
     near = max(4 * result.tolerance, 3 * focus.error) if np.isfinite(focus.error) else 4 * result.tolerance
+    marker = "dot: hit" if focus.kind == "hit" else "dot: best approach"
     error_views = rrb.Horizontal(
-        rrb.TimeSeriesView(name=f"error: {what} [{unit}]", origin="/task",
-                           plot_legend=rrb.PlotLegend(visible=False), axis_x=whole,
+        rrb.TimeSeriesView(name=f"{what} [{unit}] green, ε magenta", origin="/task",
+                           plot_legend=hidden, axis_x=whole,
                            axis_y=rrb.ScalarAxis(range=_range(np.append(result.rollout.error[:end], 0.0)))),
-        rrb.TimeSeriesView(name=f"near ε: 0 … {near:.3g} {unit}", origin="/task", plot_legend=legend, axis_x=whole,
-                           axis_y=rrb.ScalarAxis(range=(0.0, near), zoom_lock=True)),
+        rrb.TimeSeriesView(name=f"near ε: 0 … {near:.3g} {unit}; {marker}", origin="/task", plot_legend=hidden,
+                           axis_x=whole, axis_y=rrb.ScalarAxis(range=(-0.04 * near, near), zoom_lock=True)),
     )
     lo, hi = chart_bounds()
     search_chart = rrb.Spatial2DView(
         name=f"search: best error of each of {result.candidates_tried} candidates (log scale)",
         origin="/search/chart", visual_bounds=rrb.VisualBounds2D(x_range=lo, y_range=hi))
+    matrices = rrb.Horizontal(
+        rrb.TimeSeriesView(name=f"joints [rad]: {colour_key(list(joint_names))}", origin="/joints",
+                           plot_legend=hidden, axis_x=whole, axis_y=rrb.ScalarAxis(range=(-3.3, 3.3))),
+        _matrix_views("C", "C", result.rollout.C[:end], hidden, whole),
+        _matrix_views("Ĉ", "C_hat", result.rollout.C_hat[:end], hidden, whole))
     series = rrb.Vertical(
         rrb.TextDocumentView(name="result", origin="/headline"),
         error_views,
-        # One slot for joints, C and Ĉ: three short plots side by side show no y ticks but 0.
-        rrb.Tabs(rrb.TimeSeriesView(name="joint angles, wrapped to (-π, π] [rad]", origin="/joints",
-                                    plot_legend=legend, axis_x=whole, axis_y=rrb.ScalarAxis(range=(-3.3, 3.3))),
-                 _matrix_views("C", "C", result.rollout.C[:end], legend, whole),
-                 _matrix_views("Ĉ", "C_hat", result.rollout.C_hat[:end], legend, whole), active_tab=0),
+        # Joints, C and Ĉ side by side, none in a hidden tab; each plot keeps the height its ticks need.
+        matrices,
         rrb.Tabs(search_chart, rrb.TextLogView(name="events", origin="/events"),
                  rrb.TextDocumentView(name="description", origin="/description"), active_tab=0),
-        row_shares=[1.6, 2.2, 2.6, 2.6],
+        row_shares=[1.5, 2.2, 2.2, 2.0],
     )
     return rrb.Blueprint(
         rrb.Horizontal(
-            rrb.Vertical(arm, rrb.Horizontal(top, dep), row_shares=[3, 2]),
+            rrb.Vertical(arm, rrb.Horizontal(top, dep), row_shares=[3, 2.2]),
             series,
-            column_shares=[3, 2],
+            column_shares=[1, 1],
         ),
         # Collapsed time panel, following the data: a file opens at its last step, the hit (or the
         # best approach, where a not-found recording ends).

@@ -54,7 +54,7 @@ def body_headline(result: BodyResult) -> str:
     """The run in one Markdown paragraph: the mode, each push's outcome, the joints' motion."""
     p, o = result.params, result.options
     lines = [f"**{result.mode.upper()}**: rule {o.rule} through the body, κ = {p.kappa:g} (τ = {p.tau:g}), "
-             f"{_plane_text(result)}, {result.sim_seconds:g} s, seed {o.seed}."]
+             f"{_plane_text(result)}, {result.sim_seconds:g} s, seed {o.seed}.", where_to_look(result)]
     for k, outcome in enumerate(result.pushes):
         mark = {"rejoined": "✔", "recovered": "✔"}.get(outcome.outcome, "⚠")
         lines.append(f"{mark} {push_text(result, k)}.")
@@ -128,19 +128,62 @@ def _grid(result: BodyResult):
     return rrb.LineGrid3D(visible=result.options.plane != "xz")
 
 
-def body_blueprint(result: BodyResult, time_panel=None) -> rrb.Blueprint:
-    """The default layout: the arm (seen square on to its plane, with a trail of TRAIL_S) and the
-    whole path on the left; headline, joint angles and targets, torques, energy, C and Ĉ, the
-    events and the description on the right. ``time_panel`` replaces the default (playing in a
-    loop on ``time``), e.g. to loop over a selection for a picture."""
+#: The time selection a body recording opens looping over, around its first push [s]: from
+#: SHOW_BEFORE_S before the push to SHOW_AFTER_S after it.
+SHOW_BEFORE_S = 1.5
+SHOW_AFTER_S = 6.0
+
+
+def push_window(result: BodyResult) -> tuple[float, float] | None:
+    """(start, end) [s] of the stretch around the first push the recording opens on, or None."""
+    tr = result.trajectory
+    if not result.pushes or not len(tr.time):
+        return None
+    push = result.pushes[0].push.time
+    return max(0.0, push - SHOW_BEFORE_S), min(float(tr.time[-1]), push + SHOW_AFTER_S)
+
+
+def where_to_look(result: BodyResult) -> str:
+    """The headline's last line: the stretch the time panel loops over on open, and how to see the rest."""
+    window = push_window(result)
+    if window is None:
+        return "Playing the whole run in a loop at 1× speed."
+    return (f"▶ Push 1 at **t = {result.pushes[0].push.time:g} s** (red arrow): playing at 1×, the recording loops "
+            f"over {window[0]:g}–{window[1]:g} s once it gets there; drag the time cursor to it to see it now.")
+
+
+def body_time_panel(result: BodyResult):
+    """Playing at 1× in a loop over :func:`push_window` (the whole run when there is no push)."""
     import rerun.blueprint as rrb
 
-    from dep_arm.recording.blueprint import _matrix_views, _range
+    window = push_window(result)
+    if window is None:
+        return rrb.TimePanel(timeline=TIME, state="collapsed", play_state="playing", loop_mode="all")
+    from rerun.blueprint.components import AbsoluteTimeRange
+
+    # A `time` timeline holds durations: its time ints are nanoseconds.
+    selection = AbsoluteTimeRange(min=int(round(window[0] * 1e9)), max=int(round(window[1] * 1e9)))
+    return rrb.TimePanel(timeline=TIME, state="collapsed", play_state="playing", loop_mode="selection",
+                         time_selection=selection)
+
+
+def body_blueprint(result: BodyResult, time_panel=None) -> rrb.Blueprint:
+    """The default layout: the arm (seen square on to its plane, with a trail of TRAIL_S) and the
+    whole path on the left; on the right the headline, then joint angles and targets beside the
+    torques, the energy beside DEP's sensors and motors, C beside Ĉ (none in a hidden tab, each
+    plot high enough for its ticks, no legend over the data: titles name the colours), and the
+    events and description. ``time_panel`` replaces the default (:func:`body_time_panel`: looping
+    around the first push)."""
+    import rerun.blueprint as rrb
+
+    from dep_arm.recording.blueprint import _hidden_legend, _matrix_views, _range
+    from dep_arm.recording.readable import colour_key
 
     tr = result.trajectory
     end = float(tr.time[-1]) if len(tr.time) else 1.0
     whole = _seconds_axis(end)
-    legend = rrb.PlotLegend(rrb.Corner2D.LeftTop)
+    hidden = _hidden_legend()
+    names = list(result.joint_names)
     plane = "x–z, gravity down" if result.options.plane == "xz" else "x–y, seen from above"
     arm = rrb.Spatial3DView(
         name=f"arm ({plane}); end-effector trail of {TRAIL_S:g} s; red: a push", origin="/world",
@@ -154,32 +197,32 @@ def body_blueprint(result: BodyResult, time_panel=None) -> rrb.Blueprint:
                              line_grid=_grid(result))
     angles = np.concatenate([tr.q.ravel(), tr.target.ravel()])
     # The servo torques set the scale; a push far beyond them (twice the limit, say) runs off the top
-    # rather than squashing them to a line.
+    # rather than squashing them to a line (its arrow and event mark it).
     servo = float(np.max(np.abs(tr.torque))) if tr.torque.size else 1.0
-    torques = np.concatenate([tr.torque.ravel(), np.clip(tr.external.ravel(), -1.5 * servo, 1.5 * servo), [0.0]])
-    energy = np.concatenate([tr.kinetic, tr.potential, tr.kinetic + tr.potential, [0.0]])
+    torques = np.concatenate([tr.torque.ravel(), np.clip(tr.external.ravel(), -1.1 * servo, 1.1 * servo)])
+    energy = np.concatenate([tr.kinetic, tr.potential, tr.kinetic + tr.potential])
+    key = colour_key(names)
+
+    def plot(name, origin, values=None, *, contents=None, y=None):
+        return rrb.TimeSeriesView(name=name, origin=origin, contents=contents or "$origin/**", plot_legend=hidden,
+                                  axis_x=whole, axis_y=rrb.ScalarAxis(range=y or _range(values)))
+
     series = rrb.Vertical(
         rrb.TextDocumentView(name="result", origin="/headline"),
-        rrb.TimeSeriesView(name="joint angles (bright) and servo targets (pale) [rad]; red dots: pushes",
-                           origin="/joints", plot_legend=legend, axis_x=whole,
-                           axis_y=rrb.ScalarAxis(range=_range(angles))),
-        rrb.TimeSeriesView(name="torques: servo, and the pushes (red) [N m]", origin="/torque", plot_legend=legend,
-                           axis_x=whole, axis_y=rrb.ScalarAxis(range=_range(torques))),
-        rrb.Tabs(rrb.TimeSeriesView(name="energy: kinetic, potential, total [J]", origin="/energy", plot_legend=legend,
-                                    axis_x=whole, axis_y=rrb.ScalarAxis(range=_range(energy))),
-                 rrb.TimeSeriesView(name="DEP sensors x (bright) and motors y (pale)", origin="/dep",
-                                    contents=["+ /dep/x/**", "+ /dep/y/**"], plot_legend=legend, axis_x=whole,
-                                    axis_y=rrb.ScalarAxis(range=(-1.1, 1.1))),
-                 _matrix_views("C", "C", tr.C, legend, whole),
-                 _matrix_views("Ĉ", "C_hat", tr.C_hat, legend, whole), active_tab=0),
+        rrb.Horizontal(plot(f"joints [rad]: {key}; pale: servo targets; red dot: push", "/joints", angles),
+                       plot(f"torques [N m]: servo {key}; red: push", "/torque", torques)),
+        rrb.Horizontal(plot("energy [J]: kinetic blue, potential orange, total white", "/energy", energy),
+                       plot(f"DEP x: {key}; pale: motors y", "/dep",
+                            contents=["+ /dep/x/**", "+ /dep/y/**"], y=(-1.1, 1.1))),
+        rrb.Horizontal(_matrix_views("C", "C", tr.C, hidden, whole),
+                       _matrix_views("Ĉ", "C_hat", tr.C_hat, hidden, whole)),
         rrb.Tabs(rrb.TextLogView(name="events (pushes)", origin="/events"),
                  rrb.TextDocumentView(name="description", origin="/description"), active_tab=0),
-        row_shares=[1.5, 2.2, 2.2, 2.0, 1.4],
+        row_shares=[1.4, 2.2, 2.2, 2.2, 1.0],
     )
     return rrb.Blueprint(
-        rrb.Horizontal(rrb.Vertical(arm, path, row_shares=[3, 1.3]), series, column_shares=[3, 2]),
-        # Playing in a loop on simulated time: the file opens as the arm moving, at 1× speed.
-        time_panel or rrb.TimePanel(timeline=TIME, state="collapsed", play_state="playing", loop_mode="all"),
+        rrb.Horizontal(rrb.Vertical(arm, path, row_shares=[3, 1.3]), series, column_shares=[1.1, 1]),
+        time_panel or body_time_panel(result),
         rrb.BlueprintPanel(state="hidden"),
         rrb.SelectionPanel(state="hidden"),
     )

@@ -8,6 +8,8 @@ import numpy as np
 
 from dep_arm.coverage.map import CoverageMap
 from dep_arm.recording.files import write_recording
+from dep_arm.recording.readable import scale_geometry
+from dep_arm.recording.style import _SCALE, _SCALE_TEXT
 
 
 def record_coverage(cov: CoverageMap, urdf: str, path: Path | str, joint_names=(), q_start=None) -> Path:
@@ -52,8 +54,20 @@ def record_coverage(cov: CoverageMap, urdf: str, path: Path | str, joint_names=(
                     static=True)
         rec.log("world/coverage", rr.Points3D(centres, colors=colours, radii=cov.resolution * 0.4, labels=labels,
                                               show_labels=False), static=True)
-        rec.log("world/key", rr.Points3D(key_at, colors=key_colours, radii=gap * 0.3, labels=key_labels,
-                                         show_labels=True), static=True)
+        # The swatches in their colours; their labels beside them in light grey (a label takes its
+        # point's colour, and viridis' dark end is unreadable on the dark background).
+        rec.log("world/key", rr.Points3D(key_at, colors=key_colours, radii=gap * 0.3), static=True)
+        rec.log("world/key/labels", rr.Points3D(key_at + [gap * 0.45, 0.0, 0.0], colors=[_SCALE_TEXT],
+                                                radii=gap * 0.02, labels=key_labels, show_labels=True), static=True)
+        # Metre ticks: rerun's 3D view draws none.
+        scale = scale_geometry(low - cov.resolution / 2, high + cov.resolution / 2)
+        z = float(low[2]) - 0.01
+        rec.log("world/scale/grid", rr.LineStrips3D([np.column_stack([seg, np.full(2, z)]) for seg in scale["lines"]],
+                                                    colors=[_SCALE], radii=rr.components.Radius.ui_points(0.5)),
+                static=True)
+        rec.log("world/scale/ticks", rr.Points3D(np.column_stack([scale["labels"], np.full(len(scale["labels"]), z)]),
+                                                 colors=[_SCALE_TEXT], radii=rr.components.Radius.ui_points(0.5),
+                                                 labels=scale["texts"], show_labels=True), static=True)
         rec.log("world/start", rr.Points3D([cov.start], colors=[(255, 255, 255)], radii=0.02, labels=["start"]),
                 static=True)
         rec.log("description", rr.TextDocument(
@@ -65,9 +79,9 @@ def record_coverage(cov: CoverageMap, urdf: str, path: Path | str, joint_names=(
             f"candidates.", media_type="text/markdown"), static=True)
 
     centre = (low + high) / 2
-    extent = float(np.max(high - low)) * 1.25 + 0.2
-    eye = rrb.EyeControls3D(position=(float(centre[0] + gap), float(centre[1]), float(centre[2] + extent)),
-                            look_target=(float(centre[0] + gap), float(centre[1]), float(centre[2])),
+    extent = float(np.max(high - low)) * 1.35 + 0.3  # the key on the right, the ticks left and below
+    eye = rrb.EyeControls3D(position=(float(centre[0] + 1.5 * gap), float(centre[1]), float(centre[2] + extent)),
+                            look_target=(float(centre[0] + 1.5 * gap), float(centre[1]), float(centre[2])),
                             eye_up=(0.0, 1.0, 0.0))
     blueprint = rrb.Blueprint(
         rrb.Horizontal(rrb.Spatial3DView(origin="world", name="coverage, top-down (x right, y up): fewest steps "

@@ -11,13 +11,13 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from dep_arm.errors import RecordingError
-from dep_arm.recording.blueprint import build_blueprint, description
+from dep_arm.recording.blueprint import build_blueprint, description, plot_key
 from dep_arm.recording.chart import chart_geometry, decades, log_chart
 from dep_arm.recording.files import prepare_path, write_recording
 from dep_arm.recording.focus import Focus, focus_of, headline
 from dep_arm.recording.style import (
-    _BAND, _BEST, _BOUNDS, _CURRENT, _DEP_PATH, _FAN, _HIT, _PALETTE, _PATH, _SEARCH, _START, _TARGET, MARKER_LIFT,
-    SEARCH_STEP, SERIES_AGGREGATION, STEP, entry_name,
+    _BAND, _BEST, _BOUNDS, _CURRENT, _DEP_PATH, _FAN_FAIL, _FAN_OK, _HIT, _PALETTE, _PATH, _SCALE, _SCALE_TEXT, _SEARCH,
+    _START, _TARGET, MARKER_LIFT, SEARCH_STEP, SERIES_AGGREGATION, STEP, entry_name,
 )
 from dep_arm.recording.urdf import log_posed_urdf
 
@@ -61,7 +61,7 @@ def record_search(
     if not urdf.is_file():
         raise RecordingError(f"cannot record the arm: URDF {str(urdf)!r} does not exist")
 
-    return write_recording(path, build_blueprint(result, joint_names, candidates),
+    return write_recording(path, build_blueprint(result, joint_names, candidates, fan=fan),
                            lambda rec: _log_recording(rec, result, joint_names, candidates or [], package_dirs, fan))
 
 
@@ -70,32 +70,89 @@ def _log_recording(rec, result: SearchResult, joint_names: list[str],
     focus = focus_of(result)
     shown = _Shown.of(result, focus)
     rec.log("description", description(result, joint_names), static=True)
-    rec.log("headline", rr_markdown(headline(result, focus)), static=True)
+    note = fan_note(result, *fan) if fan is not None else None
+    extra = "".join(f"  \n{line}" for line in (note, plot_key(result, joint_names)) if line)
+    rec.log("headline", rr_markdown(headline(result, focus) + extra), static=True)
     _log_arm(rec, result, shown, joint_names, package_dirs)
     _log_world(rec, result, shown, focus)
+    _log_scales(rec, result, candidates, fan)
     _log_dep(rec, result, shown)
     _log_series(rec, result, shown, focus, joint_names)
-    _log_events(rec, result, focus)
+    _log_events(rec, result, focus, note)
     _log_search(rec, result)
     _log_candidates(rec, result, candidates)
     if fan is not None:
         _log_fan(rec, result, *fan)
 
 
+#: Farthest a perturbed rollout's end effector strays from the solution's, below which the fan
+#: is drawn under the solution's path and cannot be seen [m].
+FAN_HIDDEN_M = 1e-3
+
+
+def fan_succeeds(result: SearchResult, K: int) -> np.ndarray:
+    """Which of the K perturbed rollouts succeed too, (K,) bool: the robustness' hit steps (None: a
+    miss); all False when the result carries none."""
+    hits = (result.robustness or {}).get("hit_steps") or []
+    return np.array([j < len(hits) and hits[j] is not None for j in range(K)], dtype=bool)
+
+
+def fan_spread(result: SearchResult, ee: np.ndarray, steps: np.ndarray) -> float:
+    """The farthest any perturbed end effector is from the solution's at the same step [m]."""
+    ref = result.rollout.ee
+    keep = steps < len(ref)
+    if not keep.any():
+        return 0.0
+    return float(np.max(np.linalg.norm(ee[:, keep] - ref[steps[keep]][None], axis=2)))
+
+
+def fan_note(result: SearchResult, x: np.ndarray, ee: np.ndarray, steps: np.ndarray) -> str:
+    """One line on the drawn fan: how many succeed (cyan) and fail (red), and whether it is hidden
+    under the solution's path (the default perturbation moves x0 by ~1e-6: the rollouts part only
+    where DEP is chaotic enough)."""
+    K = len(x)
+    ok = int(fan_succeeds(result, K).sum())
+    spread = fan_spread(result, ee, steps)
+    last = int(steps[-1]) if len(steps) else 0
+    line = f"Perturbed rollouts drawn: {ok} of {K} succeed (cyan), {K - ok} fail (red)."
+    if spread < FAN_HIDDEN_M:
+        line += (f" Up to step {last} they stay within {spread * 1000:.2g} mm of the solution's path, so they lie "
+                 f"under it and cannot be seen; try a larger perturbation (--perturb x0,noise --sigma 1e-3).")
+    else:
+        line += f" Farthest from the solution's path: {spread:.3g} m by step {last}."
+    return line
+
+
 def _log_fan(rec, result: SearchResult, x: np.ndarray, ee: np.ndarray, steps: np.ndarray) -> None:
-    """The perturbed rollouts of ``--robust``: each one's end-effector and DEP path as a faint strip,
-    and all K tips moving on the step timeline; how far they spread is how far the solution is
-    true of DEP rather than of one rounding."""
+    """The perturbed rollouts of ``--robust``: each one's end-effector and DEP path as a thin strip,
+    cyan where that rollout succeeds too and red where it fails, and all K tips moving on the step
+    timeline; how far they spread is how far the solution is true of DEP rather than of one
+    rounding. A key (two labelled points) says which colour is which."""
     import rerun as rr
 
     K = len(x)
+    ok = fan_succeeds(result, K)
+    colours = np.where(ok[:, None], np.asarray(_FAN_OK), np.asarray(_FAN_FAIL)).astype(np.uint8)
     for j in range(K):
-        rec.log(f"world/robust/{j}", rr.LineStrips3D([ee[j]], radii=_ui(0.6), colors=[_FAN]), static=True)
-        rec.log(f"dep/x/robust/{j}", rr.LineStrips3D([_plane(x[j])], radii=_ui(0.6), colors=[_FAN]), static=True)
-    rec.log("world/robust/tips", rr.Points3D.from_fields(radii=_ui(3.0), colors=[_FAN]), static=True)
+        verdict = "succeeds" if ok[j] else "fails"
+        rec.log(f"world/robust/{j}", rr.LineStrips3D([ee[j]], radii=_ui(0.8), colors=[colours[j]],
+                                                     labels=[f"perturbed rollout {j}: {verdict}"], show_labels=False),
+                static=True)
+        rec.log(f"dep/x/robust/{j}", rr.LineStrips3D([_plane(x[j])], radii=_ui(0.8), colors=[colours[j]]),
+                static=True)
+    rec.log("world/robust/tips", rr.Points3D.from_fields(radii=_ui(3.0)), static=True)
     rec.send_columns("world/robust/tips", indexes=[rr.TimeColumn(STEP, sequence=steps)],
-                     columns=rr.Points3D.columns(positions=ee.transpose(1, 0, 2).reshape(-1, 3)).partition(
+                     columns=rr.Points3D.columns(positions=ee.transpose(1, 0, 2).reshape(-1, 3),
+                                                 colors=np.tile(colours, (len(steps), 1))).partition(
                          lengths=np.full(len(steps), K)))
+    # The key: beside the top-down view's data, top left, one labelled dot per colour.
+    points = np.vstack([ee.reshape(-1, 3), result.rollout.ee, result.target[None], np.zeros((1, 3))])
+    low, high = points.min(axis=0), points.max(axis=0)
+    gap = 0.07 * max(float(np.max(high - low)[()]), 0.2)
+    at = np.array([[low[0], high[1] + 2 * gap, low[2]], [low[0], high[1] + gap, low[2]]])
+    rec.log("world/robust/key", rr.Points3D(at, colors=[_FAN_OK, _FAN_FAIL], radii=_ui(5.0), show_labels=True,
+                                            labels=[f"perturbed: succeeds ({int(ok.sum())})",
+                                                    f"perturbed: fails ({int(K - ok.sum())})"]), static=True)
 
 
 def rr_markdown(text: str):
@@ -213,10 +270,45 @@ def _log_world(rec, result: SearchResult, shown: _Shown, focus: Focus) -> None:
         rec.log("world/circle/band", rr.LineStrips3D(rings, radii=_ui(1.0), colors=[_BAND]), static=True)
     else:
         _lifted(rec, "world/target", lift)
-        rec.log("world/target", rr.Points3D([result.target], radii=_ui(5.0), colors=[_TARGET],
-                                            labels=[f"target; {at}"]), static=True)
+        rec.log("world/target", rr.Points3D([result.target], radii=_ui(5.0), colors=[_TARGET]), static=True)
+        # The label away from the arm: the links run from the base to the tip at the target, so
+        # outwards from the base, with a thin line back to the target.
+        away = label_offset(result.target)
+        rec.log("world/target/label", rr.Points3D([result.target + away], radii=_ui(2.0), colors=[_TARGET],
+                                                  labels=[f"target; {at}"], show_labels=True), static=True)
+        rec.log("world/target/leader", rr.LineStrips3D([[result.target, result.target + away]], radii=_ui(0.5),
+                                                       colors=[_BAND]), static=True)
         rec.log("world/target/tolerance", rr.LineStrips3D([_ring(result.target, [0, 0, 1], result.tolerance)],
                                                           radii=_ui(1.5), colors=[_TARGET]), static=True)
+
+
+def label_offset(point: np.ndarray, length: float = 0.22) -> np.ndarray:
+    """Where a label of ``point`` goes, relative to it, (3,) [m]: ``length`` outwards from the base
+    in the x-y plane (straight up +y for a point over the base)."""
+    xy = np.asarray(point, dtype=float)[:2]
+    size = float(np.linalg.norm(xy))
+    direction = xy / size if size > 1e-6 else np.array([0.0, 1.0])
+    return np.array([direction[0], direction[1], 0.0]) * length
+
+
+def _log_scales(rec, result: SearchResult, candidates, fan) -> None:
+    """A light grid with labelled metre ticks under the top-down view's data, and one of DEP units
+    (−1 … 1) in the DEP view: rerun's 3D views draw no axis ticks."""
+    import rerun as rr
+
+    from dep_arm.recording.blueprint import shown_points
+    from dep_arm.recording.readable import scale_geometry
+
+    points = shown_points(result, candidates, fan)
+    low, high = points.min(axis=0), points.max(axis=0)
+    for entity, (lo, hi), unit, z in (("world/scale", (low, high), "m", float(low[2]) - 0.005),
+                                      ("dep/scale", ((-1.0, -1.0), (1.0, 1.0)), "", -0.005)):
+        scale = scale_geometry(lo, hi, step=0.5 if unit == "" else None, unit=unit)
+        lines = [np.column_stack([segment, np.full(2, z)]) for segment in scale["lines"]]
+        rec.log(f"{entity}/grid", rr.LineStrips3D(lines, radii=_ui(0.5), colors=[_SCALE]), static=True)
+        at = np.column_stack([scale["labels"], np.full(len(scale["labels"]), z)])
+        rec.log(f"{entity}/ticks", rr.Points3D(at, radii=_ui(0.5), colors=[_SCALE_TEXT], labels=scale["texts"],
+                                               show_labels=True), static=True)
 
 
 def _gradient_strips(points: np.ndarray, color, radius: float = 1.0):
@@ -290,16 +382,21 @@ def _log_series(rec, result: SearchResult, shown: _Shown, focus: Focus, joint_na
                        color=_PALETTE[column % len(_PALETTE)])
 
 
-def _log_events(rec, result: SearchResult, focus: Focus) -> None:
-    """The hit (or best approach) as an event on the `step` timeline: a mark in the time panel."""
+def _log_events(rec, result: SearchResult, focus: Focus, note: str | None = None) -> None:
+    """The hit (or best approach) as an event on the `step` timeline: a mark in the time panel; and
+    ``note`` (what the perturbed rollouts' fan shows) beside it."""
     import rerun as rr
 
     unit = result.task.unit
     text = (f"{focus.kind} at step {focus.step}: error {focus.error:.4g} {unit} "
             f"({'<' if focus.kind == 'hit' else '≥'} ε = {result.tolerance:g} {unit})"
             + (", transient (a fly-by)" if focus.transient else ""))
-    rec.send_columns("events", indexes=_steps(1, start=focus.step),
-                     columns=rr.TextLog.columns(text=[text], level=["INFO" if focus.kind == "hit" else "WARN"]))
+    texts, levels = [text], ["INFO" if focus.kind == "hit" else "WARN"]
+    if note:
+        texts.append(note)
+        levels.append("INFO")
+    rec.send_columns("events", indexes=[rr.TimeColumn(STEP, sequence=np.full(len(texts), focus.step, dtype=np.int64))],
+                     columns=rr.TextLog.columns(text=texts, level=levels))
 
 
 def _log_search(rec, result: SearchResult) -> None:

@@ -22,8 +22,12 @@ _BOUNDS = (90, 90, 90)
 _CANDIDATE = (70, 70, 80)
 _CANDIDATE_HIT = (60, 140, 60)
 _SEARCH = (70, 170, 70)
-#: The perturbed rollouts of --robust: faint on the dark background.
-_FAN = (95, 110, 125)
+#: The perturbed rollouts of --robust: those that succeed too, and those that fail.
+_FAN_OK = (90, 210, 240)
+_FAN_FAIL = (235, 75, 60)
+#: The metre scale's grid lines and labels in the top-down and DEP views.
+_SCALE = (75, 75, 80)
+_SCALE_TEXT = (170, 170, 170)
 _PALETTE = [(31, 119, 180), (255, 127, 14), (44, 160, 44), (214, 39, 40), (148, 103, 189),
             (140, 86, 75), (227, 119, 194), (127, 127, 127), (188, 189, 34), (23, 190, 207)]
 
