@@ -26,21 +26,23 @@ def plot_coverage(cov: CoverageMap, path: Path) -> Path:
     fig, axes = plt.subplots(1, 3, figsize=(16, 5.4), constrained_layout=True)
     panels = [
         (status, "covered and uncovered reachable cells",
-         matplotlib.colors.ListedColormap(["#d62728", "#2ca02c"]), None),
+         matplotlib.colors.ListedColormap(["#d62728", "#2ca02c"]), None, None),
         (step, "fewest DEP steps to reach (any C0)", "viridis",
-         matplotlib.colors.LogNorm(vmin=1, vmax=max(2, np.nanmax(step) if np.isfinite(step).any() else 2))),
-        (family, "first C0 in grid order (search steps)", "turbo", None),
+         matplotlib.colors.LogNorm(vmin=1, vmax=max(2, np.nanmax(step) if np.isfinite(step).any() else 2)),
+         "fewest DEP steps to the cell [steps], log scale"),
+        (family, "first C0 in grid order (search steps)", "turbo", None,
+         "first C0 reaching the cell [search step = grid position]"),
     ]
     start_u, start_v = float(np.dot(cov.start - cov.origin, cov.e_u)), float(np.dot(cov.start - cov.origin, cov.e_v))
-    for ax, (data, title, cmap, norm) in zip(axes, panels):
+    for ax, (data, title, cmap, norm, bar_label) in zip(axes, panels):
         image = ax.imshow(data.T, origin="lower", extent=extent, cmap=cmap, norm=norm, interpolation="nearest")
         ax.plot(start_u, start_v, "o", color="white", markeredgecolor="black", markersize=8, label="start")
         ax.set_title(title)
         ax.set_xlabel("u [m]")
         ax.set_ylabel("v [m]")
         ax.set_aspect("equal")
-        if ax is not axes[0]:
-            fig.colorbar(image, ax=ax, shrink=0.8)
+        if bar_label:
+            fig.colorbar(image, ax=ax, shrink=0.8, label=bar_label)
     from matplotlib.patches import Patch
 
     axes[0].legend(handles=[Patch(color="#2ca02c", label="covered: some C0 reaches it within ε"),

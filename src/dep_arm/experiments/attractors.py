@@ -18,7 +18,6 @@ Classification of a run (thresholds are in :class:`Thresholds`, documented there
 
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -29,7 +28,6 @@ import numpy as np
 from dep_arm.checks import check_integer
 # Class codes of :func:`classify` (shared with the basin measures).
 from dep_arm.experiments.attractor_labels import CLASS_NAMES, PERIOD2, ROTATION, ZERO  # noqa: F401
-from dep_arm.experiments.plotting import PERIOD2_RGB, ZERO_RGB, attractor_colours_for_angles, figure, save
 # The reference's own tanh (dep.tanh), so the kernel follows it if it ever changes.
 from dep_arm.errors import ParameterError
 from dep_arm.params import DepParams
@@ -371,47 +369,8 @@ def run_attractors(
 # --------------------------------------------------------------------------- figures
 
 
-def attractor_colours(m: AttractorMap) -> np.ndarray:
-    """RGB image (R, R, 3): rotation angle as hue (0 → red, π/2 → yellow-green, π → cyan,
-    −π/2 → violet), the zero matrix bright red, period-2 cyan."""
-    from matplotlib.colors import hsv_to_rgb
-
-    hue = np.mod(np.nan_to_num(m.angle) / (2 * math.pi), 1.0)
-    rgb = hsv_to_rgb(np.stack([hue, np.full_like(hue, 0.85), np.full_like(hue, 0.95)], axis=-1))
-    rgb[m.label == ZERO] = ZERO_RGB
-    rgb[m.label == PERIOD2] = PERIOD2_RGB
-    return rgb
-
-
 def attractor_figure(maps: list[AttractorMap], path: Path) -> Path:
-    """Fig. 2B: one map per variant (strict above, C reset below, as in the paper)."""
-    from matplotlib.colors import ListedColormap, Normalize
-    from matplotlib.patches import Patch
+    """Fig. 2B: per map its kind of attractor and its rotation angle (dep_arm.experiments.attractor_figures)."""
+    from dep_arm.experiments.attractor_figures import save_attractor_map
 
-    fig = figure(6.3 * len(maps) + 1.2, 6.6)
-    # A colour-bar axis of its own: constrained layout lets a bar shared by several
-    # equal-aspect image axes push their titles into the suptitle.
-    *axes, cax = fig.subplots(1, len(maps) + 1, width_ratios=[1] * len(maps) + [0.045])
-    for ax, m in zip(axes, maps):
-        extent = (m.x1[0], m.x1[-1], m.x2[0], m.x2[-1])
-        ax.imshow(attractor_colours(m), origin="lower", extent=extent, interpolation="nearest")
-        counts = m.counts()
-        total = m.cells
-        ax.set_title(f"{'C reset at t = 2 (Pinneri & Martius 2018)' if m.params.c_reset else 'strict DEP'}\n"
-                     f"zero {100 * counts['zero'] / total:.1f} %, period-2 {100 * counts['period-2'] / total:.1f} %, "
-                     f"rotation {100 * counts['rotation'] / total:.1f} %", fontsize=10)
-        ax.set_xlabel("initial $x_1$")
-        ax.set_ylabel("initial $x_2$")
-    hue = ListedColormap(attractor_colours_for_angles(np.linspace(-math.pi, math.pi, 256)))
-    from matplotlib.cm import ScalarMappable
-
-    bar = fig.colorbar(ScalarMappable(Normalize(-math.pi, math.pi), hue), cax=cax)
-    bar.set_ticks([-math.pi, -math.pi / 2, 0, math.pi / 2, math.pi], labels=["−π", "−π/2", "0", "π/2", "π"])
-    bar.set_label("rotation angle of Ĉ, atan2(Ĉ₁₀ − Ĉ₀₁, Ĉ₀₀ + Ĉ₁₁) [rad]")
-    fig.legend(handles=[Patch(color=ZERO_RGB, label="zero matrix (decay)"),
-                        Patch(color=PERIOD2_RGB, label="period-2 oscillation")],
-               loc="outside lower center", ncol=2, fontsize=9)
-    m = maps[0]
-    fig.suptitle(f"Attractor map (cf. paper Fig. 2B): C0 = {np.round(m.C0, 3).tolist()}, {m.steps} steps, "
-                 f"κ = {m.params.kappa:g}, τ = {m.params.tau:g}, zero initial velocities", fontsize=11)
-    return save(fig, path)
+    return save_attractor_map(maps, path)

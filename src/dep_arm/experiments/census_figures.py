@@ -50,7 +50,7 @@ def classes_figure(tables: dict, rows: dict, path: Path) -> Path:
     b.set_xlabel("n")
     b.set_ylabel("period p [steps]")
     b.set_title("periodic runs by period (fraction of all runs of that n)", fontsize=10)
-    fig.colorbar(im, ax=b, shrink=0.8)
+    fig.colorbar(im, ax=b, shrink=0.8, label="periodic runs of that period [share of the n's runs], log")
     bins = [r for r in tables["angles"]]
     edges = sorted({r["angle_low"] for r in bins}) + [math.pi]
     heat = np.zeros((len(edges) - 1, len(ns)))
@@ -63,7 +63,7 @@ def classes_figure(tables: dict, rows: dict, path: Path) -> Path:
     c.set_xlabel("n")
     c.set_ylabel("leading rotation angle of Ĉ [rad]")
     c.set_title("leading rotation angle, periodic and quasi-periodic runs (share per n)", fontsize=10)
-    fig.colorbar(im, ax=c, shrink=0.8)
+    fig.colorbar(im, ax=c, shrink=0.8, label="runs in the angle bin [share of the n's runs], log")
     for cls, colour in (("any", "black"), ("zero", COLOURS["zero"]), ("periodic", COLOURS["periodic"])):
         rs = [r for r in tables["settling"] if r["attractor"] == cls and r["runs"]]
         x = [r["n"] for r in rs]

@@ -123,8 +123,8 @@ def sensitivity_figure(study: SensitivityStudy, path: Path) -> Path:
                         for t in taus] for k in kappas], dtype=float)
     fig = figure(11, 1.4 + 1.1 * len(kappas))
     a, b = fig.subplots(1, 2)
-    for ax, values, title, cmap, fmt in ((a, rate, "success rate", "Greens", "{:.0%}"),
-                                         (b, median, "median search steps", "viridis", "{:.0f}")):
+    for ax, values, title, cmap, fmt, unit in ((a, rate, "success rate", "Greens", "{:.0%}", "[share of trials]"),
+                                               (b, median, "median search steps", "viridis", "{:.0f}", "[steps]")):
         image = ax.imshow(values, cmap=cmap, aspect="auto")
         for (i, j), v in np.ndenumerate(values):
             ax.text(j, i, "–" if np.isnan(v) else fmt.format(v), ha="center", va="center", fontsize=9,
@@ -134,7 +134,7 @@ def sensitivity_figure(study: SensitivityStudy, path: Path) -> Path:
         ax.set_xlabel("τ [steps]")
         ax.set_ylabel("κ")
         ax.set_title(title, fontsize=10)
-        fig.colorbar(image, ax=ax, shrink=0.9)
+        fig.colorbar(image, ax=ax, shrink=0.9, label=f"{title} {unit}")
     trials = rows[0]["trials"] if rows else 0
     fig.suptitle(f"Reach sensitivity to κ and τ: {trials} trials per setting, "
                  f"ε = {study.info['protocol']['tolerance']:g} m", fontsize=11)

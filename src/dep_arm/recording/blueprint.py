@@ -150,7 +150,9 @@ def shown_points(result: SearchResult, candidates: Sequence[CandidatePath] | Non
         parts += [result.target + ring, result.target - ring]
     parts += [np.asarray(c.ee, dtype=float) for c in candidates or []]
     if fan is not None:
-        parts.append(np.asarray(fan[1], dtype=float).reshape(-1, 3))
+        from dep_arm.recording.search import fan_key_positions
+
+        parts += [np.asarray(fan[1], dtype=float).reshape(-1, 3), fan_key_positions(result, fan[1])]
     points = np.vstack(parts)
     return points[np.all(np.isfinite(points), axis=1)]
 
@@ -162,8 +164,7 @@ def plot_key(result: SearchResult, joint_names: Sequence[str]) -> str:
 
     n = result.rollout.C.shape[1]
     entries = colour_key([entry_name(i, j, n) for i in range(n) for j in range(n)])
-    return (f"Plot colours: joints {colour_key(list(joint_names))}; C and Ĉ entries {entries}; "
-            f"error green, ε magenta. Hover a line for its name.")
+    return f"Colours: joints {colour_key(list(joint_names))}; C, Ĉ entries {entries}."
 
 
 def focus_end(result: SearchResult) -> int:
@@ -261,7 +262,7 @@ def build_blueprint(result: SearchResult, joint_names: Sequence[str],
         matrices,
         rrb.Tabs(search_chart, rrb.TextLogView(name="events", origin="/events"),
                  rrb.TextDocumentView(name="description", origin="/description"), active_tab=0),
-        row_shares=[1.5, 2.2, 2.2, 2.0],
+        row_shares=[1.8, 2.1, 2.2, 1.9],
     )
     return rrb.Blueprint(
         rrb.Horizontal(

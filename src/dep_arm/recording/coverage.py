@@ -60,7 +60,7 @@ def record_coverage(cov: CoverageMap, urdf: str, path: Path | str, joint_names=(
         rec.log("world/key/labels", rr.Points3D(key_at + [gap * 0.45, 0.0, 0.0], colors=[_SCALE_TEXT],
                                                 radii=gap * 0.02, labels=key_labels, show_labels=True), static=True)
         # Metre ticks: rerun's 3D view draws none.
-        scale = scale_geometry(low - cov.resolution / 2, high + cov.resolution / 2)
+        scale = scale_geometry(low, high)
         z = float(low[2]) - 0.01
         rec.log("world/scale/grid", rr.LineStrips3D([np.column_stack([seg, np.full(2, z)]) for seg in scale["lines"]],
                                                     colors=[_SCALE], radii=rr.components.Radius.ui_points(0.5)),
@@ -85,7 +85,8 @@ def record_coverage(cov: CoverageMap, urdf: str, path: Path | str, joint_names=(
                             eye_up=(0.0, 1.0, 0.0))
     blueprint = rrb.Blueprint(
         rrb.Horizontal(rrb.Spatial3DView(origin="world", name="coverage, top-down (x right, y up): fewest steps "
-                                         "to reach each cell", eye_controls=eye),
+                                         "to reach each cell", eye_controls=eye,
+                                         line_grid=rrb.LineGrid3D(visible=False)),
                        rrb.TextDocumentView(origin="description", name="result"), column_shares=[3, 1]),
         # Everything is static: no timeline to show (an empty log_time otherwise).
         rrb.TimePanel(state="hidden"),

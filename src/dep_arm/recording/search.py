@@ -116,11 +116,22 @@ def fan_note(result: SearchResult, x: np.ndarray, ee: np.ndarray, steps: np.ndar
     last = int(steps[-1]) if len(steps) else 0
     line = f"Perturbed rollouts drawn: {ok} of {K} succeed (cyan), {K - ok} fail (red)."
     if spread < FAN_HIDDEN_M:
-        line += (f" Up to step {last} they stay within {spread * 1000:.2g} mm of the solution's path, so they lie "
+        line += (f" Up to step {last} they stay within {spread:.2g} m of the solution's path, so they lie "
                  f"under it and cannot be seen; try a larger perturbation (--perturb x0,noise --sigma 1e-3).")
     else:
         line += f" Farthest from the solution's path: {spread:.3g} m by step {last}."
     return line
+
+
+def fan_key_positions(result: SearchResult, ee: np.ndarray) -> np.ndarray:
+    """Where the fan's key (two labelled dots) goes, (2, 3) [m]: right of everything the top-down
+    view shows, at its top, clear of the target's label."""
+    points = np.vstack([np.asarray(ee, dtype=float).reshape(-1, 3), result.rollout.ee, result.start[None],
+                        result.target[None], np.zeros((1, 3))])
+    points = points[np.all(np.isfinite(points), axis=1)]
+    low, high = points.min(axis=0), points.max(axis=0)
+    gap = 0.08 * max(float(np.max(high - low)), 0.2)
+    return np.array([[high[0] + 2 * gap, high[1], low[2]], [high[0] + 2 * gap, high[1] - 1.6 * gap, low[2]]])
 
 
 def _log_fan(rec, result: SearchResult, x: np.ndarray, ee: np.ndarray, steps: np.ndarray) -> None:
@@ -145,11 +156,7 @@ def _log_fan(rec, result: SearchResult, x: np.ndarray, ee: np.ndarray, steps: np
                      columns=rr.Points3D.columns(positions=ee.transpose(1, 0, 2).reshape(-1, 3),
                                                  colors=np.tile(colours, (len(steps), 1))).partition(
                          lengths=np.full(len(steps), K)))
-    # The key: beside the top-down view's data, top left, one labelled dot per colour.
-    points = np.vstack([ee.reshape(-1, 3), result.rollout.ee, result.target[None], np.zeros((1, 3))])
-    low, high = points.min(axis=0), points.max(axis=0)
-    gap = 0.07 * max(float(np.max(high - low)[()]), 0.2)
-    at = np.array([[low[0], high[1] + 2 * gap, low[2]], [low[0], high[1] + gap, low[2]]])
+    at = fan_key_positions(result, ee)
     rec.log("world/robust/key", rr.Points3D(at, colors=[_FAN_OK, _FAN_FAIL], radii=_ui(5.0), show_labels=True,
                                             labels=[f"perturbed: succeeds ({int(ok.sum())})",
                                                     f"perturbed: fails ({int(K - ok.sum())})"]), static=True)

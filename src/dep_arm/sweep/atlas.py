@@ -112,82 +112,19 @@ def summarise_atlas(parts: Path, resolution: float, tolerances=TOLERANCES) -> At
     return AtlasSummary(resolution, tuple(tolerances), starts, N, counts, len(starts))
 
 
-def _extent(N: int, res: float) -> list:
-    return [-(N + 0.5) * res, (N + 0.5) * res, -(N + 0.5) * res, (N + 0.5) * res]
-
-
-def _start_map(summary: AtlasSummary, key: str) -> np.ndarray:
-    side = 2 * summary.half_cells + 1
-    out = np.full((side, side), np.nan)  # NaN only in the figure: cells outside the reach space
-    for s in summary.starts:
-        value = s[key]
-        out[s["start_u"] + summary.half_cells, s["start_v"] + summary.half_cells] = np.nan if value is None else value
-    return out
-
-
 def plot_atlas(summary: AtlasSummary, path: Path) -> Path:
-    """Per start cell: coverage fraction at each ε (heat maps over start positions) and median steps."""
-    import matplotlib
+    """Per start cell: coverage fraction at each ε and the median fewest steps (atlas_figures)."""
+    from dep_arm.sweep.atlas_figures import coverage_figure
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    tols = summary.tolerances
-    fig, axes = plt.subplots(1, len(tols) + 1, figsize=(5.4 * (len(tols) + 1), 5), constrained_layout=True)
-    extent = _extent(summary.half_cells, summary.resolution)
-    for ax, tol in zip(axes, tols):
-        data = 100 * _start_map(summary, f"fraction_{tol}")
-        image = ax.imshow(data.T, origin="lower", extent=extent, cmap="magma", interpolation="nearest")
-        ax.set_title(f"reach space covered from each start [%], ε = {tol} m\n(min {np.nanmin(data):.1f} %, "
-                     f"mean {np.nanmean(data):.1f} %)", fontsize=10)
-        fig.colorbar(image, ax=ax, shrink=0.8)
-    data = _start_map(summary, f"median_steps_{tols[0]}")
-    image = axes[-1].imshow(data.T, origin="lower", extent=extent, cmap="viridis", interpolation="nearest")
-    axes[-1].set_title(f"median fewest DEP steps to a covered cell, ε = {tols[0]} m", fontsize=10)
-    fig.colorbar(image, ax=axes[-1], shrink=0.8)
-    for ax in axes:
-        ax.set_xlabel("start u [m]")
-        ax.set_ylabel("start v [m]")
-        ax.set_aspect("equal")
-    fig.suptitle(f"Reach-space atlas of the paper's arm: {summary.n_starts} start cells × the same target cells "
-                 f"({summary.resolution} m)")
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
+    coverage_figure(summary).savefig(path, dpi=90)
     return Path(path)
 
 
 def plot_blind_spots(summary: AtlasSummary, path: Path) -> Path:
-    """Per target cell and ε: the share of starts from which some C0 reaches it; blind spots (no start) red."""
-    import matplotlib
+    """Per target cell and ε: the share of starts from which some C0 reaches it (atlas_figures)."""
+    from dep_arm.sweep.atlas_figures import targets_figure
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    tols = summary.tolerances
-    fig, axes = plt.subplots(1, len(tols), figsize=(6 * len(tols), 5.2), constrained_layout=True)
-    extent = _extent(summary.half_cells, summary.resolution)
-    for ax, tol in zip(np.atleast_1d(axes), tols):
-        counts = summary.coverage_counts[tol]
-        share = np.where(counts >= 0, 100 * counts / max(1, summary.n_starts), np.nan)
-        # The scale starts at the least-covered cell, so that differences between cells show.
-        low = float(np.floor(np.nanmin(share))) if np.isfinite(share).any() else 0.0
-        image = ax.imshow(share.T, origin="lower", extent=extent, cmap="Greens", vmin=min(low, 99.0), vmax=100,
-                          interpolation="nearest")
-        blind = np.argwhere(counts == 0) - summary.half_cells
-        if len(blind):
-            ax.plot(blind[:, 0] * summary.resolution, blind[:, 1] * summary.resolution, "s", color="#d62728",
-                    markersize=4, label=f"blind spot: no start reaches it ({len(blind)})")
-            ax.legend(loc="lower left", fontsize=8)
-        ax.set_title(f"starts from which the target cell is covered [%], ε = {tol} m\n"
-                     f"{len(blind) or 'no'} blind spot{'' if len(blind) == 1 else 's'}, least-covered cell "
-                     f"{np.nanmin(share):.1f} % of starts", fontsize=10)
-        ax.set_xlabel("target u [m]")
-        ax.set_ylabel("target v [m]")
-        ax.set_aspect("equal")
-        fig.colorbar(image, ax=ax, shrink=0.8)
-    fig.suptitle(f"Blind spots common to all {summary.n_starts} starts ({summary.resolution} m cells)")
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
+    targets_figure(summary).savefig(path, dpi=90)
     return Path(path)
 
 
@@ -199,6 +136,7 @@ def write_atlas_files(summary: AtlasSummary, out: Path, extra: dict) -> list[str
 
     from dep_arm._files import atomic_write
     from dep_arm.strict_json import strict_json
+    from dep_arm.sweep.atlas_figures import TARGETS_CSV, write_targets_csv
 
     text = io.StringIO()
     writer = csv.DictWriter(text, fieldnames=list(summary.starts[0]))
@@ -206,7 +144,9 @@ def write_atlas_files(summary: AtlasSummary, out: Path, extra: dict) -> list[str
     writer.writerows({k: ("" if v is None else v) for k, v in row.items()} for row in summary.starts)
     files = [atomic_write(out / "atlas.csv", lambda tmp: tmp.write_text(text.getvalue())),
              atomic_write(out / "atlas-coverage.png", lambda tmp: plot_atlas(summary, tmp)),
-             atomic_write(out / "atlas-blind-spots.png", lambda tmp: plot_blind_spots(summary, tmp))]
+             atomic_write(out / "atlas-blind-spots.png", lambda tmp: plot_blind_spots(summary, tmp)),
+             # The per-target counts the second figure draws: it can be redrawn from the folder alone.
+             atomic_write(out / TARGETS_CSV, lambda tmp: write_targets_csv(summary, tmp))]
     # Names relative to the folder: the JSON names no machine (it is copied into docs/).
     body = strict_json({**summary.to_json(), **extra, "files": [f.name for f in files] + ["atlas.json"]}, indent=1)
     files.append(atomic_write(out / "atlas.json", lambda tmp: tmp.write_text(body + "\n")))
