@@ -5,6 +5,8 @@
 - attractors: ``results/fig2b-attractor-map.png`` and ``results/attractor-map-contrast.png`` (and the
   same in ``results/kappa2-tau10/``) from ``attractors.npz`` + ``attractors.json``;
 - body: ``results/body-modes.png`` from ``body.json`` + ``body.csv``;
+- coverage: ``results/coverage-map.png``, its one map computed again (seconds) and checked against
+  ``coverage.csv``;
 - atlas: ``atlas/atlas-coverage.png`` from ``atlas/atlas.csv``, and ``atlas/atlas-blind-spots.png`` when
   ``atlas/atlas-targets.csv`` (the per-target counts, written by ``dep-arm atlas`` since it exists) is there.
 """
@@ -48,7 +50,30 @@ def atlas() -> list[Path]:
     return files
 
 
-KINDS = {"attractors": attractors, "body": body, "atlas": atlas}
+def coverage() -> list[Path]:
+    """coverage-map.png: the study's map of its first start at ε = 0.01 m, computed again (one map,
+    seconds) and checked against coverage.csv before it is drawn."""
+    import csv
+
+    from dep_arm.coverage import coverage_map
+    from dep_arm.coverage.figures import plot_coverage
+    from dep_arm.kinematics import Arm, default_urdf_path
+    from dep_arm.params import DepParams
+
+    folder = DOCS / "results"
+    saved = json.loads((folder / "coverage.json").read_text())
+    with open(folder / "coverage.csv", newline="") as handle:
+        (row,) = [r for r in csv.DictReader(handle) if r["start_index"] == "0" and float(r["tolerance"]) == 0.01]
+    start = [float(row[k]) for k in ("start_x", "start_y", "start_z")]
+    cov = coverage_map(Arm.from_urdf(default_urdf_path()), start, DepParams(**saved["params"]),
+                       resolution=saved["resolution"], tolerance=0.01, steps=saved["rollout_steps"])
+    if int(cov.covered.sum()) != int(row["cells_covered"]):
+        raise SystemExit(f"coverage: the map covers {int(cov.covered.sum())} cells, coverage.csv says "
+                         f"{row['cells_covered']}; not redrawn")
+    return [plot_coverage(cov, folder / "coverage-map.png")]
+
+
+KINDS = {"attractors": attractors, "body": body, "atlas": atlas, "coverage": coverage}
 
 
 def main() -> None:

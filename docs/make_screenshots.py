@@ -49,18 +49,20 @@ KINDS["body"] = (["body", "--plane", BODY["plane"], "--kappa", f"{BODY['kappa']:
                   "--effort", f"{BODY['effort']:g}"],
                  "body.rrd")
 #: Kinds shown at a later moment than the one they open at, and that moment [s of their `time` timeline]:
-#: the body recording opens playing from 0, and its picture shows the push. The viewer under
-#: --screenshot-to shoots after 0.7 or 0.8 s of playback (measured, rerun 0.41; a blueprint cannot place
-#: the cursor), so the picture is of the same run recorded again with a faster playback speed, tried at
-#: each of those until the push's red arrow is on screen.
+#: the body recording opens playing at 1× from 0 (a blueprint cannot place rerun 0.41's cursor), and
+#: its picture shows the push. The viewer under --screenshot-to shoots after ~0.6–0.8 s of playback
+#: (measured; more under load), so the picture is of the same run recorded again playing fast enough
+#: to reach the push within ~0.35 s and then looping over SHOT_LOOP_S around SHOT_AT, where the push's
+#: arrow is drawn: any later moment of the shot shows it. Tried at each speed until the arrow is on screen.
 SHOT_AT = {"body": 15.3}
-VIEWER_SHOT_S = (0.7, 0.8, 0.75)
+SHOT_LOOP_S = (-0.3, 0.15)
+SHOT_SPEEDS = (45.0, 60.0, 30.0)
 
 
-def shot_recording(kind: str, work: Path, viewer_s: float) -> Path:
-    """``kind``'s run recorded again, playing at the speed that puts SHOT_AT[kind] on screen after
-    ``viewer_s`` of playback."""
+def shot_recording(kind: str, work: Path, speed: float) -> Path:
+    """``kind``'s run recorded again, playing at ``speed`` × and looping around SHOT_AT[kind]."""
     import rerun.blueprint as rrb
+    from rerun.blueprint.components import AbsoluteTimeRange
 
     from dep_arm.body import simulate
     from dep_arm.body.result import BodyOptions, Push
@@ -72,14 +74,10 @@ def shot_recording(kind: str, work: Path, viewer_s: float) -> Path:
     result = simulate(arm, _params(BODY["kappa"]),
                       BodyOptions(plane=BODY["plane"], seed=BODY["seed"], pushes=(Push(*BODY["push"]),),
                                   effort=BODY["effort"]))
-    from dep_arm.recording.body_layout import push_window
-    from rerun.blueprint.components import AbsoluteTimeRange
-
-    # The recording's own loop around the push, reached within the viewer's first second.
-    low, high = push_window(result)
+    low, high = (SHOT_AT[kind] + d for d in SHOT_LOOP_S)
     panel = rrb.TimePanel(timeline="time", state="collapsed", play_state="playing", loop_mode="selection",
                           time_selection=AbsoluteTimeRange(min=int(low * 1e9), max=int(high * 1e9)),
-                          playback_speed=SHOT_AT[kind] / viewer_s)
+                          playback_speed=speed)
     return record_body(result, work / f"{kind}-shot.rrd", arm, time_panel=panel)
 
 
@@ -95,8 +93,8 @@ def shows_push(png: Path) -> bool:
 
 
 def shoot_at(kind: str, work: Path, png: Path) -> None:
-    for viewer_s in VIEWER_SHOT_S:
-        screenshot(shot_recording(kind, work, viewer_s), png)
+    for speed in SHOT_SPEEDS:
+        screenshot(shot_recording(kind, work, speed), png)
         if shows_push(png):
             return
     raise SystemExit(f"{kind}: no picture showed the push at t = {SHOT_AT[kind]} s; see {png}")
@@ -130,7 +128,10 @@ def screenshot(rrd: Path, png: Path) -> None:
         print("note: xdotool not found; the screenshot may show a hover tooltip", file=sys.stderr)
     command = ["xvfb-run", "-a", "-s", f"-screen 0 {WINDOW[0]}x{WINDOW[1]}x24", "sh", "-c",
                park + 'exec "$@"', "sh", *viewer]
-    done = subprocess.run(command, capture_output=True, text=True, timeout=300)
+    for _ in range(3):  # under load Xvfb now and then is not up when the viewer connects: try again
+        done = subprocess.run(command, capture_output=True, text=True, timeout=300)
+        if done.returncode == 0 and raw.is_file():
+            break
     if done.returncode != 0 or not raw.is_file():
         raise SystemExit(f"the viewer made no screenshot of {rrd} ({done.returncode}):\n{done.stderr[-2000:]}")
     from PIL import Image

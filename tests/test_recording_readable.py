@@ -142,7 +142,8 @@ def test_the_target_label_sits_outwards_of_the_target_away_from_the_arm(urdf, tm
     at = np.array(chunk.to_record_batch().column("Points3D:positions").to_pylist()[0][0])
     target = result.target
     np.testing.assert_allclose(at - target, label_offset(target), atol=1e-6)
-    assert np.linalg.norm(at[:2]) == pytest.approx(np.linalg.norm(target[:2]) + 0.22, abs=1e-6)
+    outward = target[:2] / np.linalg.norm(target[:2])
+    assert (at[:2] - target[:2]) @ outward > 0.15 and at[1] - target[1] > 0.05  # away from the base, above
     # The target itself carries no label any more (its label covered the arm's tip at the hit).
     assert not list(RrdReader(out).stream().filter(content="/world/target", components="Points3D:labels"))
 

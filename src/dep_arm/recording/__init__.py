@@ -14,6 +14,7 @@ module              what
 :mod:`.files`       where a recording goes; written whole or not at all (:func:`write_recording`)
 :mod:`.readback`    :func:`read_summary`, :func:`check_recording`: complete? what is in it?
 :mod:`.style`       timelines, series aggregation and colours shared by all recordings
+:mod:`.readable`    y ranges the viewer labels, colour keys for titles, the drawn metre scales
 ==================  ==============================================================================
 
 Everything over time is sent as columns (``send_columns``), never one ``log`` call per step:
@@ -37,9 +38,14 @@ step of its timeline, so that is where the cursor stands on open)::
     world/ee/hit               end effector at the hit step (static), when there is one
     world/start                start position [m]
     world/target, …/tolerance  reach: the target and a ring of radius ε [m]
+    world/target/label, …/leader  its label, outwards of it (off the arm), and a line back to it
+    world/scale/grid, …/ticks  a light metre grid with labelled ticks under the path (top-down view)
+    world/robust/<j>, …/tips, …/key  --robust: perturbed rollout j (cyan: succeeds, red: fails), the
+                               K tips over `step`, a two-dot colour key
     world/circle, …/band       circle: the requested circle and the r ± √ε band [m]
     dep/x/path, dep/x/point    DEP-space path (x1, x2) (static) and the current point over `step`
     dep/x/start, dep/bounds    x0, and the square [-1, 1]² tanh lives in
+    dep/scale/grid, …/ticks    ticks at −1, −0.5, 0, 0.5, 1 (DEP units); dep/x/robust/<j> the fan
     dep/C/<ij>, dep/C_hat/<ij> C^t and Ĉ^t entries over `step`
     task/error, task/tolerance the task error over `step` (non-finite values skipped)
     joints/<joint>             joint angles over `step`, wrapped to (-π, π] [rad]

@@ -289,13 +289,14 @@ def _log_world(rec, result: SearchResult, shown: _Shown, focus: Focus) -> None:
                                                           radii=_ui(1.5), colors=[_TARGET]), static=True)
 
 
-def label_offset(point: np.ndarray, length: float = 0.22) -> np.ndarray:
+def label_offset(point: np.ndarray, length: float = 0.2, up: float = 0.08) -> np.ndarray:
     """Where a label of ``point`` goes, relative to it, (3,) [m]: ``length`` outwards from the base
-    in the x-y plane (straight up +y for a point over the base)."""
+    in the x-y plane (straight up +y for a point over the base), and ``up`` along +y, since rerun
+    draws a label's text under its point."""
     xy = np.asarray(point, dtype=float)[:2]
     size = float(np.linalg.norm(xy))
     direction = xy / size if size > 1e-6 else np.array([0.0, 1.0])
-    return np.array([direction[0], direction[1], 0.0]) * length
+    return np.array([direction[0] * length, direction[1] * length + up, 0.0])
 
 
 def _log_scales(rec, result: SearchResult, candidates, fan) -> None:
