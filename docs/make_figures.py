@@ -21,7 +21,7 @@ DOCS = Path(__file__).resolve().parent
 
 
 def attractors() -> list[Path]:
-    from dep_arm.experiments.attractor_figures import redraw
+    from dep_arm.experiments.attractor_files import redraw
 
     return [f for folder in (DOCS / "results", DOCS / "results" / "kappa2-tau10")
             if (folder / "attractors.npz").is_file() for f in redraw(folder)]
@@ -34,7 +34,8 @@ def body() -> list[Path]:
 
 
 def atlas() -> list[Path]:
-    from dep_arm.sweep.atlas_figures import TARGETS_CSV, coverage_figure, summary_from_files, targets_figure
+    from dep_arm.sweep.atlas_figures import TARGETS_CSV, coverage_figure, targets_figure
+    from dep_arm.sweep.atlas_files import summary_from_files
 
     folder = DOCS / "atlas"
     saved = json.loads((folder / "atlas.json").read_text())

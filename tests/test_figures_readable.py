@@ -102,7 +102,8 @@ def test_the_attractor_map_keys_its_kinds_apart_from_its_angles():
 
 
 def test_the_committed_attractor_maps_are_read_back_as_the_experiment_wrote_them():
-    from dep_arm.experiments.attractor_figures import attractor_map_figure, maps_from_files
+    from dep_arm.experiments.attractor_figures import attractor_map_figure
+    from dep_arm.experiments.attractor_files import maps_from_files
 
     maps = maps_from_files(DOCS / "results")  # checks each map's counts against attractors.json
     assert [m.variant for m in maps] == ["strict", "c-reset", "strict", "c-reset"]
@@ -183,7 +184,8 @@ def test_the_targets_figure_names_blind_spots_only_where_there_are_some(blind):
 def test_the_targets_csv_redraws_the_targets_figure_from_the_folder_alone(tmp_path):
     import csv
 
-    from dep_arm.sweep.atlas_figures import summary_from_files, write_targets_csv
+    from dep_arm.sweep.atlas_figures import write_targets_csv
+    from dep_arm.sweep.atlas_files import summary_from_files
 
     summary = small_summary(blind=True)
     write_targets_csv(summary, tmp_path / "atlas-targets.csv")
@@ -199,7 +201,8 @@ def test_the_targets_csv_redraws_the_targets_figure_from_the_folder_alone(tmp_pa
 
 
 def test_the_committed_atlas_csv_redraws_the_coverage_figure():
-    from dep_arm.sweep.atlas_figures import coverage_figure, summary_from_files
+    from dep_arm.sweep.atlas_figures import coverage_figure
+    from dep_arm.sweep.atlas_files import summary_from_files
 
     summary = summary_from_files(DOCS / "atlas", 0.05, (0.01, 0.02))
     assert summary.n_starts == 1255

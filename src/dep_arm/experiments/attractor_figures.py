@@ -1,5 +1,5 @@
-"""The attractor map's figure (paper Fig. 2B), built from maps in memory or from the committed
-``attractors.npz`` and ``attractors.json`` (no rollout re-run).
+"""The attractor map's figure (paper Fig. 2B), built from maps in memory (or, through
+:mod:`.attractor_files`, from the committed ``attractors.npz`` and ``attractors.json``).
 
 Two colour scales that never share a colour: per map, one panel of the attractor's kind
 (a categorical palette: zero matrix, period-2, rotation) and one of the rotation angle of Ĉ, drawn
@@ -10,14 +10,13 @@ was both "zero matrix" and rotation 0, cyan both period-2 and ±π).
 
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
 
-from dep_arm.experiments.attractor_labels import CLASS_NAMES, PERIOD2, ROTATION, ZERO
+from dep_arm.experiments.attractor_labels import PERIOD2, ROTATION, ZERO
 from dep_arm.experiments.plotting import figure, save
 
 if TYPE_CHECKING:
@@ -88,37 +87,3 @@ def _angle_cmap():
 
 def save_attractor_map(maps: list[AttractorMap], path: Path) -> Path:
     return save(attractor_map_figure(maps), path)
-
-
-def maps_from_files(folder: Path) -> list[AttractorMap]:
-    """The maps of ``folder``'s attractors.npz (labels, angles, C0, grid) with their parameters from
-    attractors.json, in the order the experiment ran them (strict, c-reset per C0)."""
-    from dep_arm.experiments.attractors import AttractorMap
-    from dep_arm.params import DepParams
-
-    folder = Path(folder)
-    trials = json.loads((folder / "attractors.json").read_text())["trials"]
-    arrays = np.load(folder / "attractors.npz")
-    maps = []
-    for i, trial in enumerate(trials):
-        key = f"{trial['variant']}_{i // 2}"
-        label = arrays[f"{key}_label"]
-        counts = {name: int((label == code).sum()) for code, name in CLASS_NAMES.items()}
-        if counts != trial["counts"]:
-            raise ValueError(f"{folder}/attractors.npz map {key} does not match attractors.json: {counts} "
-                             f"against {trial['counts']}")
-        x = arrays[f"{key}_x"]
-        maps.append(AttractorMap(variant=trial["variant"], params=DepParams(**trial["params"]),
-                                 C0=arrays[f"{key}_C0"], steps=trial["steps"], window=trial["window"], x1=x, x2=x,
-                                 label=label, angle=arrays[f"{key}_angle"].astype(float),
-                                 settled=np.ones_like(label, dtype=bool), elapsed_s=trial["elapsed_s"]))
-    return maps
-
-
-def redraw(folder: Path) -> list[Path]:
-    """fig2b-attractor-map.png (and attractor-map-contrast.png with four maps) from ``folder``'s files."""
-    maps = maps_from_files(folder)
-    files = [save_attractor_map(maps[:2], Path(folder) / "fig2b-attractor-map.png")]
-    if len(maps) > 2:
-        files.append(save_attractor_map(maps[2:], Path(folder) / "attractor-map-contrast.png"))
-    return files

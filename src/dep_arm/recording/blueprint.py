@@ -140,6 +140,17 @@ def _matrix_views(name: str, entity: str, values: np.ndarray, legend, whole):
                               axis_x=whole, axis_y=rrb.ScalarAxis(range=_range(values)))
 
 
+def fan_key_positions(result: SearchResult, ee: np.ndarray) -> np.ndarray:
+    """Where the fan's key (two labelled dots) goes, (2, 3) [m]: right of everything the top-down
+    view shows, at its top, clear of the target's label."""
+    points = np.vstack([np.asarray(ee, dtype=float).reshape(-1, 3), result.rollout.ee, result.start[None],
+                        result.target[None], np.zeros((1, 3))])
+    points = points[np.all(np.isfinite(points), axis=1)]
+    low, high = points.min(axis=0), points.max(axis=0)
+    gap = 0.08 * max(float(np.max(high - low)), 0.2)
+    return np.array([[high[0] + 2 * gap, high[1], low[2]], [high[0] + 2 * gap, high[1] - 1.6 * gap, low[2]]])
+
+
 def shown_points(result: SearchResult, candidates: Sequence[CandidatePath] | None = None, fan=None) -> np.ndarray:
     """Every point the top-down view must hold, (k, 3) [m]: the shown path, start, target (and
     circle), the arm's base, candidates' paths and the perturbed rollouts' paths."""
@@ -150,8 +161,6 @@ def shown_points(result: SearchResult, candidates: Sequence[CandidatePath] | Non
         parts += [result.target + ring, result.target - ring]
     parts += [np.asarray(c.ee, dtype=float) for c in candidates or []]
     if fan is not None:
-        from dep_arm.recording.search import fan_key_positions
-
         parts += [np.asarray(fan[1], dtype=float).reshape(-1, 3), fan_key_positions(result, fan[1])]
     points = np.vstack(parts)
     return points[np.all(np.isfinite(points), axis=1)]

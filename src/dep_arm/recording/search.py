@@ -11,7 +11,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from dep_arm.errors import RecordingError
-from dep_arm.recording.blueprint import build_blueprint, description, plot_key
+from dep_arm.recording.blueprint import build_blueprint, description, fan_key_positions, plot_key
 from dep_arm.recording.chart import chart_geometry, decades, log_chart
 from dep_arm.recording.files import prepare_path, write_recording
 from dep_arm.recording.focus import Focus, focus_of, headline
@@ -121,17 +121,6 @@ def fan_note(result: SearchResult, x: np.ndarray, ee: np.ndarray, steps: np.ndar
     else:
         line += f" Farthest from the solution's path: {spread:.3g} m by step {last}."
     return line
-
-
-def fan_key_positions(result: SearchResult, ee: np.ndarray) -> np.ndarray:
-    """Where the fan's key (two labelled dots) goes, (2, 3) [m]: right of everything the top-down
-    view shows, at its top, clear of the target's label."""
-    points = np.vstack([np.asarray(ee, dtype=float).reshape(-1, 3), result.rollout.ee, result.start[None],
-                        result.target[None], np.zeros((1, 3))])
-    points = points[np.all(np.isfinite(points), axis=1)]
-    low, high = points.min(axis=0), points.max(axis=0)
-    gap = 0.08 * max(float(np.max(high - low)), 0.2)
-    return np.array([[high[0] + 2 * gap, high[1], low[2]], [high[0] + 2 * gap, high[1] - 1.6 * gap, low[2]]])
 
 
 def _log_fan(rec, result: SearchResult, x: np.ndarray, ee: np.ndarray, steps: np.ndarray) -> None:
