@@ -151,11 +151,24 @@ def fan_key_positions(result: SearchResult, ee: np.ndarray) -> np.ndarray:
     return np.array([[high[0] + 2 * gap, high[1], low[2]], [high[0] + 2 * gap, high[1] - 1.6 * gap, low[2]]])
 
 
+def label_offset(point: np.ndarray, length: float = 0.2, up: float = 0.08) -> np.ndarray:
+    """Where a label of ``point`` goes, relative to it, (3,) [m]: ``length`` outwards from the base
+    in the x-y plane (straight up +y for a point over the base), and ``up`` along +y and 1.5 ``up``
+    along +z: rerun draws a label's text under its point, so the text clears the arm's last link
+    from above (top-down) and from the oblique arm view."""
+    xy = np.asarray(point, dtype=float)[:2]
+    size = float(np.linalg.norm(xy))
+    direction = xy / size if size > 1e-6 else np.array([0.0, 1.0])
+    return np.array([direction[0] * length, direction[1] * length + up, 1.5 * up])
+
+
 def shown_points(result: SearchResult, candidates: Sequence[CandidatePath] | None = None, fan=None) -> np.ndarray:
     """Every point the top-down view must hold, (k, 3) [m]: the shown path, start, target (and
     circle), the arm's base, candidates' paths and the perturbed rollouts' paths."""
     end = focus_end(result) + 1
     parts = [result.rollout.ee[:end], result.start[None], result.target[None], np.zeros((1, 3))]
+    if result.kind != "circle":  # the target's label, outwards of it
+        parts.append((result.target + label_offset(result.target))[None])
     if result.kind == "circle":
         ring = result.task.radius * np.eye(3)
         parts += [result.target + ring, result.target - ring]

@@ -11,7 +11,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from dep_arm.errors import RecordingError
-from dep_arm.recording.blueprint import build_blueprint, description, fan_key_positions, plot_key
+from dep_arm.recording.blueprint import build_blueprint, description, fan_key_positions, label_offset, plot_key
 from dep_arm.recording.chart import chart_geometry, decades, log_chart
 from dep_arm.recording.files import prepare_path, write_recording
 from dep_arm.recording.focus import Focus, focus_of, headline
@@ -238,14 +238,14 @@ def _log_world(rec, result: SearchResult, shown: _Shown, focus: Focus) -> None:
     # One label, on the target (or circle): the hit and best approach sit on it and their own labels
     # would overlap; the hit is drawn a little higher and smaller, so it shows on top of the target.
     above = np.array([1.0, 1.0, 1.3]) * lift
-    at = f"{focus.kind} at step {focus.step}{transient}"
+    at = f"{focus.kind}, step {focus.step}{transient}"
     if result.hit_step is not None:
         _lifted(rec, "world/ee/hit", above)
         rec.log("world/ee/hit", rr.Points3D([ee[result.hit_step]], radii=_ui(4.0), colors=[_HIT]), static=True)
     else:
         _lifted(rec, "world/best_approach", above)
         rec.log("world/best_approach", rr.Points3D([ee[focus.step]], radii=_ui(4.0), colors=[_BEST]), static=True)
-        at = f"{focus.kind} ({focus.error:.3g} {unit}) at step {focus.step}{transient}"
+        at = f"best {focus.error:.3g} {unit}, step {focus.step}{transient}"
     if result.kind == "circle":
         axis = np.asarray(result.task.axis_dir, dtype=float)
         axis = axis / np.linalg.norm(axis)
@@ -276,16 +276,6 @@ def _log_world(rec, result: SearchResult, shown: _Shown, focus: Focus) -> None:
                                                        colors=[_BAND]), static=True)
         rec.log("world/target/tolerance", rr.LineStrips3D([_ring(result.target, [0, 0, 1], result.tolerance)],
                                                           radii=_ui(1.5), colors=[_TARGET]), static=True)
-
-
-def label_offset(point: np.ndarray, length: float = 0.2, up: float = 0.08) -> np.ndarray:
-    """Where a label of ``point`` goes, relative to it, (3,) [m]: ``length`` outwards from the base
-    in the x-y plane (straight up +y for a point over the base), and ``up`` along +y, since rerun
-    draws a label's text under its point."""
-    xy = np.asarray(point, dtype=float)[:2]
-    size = float(np.linalg.norm(xy))
-    direction = xy / size if size > 1e-6 else np.array([0.0, 1.0])
-    return np.array([direction[0] * length, direction[1] * length + up, 0.0])
 
 
 def _log_scales(rec, result: SearchResult, candidates, fan) -> None:
