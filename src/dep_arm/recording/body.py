@@ -42,8 +42,9 @@ def record_body(result: BodyResult, path: Path | str, arm: Arm, time_panel=None)
         result: a finished body run (:func:`dep_arm.body.simulate`).
         path: where to write (``.rrd``); an existing file is replaced once the new one is complete.
         arm: the arm that was simulated (its URDF, joint names in trajectory column order, meshes).
-        time_panel: a ``rerun.blueprint.TimePanel`` in place of the default one (playing in a loop
-            from t = 0), e.g. to show a later moment in a picture.
+        time_panel: a ``rerun.blueprint.TimePanel`` in place of the default one (playing at 1× from
+            t = 0, looping around the first push once there: body_layout.body_time_panel), e.g. to
+            show a later moment in a picture.
 
     Raises:
         RecordingError: the path cannot be written, the URDF cannot be read by rerun, or the arm's
