@@ -136,7 +136,7 @@ def test_the_fragile_label_reaches_the_recording_s_headline(tmp_path):
 
     result = dep_arm.circle((0.3, 0.5), 0.6, record=tmp_path / "c.rrd")
     text = document(tmp_path / "c.rrd", "/headline")  # read back from the file
-    assert text == headline(result, focus_of(result))
+    assert text.startswith(headline(result, focus_of(result)))  # then the fan's note and the plots' colour key
     assert "**FRAGILE**" in text and "`--objective robust`" in text and "1/16 perturbed rollouts" in text
     reach = dep_arm.reach((0.6, 0.3), (-0.5, 0.5), record=tmp_path / "r.rrd")
     robust_text = document(tmp_path / "r.rrd", "/headline")

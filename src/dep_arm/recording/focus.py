@@ -106,7 +106,7 @@ def headline(result: SearchResult, focus: Focus) -> str:
         names = " + ".join(r["perturbation"]["names"])
         diverges = ("never leaves the 1e-3 band around it" if r["divergence_step"] is None
                     else f"leaves the 1e-3 band around it at step {r['divergence_step']} (median)")
-        lines.append(f"Robustness: {r['k']}/{r['K']} perturbed rollouts ({names}) succeed too (drawn faintly); "
+        lines.append(f"Robustness: {r['k']}/{r['K']} perturbed rollouts ({names}) succeed too (drawn cyan, the failing ones red); "
                      f"their DEP path {diverges}.")
         if result.fragile:  # fewer than all K: say so, and how to find one that survives them all
             lines.append(f"⚠ **FRAGILE**: fewer than all {r['K']} perturbed rollouts succeed, so this answer may be "

@@ -43,7 +43,8 @@ def record_search(
             as a point coloured by its best error, the NEAREST_MISSES closest misses as paths.
         package_dirs: folders that hold the packages of ``package://`` mesh URIs in the URDF.
         fan: with ``--robust``, the perturbed rollouts' paths (x (K, m, n), ee (K, m, 3) [m], the
-            steps of the rows (m,)), drawn faintly around the solution's and moving on its timeline.
+            steps of the rows (m,)), drawn around the solution's (cyan where they succeed, red where they fail) and
+            moving on its timeline.
 
     Raises:
         RecordingError: the path cannot be written, the URDF cannot be read by rerun, or
