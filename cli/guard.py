@@ -41,6 +41,8 @@ EXIT_SOFTWARE = 70
 EXIT_OUTPUT = 74
 EXIT_SIGINT = 130
 EXIT_SIGTERM = 143
+#: The first signal's exit code and last line.
+_SIGNAL_EXITS = {signal.SIGINT: (EXIT_SIGINT, "interrupted"), signal.SIGTERM: (EXIT_SIGTERM, "terminated")}
 
 
 class Terminated(BaseException):
@@ -48,7 +50,17 @@ class Terminated(BaseException):
 
 
 def _on_sigterm(signum, frame):
+    from dep_arm._interrupt import note_signal
+
+    note_signal(signum)
     raise Terminated()
+
+
+def _on_sigint(signum, frame):
+    from dep_arm._interrupt import note_signal
+
+    note_signal(signum)
+    raise KeyboardInterrupt
 
 
 def fail(message: str, code: int = EXIT_USAGE) -> typer.Exit:
@@ -109,6 +121,9 @@ class GuardedGroup(TyperGroup):
     """The root command group: runs a command and turns whatever happens into an exit code."""
 
     def main(self, args=None, prog_name=None, complete_var=None, standalone_mode=True, **extra):
+        # The command line itself (args from sys.argv), not an in-process call such as a test's CliRunner:
+        # after a signal it ends with os._exit.
+        whole_process = args is None and standalone_mode
         args = list(sys.argv[1:] if args is None else args)
         debug = "--debug" in args
         args = [a for a in args if a != "--debug"]
@@ -116,21 +131,37 @@ class GuardedGroup(TyperGroup):
             os.environ.setdefault("RUST_LOG", "off")
         else:  # the library's own switch: Ray's log lines reach the terminal (dep_arm.sweep.cluster)
             os.environ["DEP_ARM_DEBUG"] = "1"
-        code = self._run(args, prog_name, complete_var, debug, extra)
+        from dep_arm import _interrupt
+
+        if whole_process:
+            _interrupt.end_at_once_on_signal()
+        code = self._run(args, prog_name, complete_var, debug, extra, whole_process)
         if not standalone_mode:
             return code
-        if code in (EXIT_SIGINT, EXIT_SIGTERM):
-            from dep_arm._interrupt import workers_running
-
-            if workers_running():  # a kernel still computes in its worker: do not wait for it
-                sys.stderr.flush()
-                os._exit(code)
+        signum = _interrupt.first_signal() if whole_process else None
+        if signum in _SIGNAL_EXITS:  # the first signal decides the code, whatever its teardown raised after it
+            if code != _SIGNAL_EXITS[signum][0]:
+                _say(_SIGNAL_EXITS[signum][1])
+            code = _SIGNAL_EXITS[signum][0]
+        if code in (EXIT_SIGINT, EXIT_SIGTERM) and (whole_process or _interrupt.workers_running()):
+            # No orderly interpreter shutdown around a computing kernel or a sweep's Ray (0.3-0.4 s under
+            # load): every line and file is written by now; what the library left running is killed.
+            for stream in (sys.stdout, sys.stderr):
+                try:
+                    stream.flush()
+                except (OSError, ValueError, AttributeError):
+                    pass
+            _interrupt.end_process(code)
         sys.exit(code)
 
-    def _run(self, args, prog_name, complete_var, debug, extra) -> int:
-        previous = None
+    def _run(self, args, prog_name, complete_var, debug, extra, whole_process=False) -> int:
+        previous = previous_int = None
         try:
             previous = signal.signal(signal.SIGTERM, _on_sigterm)
+            # KeyboardInterrupt as Python's own handler raises it, the signal noted first; a SIGINT the
+            # parent ignores (a background job, nohup) stays ignored, as Python leaves it.
+            if whole_process and signal.getsignal(signal.SIGINT) is signal.default_int_handler:
+                previous_int = signal.signal(signal.SIGINT, _on_sigint)
         except ValueError:  # not the main thread (e.g. a test runner's worker): no handler
             pass
         try:
@@ -186,3 +217,5 @@ class GuardedGroup(TyperGroup):
         finally:
             if previous is not None:
                 signal.signal(signal.SIGTERM, previous)
+            if previous_int is not None:
+                signal.signal(signal.SIGINT, previous_int)

@@ -34,18 +34,29 @@ def _notice(line: str) -> None:
     typer.echo(line, err=True)
 
 
+def _summary(out: Path, manifest: dict | None) -> dict | None:
+    from dep_arm.sweep.summary import summarise
+
+    return None if manifest is None else summarise(out, manifest)
+
+
 def _report(outcome, out: Path, as_json: bool, extra: dict | None = None) -> None:
+    from dep_arm.sweep.store import SweepStore
+    from dep_arm.sweep.summary import summary_lines
+
+    summary = _summary(out, SweepStore(out).read_manifest())  # what the parts on disk hold, as `status` says
     if as_json:
         typer.echo(strict_json({"total": outcome.total, "done": outcome.done, "failed": outcome.failed,
                                 "pending": outcome.pending, "ran": outcome.ran, "wall_s": round(outcome.wall_s, 3),
                                 "cpus": outcome.cpus, "parts": str(out / "parts"),
-                                "failures": [{"task": k, "error": e} for k, e in outcome.failures], **(extra or {})}))
+                                "failures": [{"task": k, "error": e} for k, e in outcome.failures],
+                                "summary": summary, **(extra or {})}))
     else:
         typer.echo(f"sweep: {outcome.done}/{outcome.total} tasks done, {outcome.failed} failed "
                    f"({outcome.ran} run now in {outcome.wall_s:.1f} s on {outcome.cpus} CPUs); "
                    f"parts in {out / 'parts'}")
-        for key, error in outcome.failures:
-            typer.echo(f"  failed {key}: {error}")
+        for line in summary_lines(summary) if summary else ():
+            typer.echo(line)
     if outcome.failed:
         raise fail(f"{outcome.failed} of {outcome.total} tasks failed (dep-arm sweep status {out} lists them; "
                    "re-running the same command retries them)", EXIT_SOME_FAILED)
@@ -87,21 +98,26 @@ def sweep(
 def status(folder: Path, as_json: bool) -> None:
     from dep_arm.sweep.store import folder_status
 
+    from dep_arm.sweep.summary import first_line, summary_lines
+
     st = folder_status(folder)
     manifest, c, failed, damaged = st["manifest"], st["counts"], st["failed"], st["damaged"]
     kind = manifest["spec"]["kind"]
+    summary = _summary(folder, manifest)  # the verified parts only (folder_status checked each)
     if as_json:
         typer.echo(strict_json({**c, "total": len(manifest["tasks"]), "kind": kind,
                                 "damaged_parts": [{"task": k, "problem": p} for k, p in damaged],
                                 "failed_tasks": [{"task": k, "error": e.get("error"), "attempts": e.get("attempts")}
-                                                 for k, e in failed.items()]}))
+                                                 for k, e in failed.items()], "summary": summary}))
         return
     typer.echo(f"{folder}: {kind} sweep of {len(manifest['tasks'])} tasks: {c['done']} done, "
                f"{c['failed']} failed, {c['pending']} pending")
     for key, problem in damaged:
         typer.echo(f"  damaged part {key} ({problem}): re-running the sweep recomputes it")
+    for line in summary_lines({**summary, "failures": []}):
+        typer.echo(line)
     for key, entry in failed.items():
-        typer.echo(f"  failed {key} ({entry.get('attempts', 0)} attempts): {entry.get('error')}")
+        typer.echo(f"  failed {key} ({entry.get('attempts', 0)} attempts): {first_line(entry.get('error'))}")
 
 
 def atlas(

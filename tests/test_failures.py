@@ -158,28 +158,59 @@ def test_absurd_costs_are_refused_up_front_with_the_estimate(tmp_path, args, say
 # --------------------------------------------------------------------------- 3. signals
 
 
+def _default_signals() -> None:
+    """SIGINT as a terminal gives it: a test run started in the background (``pytest &``) has it ignored,
+    and a command that inherits that ignores Ctrl-C as Python does."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _start(*args, **kwargs):
     return subprocess.Popen([sys.executable, "-m", "dep_arm_cli", *map(str, args)], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, **kwargs)
+                            stderr=subprocess.PIPE, text=True, preexec_fn=_default_signals, **kwargs)
 
 
-@pytest.mark.parametrize("sig, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
-def test_a_signal_stops_a_long_search_within_a_second(sig, code):
+def _thread_names(pid: int) -> list[str]:
+    names = []
+    for tid in os.listdir(f"/proc/{pid}/task"):
+        try:
+            names.append(Path(f"/proc/{pid}/task/{tid}/comm").read_text().strip())
+        except OSError:  # the thread ended meanwhile
+            pass
+    return names
+
+
+def _wait_for_kernel_thread(proc, hang_guard_s: float = 300.0) -> None:
+    """Wait until the command computes in its kernel worker thread (named, as the OS shows it, by
+    dep_arm._interrupt): an observable event, whatever the load, instead of a guessed sleep."""
+    from dep_arm._interrupt import WORKER_NAME
+
+    deadline = time.monotonic() + hang_guard_s
+    while proc.poll() is None and time.monotonic() < deadline:
+        if WORKER_NAME in _thread_names(proc.pid):
+            return
+        time.sleep(0.02)
+    raise AssertionError(f"no {WORKER_NAME} thread within {hang_guard_s} s (exit {proc.poll()})")
+
+
+@pytest.mark.skipif(not Path("/proc/self/task").is_dir(), reason="finds the kernel thread in /proc (Linux)")
+@pytest.mark.parametrize("sig, code, last", [(signal.SIGINT, 130, "interrupted"), (signal.SIGTERM, 143, "terminated")])
+def test_a_signal_stops_a_long_search_at_once(sig, code, last):
     # A search that cannot end for hours: 1.6e7 candidates of 10^9 steps, a tolerance nothing meets.
     # (The paper's 4,096 no longer do: every DEP state repeats within those steps, and the not-found
-    # path is the compiled replay, so that search ends in about a second.)
+    # path is the compiled replay, so that search ends in about a second.) The signal is sent once the
+    # search computes in its worker (the start's IK first, its kernel compiled there on a cold cache,
+    # then the search); the exit must not wait for it. How fast it is, is bench/bench_sweep_stop.py's
+    # measure; here a hang-guard far below the search's hours and far above any load's delay.
     proc = _start("reach", *START, "--target", "-0.5,0.5", "--tolerance", "1e-12", "--steps", "1000000000",
                   "--sampler", "random", "--candidates", "16000000", "--no-record")
-    time.sleep(4.0)  # past the imports, inside the compile or the kernel
-    assert proc.poll() is None
-    t0 = time.perf_counter()
-    proc.send_signal(sig)
     try:
-        _, err = proc.communicate(timeout=10)
+        _wait_for_kernel_thread(proc)
+        proc.send_signal(sig)
+        _, err = proc.communicate(timeout=30)
     finally:
         proc.kill()
-    assert time.perf_counter() - t0 < 1.5
     assert proc.returncode == code and "Traceback" not in err
+    assert err.strip().splitlines()[-1] == last, err
 
 
 def _port_free(port: int) -> bool:
@@ -198,16 +229,16 @@ def test_stopping_view_web_stops_its_server_too(tmp_path):
     if not _port_free(9090):
         pytest.skip("port 9090 (rerun's web viewer) is taken on this machine")
     proc = _start("view", path, "--web")
-    deadline = time.monotonic() + 20
+    deadline = time.monotonic() + 120  # a hang-guard: the event waited for is the port taken
     while _port_free(9090) and time.monotonic() < deadline and proc.poll() is None:
         time.sleep(0.2)
     if _port_free(9090):
         proc.kill()
         pytest.skip(f"rerun's web viewer did not start here: {proc.communicate()[1][-300:]}")
     proc.send_signal(signal.SIGTERM)
-    proc.communicate(timeout=10)
+    proc.communicate(timeout=60)
     assert proc.returncode == 143
-    deadline = time.monotonic() + 5
+    deadline = time.monotonic() + 60  # a hang-guard: the event waited for is the port free again
     while not _port_free(9090) and time.monotonic() < deadline:
         time.sleep(0.1)
     assert _port_free(9090)  # the next `view --web` can start

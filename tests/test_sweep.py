@@ -2,10 +2,12 @@
 failing task is recorded without stopping the others."""
 
 import json
+import re
 import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import pyarrow as pa
 import pyarrow.dataset as ds
@@ -22,6 +24,7 @@ from dep_arm.sweep.store import SweepFolderError, SweepStore
 from dep_arm.sweep.kinds import run_tasks_here
 
 ray = pytest.importorskip("ray")
+REPO = Path(__file__).resolve().parents[1]
 
 COVERAGE = """kind = "coverage"
 [options]
@@ -242,12 +245,17 @@ INTERRUPTIBLE = ('kind = "coverage"\n[options]\nresolution = 0.1\ntolerances = [
 def interrupt(path, out, signum, code, *where):
     """Start dep-arm sweep, send ``signum`` once a part exists; check the exit and that only whole parts remain."""
     command = [sys.executable, "-m", "dep_arm_cli", "sweep", str(path), "--out", str(out), *where]
-    proc = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    deadline = time.monotonic() + 120
+    # SIGINT as a terminal gives it, also when the tests run in the background (which ignores it).
+    proc = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    deadline = time.monotonic() + 600  # a hang-guard: the event waited for is the first whole part
     while not SweepStore(out).done_keys() and proc.poll() is None and time.monotonic() < deadline:
         time.sleep(0.02)
+    if not SweepStore(out).done_keys():
+        proc.kill()
+        raise AssertionError(f"no part before the interrupt (exit {proc.poll()}): {proc.communicate()[1][-2000:]}")
     proc.send_signal(signum)
-    _, stderr = proc.communicate(timeout=60)
+    _, stderr = proc.communicate(timeout=120)
     assert proc.returncode == code, stderr
     assert "re-running the same command resumes" in stderr
     assert stderr.strip().splitlines()[-1] == ("interrupted" if signum == signal.SIGINT else "terminated"), stderr
@@ -271,7 +279,7 @@ def test_an_interrupted_sweep_resumes_to_the_one_shot_table_without_duplicates(t
     address = ray.get_runtime_context().gcs_address
     command, done = interrupt(path, out, signal.SIGINT, 130, "--address", address)
     tasks = expand_tasks(load_spec(path))
-    resumed = subprocess.run(command, capture_output=True, text=True, timeout=120)
+    resumed = subprocess.run(command, capture_output=True, text=True, timeout=600)
     assert resumed.returncode == 0, resumed.stderr
     assert f"{len(done)} already done, {len(tasks) - len(done)} to run" in resumed.stderr
     keys = sorted(t.key for t in tasks)
@@ -346,3 +354,179 @@ def test_every_cell_leaves_out_only_the_start_where_dep_cannot_move():
     # Outstretched along x (1, 0): the pose at the centre of both joints' ranges, x0 = 0, DEP's fixed point.
     assert [c for _, c in moving if c not in [c for _, c in still]] == [[4, 0]]
     assert len(moving) == len(still) + 1 and all(u * u + v * v <= 16 for _, (u, v) in moving)
+
+
+# --------------------------------------------------------------------------- summaries
+
+
+def _expected_summary(table, kind):
+    """The summary's numbers computed another way (pyarrow's group_by) from the one-process table."""
+    import pyarrow.compute as pc
+
+    if kind == "coverage":
+        t = table.append_column("hit", pc.cast(pc.is_valid(table["first_candidate"]), "int64"))
+        g = t.group_by("tolerance").aggregate([("hit", "sum"), ("hit", "count")]).sort_by("tolerance")
+        return [(r["tolerance"], r["hit_count"], r["hit_sum"]) for r in g.to_pylist()]
+    if kind in ("reach-protocol", "circle-protocol"):
+        return pc.sum(pc.cast(table["found"], "int64")).as_py()
+    return {name: {("none" if r[name] is None else r[name]): r["count"]
+                   for r in table.group_by(name).aggregate([(name, "count_all")])
+                   .rename_columns([name, "count"]).to_pylist()} for name in ("mode_end", "outcome")}
+
+
+@pytest.mark.parametrize("text", [COVERAGE, REACH, CIRCLE, BODY],
+                         ids=["coverage", "reach-protocol", "circle-protocol", "body"])
+def test_the_summary_counts_what_the_parts_hold(tmp_path, text):
+    from dep_arm.sweep.summary import summarise
+
+    spec = load_spec(write(tmp_path, text))
+    tasks = expand_tasks(spec)
+    run_sweep(spec, tmp_path / "out", workers=2)
+    summary = summarise(tmp_path / "out", SweepStore(tmp_path / "out").read_manifest())
+    table = run_tasks_here(sorted(tasks, key=lambda t: t.key))
+    assert (summary["kind"], summary["tasks_done"], summary["rows"]) == (spec.kind, len(tasks), table.num_rows)
+    expected = _expected_summary(table, spec.kind)
+    if spec.kind == "coverage":
+        assert [(t["tolerance"], t["cells"], t["covered"]) for t in summary["tolerances"]] == expected
+    elif spec.kind == "body":
+        assert summary["counts"] == expected
+    else:
+        assert (summary["trials"], summary["found"]) == (table.num_rows, expected)
+    assert summary["failures"] == []
+
+
+SUMMARY_LINE = re.compile(r"^summary \(coverage\): (\d+) tasks done, ([\d,]+) rows; (.*)$", re.M)
+EPS_PART = re.compile(r"ε = ([\d.]+) m: ([\d.]+) % of ([\d,]+) target cells covered")
+
+
+def _parsed_summary(text):
+    (done, rows, per), = SUMMARY_LINE.findall(text)
+    return int(done), int(rows.replace(",", "")), [(float(t), float(p), int(n.replace(",", "")))
+                                                   for t, p, n in EPS_PART.findall(per)]
+
+
+def test_a_run_and_sweep_status_end_with_the_same_summary_failures_by_their_first_line(tmp_path):
+    path = write(tmp_path, COVERAGE.replace("[0.2, -0.5]]", "[0.2, -0.5], [2.0, 0.0]]"))
+    out = tmp_path / "out"
+    result = CliRunner().invoke(app, ["sweep", str(path), "--out", str(out)])
+    assert result.exit_code == 1, result.output
+    tasks = [t for t in expand_tasks(load_spec(path)) if t.fields["start"][0] != 2.0]
+    table = run_tasks_here(sorted(tasks, key=lambda t: t.key))
+    expected = _expected_summary(table, "coverage")
+    done, rows, per = _parsed_summary(result.stdout)
+    assert (done, rows) == (4, table.num_rows)
+    assert [(t, n) for t, _, n in per] == [(t, n) for t, n, _ in expected]
+    assert [p for _, p, _ in per] == [round(100 * hit / n, 2) for _, n, hit in expected]
+    failed = [line for line in result.stdout.splitlines() if line.startswith("  failed ")]
+    assert len(failed) == 2 and all(line.endswith("is out of reach") or "out of reach" in line for line in failed)
+    status = CliRunner().invoke(app, ["sweep", "status", str(out)])
+    assert status.exit_code == 0 and _parsed_summary(status.stdout) == (done, rows, per)
+    as_json = json.loads(CliRunner().invoke(app, ["sweep", "status", str(out), "--json"]).stdout)["summary"]
+    again = json.loads(CliRunner().invoke(app, ["sweep", str(path), "--out", str(out), "--json"]).stdout)["summary"]
+    assert as_json["failures"] == again["failures"] and len(as_json["failures"]) == 2
+    assert all("\n" not in f["error"] and "out of reach" in f["error"] for f in as_json["failures"])
+    assert [(t["tolerance"], t["cells"], t["covered"]) for t in as_json["tolerances"]] == expected
+    assert as_json["tolerances"] == again["tolerances"] and as_json["rows"] == table.num_rows
+
+
+def _python_blocks(page):
+    return re.findall(r"```python\n(.*?)```", page.read_text(), re.S)
+
+
+def test_the_read_back_example_runs_with_pyarrow_alone_and_agrees_with_the_summary(tmp_path, monkeypatch):
+    import ast
+
+    from dep_arm.sweep.summary import summarise
+
+    (example,) = [b for b in _python_blocks(REPO / "docs" / "sweeps.md") if "results/atlas/parts" in b]
+    imported = {alias.name.split(".")[0] for node in ast.walk(ast.parse(example))
+                if isinstance(node, (ast.Import, ast.ImportFrom))
+                for alias in (node.names if isinstance(node, ast.Import) else [ast.alias(node.module)])}
+    assert imported <= {"pyarrow"} | set(sys.stdlib_module_names), imported  # what the extra installs
+    monkeypatch.chdir(tmp_path)
+    spec = load_spec(write(tmp_path, COVERAGE.replace("[0.05, 0.1]", "[0.01, 0.05]")))
+    run_sweep(spec, tmp_path / "results" / "atlas", workers=2)
+    namespace: dict = {}
+    exec(compile(example, "docs/sweeps.md", "exec"), namespace)
+    summary = summarise(tmp_path / "results" / "atlas", SweepStore(tmp_path / "results" / "atlas").read_manifest())
+    assert [(r["tolerance"], r["covered_mean"]) for r in namespace["per_tolerance"].to_pylist()] == [
+        (t["tolerance"], pytest.approx(t["fraction"], abs=1e-12)) for t in summary["tolerances"]]
+    per_start = namespace["per_start"]  # list starts have no cell: one group
+    assert per_start.column_names == ["start_u", "start_v", "covered_mean", "fastest_step_approximate_median"]
+    assert per_start.to_pylist()[0]["covered_mean"] == pytest.approx(summary["tolerances"][0]["fraction"], abs=1e-12)
+
+
+# --------------------------------------------------------------------------- the circle's motion floor
+
+
+def test_circle_protocol_passes_min_motion_through_as_dep_arm_circle_does(tmp_path):
+    from dep_arm.params import DepParams
+    from dep_arm.search.search import make_circle_task, search, start_pose
+    from dep_arm.sweep.tasks import _grid, load_arm
+
+    # A floor of 10 DEP units a step is above any step DEP takes: no window can count, nothing is found.
+    spec = load_spec(write(tmp_path, CIRCLE.replace('degenerate = ["miss", "hold"]', "min_motion = [0.0, 10.0]")))
+    tasks = expand_tasks(spec)
+    assert sorted({t.fields["min_motion"] for t in tasks}) == [0.0, 10.0]
+    table = run_tasks_here(tasks)
+    rows = iter(table.to_pylist())
+    arm = load_arm("paper")
+    for task in tasks:
+        f = task.fields
+        for _ in range(f["options"]["radii"]):  # each radius searched as `dep-arm circle --min-motion F` does
+            row = next(rows)
+            circle = make_circle_task(arm, start_pose(arm, f["start"]), row["radius"], f["omega"],
+                                      f["options"]["tolerance"], "miss", f["min_motion"])
+            direct = search(arm, circle, f["start"], DepParams(**f["params"]), steps=f["options"]["steps"],
+                            grid=_grid(arm, f))
+            assert row["min_motion"] == circle.driver.min_motion == f["min_motion"]
+            assert (row["found"], row["search_steps"]) == (direct.found, direct.search_steps if direct.found else None)
+            assert not (f["min_motion"] == 10.0 and row["found"])
+    floors = {m: [r["best_error"] for r in table.to_pylist() if r["min_motion"] == m] for m in (0.0, 10.0)}
+    assert floors[0.0] != floors[10.0]  # the floor reached the search
+
+
+@pytest.mark.parametrize("axes, says", [
+    ("min_motion = -1.0", "axes.min_motion = -1.0 is invalid: must be a finite step size ≥ 0"),
+    ('degenerate = "hold"\nmin_motion = 0.01', "axes.min_motion = 0.01 is invalid: applies to the miss rule only"),
+])
+def test_a_bad_min_motion_is_refused_naming_the_spec_key(tmp_path, axes, says):
+    spec_path = write(tmp_path, CIRCLE.replace('degenerate = ["miss", "hold"]', axes))
+    result = CliRunner().invoke(app, ["sweep", str(spec_path), "--out", str(tmp_path / "out")])
+    assert result.exit_code == 2 and says in result.output, result.output
+    assert not (tmp_path / "out").exists()
+
+
+# A teardown that fails after the signal (as Ray's core worker once did: "Tried to complete task that was
+# not pending"): the manifest write after a stop raises something no handler expects.
+_FAILING_TEARDOWN = """
+import sys
+from dep_arm.sweep import store
+
+write = store.SweepStore.write_manifest
+
+def write_then_crash(self, manifest):
+    write(self, manifest)
+    if manifest["runs"][-1].get("outcome") == "interrupted":
+        raise RuntimeError("Tried to complete task that was not pending")
+
+store.SweepStore.write_manifest = write_then_crash
+sys.argv = ["dep-arm", *sys.argv[1:]]
+from dep_arm_cli import main
+main()
+"""
+
+
+def test_a_crash_in_the_teardown_after_sigterm_does_not_change_the_exit_code(tmp_path):
+    path, out = write(tmp_path, INTERRUPTIBLE), tmp_path / "out"
+    command = [sys.executable, "-c", _FAILING_TEARDOWN, "sweep", str(path), "--out", str(out), "--address",
+               ray.get_runtime_context().gcs_address]
+    proc = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 600  # a hang-guard: the event waited for is the first whole part
+    while not SweepStore(out).done_keys() and proc.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.02)
+    assert SweepStore(out).done_keys(), proc.communicate()[1] if proc.poll() is not None else "no part"
+    proc.send_signal(signal.SIGTERM)
+    _, stderr = proc.communicate(timeout=120)
+    assert proc.returncode == 143, stderr
+    assert "re-running the same command resumes" in stderr and stderr.strip().splitlines()[-1] == "terminated"

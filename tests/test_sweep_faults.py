@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import os
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -91,9 +92,10 @@ def test_a_part_whose_bytes_changed_fails_its_checksum_and_sweep_status_says_so(
     assert "sha256" in store.check_part(tasks[1].key, json.loads(store.manifest_path.read_text())["tasks"][
         tasks[1].key])
     status = runner.invoke(app, ["sweep", "status", str(store.out), "--json"])
-    assert status.exit_code == 0
+    assert status.exit_code == 0, status.output
     out = json.loads(status.stdout)
     assert (out["done"], out["pending"]) == (3, 1) and out["damaged_parts"][0]["task"] == tasks[1].key
+    assert out["summary"]["tasks_done"] == 3  # the summary reads the whole parts only
 
 
 @pytest.mark.parametrize("damage", ["deleted", "garbage", "hand-edited", "not utf-8"])
@@ -327,7 +329,7 @@ import signal, sys, time
 from dep_arm import _interrupt
 def native_wait():
     print("started", flush=True)  # from the worker: the wait for it has begun
-    time.sleep(30)  # releases the GIL, as a nogil kernel does
+    time.sleep(600)  # releases the GIL, as a nogil kernel does (a daemon thread: the exit does not wait for it)
 try:
     _interrupt.interruptible(native_wait)
 except KeyboardInterrupt:
@@ -337,11 +339,12 @@ except KeyboardInterrupt:
 
 def test_a_kernel_still_computing_after_ctrl_c_is_known_to_be_running():
     # Python 3.11: a Thread.join interrupted by KeyboardInterrupt marks the thread stopped while it runs.
-    proc = subprocess.Popen([sys.executable, "-c", _JOIN], stdout=subprocess.PIPE, text=True)
+    proc = subprocess.Popen([sys.executable, "-c", _JOIN], stdout=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))  # as a terminal's
     try:
         assert proc.stdout.readline().strip() == "started"  # the observable event: then the wait begins
         proc.send_signal(2)
-        assert proc.communicate(timeout=20)[0].strip() == "running"
+        assert proc.communicate(timeout=120)[0].strip() == "running"  # a hang-guard
     finally:
         proc.kill()
 

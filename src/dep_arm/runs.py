@@ -110,7 +110,8 @@ def run_search(
                   valid="must be a whole number of steps ≥ 0 (0: off)")
     if record_candidates and not record:
         raise ParameterError("record_candidates", record_candidates, "adds to a recording; ask for one")
-    setup = check_search(arm, task, start, params, options, **search_options)
+    # In a worker too: the start's IK compiles its kernel on a cold cache (seconds in LLVM, where a signal waits).
+    setup = interruptible(check_search, arm, task, start, params, options, **search_options)
     index = None if atlas is None else _open_atlas(atlas, task, setup.options)
     record_path = _recording_path(record, task.name)
     engine = setup.options.engine

@@ -6,8 +6,10 @@ place (a task's threads against the largest node's CPUs, ``--workers`` against t
 may use), so that a task Ray could never schedule is refused instead of waiting forever with 0 done.
 Ray's own log lines (its C++ core's retries, its start-up notes) go to a scratch file, not to the
 terminal, unless ``DEP_ARM_DEBUG`` is set (the CLI's ``--debug``). A sweep stopped by a signal takes
-its local Ray down at once (:func:`fast_shutdown`) instead of Ray's own graceful stop (2 s and
-more on a loaded machine).
+its local Ray down at once instead of Ray's own graceful stop (2 s and more on a loaded machine): in
+a process that ends at once (the CLI) every process it started is SIGKILLed right before its exit
+(:func:`kill_local_ray`); elsewhere the driver disconnects and the processes are killed
+(:func:`fast_shutdown`).
 """
 
 from __future__ import annotations
@@ -182,3 +184,47 @@ def fast_shutdown(ray) -> None:
     except Exception:  # no node of its own here (a joined cluster), or another Ray's internals
         pass
     ray.shutdown()
+
+
+def _descendants(root: int) -> list[tuple[int, int]]:
+    """(depth, pid) of every live process below ``root``, from /proc (Linux); [] where there is none."""
+    children: dict[int, list[int]] = {}
+    try:
+        names = os.listdir("/proc")
+    except OSError:
+        return []
+    for name in names:
+        if not name.isdigit():
+            continue
+        try:
+            with open(f"/proc/{name}/stat", "rb") as f:
+                stat = f.read()
+        except OSError:  # ended meanwhile
+            continue
+        fields = stat[stat.rfind(b")") + 2:].split()  # after "pid (comm) ": state, ppid, ...
+        if fields and fields[0] != b"Z":
+            children.setdefault(int(fields[1]), []).append(int(name))
+    out, level = [], [root]
+    for depth in range(1, 64):
+        level = [c for p in level for c in children.get(p, [])]
+        if not level:
+            break
+        out += [(depth, pid) for pid in level]
+    return out
+
+
+def kill_local_ray() -> None:
+    """SIGKILL every process this one started (its local Ray: GCS, raylet, agents, workers), the deepest
+    first, so that the raylet and GCS, whose end Ray's core worker in this process watches, go last;
+    nothing waits. Ray's agents would otherwise outlive the sweep (measured: ≥ 60 s, retrying a dead
+    GCS). Without /proc, Ray's own list of its processes."""
+    found = sorted(_descendants(os.getpid()), reverse=True)
+    if not found:
+        with contextlib.suppress(Exception):
+            import ray
+
+            ray._private.worker._global_node.kill_all_processes(check_alive=False, allow_graceful=False, wait=False)
+        return
+    for _, pid in found:
+        with contextlib.suppress(OSError):
+            os.kill(pid, signal.SIGKILL)

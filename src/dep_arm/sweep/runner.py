@@ -6,10 +6,16 @@ shared file system, and a part is written by one process, whole or not at all. A
 recorded as failed with its message: a dep_arm error (bad input for that task, e.g. a start out of
 reach) is deterministic and is not retried; any other exception is retried up to ``retries`` times;
 a worker lost (killed, out of memory) is retried by Ray (``max_retries``). The other tasks go on.
-On SIGINT or SIGTERM the tasks in flight are cancelled, the manifest is written, a local Ray is
-killed (:func:`.cluster.fast_shutdown`, not its graceful stop) and the exception goes on to the CLI
-(exit 130 / 143, the process ending at once): only complete parts exist, and re-running the same
-command resumes. Each task's numba kernels run on as many threads as the CPUs Ray gives it.
+On SIGINT or SIGTERM the driver stops within :data:`WAIT_S`, never waiting on a computing task: the
+manifest is written, the line saying how many tasks are done and that re-running the same command
+resumes is printed, and the exception goes on to the CLI (exit 130 / 143), which ends the process at
+once; only then are the processes of a local Ray SIGKILLed (:func:`.cluster.kill_local_ray`), and a
+cluster drops a driver gone. No Ray call is made after the signal in that case: Ray's orderly
+shutdown took most of a stop (0.2-0.5 s), and cancelling tasks while they finished once crashed its
+core worker ("Tried to complete task that was not pending", exit 1 instead of 143). A caller whose
+process lives on (Python, a notebook) gets the tasks cancelled and Ray stopped
+(:func:`.cluster.fast_shutdown`). Only complete parts exist. Each task's numba kernels run on as many
+threads as the CPUs Ray gives it.
 
 Before any of that, in this order, nothing created yet: the spec's cost is estimated and capped
 (:mod:`.cost`), its tasks expanded and checked as the commands check them, the request checked
@@ -39,8 +45,8 @@ MANIFEST_EVERY_S = 5.0
 INSTALL_HINT = "pip install 'dep_arm[distributed]'"
 
 
-#: Seconds the driver waits for a finished task before it looks at the signals again.
-WAIT_S = 0.25
+#: Seconds the driver waits for a finished task before it looks at the signals again (a stop's delay).
+WAIT_S = 0.1
 
 
 class _Stop(BaseException):
@@ -62,7 +68,14 @@ class _DeferredSignals:
         self.previous = {}
         if threading.current_thread() is threading.main_thread():
             for signum in (signal.SIGINT, signal.SIGTERM):
-                self.previous[signum] = signal.signal(signum, lambda number, frame: self.received.append(number))
+                if signal.getsignal(signum) is not signal.SIG_IGN:  # an ignored signal stays ignored
+                    self.previous[signum] = signal.signal(signum, self._note)
+
+    def _note(self, number, frame) -> None:
+        from dep_arm._interrupt import note_signal
+
+        note_signal(number)  # the first signal decides the exit code (dep_arm._interrupt)
+        self.received.append(number)
 
     def check(self) -> None:
         if self.received:
@@ -187,8 +200,19 @@ def run_sweep(spec, out: Path | str, *, address: str | None = None, workers: int
             store, manifest = _open(out, spec, tasks, notice)
         return _run(store, manifest, tasks, ray, address, cpus, threads, retries, bar, notice, ensure_out)
     except BaseException as error:
-        if ray is not None and owned:
-            _stop_ray(ray, interrupted=not isinstance(error, Exception))
+        from dep_arm._interrupt import abandon_process, ends_at_once, first_signal
+
+        # A signal stopped it, also when what ran after the signal raised something else.
+        interrupted = not isinstance(error, Exception) or first_signal() is not None
+        if interrupted and ends_at_once() and (own_ray or owned):
+            # The process ends now (the CLI): its exit kills the local Ray's processes, after every line.
+            abandon_process(kill=cluster.kill_local_ray if own_ray else None)
+            ray = None
+        elif ray is not None and owned:
+            try:
+                _stop_ray(ray, interrupted)
+            except Exception:  # Ray's teardown failing changes nothing about why the sweep stopped
+                pass
             ray = None
         raise
     finally:
@@ -206,15 +230,14 @@ def _open(out, spec, tasks, notice):
 
 
 def _stop_ray(ray, interrupted: bool) -> None:
-    """Ray's shutdown: the driver disconnected first, then Ray's processes stopped; after a signal they are
-    killed at once instead of Ray's graceful stop (2 s and more under load; :func:`.cluster.fast_shutdown`)."""
-    from dep_arm._interrupt import abandon_process
+    """Ray's shutdown in a process that lives on: the driver disconnected first, then Ray's processes
+    stopped; after a signal they are killed at once instead of Ray's graceful stop (2 s and more under
+    load; :func:`.cluster.fast_shutdown`)."""
     from dep_arm.sweep.cluster import fast_shutdown, quiet_stderr
 
     with quiet_stderr():
         if interrupted:
             fast_shutdown(ray)
-            abandon_process()  # the CLI then ends with os._exit, skipping the interpreter's slow teardown
         else:
             ray.shutdown()
 
@@ -281,6 +304,11 @@ def _run(store, manifest, tasks, ray, address, cpus, threads, retries, bar, noti
             store.write_manifest(manifest)
         except DepArmError:  # a full disk: the parts are the truth, and the error that stopped the run goes on
             pass
+        finally:
+            if run.get("outcome") != "complete":  # said once the manifest is on disk (or could not be)
+                c = counts(manifest)
+                notice(f"sweep: stopped with {c['done']} of {len(tasks)} tasks done ({run.get('lost_in_flight', 0)} "
+                       "in flight lost); re-running the same command resumes")
     return _finish(store, manifest, tasks, failures, notice, run, cpus, t0)
 
 
@@ -340,16 +368,17 @@ def _run_on_ray(ray, todo, entries, store, manifest, address, cpus, threads, ret
                 last_manifest = time.monotonic()
         run.update(outcome="complete")
     except BaseException:
-        for ref, task in inflight.items():
+        from dep_arm._interrupt import ends_at_once
+
+        for task in inflight.values():
             entries[task.key].update(status="pending")
-            try:
-                ray.cancel(ref, force=True)
-            except Exception:  # already finished or its worker gone: nothing to stop
-                pass
-        c = counts(manifest)
-        run.update(outcome="interrupted")
-        notice(f"sweep: stopped with {c['done']} of {len(entries)} tasks done ({len(inflight)} in flight lost); "
-               "re-running the same command resumes")
+        run.update(outcome="interrupted", lost_in_flight=len(inflight))
+        if not ends_at_once():  # a process that lives on frees the CPUs now; one that ends leaves it to its exit
+            for ref in inflight:
+                try:
+                    ray.cancel(ref, force=True)
+                except Exception:  # already finished or its worker gone: nothing to stop
+                    pass
         raise
     finally:
         for entry in entries.values():

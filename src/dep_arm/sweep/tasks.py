@@ -127,7 +127,8 @@ def _grid(arm, fields: dict):
 _SPEC_KEYS = {"steps": "options.steps", "resolution": "options.resolution", "tolerance": "options.tolerance",
               "grid size": "options.grid_size", "grid range": "options.grid_low", "grid low": "options.grid_low",
               "grid high": "options.grid_high", "sampler": "options.sampler", "seed": "axes.seed",
-              "omega": "axes.omega", "degenerate": "axes.degenerate", "coverage": "axes.arm", "circle": "axes.arm",
+              "omega": "axes.omega", "degenerate": "axes.degenerate", "min_motion": "axes.min_motion",
+              "coverage": "axes.arm", "circle": "axes.arm",
               "grid.n": "axes.arm"}
 
 
@@ -161,7 +162,7 @@ def check_search_task(arm, fields: dict) -> None:
         if "omega" in fields:
             from dep_arm.drivers import CircleDriver
 
-            driver = CircleDriver(fields["omega"], fields["degenerate"])
+            driver = CircleDriver(fields["omega"], fields["degenerate"], fields["min_motion"])
             if o["steps"] < driver.rotation_steps:
                 raise ParameterError("steps", o["steps"], f"is shorter than one rotation of the circle (T = "
                                      f"{driver.rotation_steps} steps at omega = {driver.omega:g} rad/step), so no "
@@ -267,10 +268,12 @@ def run_circle_protocol(fields: dict) -> dict:
     q_start = start_pose(arm, fields["start"])
     rows = []
     for j, radius in enumerate(radii):
-        task = make_circle_task(arm, q_start, float(radius), fields["omega"], o["tolerance"], fields["degenerate"])
+        task = make_circle_task(arm, q_start, float(radius), fields["omega"], o["tolerance"], fields["degenerate"],
+                                fields["min_motion"])
         result = search(arm, task, fields["start"], DepParams(**fields["params"]), steps=o["steps"], grid=grid)
         rows.append({**base, "radius_index": j, "radius": float(radius), "omega": fields["omega"],
-                     "degenerate": fields["degenerate"], "tolerance": o["tolerance"], **_search_columns(result)})
+                     "degenerate": fields["degenerate"], "min_motion": fields["min_motion"],
+                     "tolerance": o["tolerance"], **_search_columns(result)})
     return typed_columns(rows, CIRCLE_PROTOCOL)
 
 
@@ -303,7 +306,9 @@ CIRCLE_PROTOCOL = Kind(
     options={"tolerance": (paper.TOLERANCE, check_positive), "radii": (5, check_count), "starts": (5, check_count),
              **_SEARCH_OPTIONS},
     axes={**COMMON_AXES, "omega": (paper.OMEGA, check_positive),
-          "degenerate": ("miss", choice("miss", "hold"))}, check_task=check_search_task,
+          "degenerate": ("miss", choice("miss", "hold")),
+          # The miss rule's motion floor F [DEP units/step], as dep-arm circle --min-motion (0: the paper's rule).
+          "min_motion": (0.0, check_finite)}, check_task=check_search_task,
     columns={"radius_index": "int64", "radius": "float64", "omega": "float64", "degenerate": "string",
-             "tolerance": "float64", **_OUTCOME},
+             "min_motion": "float64", "tolerance": "float64", **_OUTCOME},
     own_starts=True, protocol_starts=("starts", 3))
