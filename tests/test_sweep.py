@@ -101,6 +101,7 @@ def test_a_sweep_table_equals_the_same_tasks_run_in_one_process_row_for_row(tmp_
     assert table_by_key(tmp_path / "out", keys).equals(reference)
     # The folder opens as one table, as polars or duckdb open it.
     assert ds.dataset(tmp_path / "out" / "parts").to_table().num_rows == reference.num_rows
+    check_summary(tmp_path / "out", spec, tasks, reference)  # and its summary counts what it holds
 
 
 def test_resuming_a_finished_sweep_runs_nothing_and_a_changed_spec_is_refused_with_what_changed(tmp_path):
@@ -242,6 +243,20 @@ INTERRUPTIBLE = ('kind = "coverage"\n[options]\nresolution = 0.1\ntolerances = [
                  "[axes]\nkappa = [2.0, 2.5]\n[starts]\nrandom = 20\nseed = 1\n")
 
 
+def _alive(pid: int) -> bool:
+    """Whether process ``pid`` runs (a zombie does not)."""
+    try:
+        return Path(f"/proc/{pid}/stat").read_bytes().rsplit(b")", 1)[1].split()[0] != b"Z"
+    except (OSError, IndexError):
+        return False
+
+
+def _processes_below(root: int) -> list[int]:
+    from dep_arm.sweep.cluster import _descendants
+
+    return [pid for _, pid in _descendants(root)]
+
+
 def interrupt(path, out, signum, code, *where):
     """Start dep-arm sweep, send ``signum`` once a part exists; check the exit and that only whole parts remain."""
     command = [sys.executable, "-m", "dep_arm_cli", "sweep", str(path), "--out", str(out), *where]
@@ -254,9 +269,14 @@ def interrupt(path, out, signum, code, *where):
     if not SweepStore(out).done_keys():
         proc.kill()
         raise AssertionError(f"no part before the interrupt (exit {proc.poll()}): {proc.communicate()[1][-2000:]}")
+    below = _processes_below(proc.pid)  # its local Ray's GCS, raylet, agents and workers; none when joined
     proc.send_signal(signum)
     _, stderr = proc.communicate(timeout=120)
     assert proc.returncode == code, stderr
+    deadline = time.monotonic() + 60  # a hang-guard: the event waited for is every one of them gone
+    while [p for p in below if _alive(p)] and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert not [p for p in below if _alive(p)], "processes of the sweep outlived it"
     assert "re-running the same command resumes" in stderr
     assert stderr.strip().splitlines()[-1] == ("interrupted" if signum == signal.SIGINT else "terminated"), stderr
     done = SweepStore(out).done_keys()
@@ -369,21 +389,16 @@ def _expected_summary(table, kind):
         return [(r["tolerance"], r["hit_count"], r["hit_sum"]) for r in g.to_pylist()]
     if kind in ("reach-protocol", "circle-protocol"):
         return pc.sum(pc.cast(table["found"], "int64")).as_py()
-    return {name: {("none" if r[name] is None else r[name]): r["count"]
-                   for r in table.group_by(name).aggregate([(name, "count_all")])
-                   .rename_columns([name, "count"]).to_pylist()} for name in ("mode_end", "outcome")}
+    return {name: {("none" if r[name] is None else r[name]): r["count_all"]
+                   for r in table.group_by(name).aggregate([([], "count_all")]).to_pylist()}
+            for name in ("mode_end", "outcome")}
 
 
-@pytest.mark.parametrize("text", [COVERAGE, REACH, CIRCLE, BODY],
-                         ids=["coverage", "reach-protocol", "circle-protocol", "body"])
-def test_the_summary_counts_what_the_parts_hold(tmp_path, text):
+def check_summary(folder, spec, tasks, table):
+    """The folder's summary holds the counts of the one-process ``table``, computed another way."""
     from dep_arm.sweep.summary import summarise
 
-    spec = load_spec(write(tmp_path, text))
-    tasks = expand_tasks(spec)
-    run_sweep(spec, tmp_path / "out", workers=2)
-    summary = summarise(tmp_path / "out", SweepStore(tmp_path / "out").read_manifest())
-    table = run_tasks_here(sorted(tasks, key=lambda t: t.key))
+    summary = summarise(folder, SweepStore(folder).read_manifest())
     assert (summary["kind"], summary["tasks_done"], summary["rows"]) == (spec.kind, len(tasks), table.num_rows)
     expected = _expected_summary(table, spec.kind)
     if spec.kind == "coverage":
@@ -392,7 +407,7 @@ def test_the_summary_counts_what_the_parts_hold(tmp_path, text):
         assert summary["counts"] == expected
     else:
         assert (summary["trials"], summary["found"]) == (table.num_rows, expected)
-    assert summary["failures"] == []
+    assert summary["failures"] == [] and summary["parts_without_columns"] == 0
 
 
 SUMMARY_LINE = re.compile(r"^summary \(coverage\): (\d+) tasks done, ([\d,]+) rows; (.*)$", re.M)
