@@ -146,6 +146,9 @@ class GuardedGroup(TyperGroup):
         if code in (EXIT_SIGINT, EXIT_SIGTERM) and (whole_process or _interrupt.workers_running()):
             # No orderly interpreter shutdown around a computing kernel or a sweep's Ray (0.3-0.4 s under
             # load): every line and file is written by now; what the library left running is killed.
+            if whole_process:  # a second Ctrl-C now would only print a traceback: the exit is decided
+                for number in (signal.SIGINT, signal.SIGTERM):
+                    signal.signal(number, signal.SIG_IGN)
             for stream in (sys.stdout, sys.stderr):
                 try:
                     stream.flush()
