@@ -160,35 +160,43 @@ def _is_length(value) -> bool:
     return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value) and value > 0
 
 
-def coverage_maps(
-    arm: Arm,
-    start,
-    params: DepParams | None = None,
-    *,
-    resolution: float = 0.02,
-    tolerances=(0.01,),
-    steps: int = DEFAULT_STEPS,
-    grid=None,
-    engine: str = "simd",
-    chunk_size: int = CHUNK,
-    keep: int = 0,
-) -> list[CoverageMap]:
-    """:func:`coverage_map` at every tolerance of ``tolerances`` [m] from one pass of rollouts (the
-    same maps as one call per tolerance, tested); one map per tolerance, in the order given."""
+@dataclass(frozen=True)
+class CoverageSetup:
+    """What a coverage kernel call needs besides the candidates, checked (:func:`coverage_setup`).
+
+    Attributes:
+        start: the start position [m], (3,); x0: DEP's initial input there (the start pose by IK);
+        joints: the arm's joint ranges; origin, e_u, e_v: the map's centre and in-plane axes, (3,);
+        half_cells: N (cells −N … N per axis); tolerances: [m], in the order given; grid: the C0
+        candidates; params, steps [steps], resolution [m], keep: as given.
+    """
+
+    start: np.ndarray
+    x0: np.ndarray
+    joints: JointRange
+    origin: np.ndarray
+    e_u: np.ndarray
+    e_v: np.ndarray
+    half_cells: int
+    tolerances: tuple
+    grid: Grid
+    params: DepParams
+    steps: int
+    resolution: float
+    keep: int
+
+
+def coverage_setup(arm: Arm, start, params: DepParams | None = None, *, resolution: float = 0.02,
+                   tolerances=(0.01,), steps: int = DEFAULT_STEPS, grid=None, chunk_size: int = CHUNK,
+                   keep: int = 0) -> CoverageSetup:
+    """The checks of :func:`coverage_maps` (each bad value a ParameterError naming it) and the start's
+    IK: everything a kernel call takes but the candidates."""
     import numba
 
-    from dep_arm._interrupt import interruptible
     from dep_arm.search.samplers import make_sampler
     from dep_arm.search.search import check_chunk_size, check_moving_start, check_steps, start_pose
     from dep_arm.tasks import as_point
 
-    if engine == "simd":
-        from dep_arm.engine.simd.coverage import NEVER, coverage_kernel_multi, merge_kept
-    elif engine == "scalar":
-        from dep_arm.engine.scalar_coverage import NEVER, coverage_kernel_multi
-        from dep_arm.engine.simd.coverage import merge_kept
-    else:
-        raise ParameterError("engine", engine, "must be one of simd, scalar")
     params = params or DepParams()
     if not _is_length(resolution):
         raise ParameterError("resolution", resolution, "must be a finite length > 0 [m]")
@@ -222,14 +230,48 @@ def coverage_maps(
     jr = JointRange.of(arm)
     x0 = ReachDriver().initial_input(q_start, jr)
     check_moving_start(x0, params, start)
-    origin = arm.base_axis[0]
     e_u, e_v = _plane_axes(arm.plane[1])
-    tols = [float(t) for t in tolerances]
+    return CoverageSetup(start=start, x0=x0, joints=jr, origin=arm.base_axis[0], e_u=e_u, e_v=e_v, half_cells=N,
+                         tolerances=tuple(float(t) for t in tolerances), grid=grid, params=params, steps=int(steps),
+                         resolution=float(resolution), keep=keep)
+
+
+def coverage_maps(
+    arm: Arm,
+    start,
+    params: DepParams | None = None,
+    *,
+    resolution: float = 0.02,
+    tolerances=(0.01,),
+    steps: int = DEFAULT_STEPS,
+    grid=None,
+    engine: str = "simd",
+    chunk_size: int = CHUNK,
+    keep: int = 0,
+) -> list[CoverageMap]:
+    """:func:`coverage_map` at every tolerance of ``tolerances`` [m] from one pass of rollouts (the
+    same maps as one call per tolerance, tested); one map per tolerance, in the order given."""
+    import numba
+
+    from dep_arm._interrupt import interruptible
+
+    if engine == "simd":
+        from dep_arm.engine.simd.coverage import NEVER, coverage_kernel_multi, merge_kept
+    elif engine == "scalar":
+        from dep_arm.engine.scalar_coverage import NEVER, coverage_kernel_multi
+        from dep_arm.engine.simd.coverage import merge_kept
+    else:
+        raise ParameterError("engine", engine, "must be one of simd, scalar")
+    setup = coverage_setup(arm, start, params, resolution=resolution, tolerances=tolerances, steps=steps, grid=grid,
+                           chunk_size=chunk_size, keep=keep)
+    params, grid, keep, N, tols = setup.params, setup.grid, setup.keep, setup.half_cells, list(setup.tolerances)
+    r_min, r_max = arm.reach_range
 
     def run(C0s, rollout_steps):
         return interruptible(
-            coverage_kernel_multi, np.ascontiguousarray(C0s), x0, params, int(rollout_steps), jr, arm.chain, origin,
-            e_u, e_v, float(resolution), N, tols, numba.get_num_threads(), keep=keep)
+            coverage_kernel_multi, np.ascontiguousarray(C0s), setup.x0, params, int(rollout_steps), setup.joints,
+            arm.chain, setup.origin, setup.e_u, setup.e_v, setup.resolution, N, tols, numba.get_num_threads(),
+            keep=keep)
 
     run(grid.candidates(0, 1), 1)  # compile or load the kernel before the clock starts
     t0 = time.perf_counter()
@@ -256,10 +298,10 @@ def coverage_maps(
     radius = np.sqrt(offsets[:, None] * offsets[:, None] + offsets[None, :] * offsets[None, :])
     reachable = (radius >= r_min) & (radius <= r_max)  # the centre itself is a reachable target
     return [CoverageMap(
-        resolution=float(resolution), tolerance=tols[t], origin=origin, e_u=e_u, e_v=e_v,
+        resolution=setup.resolution, tolerance=tols[t], origin=setup.origin, e_u=setup.e_u, e_v=setup.e_v,
         reachable=reachable,
         first_candidate=first_c[t] + 1, first_step=np.where(first_s[t] == NEVER, -1, first_s[t]),
         fastest_candidate=fast_c[t] + 1, fastest_step=np.where(fast_s[t] == NEVER, -1, fast_s[t]),
-        start=start, x0=x0, params=params, steps=int(steps), grid=grid, elapsed_s=elapsed,
+        start=setup.start, x0=setup.x0, params=params, steps=int(steps), grid=grid, elapsed_s=elapsed,
         kept_candidate=kept_c[t] + 1, kept_step=np.where(kept_s[t] == NEVER, -1, kept_s[t]),
     ) for t in range(T)]

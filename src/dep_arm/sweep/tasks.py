@@ -190,39 +190,59 @@ def typed_columns(rows: list[dict], kind: Kind) -> dict:
     return {name: [row[name] for row in rows] for name in names}
 
 
-def _or_none(value: int, none: int) -> int | None:
-    return None if value == none else int(value)
-
-
 def run_coverage(fields: dict) -> dict:
     """The coverage maps of every tolerance from the task's start, in one pass of rollouts: a row per
     tolerance and reachable target cell; with ``keep`` = K, each row also lists the K fewest-step
     candidates reaching the cell (1-based) and their steps."""
-    import numpy as np
-
     from dep_arm.coverage import coverage_maps
 
     arm, o = load_arm(fields["arm"]), fields["options"]
     grid = _grid(arm, fields)
-    base = task_row(fields, grid)
-    rows = []
     maps = coverage_maps(arm, fields["start"], DepParams(**fields["params"]), resolution=o["resolution"],
                          tolerances=o["tolerances"], steps=o["steps"], grid=grid, keep=o.get("keep", 0))
+    return coverage_columns(task_row(fields, grid), maps)
+
+
+def coverage_columns(base: dict, maps) -> dict:
+    """A coverage task's columns from its maps, built as arrays (a dict per row cost a tenth of the task):
+    per map (in order) its reachable cells in row-major order, nulls where no candidate reaches the cell;
+    the same table as one row per cell (tested)."""
+    import numpy as np
+    import pyarrow as pa
+
+    parts = {name: [] for name in ("resolution", "tolerance", "cell_u", "cell_v", "target_x", "target_y",
+                                   "target_z", "first_candidate", "first_step", "fastest_candidate",
+                                   "fastest_step", "kept_candidates", "kept_steps", "kept_counts")}
     for cov in maps:
         N = cov.half_cells
-        for i, j in np.argwhere(cov.reachable):
-            target = cov.centre(i, j)
-            kept = cov.kept_candidate[i, j] > 0
-            rows.append({**base, "resolution": cov.resolution, "tolerance": cov.tolerance, "cell_u": int(i - N),
-                         "cell_v": int(j - N), "target_x": float(target[0]), "target_y": float(target[1]),
-                         "target_z": float(target[2]),
-                         "first_candidate": _or_none(cov.first_candidate[i, j], 0),
-                         "first_step": _or_none(cov.first_step[i, j], -1),
-                         "fastest_candidate": _or_none(cov.fastest_candidate[i, j], 0),
-                         "fastest_step": _or_none(cov.fastest_step[i, j], -1),
-                         "kept_candidates": cov.kept_candidate[i, j][kept].tolist(),
-                         "kept_steps": cov.kept_step[i, j][kept].tolist()})
-    return typed_columns(rows, COVERAGE)
+        i, j = np.nonzero(cov.reachable)
+        a, b = (i - N) * cov.resolution, (j - N) * cov.resolution  # as CoverageMap.centre, per coordinate
+        target = cov.origin[None, :] + a[:, None] * cov.e_u[None, :] + b[:, None] * cov.e_v[None, :]
+        kept = cov.kept_candidate[i, j] > 0
+        parts["resolution"].append(np.full(i.size, cov.resolution))
+        parts["tolerance"].append(np.full(i.size, cov.tolerance))
+        parts["cell_u"].append(i - N)
+        parts["cell_v"].append(j - N)
+        for axis, name in enumerate(("target_x", "target_y", "target_z")):
+            parts[name].append(target[:, axis])
+        for name in ("first_candidate", "first_step", "fastest_candidate", "fastest_step"):
+            parts[name].append(getattr(cov, name)[i, j])
+        parts["kept_candidates"].append(cov.kept_candidate[i, j][kept])
+        parts["kept_steps"].append(cov.kept_step[i, j][kept])
+        parts["kept_counts"].append(kept.sum(axis=1))
+    col = {name: np.concatenate(values) for name, values in parts.items()}
+    rows = col["cell_u"].size
+    out = {name: [value] * rows for name, value in base.items()}
+    for name in ("resolution", "tolerance", "target_x", "target_y", "target_z"):
+        out[name] = pa.array(col[name], pa.float64())
+    for name in ("cell_u", "cell_v"):
+        out[name] = pa.array(col[name].astype(np.int64), pa.int64())
+    for name, none in (("first_candidate", 0), ("first_step", -1), ("fastest_candidate", 0), ("fastest_step", -1)):
+        out[name] = pa.array(col[name].astype(np.int64), pa.int64(), mask=col[name] == none)
+    offsets = pa.array(np.concatenate([[0], np.cumsum(col["kept_counts"])]).astype(np.int32), pa.int32())
+    for name in ("kept_candidates", "kept_steps"):
+        out[name] = pa.ListArray.from_arrays(offsets, pa.array(col[name].astype(np.int64), pa.int64()))
+    return {name: out[name] for name in (*COVERAGE.task_columns, *COVERAGE.columns)}
 
 
 def _search_columns(result) -> dict:
