@@ -2,12 +2,16 @@
 
 Usage: python bench/bench_atlas_reach.py ATLAS_DIR [--pairs 1000] [--search-pairs 30] [--seed 2023]
 
-Warm: the index is opened and the kernels loaded before the clock. Per pair, what ``dep-arm reach
---atlas`` does before any fallback: the query and the verification of up to 64 candidates from the
-actual start (kernel, then the reference stepper's re-run of the first success). Reported: the
-fraction answered without fallback and the median and p99 latency of the answered ones; the grid
-search's own elapsed_s on the first ``--search-pairs`` pairs in the same run is the baseline (both
-from after the start's IK, as SearchResult.elapsed_s). Writes one JSON object on stdout.
+Warm: the index is opened and every kernel loaded before the clock. Per pair, what ``dep-arm
+reach --atlas`` does before any fallback (:func:`dep_arm.atlas.reach.verify_candidates`): the
+query, the kernel's rollouts of up to 64 candidates from the actual start, and the reference
+re-run of the first success (:func:`dep_arm.atlas.reach.reference_rollout`), each phase timed.
+The same re-run by the Python reference stepper (:func:`dep_arm.rollout.simulate`, what the
+answer cost before) is timed on the same answers, and checked equal. Reported: the fraction
+answered without fallback, the median and p99 latency of the answered ones (wall and CPU
+seconds), and the grid search's own elapsed_s on the first ``--search-pairs`` pairs in the same
+run as the baseline (both from after the start's IK, as SearchResult.elapsed_s). The load
+average says how loaded the machine was. Writes one JSON object on stdout.
 """
 
 from __future__ import annotations
@@ -20,6 +24,14 @@ import time
 import numpy as np
 
 
+def _stats(values) -> dict:
+    a = 1e3 * np.asarray(values, dtype=float)
+    if not a.size:
+        return {"n": 0}
+    return {"n": int(a.size), "median_ms": float(np.median(a)), "p99_ms": float(np.quantile(a, 0.99)),
+            "mean_ms": float(a.mean())}
+
+
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("atlas")
@@ -30,13 +42,16 @@ def main() -> None:
     args = parser.parse_args()
 
     from dep_arm.atlas import open_atlas
-    from dep_arm.atlas.reach import DEFAULT_TRIES, verify_candidates
+    from dep_arm.atlas.reach import DEFAULT_TRIES, reference_rollout
     from dep_arm.experiments import protocols
     from dep_arm.kinematics import Arm, default_urdf_path
     from dep_arm.params import DepParams
+    from dep_arm.rollout import simulate
+    from dep_arm.search.engines import run_kernel
     from dep_arm.search.search import check_search, search
     from dep_arm.tasks import ReachTask
 
+    load_before = os.getloadavg()
     arm = Arm.from_urdf(default_urdf_path())
     index = open_atlas(args.atlas)
     params, steps, grid = DepParams(**index.identity["params"]), index.identity["steps"], index.grid()
@@ -46,36 +61,62 @@ def main() -> None:
     for start, target in zip(starts, targets):
         task = ReachTask(target=target, tolerance=args.tolerance)
         setup = check_search(arm, task, start, params, steps=steps, grid=grid)
-        q_start, x0 = setup.q_start, setup.x0
-        prepared.append((start, task, q_start, x0))
-    # Warm-up: the kernels loaded, the index pages read once.
+        prepared.append((start, task, setup.q_start, setup.x0))
+    # Warm-up: the kernels loaded (search, verification, replay), the index pages read once.
     start, task, q_start, x0 = prepared[0]
-    verify_candidates(arm, task, params, np.stack([grid.candidate(0)]), x0, q_start, steps=10)
+    C0 = grid.candidate(0)[None]
+    run_kernel("simd", task, arm, params, C0, x0, q_start, 10, first_only=True)
+    reference_rollout(arm, task, params, C0[0], x0, q_start, 10)
     search(arm, task, start, params, steps=10, grid=grid)
-    latencies, answered, tries = [], 0, []
+    for start, task, _, _ in prepared:
+        index.query(start, task.target, task.tolerance, DEFAULT_TRIES)
+    phases = {"query": [], "kernel": [], "reference": [], "answer": [], "answer_cpu": [], "python_reference": []}
+    tries, hit_steps, answered = [], [], 0
     for start, task, q_start, x0 in prepared:
-        t0 = time.perf_counter()
+        c0, t0 = time.process_time(), time.perf_counter()
         proposals = index.query(start, task.target, task.tolerance, DEFAULT_TRIES)
-        offset, _, tried, _, _ = verify_candidates(arm, task, params, np.stack([p.C0 for p in proposals]), x0,
-                                                   q_start, steps=steps)
-        elapsed = time.perf_counter() - t0
-        if offset is not None:
-            answered += 1
-            latencies.append(elapsed)
-            tries.append(tried)
+        C0s = np.stack([p.C0 for p in proposals])
+        t1 = time.perf_counter()
+        hit, _, simulated = run_kernel("simd", task, arm, params, C0s, x0, q_start, steps, first_only=True)
+        used = len(C0s) if simulated.all() else int(np.argmin(simulated))
+        t2 = time.perf_counter()
+        found = None
+        for offset in np.flatnonzero(hit[:used] >= 0):  # as verify_candidates
+            rollout = reference_rollout(arm, task, params, C0s[offset], x0, q_start, int(hit[offset]))
+            if rollout.hit_step is not None:
+                found = (offset, rollout)
+                break
+        t3, c3 = time.perf_counter(), time.process_time()
+        if found is None:
+            continue
+        answered += 1
+        offset, rollout = found
+        for name, value in (("query", t1 - t0), ("kernel", t2 - t1), ("reference", t3 - t2), ("answer", t3 - t0),
+                            ("answer_cpu", c3 - c0)):
+            phases[name].append(value)
+        tries.append(int(offset) + 1)
+        hit_steps.append(rollout.hit_step)
+        t4 = time.perf_counter()
+        old = simulate(arm, task, params, C0s[offset], x0, q_start, int(hit[offset]))
+        phases["python_reference"].append(time.perf_counter() - t4)
+        assert old.hit_step == rollout.hit_step and np.array_equal(old.ee, rollout.ee) and np.array_equal(old.C,
+                                                                                                         rollout.C)
     search_s = [search(arm, task, start, params, steps=steps, grid=grid).elapsed_s
                 for start, task, _, _ in prepared[:args.search_pairs]]
-    lat = np.array(latencies)
+    answer_ms = np.median(phases["answer"])
     print(json.dumps({
         "atlas": os.path.basename(os.path.normpath(args.atlas)), "resolution": index.resolution,
-        "index_bytes": index.nbytes, "pairs": args.pairs, "seed": args.seed, "tolerance": args.tolerance,
-        "answered": answered, "answered_fraction": answered / args.pairs,
-        "atlas_median_ms": 1e3 * float(np.median(lat)), "atlas_p99_ms": 1e3 * float(np.quantile(lat, 0.99)),
-        "atlas_tries_median": float(np.median(tries)),
-        "search_pairs": len(search_s), "search_median_ms": 1e3 * float(np.median(search_s)),
-        "search_p99_ms": 1e3 * float(np.quantile(search_s, 0.99)),
-        "speedup_median": float(np.median(search_s) / np.median(lat)), "cpus": os.cpu_count(),
-        "load_average_1min": os.getloadavg()[0]}, indent=1))
+        "keep": index.meta["keep"], "index_bytes": index.nbytes, "pairs": args.pairs, "seed": args.seed,
+        "tolerance": args.tolerance, "answered": answered, "answered_fraction": answered / args.pairs,
+        "answered_latency": _stats(phases["answer"]), "answered_cpu": _stats(phases["answer_cpu"]),
+        "phases": {k: _stats(v) for k, v in phases.items() if k not in ("answer", "answer_cpu")},
+        "answer_with_python_reference_median_ms": 1e3 * float(np.median(
+            np.array(phases["answer"]) - np.array(phases["reference"]) + np.array(phases["python_reference"]))),
+        "atlas_tries_median": float(np.median(tries)), "hit_step_median": float(np.median(hit_steps)),
+        "hit_step_p99": float(np.quantile(hit_steps, 0.99)),
+        "search": _stats(search_s), "speedup_median": float(np.median(search_s) / answer_ms),
+        "cpus": os.cpu_count(), "load_average_before": load_before, "load_average_after": os.getloadavg()},
+        indent=1))
 
 
 if __name__ == "__main__":

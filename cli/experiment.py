@@ -369,13 +369,15 @@ def generalise(
     atlas: Annotated[list[Path], typer.Option("--atlas", help="An atlas folder (dep-arm atlas --out); repeat it to "
                                                                "compare resolutions.", show_default=False)],
     out: Out = Path("results/atlas"),
-    pairs: Annotated[int, typer.Option(help="Held-out (start, target) pairs, drawn as the reach protocol draws them.",
-                                       min=1)] = 1000,
+    pairs: Annotated[int, typer.Option(help="Held-out (start, target) pairs, drawn as the reach protocol draws them: "
+                                            "--starts starts × ⌈pairs / starts⌉ targets.", min=1)] = 1000,
+    starts: Annotated[int, typer.Option(help="Held-out starts; each meets every target.", min=1)] = 40,
     seed: Annotated[int, typer.Option(help="Seed of the held-out pairs (the atlas holds cell centres only).",
                                       min=0)] = 2022,
     tolerance: Annotated[float, typer.Option(help="Reach tolerance ε [m]: one of the atlas' ε.", min=1e-9)] = 0.01,
     search_pairs: Annotated[Optional[int], typer.Option("--search-pairs", help="Pairs the full grid search also "
-                                                        "runs on (default: all).", min=0, show_default=False)] = None,
+                                                        "runs on: every start's first ⌈N / starts⌉ targets (default: "
+                                                        "all).", min=0, show_default=False)] = None,
     as_json: Json = False,
 ) -> None:
     """Does the target → C0 map generalise? Atlas C0, a learned vote, random C0 and the search on unseen pairs."""
@@ -386,7 +388,8 @@ def generalise(
 
     out = prepare_out(out)
     indexes = {f"{index.resolution:g}": index for index in (open_atlas(folder) for folder in atlas)}
-    study = run_generalise(_arm(), indexes, pairs=pairs, seed=seed, tolerance=tolerance, search_pairs=search_pairs,
+    study = run_generalise(_arm(), indexes, pairs=pairs, starts=starts, seed=seed, tolerance=tolerance,
+                           search_pairs=search_pairs,
                            progress=to_stderr)
     ensure_out(out)
     files = write_generalise(study, out)
@@ -396,8 +399,8 @@ def generalise(
     for row in study.summary():
         if row["budget"] in (1, 64, 4096):
             typer.echo(f"{row['method']:>9} {row['atlas']:>5} budget {row['budget']:>4}: {100 * row['fraction']:.1f} % "
-                       f"[{100 * row['ci_low']:.1f}, {100 * row['ci_high']:.1f}] of {row['pairs']} pairs, "
-                       f"{row['mean_rollouts']:.1f} rollouts")
+                       f"[{100 * row['ci_low']:.1f}, {100 * row['ci_high']:.1f}] of {row['pairs']} pairs "
+                       f"({row['starts']} starts), {row['mean_rollouts']:.1f} rollouts")
     for f in files:
         typer.echo(f"  wrote {f}")
 

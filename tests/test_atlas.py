@@ -111,6 +111,27 @@ def test_atlas_answers_are_fresh_rollouts_and_misses_fall_back_to_the_search(arm
     assert sources == {"atlas", "search"}
 
 
+@pytest.mark.parametrize("params", [DepParams(), DepParams(kappa=2.0, tau=10.0, c_reset=True)])
+def test_the_verification_rollout_is_the_reference_stepper_s_bit_for_bit(arm, params):
+    from dep_arm.atlas.reach import reference_rollout
+
+    start, target = [0.6, 0.3], [-0.2, 0.7, 0.0]
+    grid = Grid(2, GRID_SIZE)
+    for tolerance, steps in ((0.05, STEPS), (1e-9, 120)):  # hits and a rollout that never hits
+        task = ReachTask(target=target, tolerance=tolerance)
+        setup = check_search(arm, task, start, params, steps=steps, grid=grid)
+        hits = 0
+        for k in range(0, len(grid), 7):
+            C0 = grid.candidate(k)
+            want = simulate(arm, task, params, C0, setup.x0, setup.q_start, steps)
+            got = reference_rollout(arm, task, params, C0, setup.x0, setup.q_start, steps)
+            assert (got.hit_step, got.best) == (want.hit_step, want.best)
+            for name in ("C0", "x0", "x", "C", "C_hat", "joint_angles", "ee", "error"):
+                np.testing.assert_array_equal(getattr(got, name), getattr(want, name), err_msg=name)
+            hits += want.hit_step is not None
+        assert (hits > 0) == (tolerance > 1e-6)
+
+
 def _other_arm(arm, tmp_path):
     """The paper's arm with its first link 0.45 m instead of 0.5 m (another URDF file)."""
     from dep_arm.kinematics import Arm
@@ -156,10 +177,19 @@ def test_the_generalise_study_scores_each_method_by_re_execution(arm, index, tmp
     from dep_arm.experiments.generalise import run_generalise, write_generalise
     from dep_arm.search.engines import run_kernel
 
-    study = run_generalise(arm, {"0.25": index}, pairs=4, seed=5, tolerance=0.05, search_pairs=2)
+    study = run_generalise(arm, {"0.25": index}, pairs=4, starts=2, seed=5, tolerance=0.05, search_pairs=2)
     methods = [r["method"] for r in study.rows]
     assert methods.count("nearest-k") == methods.count("vote") == methods.count("random") == 4
     assert methods.count("search") == 2
+    # Crossed as the reach protocol: 2 starts × 2 targets; the search on each start's first target.
+    pairs = {(r["start_index"], r["target_index"]) for r in study.rows}
+    assert pairs == {(0, 0), (0, 1), (1, 0), (1, 1)}
+    assert {(r["start_index"], r["target_index"]) for r in study.rows if r["method"] == "search"} == {(0, 0), (1, 0)}
+    for r in study.rows:
+        if r["method"] == "nearest-k":
+            ranked = [c.index for c in index.query([r["start_x"], r["start_y"]], [r["target_x"], r["target_y"]],
+                                                   0.05, 64)]
+            assert r["proposals"] == len(ranked)
     for row in study.rows:
         if row["method"] == "nearest-k" and row["position"] is not None:
             start = [row["start_x"], row["start_y"]]
@@ -174,5 +204,30 @@ def test_the_generalise_study_scores_each_method_by_re_execution(arm, index, tmp
     for method in ("nearest-k", "vote", "random"):
         fractions = [s["fraction"] for s in summary if s["method"] == method]
         assert fractions == sorted(fractions)
+    for row in summary:
+        assert row["starts"] == 2
+        assert 0.0 <= row["ci_low"] <= row["fraction"] <= row["ci_high"] <= 1.0
     files = write_generalise(study, tmp_path)
     assert len(files) == 4 and (tmp_path / "generalise.png").stat().st_size > 10_000
+
+
+def test_each_c0_of_a_pair_is_rolled_out_once_and_its_verdict_reused():
+    from dep_arm.experiments.generalise import PairVerdicts
+
+    truth = {3: -1, 5: 40, 7: -1, 9: 12, 11: -1}  # grid position → hit step of its rollout (-1: none)
+    calls = []
+
+    def verify_many(indices):  # as run_kernel(first_only=True): nothing after the first hit is simulated
+        calls.append(list(indices))
+        hit = np.array([truth[i] for i in indices])
+        first = np.flatnonzero(hit >= 0)
+        simulated = np.arange(len(indices)) <= (first[0] if first.size else len(indices))
+        return np.where(simulated, hit, -1), simulated
+
+    v = PairVerdicts(verify_many)
+    assert v.first_success([3, 7, 9, 5]) == 3 and calls == [[3, 7, 9, 5]]
+    assert v.rollouts == 3  # 5 came after the hit: never rolled out
+    assert v.first_success([7, 3, 11]) is None and calls[-1] == [11]
+    assert v.first_success([11, 5, 9]) == 2 and calls[-1] == [5]  # 11 known to miss; 5 before the known 9
+    assert v.first_success([9, 5]) == 1 and len(calls) == 3  # all known: no rollout
+    assert v.first_success([]) is None

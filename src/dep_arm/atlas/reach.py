@@ -3,8 +3,10 @@
 An atlas cell is not the user's point: a candidate that reaches a cell centre from a start cell's
 centre is only a proposal for a start and target nearby (DEP is chaotic). So every candidate is
 rolled out from the actual start by the search's own kernel (bit-identical to the reference), in
-the atlas' order, and the first that succeeds is re-run by the reference stepper exactly as a
-search's solution is; only that verified rollout is reported. When none verifies, the full grid
+the atlas' order, and the first that succeeds is re-run as a search's solution is, by the
+reference rollout (its DEP states from the compiled replay, equal to the reference stepper's bit
+for bit, its FK Pinocchio's: :func:`reference_rollout`, tested equal to
+:func:`dep_arm.rollout.simulate`); only that verified rollout is reported. When none verifies, the full grid
 search runs and its answer is reported.
 """
 
@@ -82,18 +84,37 @@ class AtlasAnswer:
                 "elapsed_s": self.elapsed_s}
 
 
+def reference_rollout(arm: Arm, task: ReachTask, params: DepParams, C0, x0, q_start, steps: int):
+    """:func:`dep_arm.rollout.simulate` of a reach, bit for bit (tested), without its Python DEP loop:
+    the DEP states, C and joint angles of the compiled replay (:func:`dep_arm.engine.trajectory.replay`,
+    equal to the reference stepper's), then the reference's own Pinocchio FK of those joint angles and
+    the task's own test. The verification of an atlas answer is this rollout; its word is final."""
+    from dep_arm.engine.trajectory import replay
+    from dep_arm.rollout import Rollout, normalise_each
+
+    trajectory = replay(arm, task, params, C0, x0, q_start=q_start, steps=int(steps), every=1, until="steps")
+    joints = trajectory.joint_angles[0]
+    ee = arm.fk_many(joints)
+    outcome = task.evaluate(ee)
+    end = outcome.hit_step + 1 if outcome.hit_step is not None else len(ee)
+    C = trajectory.C[0][:end]
+    return Rollout(C0=np.asarray(C0, dtype=float), x0=np.asarray(x0, dtype=float), x=trajectory.x[0][:end], C=C,
+                   C_hat=normalise_each(C, params), joint_angles=joints[:end], ee=ee[:end],
+                   error=outcome.error[:end], hit_step=outcome.hit_step, best=outcome.best)
+
+
 def verify_candidates(arm: Arm, task: ReachTask, params: DepParams, C0s: np.ndarray, x0, q_start, *,
                       steps: int, engine: str = "simd"):
     """The first of ``C0s`` (K, n, n), in order, that reaches from the start state x0 (pose
     q_start): (its offset or None, its reference rollout or None, candidates tried, hit, best) —
-    the search's verification: kernel claims re-run by the reference stepper, whose word is final."""
-    from dep_arm.rollout import simulate
+    the search's verification: kernel claims re-run by the reference (:func:`reference_rollout`),
+    whose word is final."""
     from dep_arm.search.engines import run_kernel
 
     hit, best, simulated = run_kernel(engine, task, arm, params, C0s, x0, q_start, steps, first_only=True)
     used = len(C0s) if simulated.all() else int(np.argmin(simulated))
     for offset in np.flatnonzero(hit[:used] >= 0):
-        rollout = simulate(arm, task, params, C0s[offset], x0, q_start, int(hit[offset]))
+        rollout = reference_rollout(arm, task, params, C0s[offset], x0, q_start, int(hit[offset]))
         if rollout.hit_step is None:
             hit[offset] = -1  # the kernel's claim did not survive the reference: it is the truth
             continue

@@ -64,6 +64,40 @@ def _keep(kept_c, kept_s, a, b, k, t):
     kept_s[a, b, q], kept_c[a, b, q] = t, k
 
 
+@jit
+def _advance(t, C, C_hat, x_prev, x, x_next, y, theta, p, c_reset, tau, kappa, rho, h, centre, half,
+             joint_origin, joint_rot, joint_axis, joint_index, ee_offset):
+    """Step t of one candidate's reach rollout: the C reset, DEP, the reach driver (θ = centre + half·x),
+    forward kinematics into p [m]."""
+    if c_reset and t == C_RESET_STEP + 1:
+        C[:, :] = 0.0
+    _dep_step(x_prev, x, x_next, C, C_hat, y, tau, kappa, rho, h)
+    for i in range(x_next.shape[0]):
+        theta[i] = centre[i] + half[i] * x_next[i]
+    chain_position(theta, joint_origin, joint_rot, joint_axis, joint_index, ee_offset, p)
+
+
+@jit
+def _cell_range(p, origin, e_u, e_v, resolution, half_cells, tol):
+    """(i_lo, i_hi, j_lo, j_hi): the cells (−N … N) whose centre may lie within tol of p, by its
+    in-plane coordinates [cells]; each is then tested exactly (:func:`_within`)."""
+    d0, d1, d2 = p[0] - origin[0], p[1] - origin[1], p[2] - origin[2]
+    u = (d0 * e_u[0] + d1 * e_u[1] + d2 * e_u[2]) / resolution
+    v = (d0 * e_v[0] + d1 * e_v[1] + d2 * e_v[2]) / resolution
+    r = tol / resolution
+    return (max(-half_cells, math.ceil(u - r)), min(half_cells, math.floor(u + r)),
+            max(-half_cells, math.ceil(v - r)), min(half_cells, math.floor(v + r)))
+
+
+@jit
+def _within(p, i, j, origin, e_u, e_v, resolution, tol):
+    """The exact reach test in metres, as ReachTask: |p − centre(i, j)| <= tol."""
+    cu = origin[0] + i * resolution * e_u[0] + j * resolution * e_v[0]
+    cv = origin[1] + i * resolution * e_u[1] + j * resolution * e_v[1]
+    cw = origin[2] + i * resolution * e_u[2] + j * resolution * e_v[2]
+    return math.sqrt((p[0] - cu) ** 2 + (p[1] - cv) ** 2 + (p[2] - cw) ** 2) <= tol
+
+
 @parallel_jit
 def _coverage_kernel(C0s, x0, tau, kappa, rho, h, c_reset, steps, centre, half,
                      joint_origin, joint_rot, joint_axis, joint_index, ee_offset,
@@ -86,23 +120,12 @@ def _coverage_kernel(C0s, x0, tau, kappa, rho, h, c_reset, steps, centre, half,
             C[:, :] = C0s[k]
             x_prev[:], x[:], x_next[:] = x0, x0, x0
             for t in range(1, steps + 1):
-                if c_reset and t == C_RESET_STEP + 1:
-                    C[:, :] = 0.0
-                _dep_step(x_prev, x, x_next, C, C_hat, y, tau, kappa, rho, h)
-                for i in range(n):
-                    theta[i] = centre[i] + half[i] * x_next[i]
-                chain_position(theta, joint_origin, joint_rot, joint_axis, joint_index, ee_offset, p)
-                d0, d1, d2 = p[0] - origin[0], p[1] - origin[1], p[2] - origin[2]
-                u = (d0 * e_u[0] + d1 * e_u[1] + d2 * e_u[2]) / resolution
-                v = (d0 * e_v[0] + d1 * e_v[1] + d2 * e_v[2]) / resolution
-                r = tol / resolution
-                for i in range(max(-half_cells, math.ceil(u - r)), min(half_cells, math.floor(u + r)) + 1):
-                    for j in range(max(-half_cells, math.ceil(v - r)), min(half_cells, math.floor(v + r)) + 1):
-                        # The exact reach test in metres, as ReachTask: |ee - centre| <= tol.
-                        cu = origin[0] + i * resolution * e_u[0] + j * resolution * e_v[0]
-                        cv = origin[1] + i * resolution * e_u[1] + j * resolution * e_v[1]
-                        cw = origin[2] + i * resolution * e_u[2] + j * resolution * e_v[2]
-                        if math.sqrt((p[0] - cu) ** 2 + (p[1] - cv) ** 2 + (p[2] - cw) ** 2) > tol:
+                _advance(t, C, C_hat, x_prev, x, x_next, y, theta, p, c_reset, tau, kappa, rho, h, centre, half,
+                         joint_origin, joint_rot, joint_axis, joint_index, ee_offset)
+                i_lo, i_hi, j_lo, j_hi = _cell_range(p, origin, e_u, e_v, resolution, half_cells, tol)
+                for i in range(i_lo, i_hi + 1):
+                    for j in range(j_lo, j_hi + 1):
+                        if not _within(p, i, j, origin, e_u, e_v, resolution, tol):
                             continue
                         a, b = i + half_cells, j + half_cells
                         if first_cand[w, a, b] < 0:
@@ -153,21 +176,11 @@ def _reached_cells(C0s, x0, tau, kappa, rho, h, c_reset, steps, centre, half,
             C[:, :] = C0s[k]
             x_prev[:], x[:], x_next[:] = x0, x0, x0
             for t in range(1, steps + 1):
-                if c_reset and t == C_RESET_STEP + 1:
-                    C[:, :] = 0.0
-                _dep_step(x_prev, x, x_next, C, C_hat, y, tau, kappa, rho, h)
-                for i in range(n):
-                    theta[i] = centre[i] + half[i] * x_next[i]
-                chain_position(theta, joint_origin, joint_rot, joint_axis, joint_index, ee_offset, p)
-                d0, d1, d2 = p[0] - origin[0], p[1] - origin[1], p[2] - origin[2]
-                u = (d0 * e_u[0] + d1 * e_u[1] + d2 * e_u[2]) / resolution
-                v = (d0 * e_v[0] + d1 * e_v[1] + d2 * e_v[2]) / resolution
-                r = tol / resolution
-                for i in range(max(-half_cells, math.ceil(u - r)), min(half_cells, math.floor(u + r)) + 1):
-                    for j in range(max(-half_cells, math.ceil(v - r)), min(half_cells, math.floor(v + r)) + 1):
-                        cu = origin[0] + i * resolution * e_u[0] + j * resolution * e_v[0]
-                        cv = origin[1] + i * resolution * e_u[1] + j * resolution * e_v[1]
-                        cw = origin[2] + i * resolution * e_u[2] + j * resolution * e_v[2]
-                        if math.sqrt((p[0] - cu) ** 2 + (p[1] - cv) ** 2 + (p[2] - cw) ** 2) <= tol:
+                _advance(t, C, C_hat, x_prev, x, x_next, y, theta, p, c_reset, tau, kappa, rho, h, centre, half,
+                         joint_origin, joint_rot, joint_axis, joint_index, ee_offset)
+                i_lo, i_hi, j_lo, j_hi = _cell_range(p, origin, e_u, e_v, resolution, half_cells, tol)
+                for i in range(i_lo, i_hi + 1):
+                    for j in range(j_lo, j_hi + 1):
+                        if _within(p, i, j, origin, e_u, e_v, resolution, tol):
                             reached[k, i + half_cells, j + half_cells] = True
     return reached

@@ -1,7 +1,8 @@
 """Is the target → C0 map learnable in a way that generalises? (paper §4.1), judged as inverse models are.
 
-Held-out (start, target) pairs are drawn as the reach protocol draws them (uniform joint angles,
-then FK; a seed the atlas never saw: the atlas only holds cell centres). Each method proposes C0
+Held-out (start, target) pairs are drawn as the reach protocol draws them: S random starts × G
+random targets, every start with every target (uniform joint angles, then FK; a seed the atlas
+never saw: the atlas only holds cell centres). Each method proposes C0
 in an order; each proposal is rolled out from the actual start by the search's kernel (its DEP
 bit-identical to the reference stepper, its FK within a few ulps of Pinocchio's), so a method is
 scored by re-execution, never by its fit to the atlas: the fraction of pairs solved within a
@@ -17,7 +18,13 @@ the rest, and it rejects a kernel claim only when an ee lies within ulps of ε.)
   point — the basins the paper asks about;
 - ``random``: the grid's C0 in a random order (the null model, the same budget);
 - ``search``: the paper's grid search (its search steps are its rollouts).
-Intervals: Wilson 95 % over pairs (independent draws: each pair has its own start and target).
+Intervals: 95 % bootstrap over starts (the pairs of one start share its start pose, so the start
+is the cluster: :func:`dep_arm.experiments.clustered.clustered_bootstrap`); Wilson intervals over
+pairs, as if independent, are kept beside them for comparison.
+
+Within a pair, a candidate's verdict does not depend on which method proposed it, so each C0 is
+rolled out once per pair and its verdict reused by the methods after the first that proposed it
+(exact: a rollout's hit step depends only on its C0 and the pair).
 """
 
 from __future__ import annotations
@@ -30,6 +37,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from dep_arm.experiments.clustered import clustered_bootstrap
 from dep_arm.experiments.intervals import wilson
 
 if TYPE_CHECKING:
@@ -41,6 +49,10 @@ BUDGETS = (1, 2, 4, 8, 16, 32, 64)
 MAX_PROPOSALS = 64
 #: The held-out pairs' seed (the reach study's is 0).
 DEFAULT_SEED = 2022
+#: Held-out starts (each meets every one of pairs / starts targets).
+DEFAULT_STARTS = 40
+#: Bootstrap resamples of the starts.
+RESAMPLES = 2000
 #: The vote's neighbourhood: start cells and target cells nearest the pair.
 VOTE_STARTS, VOTE_TARGETS = 9, 25
 
@@ -61,15 +73,20 @@ class GeneraliseStudy:
         keys = sorted({(r["method"], r["atlas"]) for r in self.rows}, key=str)
         for method, atlas in keys:
             mine = [r for r in self.rows if r["method"] == method and r["atlas"] == atlas]
+            position = np.array([r["position"] if r["position"] is not None else np.inf for r in mine])
+            made = np.array([r["proposals"] for r in mine], dtype=float)
+            starts = np.array([r["start_index"] for r in mine])
             budgets = BUDGETS if method != "search" else (1, 16, 64, 256, 1024, 4096)
             for budget in budgets:
-                solved = sum(1 for r in mine if r["position"] is not None and r["position"] <= budget)
-                spent = [min(r["position"], budget) if r["position"] is not None else min(r["proposals"], budget)
-                         for r in mine]
-                low, high = wilson(solved, len(mine))
-                out.append({"method": method, "atlas": atlas, "budget": budget, "pairs": len(mine), "solved": solved,
-                            "fraction": solved / len(mine), "ci_low": low, "ci_high": high,
-                            "mean_rollouts": float(np.mean(spent))})
+                solved_at = position <= budget
+                spent = np.where(np.isfinite(position), np.minimum(position, budget), np.minimum(made, budget))
+                ci = clustered_bootstrap(np.zeros(len(mine)), starts, lambda rows: float(solved_at[rows].mean()),
+                                         resamples=RESAMPLES, seed=budget)["ci95"]
+                low, high = wilson(int(solved_at.sum()), len(mine))
+                out.append({"method": method, "atlas": atlas, "budget": budget, "pairs": len(mine),
+                            "starts": int(np.unique(starts).size), "solved": int(solved_at.sum()),
+                            "fraction": float(solved_at.mean()), "ci_low": ci[0], "ci_high": ci[1],
+                            "wilson_low": low, "wilson_high": high, "mean_rollouts": float(spent.mean())})
         return out
 
     @property
@@ -102,11 +119,40 @@ def vote_ranking(index: AtlasIndex, start, target, tolerance: float, count: int 
     return [int(c) - 1 for c in ranked[:count] if scores[c] > 0]
 
 
-def run_generalise(arm: Arm, atlases: dict, *, pairs: int = 1000, seed: int = DEFAULT_SEED,
-                   tolerance: float = 0.01, search_pairs: int | None = None, progress=None) -> GeneraliseStudy:
-    """Every method on ``pairs`` held-out pairs for each atlas of ``atlases`` ({label: AtlasIndex},
-    made with the same parameters); the grid search on the first ``search_pairs`` (default all)."""
+class PairVerdicts:
+    """The verdicts of one pair's rollouts, each C0 rolled out at most once (see the module)."""
+
+    def __init__(self, verify_many):
+        self.verify_many = verify_many  # grid positions → (hit, simulated) as run_kernel(first_only=True)
+        self.hit: dict[int, bool] = {}
+        self.rollouts = 0
+
+    def first_success(self, ranked: list[int]) -> int | None:
+        """The 1-based position of the first of ``ranked`` whose rollout reaches, None if none does."""
+        known = [self.hit.get(i) for i in ranked]
+        stop = next((q for q, h in enumerate(known) if h), len(ranked))  # the first known success
+        todo = [i for i, h in zip(ranked[:stop], known[:stop]) if h is None]
+        if todo:
+            hit, simulated = self.verify_many(todo)
+            self.rollouts += int(simulated.sum())
+            for i, h, s in zip(todo, hit, simulated):
+                if s:
+                    self.hit[i] = bool(h >= 0)
+        for q, i in enumerate(ranked[:stop]):
+            if self.hit.get(i):
+                return q + 1
+        return stop + 1 if stop < len(ranked) else None
+
+
+def run_generalise(arm: Arm, atlases: dict, *, pairs: int = 1000, starts: int = DEFAULT_STARTS,
+                   seed: int = DEFAULT_SEED, tolerance: float = 0.01, search_pairs: int | None = None,
+                   progress=None) -> GeneraliseStudy:
+    """Every method on held-out pairs for each atlas of ``atlases`` ({label: AtlasIndex}, made
+    with the same parameters): ``starts`` random starts × ⌈pairs / starts⌉ random targets, as the
+    reach protocol crosses them; the grid search on ``search_pairs`` of them (default all): the first
+    ⌈search_pairs / starts⌉ targets of every start, so that its interval also spans the starts."""
     from dep_arm.atlas.identity import check_identity
+    from dep_arm.checks import check_count
     from dep_arm.experiments import protocols
     from dep_arm.search.engines import run_kernel
     from dep_arm.params import DepParams
@@ -114,6 +160,7 @@ def run_generalise(arm: Arm, atlases: dict, *, pairs: int = 1000, seed: int = DE
     from dep_arm.tasks import ReachTask
 
     t0 = time.perf_counter()
+    pairs, starts = check_count("pairs", pairs), check_count("starts", starts)
     first = next(iter(atlases.values()))
     recorded = first.identity
     params = DepParams(**recorded["params"])
@@ -121,81 +168,93 @@ def run_generalise(arm: Arm, atlases: dict, *, pairs: int = 1000, seed: int = DE
     grid = first.grid()
     for label, index in atlases.items():
         check_identity(index.identity, arm, params, steps, grid, tolerance, label)
-    starts = protocols.random_positions(arm, pairs, seed, protocols.STARTS)
-    targets = protocols.random_positions(arm, pairs, seed, protocols.TARGETS)
-    search_pairs = pairs if search_pairs is None else min(search_pairs, pairs)
+    starts = min(starts, pairs)
+    protocol = protocols.reach_protocol(arm, seed, starts, math.ceil(pairs / starts))
+    crossed = [(s, g) for s in range(len(protocol.starts)) for g in range(len(protocol.targets))]
+    n_targets = len(protocol.targets)
+    search_targets = n_targets if search_pairs is None else min(n_targets, math.ceil(search_pairs / starts))
+    search_pairs = search_targets * len(protocol.starts)
     null_rng = np.random.default_rng([seed, 99])
-    study = GeneraliseStudy(meta={"pairs": pairs, "seed": seed, "tolerance": tolerance, "steps": steps,
-                                  "params": params.to_dict(), "grid": grid.describe(), "search_pairs": search_pairs,
+    study = GeneraliseStudy(meta={"pairs": len(crossed), "starts": len(protocol.starts),
+                                  "targets": len(protocol.targets), "seed": seed, "tolerance": tolerance,
+                                  "steps": steps, "params": params.to_dict(), "grid": grid.describe(),
+                                  "search_pairs": search_pairs, "resamples": RESAMPLES,
                                   "atlases": {k: {"resolution": v.resolution, "keep": v.meta["keep"],
                                                   "start_cells": len(v.start_cells)} for k, v in atlases.items()}})
-    for p, (start, target) in enumerate(zip(starts, targets)):
+    setups = {}
+    for p, (s, g) in enumerate(crossed):
+        start, target = protocol.starts[s], protocol.targets[g]
         task = ReachTask(target=target, tolerance=tolerance)
-        setup = check_search(arm, task, start, params, steps=steps, grid=grid)
-        q_start, x0 = setup.q_start, setup.x0
+        if s not in setups:  # the start's IK once per start
+            setups[s] = check_search(arm, task, start, params, steps=steps, grid=grid)
+        q_start, x0 = setups[s].q_start, setups[s].x0
 
-        def verify(indices):
-            if not indices:
-                return None, 0
+        def verify_many(indices):
             C0s = np.stack([grid.candidate(i) for i in indices])
             hit, _, simulated = run_kernel("simd", task, arm, params, C0s, x0, q_start, steps, first_only=True)
-            reached = np.flatnonzero((hit >= 0) & simulated)
-            return (int(reached[0]) + 1 if reached.size else None), len(indices)
+            return hit, simulated
 
-        base = {"pair": p, "start_x": float(start[0]), "start_y": float(start[1]), "target_x": float(target[0]),
-                "target_y": float(target[1])}
+        verdicts = PairVerdicts(verify_many)
+        base = {"pair": p, "start_index": s, "target_index": g, "start_x": float(start[0]),
+                "start_y": float(start[1]), "target_x": float(target[0]), "target_y": float(target[1])}
+
+        def score(method, label, ranked):
+            tq = time.perf_counter()
+            position = verdicts.first_success(ranked)
+            study.rows.append({**base, "method": method, "atlas": label, "position": position,
+                               "proposals": len(ranked), "seconds": time.perf_counter() - tq})
+
         for label, index in atlases.items():
-            tq = time.perf_counter()
-            ranked = [c.index for c in index.query(start, target, tolerance, MAX_PROPOSALS)]
-            position, made = verify(ranked)
-            study.rows.append({**base, "method": "nearest-k", "atlas": label, "position": position, "proposals": made,
-                               "seconds": time.perf_counter() - tq})
-            tq = time.perf_counter()
-            position, made = verify(vote_ranking(index, start, target, tolerance))
-            study.rows.append({**base, "method": "vote", "atlas": label, "position": position, "proposals": made,
-                               "seconds": time.perf_counter() - tq})
-        tq = time.perf_counter()
-        position, made = verify([int(i) for i in null_rng.choice(len(grid), MAX_PROPOSALS, replace=False)])
-        study.rows.append({**base, "method": "random", "atlas": "", "position": position, "proposals": made,
-                           "seconds": time.perf_counter() - tq})
-        if p < search_pairs:
+            score("nearest-k", label, [c.index for c in index.query(start, target, tolerance, MAX_PROPOSALS)])
+            score("vote", label, vote_ranking(index, start, target, tolerance))
+        score("random", "", [int(i) for i in null_rng.choice(len(grid), MAX_PROPOSALS, replace=False)])
+        if g < search_targets:
             result = search(arm, task, start, params, steps=steps, grid=grid)
             study.rows.append({**base, "method": "search", "atlas": "", "position": result.search_steps,
                                "proposals": result.candidates_tried, "seconds": result.elapsed_s})
         if progress is not None and (p + 1) % 50 == 0:
-            progress(f"generalise: {p + 1}/{pairs} pairs ({time.perf_counter() - t0:.0f} s)")
+            progress(f"generalise: {p + 1}/{len(crossed)} pairs ({time.perf_counter() - t0:.0f} s)")
     study.elapsed_s = time.perf_counter() - t0
     return study
 
 
 def plot_generalise(study: GeneraliseStudy, path: Path) -> Path:
     """Success vs verification rollouts: each method's fraction of held-out pairs solved within a
-    budget of rollouts (log scale), with Wilson 95 % bands."""
+    budget of rollouts (log scale), one colour per atlas resolution, one line style per method,
+    with 95 % bands from the bootstrap over starts."""
     from dep_arm.experiments.plotting import figure, save
 
-    fig = figure(7.5, 4.8)
+    fig = figure(8.0, 5.0)
     ax = fig.add_subplot()
     styles = {"nearest-k": "-", "vote": "--", "random": ":", "search": "-."}
+    atlases = sorted({r["atlas"] for r in study.rows if r["atlas"]}, key=float)
+    colours = {a: f"C{k}" for k, a in enumerate(atlases)}
+    colours[""] = "0.35"
     keys = sorted({(r["method"], r["atlas"]) for r in study.rows}, key=str)
     for method, atlas in keys:
         mine = [r for r in study.rows if r["method"] == method and r["atlas"] == atlas]
         positions = np.array([r["position"] if r["position"] is not None else np.inf for r in mine], dtype=float)
+        starts = np.array([r["start_index"] for r in mine])
         top = 4096 if method == "search" else MAX_PROPOSALS
-        budget = np.unique(np.round(np.logspace(0, math.log10(top), 60)).astype(int))
+        budget = np.unique(np.round(np.logspace(0, math.log10(top), 24)).astype(int))
         frac = np.array([(positions <= b).mean() for b in budget])
-        band = np.array([wilson(int((positions <= b).sum()), len(mine)) for b in budget])
+        band = np.array([clustered_bootstrap(np.zeros(len(mine)), starts,
+                                             lambda rows, b=b: float((positions[rows] <= b).mean()),
+                                             resamples=500, seed=int(b))["ci95"] for b in budget])
         label = {"nearest-k": "atlas: k nearest cells' C0", "vote": "learned: Parzen vote over the atlas",
                  "random": "null: random grid C0", "search": "paper's grid search"}[method]
         label += f" ({atlas} m atlas)" if atlas else ""
-        line, = ax.step(budget, 100 * frac, where="post", linestyle=styles[method], label=f"{label}, n = {len(mine)}")
-        ax.fill_between(budget, 100 * band[:, 0], 100 * band[:, 1], step="post", color=line.get_color(), alpha=0.15)
+        ax.step(budget, 100 * frac, where="post", linestyle=styles[method], color=colours[atlas],
+                label=f"{label}, n = {len(mine)}")
+        ax.fill_between(budget, 100 * band[:, 0], 100 * band[:, 1], step="post", color=colours[atlas], alpha=0.12)
     ax.set_xscale("log")
     ax.set_xlabel("verification rollouts per pair (budget)")
     ax.set_ylabel("held-out pairs solved [%]")
-    ax.set_title(f"Reach from an unseen start to an unseen target, ε = {study.meta['tolerance']} m "
-                 f"(seed {study.meta['seed']})", fontsize=10)
+    ax.set_title(f"Reach from an unseen start to an unseen target, ε = {study.meta['tolerance']} m: "
+                 f"{study.meta['starts']} starts × {study.meta['targets']} targets (seed {study.meta['seed']}), "
+                 "95 % bands over starts", fontsize=9)
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=7, loc="lower right")
+    ax.legend(fontsize=7, loc="upper left")
     return save(fig, path)
 
 
