@@ -115,10 +115,13 @@ def test_atlas_answers_are_fresh_rollouts_and_misses_fall_back_to_the_search(arm
 def test_the_verification_rollout_is_the_reference_stepper_s_bit_for_bit(arm, params):
     from dep_arm.atlas.reach import reference_rollout
 
-    start, target = [0.6, 0.3], [-0.2, 0.7, 0.0]
-    grid = Grid(2, GRID_SIZE)
-    for tolerance, steps in ((0.05, STEPS), (1e-9, 120)):  # hits and a rollout that never hits
-        task = ReachTask(target=target, tolerance=tolerance)
+    start, grid = [0.6, 0.3], Grid(2, GRID_SIZE)
+    probe = check_search(arm, ReachTask(target=[0.0, 0.5, 0.0], tolerance=0.05), start, params, steps=STEPS, grid=grid)
+    # A target candidate 7 passes at step 100, so that some rollouts hit it.
+    target = simulate(arm, ReachTask(target=[0.0, 0.5, 0.0], tolerance=1e-12), params, grid.candidate(7), probe.x0,
+                      probe.q_start, 100).ee[100]
+    for goal, steps in ((target, STEPS), ([3.0, 3.0, 0.0], 120)):  # hits, and a target out of reach
+        task = ReachTask(target=goal, tolerance=0.05)
         setup = check_search(arm, task, start, params, steps=steps, grid=grid)
         hits = 0
         for k in range(0, len(grid), 7):
@@ -129,7 +132,7 @@ def test_the_verification_rollout_is_the_reference_stepper_s_bit_for_bit(arm, pa
             for name in ("C0", "x0", "x", "C", "C_hat", "joint_angles", "ee", "error"):
                 np.testing.assert_array_equal(getattr(got, name), getattr(want, name), err_msg=name)
             hits += want.hit_step is not None
-        assert (hits > 0) == (tolerance > 1e-6)
+        assert (hits > 0) == (goal is target)
 
 
 def _other_arm(arm, tmp_path):
