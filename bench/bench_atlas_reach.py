@@ -1,13 +1,14 @@
 """Latency of reach answers from the atlas against the grid search, on random (start, target) pairs.
 
-Usage: python bench/bench_atlas_reach.py ATLAS_DIR [--pairs 1000] [--search-pairs 30] [--seed 2023]
+Usage: python bench/bench_atlas_reach.py ATLAS_DIR [--pairs 1000] [--search-pairs 30] [--python-pairs 200]
+       [--seed 2023]
 
 Warm: the index is opened and every kernel loaded before the clock. Per pair, what ``dep-arm
 reach --atlas`` does before any fallback (:func:`dep_arm.atlas.reach.verify_candidates`): the
 query, the kernel's rollouts of up to 64 candidates from the actual start, and the reference
 re-run of the first success (:func:`dep_arm.atlas.reach.reference_rollout`), each phase timed.
 The same re-run by the Python reference stepper (:func:`dep_arm.rollout.simulate`, what the
-answer cost before) is timed on the same answers, and checked equal. Reported: the fraction
+answer cost before) is timed on the first ``--python-pairs`` answers, and checked equal. Reported: the fraction
 answered without fallback, the median and p99 latency of the answered ones (wall and CPU
 seconds), and the grid search's own elapsed_s on the first ``--search-pairs`` pairs in the same
 run as the baseline (both from after the start's IK, as SearchResult.elapsed_s). The load
@@ -37,6 +38,7 @@ def main() -> None:
     parser.add_argument("atlas")
     parser.add_argument("--pairs", type=int, default=1000)
     parser.add_argument("--search-pairs", type=int, default=30)
+    parser.add_argument("--python-pairs", type=int, default=200)
     parser.add_argument("--seed", type=int, default=2023)
     parser.add_argument("--tolerance", type=float, default=0.01)
     args = parser.parse_args()
@@ -96,6 +98,8 @@ def main() -> None:
             phases[name].append(value)
         tries.append(int(offset) + 1)
         hit_steps.append(rollout.hit_step)
+        if answered > args.python_pairs:
+            continue
         t4 = time.perf_counter()
         old = simulate(arm, task, params, C0s[offset], x0, q_start, int(hit[offset]))
         phases["python_reference"].append(time.perf_counter() - t4)
@@ -104,6 +108,7 @@ def main() -> None:
     search_s = [search(arm, task, start, params, steps=steps, grid=grid).elapsed_s
                 for start, task, _, _ in prepared[:args.search_pairs]]
     answer_ms = np.median(phases["answer"])
+    compared = len(phases["python_reference"])
     print(json.dumps({
         "atlas": os.path.basename(os.path.normpath(args.atlas)), "resolution": index.resolution,
         "keep": index.meta["keep"], "index_bytes": index.nbytes, "pairs": args.pairs, "seed": args.seed,
@@ -111,7 +116,9 @@ def main() -> None:
         "answered_latency": _stats(phases["answer"]), "answered_cpu": _stats(phases["answer_cpu"]),
         "phases": {k: _stats(v) for k, v in phases.items() if k not in ("answer", "answer_cpu")},
         "answer_with_python_reference_median_ms": 1e3 * float(np.median(
-            np.array(phases["answer"]) - np.array(phases["reference"]) + np.array(phases["python_reference"]))),
+            np.array(phases["answer"][:compared]) - np.array(phases["reference"][:compared])
+            + np.array(phases["python_reference"]))),
+        "answer_median_ms_same_answers": 1e3 * float(np.median(phases["answer"][:compared])),
         "atlas_tries_median": float(np.median(tries)), "hit_step_median": float(np.median(hit_steps)),
         "hit_step_p99": float(np.quantile(hit_steps, 0.99)),
         "search": _stats(search_s), "speedup_median": float(np.median(search_s) / answer_ms),

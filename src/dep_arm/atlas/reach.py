@@ -4,9 +4,9 @@ An atlas cell is not the user's point: a candidate that reaches a cell centre fr
 centre is only a proposal for a start and target nearby (DEP is chaotic). So every candidate is
 rolled out from the actual start by the search's own kernel (bit-identical to the reference), in
 the atlas' order, and the first that succeeds is re-run as a search's solution is, by the
-reference rollout (its DEP states from the compiled replay, equal to the reference stepper's bit
-for bit, its FK Pinocchio's: :func:`reference_rollout`, tested equal to
-:func:`dep_arm.rollout.simulate`); only that verified rollout is reported. When none verifies, the full grid
+reference rollout (its DEP path compiled, the reference stepper's numbers bit for bit, its FK
+Pinocchio's: :func:`reference_rollout`, tested equal to :func:`dep_arm.rollout.simulate`); only
+that verified rollout is reported. When none verifies, the full grid
 search runs and its answer is reported.
 """
 
@@ -86,20 +86,20 @@ class AtlasAnswer:
 
 def reference_rollout(arm: Arm, task: ReachTask, params: DepParams, C0, x0, q_start, steps: int):
     """:func:`dep_arm.rollout.simulate` of a reach, bit for bit (tested), without its Python DEP loop:
-    the DEP states, C and joint angles of the compiled replay (:func:`dep_arm.engine.trajectory.replay`,
-    equal to the reference stepper's), then the reference's own Pinocchio FK of those joint angles and
-    the task's own test. The verification of an atlas answer is this rollout; its word is final."""
-    from dep_arm.engine.trajectory import replay
+    the DEP path of :func:`dep_arm.engine.reach_path.reach_path` (the reference stepper's numbers),
+    then the reference's own Pinocchio FK of its joint angles and the task's own test. The
+    verification of an atlas answer is this rollout; its word is final. (``q_start`` is the
+    reference's argument; the reach driver reads the pose from x0.)"""
+    from dep_arm.drivers import JointRange
+    from dep_arm.engine.reach_path import reach_path
     from dep_arm.rollout import Rollout, normalise_each
 
-    trajectory = replay(arm, task, params, C0, x0, q_start=q_start, steps=int(steps), every=1, until="steps")
-    joints = trajectory.joint_angles[0]
+    x, C, joints = reach_path(C0, x0, params, int(steps), JointRange.of(arm))
     ee = arm.fk_many(joints)
     outcome = task.evaluate(ee)
     end = outcome.hit_step + 1 if outcome.hit_step is not None else len(ee)
-    C = trajectory.C[0][:end]
-    return Rollout(C0=np.asarray(C0, dtype=float), x0=np.asarray(x0, dtype=float), x=trajectory.x[0][:end], C=C,
-                   C_hat=normalise_each(C, params), joint_angles=joints[:end], ee=ee[:end],
+    return Rollout(C0=np.asarray(C0, dtype=float), x0=np.asarray(x0, dtype=float), x=x[:end], C=C[:end],
+                   C_hat=normalise_each(C[:end], params), joint_angles=joints[:end], ee=ee[:end],
                    error=outcome.error[:end], hit_step=outcome.hit_step, best=outcome.best)
 
 
