@@ -2,8 +2,9 @@
 
 An atlas cell is not the user's point: a candidate that reaches a cell centre from a start cell's
 centre is only a proposal for a start and target nearby (DEP is chaotic). So every candidate is
-rolled out from the actual start by the search's own kernel (bit-identical to the reference), in
-the atlas' order, and the first that succeeds is re-run as a search's solution is, by the
+rolled out from the actual start by the search's own kernel (bit-identical to the reference), and
+the one that reaches soonest (ties to the atlas' order; found by rolling all of them out to a few
+hundred steps first, :func:`verify_candidates`) is re-run as a search's solution is, by the
 reference rollout (its DEP path compiled, the reference stepper's numbers bit for bit, its FK
 Pinocchio's: :func:`reference_rollout`, tested equal to :func:`dep_arm.rollout.simulate`); only
 that verified rollout is reported. When none verifies, the full grid
@@ -70,7 +71,8 @@ class AtlasAnswer:
         result: the search result (verified rollout, same fields as a search's); for an atlas
             answer its grid is the :class:`AtlasTries`.
         source: "atlas" (a candidate verified) or "search" (none did: the full search's answer).
-        atlas_tries: atlas candidates rolled out before the answer (or before the search).
+        atlas_tries: atlas candidates rolled out (every proposal, each as far as needed) before the
+            answer (or before the search).
         elapsed_s: wall time of the whole answer [s]: the query, the verification and any search.
     """
 
@@ -103,24 +105,37 @@ def reference_rollout(arm: Arm, task: ReachTask, params: DepParams, C0, x0, q_st
                    error=outcome.error[:end], hit_step=outcome.hit_step, best=outcome.best)
 
 
+#: Rollout lengths [steps] the candidates are first rolled out to, all of them, before the full
+#: length: the atlas lists the candidates that reach a cell soonest, so a verified one mostly
+#: reaches within a few hundred steps, while a candidate that fails runs to its full length.
+HORIZONS = (256, 2048)
+
+
 def verify_candidates(arm: Arm, task: ReachTask, params: DepParams, C0s: np.ndarray, x0, q_start, *,
                       steps: int, engine: str = "simd"):
-    """The first of ``C0s`` (K, n, n), in order, that reaches from the start state x0 (pose
-    q_start): (its offset or None, its reference rollout or None, candidates tried, hit, best) —
-    the search's verification: kernel claims re-run by the reference (:func:`reference_rollout`),
-    whose word is final."""
+    """The candidate of ``C0s`` (K, n, n) that reaches soonest from the start state x0 (pose
+    q_start), ties to the lower offset: (its offset or None, its reference rollout or None,
+    candidates rolled out, hit, best).
+
+    Every candidate is rolled out to each horizon of :data:`HORIZONS` in turn, then to ``steps``,
+    until one reaches: the soonest hit within a horizon is the soonest of all. Kernel claims are
+    re-run by the reference (:func:`reference_rollout`), whose word is final, soonest first; a
+    claim it rejects is dropped. ``hit``: the hit steps within the last horizon rolled out to
+    (−1: none there); ``best``: the errors up to it."""
     from dep_arm.search.engines import run_kernel
 
-    hit, best, simulated = run_kernel(engine, task, arm, params, C0s, x0, q_start, steps, first_only=True)
-    used = len(C0s) if simulated.all() else int(np.argmin(simulated))
-    for offset in np.flatnonzero(hit[:used] >= 0):
-        rollout = reference_rollout(arm, task, params, C0s[offset], x0, q_start, int(hit[offset]))
-        if rollout.hit_step is None:
-            hit[offset] = -1  # the kernel's claim did not survive the reference: it is the truth
-            continue
-        hit[offset] = rollout.hit_step
-        return int(offset), rollout, int(offset) + 1, hit[:offset + 1], best[:offset + 1]
-    return None, None, used, hit[:used], best[:used]
+    horizons = [h for h in HORIZONS if h < steps] + [int(steps)]
+    for horizon in horizons:
+        hit, best, _ = run_kernel(engine, task, arm, params, C0s, x0, q_start, horizon)
+        claims = np.flatnonzero(hit >= 0)
+        for offset in claims[np.lexsort((claims, hit[claims]))]:
+            rollout = reference_rollout(arm, task, params, C0s[offset], x0, q_start, int(hit[offset]))
+            if rollout.hit_step is None:
+                hit[offset] = -1  # the kernel's claim did not survive the reference: it is the truth
+                continue
+            hit[offset] = rollout.hit_step
+            return int(offset), rollout, len(C0s), hit, best
+    return None, None, len(C0s), hit, best
 
 
 def atlas_reach(arm: Arm, task: ReachTask, start, params: DepParams | None = None, *, index: AtlasIndex,
