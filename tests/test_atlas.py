@@ -234,3 +234,23 @@ def test_each_c0_of_a_pair_is_rolled_out_once_and_its_verdict_reused():
     assert v.first_success([11, 5, 9]) == 2 and calls[-1] == [5]  # 11 known to miss; 5 before the known 9
     assert v.first_success([9, 5]) == 1 and len(calls) == 3  # all known: no rollout
     assert v.first_success([]) is None
+
+
+def test_the_crossed_bootstrap_sees_the_spread_between_targets_that_resampling_starts_misses():
+    from dep_arm.experiments.clustered import clustered_bootstrap
+    from dep_arm.experiments.generalise import _grid_of, crossed_bootstrap
+
+    assert crossed_bootstrap(np.full((6, 5), 0.25)) == (0.25, 0.25)
+    # Every start solves the same targets (a pure target effect): resampling the starts alone shows
+    # no spread at all; the crossed bootstrap, resampling the targets too, does.
+    values = np.tile([1.0, 1.0, 0.0, 0.0, 1.0, 0.0, 1.0, 0.0], (10, 1))
+    starts = np.repeat(np.arange(10), 8)
+    by_start = clustered_bootstrap(np.zeros(80), starts, lambda rows: float(values.ravel()[rows].mean()),
+                                   resamples=500)["ci95"]
+    assert by_start == [0.5, 0.5]
+    low, high = crossed_bootstrap(values)
+    assert low < 0.5 - 0.1 and high > 0.5 + 0.1
+    rows = [{"start_index": s, "target_index": g} for s in range(2) for g in range(3)]
+    np.testing.assert_array_equal(_grid_of(rows, np.arange(6.0)), [[0, 1, 2], [3, 4, 5]])
+    with pytest.raises(ValueError, match="every start with every target"):
+        _grid_of(rows[:-1], np.arange(5.0))

@@ -18,9 +18,12 @@ the rest, and it rejects a kernel claim only when an ee lies within ulps of ε.)
   point — the basins the paper asks about;
 - ``random``: the grid's C0 in a random order (the null model, the same budget);
 - ``search``: the paper's grid search (its search steps are its rollouts).
-Intervals: 95 % bootstrap over starts (the pairs of one start share its start pose, so the start
-is the cluster: :func:`dep_arm.experiments.clustered.clustered_bootstrap`); Wilson intervals over
-pairs, as if independent, are kept beside them for comparison.
+Intervals: the pairs are crossed — the pairs of one start share its start pose, those of one
+target its target — so the 95 % intervals are a two-way bootstrap (:func:`crossed_bootstrap`:
+starts and targets resampled independently, every pair of the drawn starts × drawn targets
+taken); beside them a bootstrap over the starts alone
+(:func:`dep_arm.experiments.clustered.clustered_bootstrap`) and Wilson's interval over pairs as
+if independent, for comparison.
 
 Within a pair, a candidate's verdict does not depend on which method proposed it, so each C0 is
 rolled out once per pair and its verdict reused by the methods after the first that proposed it
@@ -57,6 +60,36 @@ RESAMPLES = 2000
 VOTE_STARTS, VOTE_TARGETS = 9, 25
 
 
+def crossed_bootstrap(values: np.ndarray, resamples: int = RESAMPLES, seed: int = 0) -> tuple[float, float]:
+    """The 95 % interval of the mean of ``values`` (starts × targets, every start with every
+    target) by resampling the starts and the targets independently, with replacement, and taking
+    every pair of the drawn starts × drawn targets (the pigeonhole bootstrap of crossed designs)."""
+    values = np.asarray(values, dtype=float)
+    S, G = values.shape
+    rng = np.random.default_rng(seed)
+    means = np.empty(resamples)
+    for lo in range(0, resamples, 250):  # in blocks: resamples × S × G values at once would be large
+        hi = min(resamples, lo + 250)
+        rows = rng.integers(0, S, (hi - lo, S))
+        cols = rng.integers(0, G, (hi - lo, G))
+        means[lo:hi] = values[rows[:, :, None], cols[:, None, :]].mean(axis=(1, 2))
+    low, high = np.percentile(means, [2.5, 97.5])
+    return float(low), float(high)
+
+
+def _grid_of(rows: list[dict], value: np.ndarray) -> np.ndarray:
+    """Per-pair values as a (starts, targets) array, in the pairs' start and target indices."""
+    s = np.array([r["start_index"] for r in rows])
+    g = np.array([r["target_index"] for r in rows])
+    su, si = np.unique(s, return_inverse=True)
+    gu, gi = np.unique(g, return_inverse=True)
+    out = np.full((len(su), len(gu)), np.nan)
+    out[si, gi] = value
+    if np.isnan(out).any():
+        raise ValueError("the pairs are not every start with every target")
+    return out
+
+
 @dataclass
 class GeneraliseStudy:
     """One row per (pair, method, atlas): the 1-based position of the first verified proposal
@@ -80,13 +113,41 @@ class GeneraliseStudy:
             for budget in budgets:
                 solved_at = position <= budget
                 spent = np.where(np.isfinite(position), np.minimum(position, budget), np.minimum(made, budget))
-                ci = clustered_bootstrap(np.zeros(len(mine)), starts, lambda rows: float(solved_at[rows].mean()),
-                                         resamples=RESAMPLES, seed=budget)["ci95"]
+                ci = crossed_bootstrap(_grid_of(mine, solved_at), seed=budget)
+                by_start = clustered_bootstrap(np.zeros(len(mine)), starts, lambda rows: float(solved_at[rows].mean()),
+                                               resamples=RESAMPLES, seed=budget)["ci95"]
                 low, high = wilson(int(solved_at.sum()), len(mine))
                 out.append({"method": method, "atlas": atlas, "budget": budget, "pairs": len(mine),
-                            "starts": int(np.unique(starts).size), "solved": int(solved_at.sum()),
-                            "fraction": float(solved_at.mean()), "ci_low": ci[0], "ci_high": ci[1],
+                            "starts": int(np.unique(starts).size),
+                            "targets": int(np.unique([r["target_index"] for r in mine]).size),
+                            "solved": int(solved_at.sum()), "fraction": float(solved_at.mean()), "ci_low": ci[0],
+                            "ci_high": ci[1], "start_ci_low": by_start[0], "start_ci_high": by_start[1],
                             "wilson_low": low, "wilson_high": high, "mean_rollouts": float(spent.mean())})
+        return out
+
+    def contrasts(self, budgets=(1, 8, 64)) -> list[dict]:
+        """Paired differences of the fraction solved on the same pairs, with the two-way bootstrap
+        interval of their mean: each method at its finest atlas against its coarsest, the vote
+        against the nearest cells and both against random C0, per atlas."""
+        def solved(method, atlas, budget):
+            mine = [r for r in self.rows if r["method"] == method and r["atlas"] == atlas]
+            position = np.array([r["position"] if r["position"] is not None else np.inf for r in mine])
+            return _grid_of(mine, position <= budget)
+
+        atlases = sorted({r["atlas"] for r in self.rows if r["atlas"]}, key=float)
+        pairs = []
+        if len(atlases) > 1:
+            pairs += [((m, atlases[0]), (m, atlases[-1])) for m in ("nearest-k", "vote")]
+        for a in atlases:
+            pairs += [(("vote", a), ("nearest-k", a)), (("vote", a), ("random", "")),
+                      (("nearest-k", a), ("random", ""))]
+        out = []
+        for (m1, a1), (m2, a2) in pairs:
+            for budget in budgets:
+                diff = solved(m1, a1, budget).astype(float) - solved(m2, a2, budget)
+                low, high = crossed_bootstrap(diff, seed=budget)
+                out.append({"first": f"{m1} {a1}".strip(), "second": f"{m2} {a2}".strip(), "budget": budget,
+                            "difference": float(diff.mean()), "ci_low": low, "ci_high": high})
         return out
 
     @property
@@ -98,8 +159,8 @@ class GeneraliseStudy:
         return sum(1 for r in self.rows if r["method"] == "nearest-k")
 
     def to_json(self) -> dict:
-        return {"experiment": self.experiment, **self.meta, "summary": self.summary(), "files": self.files,
-                "elapsed_s": self.elapsed_s}
+        return {"experiment": self.experiment, **self.meta, "summary": self.summary(), "contrasts": self.contrasts(),
+                "files": self.files, "elapsed_s": self.elapsed_s}
 
 
 
@@ -221,7 +282,7 @@ def run_generalise(arm: Arm, atlases: dict, *, pairs: int = 1000, starts: int = 
 def plot_generalise(study: GeneraliseStudy, path: Path) -> Path:
     """Success vs verification rollouts: each method's fraction of held-out pairs solved within a
     budget of rollouts (log scale), one colour per atlas resolution, one line style per method,
-    with 95 % bands from the bootstrap over starts."""
+    with 95 % bands from the two-way bootstrap over starts and targets."""
     from dep_arm.experiments.plotting import figure, save
 
     fig = figure(8.0, 5.0)
@@ -234,13 +295,11 @@ def plot_generalise(study: GeneraliseStudy, path: Path) -> Path:
     for method, atlas in keys:
         mine = [r for r in study.rows if r["method"] == method and r["atlas"] == atlas]
         positions = np.array([r["position"] if r["position"] is not None else np.inf for r in mine], dtype=float)
-        starts = np.array([r["start_index"] for r in mine])
         top = 4096 if method == "search" else MAX_PROPOSALS
         budget = np.unique(np.round(np.logspace(0, math.log10(top), 24)).astype(int))
         frac = np.array([(positions <= b).mean() for b in budget])
-        band = np.array([clustered_bootstrap(np.zeros(len(mine)), starts,
-                                             lambda rows, b=b: float((positions[rows] <= b).mean()),
-                                             resamples=500, seed=int(b))["ci95"] for b in budget])
+        band = np.array([crossed_bootstrap(_grid_of(mine, positions <= b), resamples=500, seed=int(b))
+                         for b in budget])
         label = {"nearest-k": "atlas: k nearest cells' C0", "vote": "learned: Parzen vote over the atlas",
                  "random": "null: random grid C0", "search": "paper's grid search"}[method]
         label += f" ({atlas} m atlas)" if atlas else ""
@@ -252,7 +311,7 @@ def plot_generalise(study: GeneraliseStudy, path: Path) -> Path:
     ax.set_ylabel("held-out pairs solved [%]")
     ax.set_title(f"Reach from an unseen start to an unseen target, ε = {study.meta['tolerance']} m: "
                  f"{study.meta['starts']} starts × {study.meta['targets']} targets (seed {study.meta['seed']}), "
-                 "95 % bands over starts", fontsize=9)
+                 "95 % bands: starts and targets resampled", fontsize=9)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7, loc="upper left")
     return save(fig, path)
