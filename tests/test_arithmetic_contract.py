@@ -24,6 +24,7 @@ PACKAGE = Path(__file__).resolve().parents[1] / "src" / "dep_arm"
 #: Modules whose arithmetic is the contract (relative to src/dep_arm).
 CONTRACT_MODULES = (
     "dep.py",
+    "dep_kernel.py",
     "rules.py",
     "engine/null_models.py",
     "drivers.py",

@@ -25,6 +25,7 @@ import numpy as np
 from dep_arm.body.dynamics import accelerations, ee_position, energies
 from dep_arm.body.model import FRICTION_SPEED
 from dep_arm.body.rules import BIAS_DECAY, BIAS_RATE, BIAS_STEP, RULES
+from dep_arm.dep_kernel import activate, learn, normalise
 from dep_arm.numerics.fastmath import fast_tanh
 from dep_arm.numerics.jit import jit
 
@@ -144,7 +145,8 @@ def _velocity(a, b, continuous):
 @jit(forceinline=True, cache=False)
 def rule_tick(rule, tau, kappa, rho, timedist, smoothing, continuous, history, x_smooth, y_prev, h, C, C_hat,
               x, chi, v):
-    """:func:`dep_arm.body.rules.rule_tick`, operation for operation, in place: the motors into y_prev."""
+    """:func:`dep_arm.body.rules.rule_tick`, operation for operation, in place: the motors into y_prev.
+    Eqs 6-8 are the search kernels' (:mod:`dep_arm.dep_kernel`); dep.cpp's per-row Ĉ is its own."""
     n = x.shape[0]
     for i in range(n):
         if rule == DEPCPP and smoothing > 1.0:
@@ -162,13 +164,9 @@ def rule_tick(rule, tau, kappa, rho, timedist, smoothing, continuous, history, x
         for i in range(n):
             chi[i] = _velocity(history[0, i], history[1, i], continuous[i])
             v[i] = _velocity(history[d, i], history[d + 1, i], continuous[i])
-        for i in range(n):
-            for j in range(n):
-                C[i, j] = C[i, j] + (chi[i] * v[j] - C[i, j]) / tau
+        learn(C, chi, v, tau)
     elif rule == HEBBIAN:
-        for i in range(n):
-            for j in range(n):
-                C[i, j] = C[i, j] + (x_smooth[i] * y_prev[j] - C[i, j]) / tau
+        learn(C, x_smooth, y_prev, tau)
     if rule == DEPCPP:
         row_kappa = kappa / math.sqrt(n)
         for i in range(n):
@@ -183,24 +181,13 @@ def rule_tick(rule, tau, kappa, rho, timedist, smoothing, continuous, history, x
             for j in range(n):
                 C_hat[i, j] = 0.0
     else:
-        total = 0.0
-        for i in range(n):
-            for j in range(n):
-                total += C[i, j] * C[i, j]
-        norm = math.sqrt(total) + rho
-        for i in range(n):
-            for j in range(n):
-                C_hat[i, j] = (kappa * C[i, j]) / norm
+        normalise(C, C_hat, kappa, rho)
     if rule == DEPCPP:
         for i in range(n):
             step = BIAS_RATE * y_prev[i]
             step = BIAS_STEP if step > BIAS_STEP else (-BIAS_STEP if step < -BIAS_STEP else step)
             h[i] = h[i] - (step + BIAS_DECAY * h[i])
-    for i in range(n):
-        z = 0.0
-        for j in range(n):
-            z = z + C_hat[i, j] * x_smooth[j]
-        y_prev[i] = fast_tanh(z + h[i])
+    activate(C_hat, x_smooth, h, y_prev)
 
 
 @jit

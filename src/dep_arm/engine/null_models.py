@@ -2,8 +2,8 @@
 with the reach protocol's targets tested and the coverage cells marked in the same pass.
 
 One candidate per worker loop (straightforward, like :mod:`dep_arm.engine.scalar`): the DEP-like
-rules perform the reference steppers' operations in their order (eq 8 or its replacement written
-out elementwise, ‖C‖² summed row-major, Ĉx summed left to right, the project's tanh), so their
+rules perform the reference steppers' operations in their order (:mod:`dep_arm.dep_kernel`'s eq 8,
+or its replacement written out elementwise, then its eqs 6 and 7), so their
 states are the reference's bit for bit; "random" draws :func:`dep_arm.rules.uniform`'s numbers with
 the same integer arithmetic. Poses go through the kernels' forward kinematics
 (:func:`dep_arm.kinematics.chain.chain_position`), within ~1e-16 m of Pinocchio's.
@@ -19,10 +19,10 @@ import math
 
 import numpy as np
 
+from dep_arm.dep_kernel import activate, dep_step, normalise, shift
 from dep_arm.engine.arguments import chain_arrays, dep_constants, joint_arrays
 from dep_arm.errors import ParameterError
 from dep_arm.kinematics.chain import chain_position
-from dep_arm.numerics.fastmath import fast_tanh
 from dep_arm.numerics.jit import jit, parallel_jit, prange
 from dep_arm.rules import check_rule
 
@@ -51,28 +51,17 @@ def _uniform(seed, candidate, step, joint):
 @jit
 def _rule_step(rule, x_prev, x, x_next, C, C_hat, y, tau, kappa, rho, h):
     """In place, one step of rule 0 (DEP, eq 8), 1 (C frozen) or 2 (Hebbian), then eqs 6 and 7."""
-    n = x.shape[0]
-    norm2 = 0.0
-    for i in range(n):
-        for j in range(n):
-            if rule == 0:
-                C[i, j] = C[i, j] + ((x_next[i] - x[i]) * (x[j] - x_prev[j]) - C[i, j]) / tau
-            elif rule == 2:
+    if rule == 0:
+        dep_step(x_prev, x, x_next, C, C_hat, y, tau, kappa, rho, h)
+        return
+    if rule == 2:
+        n = x.shape[0]
+        for i in range(n):
+            for j in range(n):
                 C[i, j] = C[i, j] + x_next[i] * x[j] / tau
-            norm2 += C[i, j] * C[i, j]
-    scale = math.sqrt(norm2) + rho
-    for i in range(n):
-        for j in range(n):
-            C_hat[i, j] = kappa * C[i, j] / scale
-    for i in range(n):
-        acc = 0.0
-        for j in range(n):
-            acc = acc + C_hat[i, j] * x_next[j]
-        y[i] = fast_tanh(acc + h)
-    for i in range(n):
-        x_prev[i] = x[i]
-        x[i] = x_next[i]
-        x_next[i] = y[i]
+    normalise(C, C_hat, kappa, rho)
+    activate(C_hat, x_next, h, y)
+    shift(x_prev, x, x_next, y)
 
 
 @jit

@@ -3,10 +3,11 @@
 These are the batched search rollouts written as close to the reference (``dep.dep_step``,
 ``drivers``, ``tasks``) as compiled code allows — the same operations in the same order and the
 same tanh and arccos (sin and cos of the forward kinematics: :mod:`dep_arm.numerics.fastmath`),
-so the DEP trajectories are bit-identical to the reference's. The SIMD engine (the ``simd``
-package) is the fast one, with the one DEP step every fast kernel shares; this engine keeps its
-own, deliberately: written the straightforward way, it is the independent compiled cross-check
-of that step (both take the same arguments and are tested equal to the reference and to each other).
+so the DEP trajectories are bit-identical to the reference's. The DEP step is
+:func:`dep_arm.dep_kernel.dep_step`, the one the null models and the body share. The SIMD engine
+(the ``simd`` package) is the fast one, with its own lane-wise step; written the straightforward
+way, this engine is the independent compiled cross-check of it (both take the same arguments and
+are tested equal to the reference and to each other).
 """
 
 from __future__ import annotations
@@ -17,34 +18,11 @@ import numpy as np
 
 from dep_arm.numerics.jit import jit, parallel_jit, prange
 from dep_arm.dep import C_RESET_STEP
+from dep_arm.dep_kernel import dep_step as _dep_step  # also engine.scalar_coverage's
 from dep_arm.drivers import DEGENERATE_SPEED, rotation_steps
 from dep_arm.engine.arguments import chain_arrays, dep_constants, joint_arrays
 from dep_arm.kinematics.chain import chain_position
-from dep_arm.numerics.fastmath import fast_tanh, fixed_acos
-
-
-@jit
-def _dep_step(x_prev, x, x_next, C, C_hat, y, tau, kappa, rho, h):
-    """In place: eq 8 on C, eq 6 into C_hat, eq 7 into y; then shift x_prev, x, x_next."""
-    n = x.shape[0]
-    norm2 = 0.0
-    for i in range(n):
-        for j in range(n):
-            C[i, j] = C[i, j] + ((x_next[i] - x[i]) * (x[j] - x_prev[j]) - C[i, j]) / tau
-            norm2 += C[i, j] * C[i, j]
-    scale = math.sqrt(norm2) + rho
-    for i in range(n):
-        for j in range(n):
-            C_hat[i, j] = kappa * C[i, j] / scale
-    for i in range(n):
-        acc = 0.0
-        for j in range(n):
-            acc = acc + C_hat[i, j] * x_next[j]
-        y[i] = fast_tanh(acc + h)
-    for i in range(n):
-        x_prev[i] = x[i]
-        x[i] = x_next[i]
-        x_next[i] = y[i]
+from dep_arm.numerics.fastmath import fixed_acos
 
 
 @jit

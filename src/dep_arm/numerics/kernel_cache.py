@@ -19,6 +19,7 @@ from pathlib import Path
 KERNEL_SOURCES = (
     "numerics/jit.py",
     "dep.py",
+    "dep_kernel.py",
     "drivers.py",
     "numerics/fastmath.py",
     "engine/scalar.py",
