@@ -9,15 +9,27 @@ Nothing here imports numba.
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 
 from dep_arm.errors import ParameterError
 
 
-def dep_constants(dep) -> tuple[float, float, float, float, bool]:
+class DepConstants(NamedTuple):
+    """DepParams as compiled code takes them (a kernel may take the tuple whole or unpacked)."""
+
+    tau: float
+    kappa: float
+    rho: float
+    h: float
+    c_reset: bool
+
+
+def dep_constants(dep) -> DepConstants:
     """(τ, κ, ρ, h, c_reset) of DEP parameters (a DepParams, or anything with those attributes)."""
     try:
-        return float(dep.tau), float(dep.kappa), float(dep.rho), float(dep.h), bool(dep.c_reset)
+        return DepConstants(float(dep.tau), float(dep.kappa), float(dep.rho), float(dep.h), bool(dep.c_reset))
     except AttributeError:
         raise ParameterError("dep", type(dep).__name__, "must be DEP parameters (dep_arm.params.DepParams)") from None
 

@@ -23,7 +23,7 @@ from dep_arm.engine.simd.lanes import (
     LANES,
 )
 from dep_arm.engine.simd.reach import _largest_square_at_most
-from dep_arm.engine.simd.replay import _circle_kernel, _reach_kernel
+from dep_arm.engine.simd.replay import CircleTest, Outputs, ReachTest, Rollouts, Schedule, _circle_kernel, _reach_kernel
 from dep_arm.errors import ParameterError
 
 
@@ -82,7 +82,8 @@ def _per_rollout(value, L, dtype, name, default):
     return np.require(a.astype(dtype), requirements=["C", "W"])
 
 
-def _inputs(X0, C0s, tau, kappa, rho, h, steps, libm_tanh, sigma, seed, stream, reference, band, every, until):
+def _inputs(X0, C0s, steps, libm_tanh, sigma, seed, stream, reference, band, every, until, cycles):
+    """The checked rollouts, their schedule and the arrays the kernel writes (:mod:`.simd.replay`)."""
     X0 = _array(X0)
     C0s = _array(C0s)
     if X0.ndim != 2 or C0s.ndim != 3 or C0s.shape != (X0.shape[0], X0.shape[1], X0.shape[1]):
@@ -119,15 +120,12 @@ def _inputs(X0, C0s, tau, kappa, rho, h, steps, libm_tanh, sigma, seed, stream, 
     if L * m * (2 * n + n * n + 4) * 8 > MAX_RECORD_BYTES:
         raise ParameterError("every", every, f"keeps {m:,} rows of {L} rollouts, more than {MAX_RECORD_BYTES >> 20} "
                              f"MiB: choose every >= {-(-steps * L * (2 * n + n * n + 4) * 8 // MAX_RECORD_BYTES)}")
-    out = (np.full(L, -1, dtype=np.int64), np.full(L, np.inf), np.zeros(L, dtype=np.int64),
-           np.full(L, -1, dtype=np.int64), np.zeros(L, dtype=np.int64), np.zeros(L, dtype=np.int64))
-    paths = (np.zeros((L, m, n)), np.zeros((L, m, n, n)), np.zeros((L, m, n)), np.zeros((L, m, 3)), np.zeros((L, m)))
-    dep = (float(tau), float(kappa), float(rho), float(h))
-    return X0, C0s, L, n, steps, libm, sig, streams, ref, int(seed), band, every, dep, out, paths
-
-
-def _result(out, paths, every):
-    return Trajectories(*out, every, *paths)
+    out = Outputs(np.full(L, -1, dtype=np.int64), np.full(L, np.inf), np.zeros(L, dtype=np.int64),
+                  np.full(L, -1, dtype=np.int64), np.zeros(L, dtype=np.int64), np.zeros(L, dtype=np.int64),
+                  np.zeros((L, m, n)), np.zeros((L, m, n, n)), np.zeros((L, m, n)), np.zeros((L, m, 3)),
+                  np.zeros((L, m)))
+    run = Schedule(int(seed), steps, band, every, CYCLE_WINDOW if cycles else 0, until == "decided")
+    return Rollouts(X0, C0s, libm, sig, streams, ref), run, out
 
 
 def reach_trajectories(X0, C0s, dep, steps, joints, chain, target, tol, *,
@@ -146,17 +144,16 @@ def reach_trajectories(X0, C0s, dep, steps, joints, chain, target, tol, *,
         every: keep paths at every ``every``-th step (0: none); until: "decided" or "steps".
         cycles: finish deterministic lanes whose state repeats (results identical either way).
     """
-    tau, kappa, rho, h, c_reset = dep_constants(dep)
+    constants = dep_constants(dep)
     centre, half = joint_arrays(joints)
-    X0, C0s, L, n, steps, libm, sig, streams, ref, seed, band, every, dep, out, paths = _inputs(
-        X0, C0s, tau, kappa, rho, h, steps, libm_tanh, sigma, seed, stream, reference, band, every, until)
-    chain = _chain_in_axis_frames(*chain_arrays(chain))
+    rollouts, run, out = _inputs(X0, C0s, steps, libm_tanh, sigma, seed, stream, reference, band, every, until,
+                                 cycles)
+    L, n = rollouts.x0.shape
+    test = ReachTest(_array(centre).reshape(n), _array(half).reshape(n), _array(target).reshape(3),
+                     _largest_square_at_most(float(tol)))
     if L:
-        _reach_kernel((0,) * n, X0, C0s, libm, sig, streams, ref, seed, *dep, bool(c_reset), steps,
-                      _array(centre).reshape(n), _array(half).reshape(n), chain, _array(target).reshape(3),
-                      _largest_square_at_most(float(tol)), band, every, CYCLE_WINDOW if cycles else 0,
-                      until == "decided", *out, *paths)
-    return _result(out, paths, every)
+        _reach_kernel((0,) * n, rollouts, constants, run, test, _chain_in_axis_frames(*chain_arrays(chain)), out)
+    return Trajectories(every=run.every, **out._asdict())
 
 
 def circle_trajectories(X0, C0s, dep, steps, q_start, omega, chain, axis_origin, axis_dir, radius, tol,
@@ -167,17 +164,16 @@ def circle_trajectories(X0, C0s, dep, steps, q_start, omega, chain, axis_origin,
     Arguments as :func:`reach_trajectories` and :func:`dep_arm.engine.simd.circle.circle_search`.
     """
     floor = _floor(min_motion, miss)
-    tau, kappa, rho, h, c_reset = dep_constants(dep)
-    X0, C0s, L, n, steps, libm, sig, streams, ref, seed, band, every, dep, out, paths = _inputs(
-        X0, C0s, tau, kappa, rho, h, steps, libm_tanh, sigma, seed, stream, reference, band, every, until)
+    constants = dep_constants(dep)
+    rollouts, run, out = _inputs(X0, C0s, steps, libm_tanh, sigma, seed, stream, reference, band, every, until,
+                                 cycles)
+    L, n = rollouts.x0.shape
     T, chain, arm_chain = _circle_inputs(n, omega, chain, axis_origin, axis_dir)
-    omega = float(omega)
+    test = CircleTest(_array(q_start).reshape(n), float(omega), float(radius), T, _smallest_sum_reaching(float(tol), T),
+                      bool(miss), floor)
     if L:
-        _circle_kernel((0,) * n, X0, C0s, libm, sig, streams, ref, seed, *dep, bool(c_reset), steps,
-                       _array(q_start).reshape(n), omega, chain, arm_chain, float(radius), T,
-                       _smallest_sum_reaching(float(tol), T), bool(miss), band, every,
-                       CYCLE_WINDOW if cycles else 0, until == "decided", *out, *paths, floor)
-    return _result(out, paths, every)
+        _circle_kernel((0,) * n, rollouts, constants, run, test, chain, arm_chain, out)
+    return Trajectories(every=run.every, **out._asdict())
 
 
 def replay(arm, task, params, C0s, X0, *, q_start=None, steps: int, **options) -> Trajectories:

@@ -147,8 +147,10 @@ def _all_decided(S, n, held, count, ref_lane, T, steps):
 
 
 @jit(forceinline=True, cache=False)
-def _load_block(S, n, held, lo, hi, X0, C0s, libm_in, sigma_in, stream_in, ref_in, stream, ref_lane):
-    """Lane l replays rollout lo + l; lanes past hi repeat the last one, and nothing reads them."""
+def _load_block(S, n, held, lo, hi, rollouts, stream, ref_lane):
+    """Lane l replays rollout lo + l (of ``replay.Rollouts``); lanes past hi repeat the last one, and
+    nothing reads them."""
+    X0, C0s, libm_in, sigma_in, stream_in, ref_in = rollouts
     replay = _replay_layout(n, held)
     best_t, div, libm = replay.best_t, replay.div, replay.libm
     sig, decided, elbow_set = replay.sig, replay.decided, replay.elbow_set
@@ -181,7 +183,10 @@ def _load_block(S, n, held, lo, hi, X0, C0s, libm_in, sigma_in, stream_in, ref_i
 
 
 @jit(forceinline=True, cache=False)
-def _write_out(S, n, held, lo, hi, T, steps, t_end, hit_out, best_out, best_step_out, div_out, decided_out, ran_out):
+def _write_out(S, n, held, lo, hi, T, steps, t_end, out):
+    """Each rollout's outcome into ``out`` (``replay.Outputs``); t_end: the steps the block ran."""
+    hit_out, best_out, best_step_out = out.hit_step, out.best, out.best_step
+    div_out, decided_out, ran_out = out.divergence_step, out.decided_step, out.steps_run
     best, hit = _layout(n).best, _layout(n).hit
     replay = _replay_layout(n, held)
     best_t, div, decided = replay.best_t, replay.div, replay.decided
@@ -200,6 +205,7 @@ def _write_out(S, n, held, lo, hi, T, steps, t_end, hit_out, best_out, best_step
 
 @jit(forceinline=True, cache=False)
 def _record_common(S, n, lo, hi, r, xs_out, C_out):
+    """Row r of the rollouts' x_next and C."""
     xn, c = _layout(n).x_next, _layout(n).c
     for lane in range(hi - lo):
         k = lo + lane
@@ -210,10 +216,13 @@ def _record_common(S, n, lo, hi, r, xs_out, C_out):
 
 
 @jit(forceinline=True, cache=False)
-def _record_reach(S, n, lo, hi, r, centre, half, target, xs_out, C_out, q_out, ee_out, err_out):
-    """Row r of the rollouts' paths: x, C, θ = centre + half · x_next (eq 11, as ReachDriver), p, |p − target|."""
+def _record_reach(S, n, lo, hi, r, test, out):
+    """Row r of the rollouts' paths: x, C, θ = centre + half · x_next (eq 11, as ReachDriver), p, |p − target|
+    (``test``: a ``replay.ReachTest``; ``out``: ``replay.Outputs``)."""
+    centre, half, target = test.centre, test.half, test.target
+    q_out, ee_out, err_out = out.joint_angles, out.ee, out.error
     xn, fk = _layout(n).x_next, _layout(n).fk
-    _record_common(S, n, lo, hi, r, xs_out, C_out)
+    _record_common(S, n, lo, hi, r, out.x, out.C)
     for lane in range(hi - lo):
         k = lo + lane
         for i in range(n):
@@ -227,14 +236,16 @@ def _record_reach(S, n, lo, hi, r, centre, half, target, xs_out, C_out, q_out, e
 
 
 @jit(forceinline=True, cache=False)
-def _record_circle(S, n, lo, hi, r, t, q_start, omega, T, last_uncounted, chain,
-                   xs_out, C_out, q_out, ee_out, err_out):
+def _record_circle(S, n, lo, hi, r, t, test, chain, last_uncounted, out):
     """Row r at step t: x, C, θ as CircleDriver.readout (θ1 = q1(0) + ω t, θ2 = arccos of the last
     non-degenerate triangle, else its start value), p in the world frame, the window's mse (inf
-    before a full rotation or with an uncounted step in the window, as CircleTask.evaluate)."""
+    before a full rotation or with an uncounted step in the window, as CircleTask.evaluate)
+    (``test``: a ``replay.CircleTest``; ``out``: ``replay.Outputs``)."""
+    q_start, omega, T = test.q_start, test.omega, test.T
+    q_out, ee_out, err_out = out.joint_angles, out.ee, out.error
     cos_row, fk, window = _layout(n).cos_row, _layout(n).fk, _layout(n).window
     elbow_set = _replay_layout(n, 2).elbow_set
-    _record_common(S, n, lo, hi, r, xs_out, C_out)
+    _record_common(S, n, lo, hi, r, out.x, out.C)
     joint_index, G, B, _, turn_only = chain
     j0 = joint_index[0]
     theta0 = q_start[0] + omega * t
