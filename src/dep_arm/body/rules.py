@@ -43,6 +43,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from dep_arm.dep import normalise
 from dep_arm.numerics.scalar_math import tanh
 from dep_arm.params import DepParams
 
@@ -122,13 +123,9 @@ def rule_tick(rule: str, state: RuleState, x: np.ndarray, params: DepParams, con
         d = 1 if rule == "dep" else timedist
         chi = [velocity(history[0, i], history[1, i], continuous[i]) for i in range(n)]
         v = [velocity(history[d, j], history[d + 1, j], continuous[j]) for j in range(n)]
-        for i in range(n):
-            for j in range(n):
-                C[i, j] = C[i, j] + (chi[i] * v[j] - C[i, j]) / tau
+        C = C + (np.outer(chi, v) - C) / tau  # eq 8 as dep.dep_step writes it
     elif rule == "hebbian":
-        for i in range(n):
-            for j in range(n):
-                C[i, j] = C[i, j] + (xs[i] * state.y_prev[j] - C[i, j]) / tau
+        C = C + (np.outer(xs, state.y_prev) - C) / tau
     C_hat = np.zeros((n, n))
     if rule == "depcpp":
         row_kappa = kappa / math.sqrt(n)
@@ -140,14 +137,7 @@ def rule_tick(rule: str, state: RuleState, x: np.ndarray, params: DepParams, con
             for j in range(n):
                 C_hat[i, j] = (row_kappa * C[i, j]) / norm
     elif rule != "none":
-        total = 0.0
-        for i in range(n):
-            for j in range(n):
-                total += C[i, j] * C[i, j]
-        norm = math.sqrt(total) + rho
-        for i in range(n):
-            for j in range(n):
-                C_hat[i, j] = (kappa * C[i, j]) / norm
+        C_hat = normalise(C, params)  # eq 6, the paper's reference
     h = state.h.copy()
     if rule == "depcpp":
         for i in range(n):
