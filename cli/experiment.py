@@ -149,6 +149,14 @@ def circle(seed: Seed = 0, out: Out = Path("results"), no_record: NoRecord = Fal
             as_json)
 
 
+def _seeds(text: str, example: str) -> tuple[int, ...]:
+    """--seeds as whole numbers ≥ 0, or a BadParameter naming the option, the value and an example."""
+    values = parse_floats("--seeds", text, example=example)
+    if any(v != int(v) or v < 0 for v in values):
+        raise typer.BadParameter(f"--seeds {text!r}: seeds are whole numbers ≥ 0, e.g. {example}")
+    return tuple(int(v) for v in values)
+
+
 def _floor(min_motion: Optional[float], degenerate: str = "miss") -> dict:
     """run_circle's min_motion: the library's default when not given; 0 (or the hold rule) leaves the reading out."""
     if min_motion is None:
@@ -169,10 +177,7 @@ def circle_floors(out: Out = Path("results"), as_json: Json = False,
     from dep_arm.experiments.circle_floors import run_circle_floors
     from dep_arm.experiments.study import to_stderr
 
-    seed_values = parse_floats("--seeds", seeds, example="0,3")
-    if any(v != int(v) or v < 0 for v in seed_values):
-        raise typer.BadParameter(f"--seeds {seeds!r}: seeds are whole numbers ≥ 0, e.g. 0,3")
-    _finish(run_circle_floors(_arm(), seeds=tuple(int(v) for v in seed_values),
+    _finish(run_circle_floors(_arm(), seeds=_seeds(seeds, "0,3"),
                               floors=parse_floats("--floors", floors, example="0,1e-6"),
                               tolerances=parse_floats("--tolerances", tolerances, example="0.01,1e-4"),
                               params=dep_params(tau, kappa, rho, h), **given(steps=steps), engine=engine, out=out,
@@ -214,10 +219,7 @@ def tolerance_orderfree(out: Out = Path("results"), as_json: Json = False,
     from dep_arm.experiments.study import to_stderr
     from dep_arm.experiments.tolerance_orderfree import run_tolerance_orderfree
 
-    seed_values = parse_floats("--seeds", seeds, example="0,1,2,3")
-    if any(v != int(v) or v < 0 for v in seed_values):
-        raise typer.BadParameter(f"--seeds {seeds!r}: seeds are whole numbers ≥ 0, e.g. 0,1,2,3")
-    _finish(run_tolerance_orderfree(_arm(), seeds=tuple(int(v) for v in seed_values),
+    _finish(run_tolerance_orderfree(_arm(), seeds=_seeds(seeds, "0,1,2,3"),
                                     params=dep_params(tau, kappa, rho, h), **given(steps=steps), engine=engine,
                                     out=out, progress=to_stderr), as_json)
 

@@ -504,3 +504,12 @@ def test_portable_paths_keep_strings_and_foreign_paths_and_relativise_the_rest(t
     assert portable_paths(value, tmp_path) == {
         "files": ["a.csv", "recordings/r.rrd"], "note": "/ is a slash",
         "urdf": "urdf/planar_2dof/planar_2dof.urdf", "other": "/elsewhere/arm.urdf", "n": 3}
+
+
+@pytest.mark.parametrize("command", ["circle-floors", "tolerance-orderfree"])
+@pytest.mark.parametrize("seeds", ["0,1.5", "0,-1", "0,x"])
+def test_seed_lists_of_the_seeded_studies_are_whole_numbers_or_refused_with_exit_2(tmp_path, command, seeds):
+    result = runner.invoke(experiment_app, [command, "--seeds", seeds, "--out", str(tmp_path)])
+    assert result.exit_code == 2
+    assert "--seeds" in result.stderr and seeds in result.stderr and "Traceback" not in result.output
+    assert not any(tmp_path.iterdir())  # refused before any work

@@ -30,6 +30,7 @@ from dep_arm.checks import check_integer
 # Class codes of :func:`classify` (shared with the basin measures).
 from dep_arm.experiments.attractor_labels import CLASS_NAMES, PERIOD2, ROTATION, ZERO  # noqa: F401
 from dep_arm.experiments.plotting import PERIOD2_RGB, ZERO_RGB, attractor_colours_for_angles, figure, save
+from dep_arm.experiments.study import Outcome
 # The reference's own tanh (dep.tanh), so the kernel follows it if it ever changes.
 from dep_arm.errors import ParameterError
 from dep_arm.params import DepParams
@@ -275,7 +276,7 @@ def attractor_map(C0=DEFAULT_MAP_C0, params: DepParams | None = None, *, resolut
 
 
 @dataclass
-class AttractorStudy:
+class AttractorStudy(Outcome):
     """The attractor maps of one C0, strict and with the C reset (paper Fig. 2B top and
     bottom), and of CONTRAST_MAP_C0 (strict and reset) when asked for.
 
@@ -296,10 +297,6 @@ class AttractorStudy:
     @property
     def successes(self) -> int:
         return sum(1 for m in self.maps if np.isfinite(np.where(m.label == ROTATION, m.angle, 0.0)).all())
-
-    @property
-    def all_found(self) -> bool:
-        return self.successes == self.total
 
     def rows(self) -> list[dict]:
         """One row per (map, attractor): variant, C0, label, angle, cells, fraction."""
@@ -336,7 +333,7 @@ def run_attractors(
     from dataclasses import replace
 
     from dep_arm.experiments.protocols import check_seed
-    from dep_arm.experiments.study import ensure_out, prepare_out, quiet, write_csv, write_json
+    from dep_arm.experiments.study import ensure_out, prepare_out, quiet, write_csv, write_study_json
 
     seed = check_seed(seed)
     base = params or DepParams()
@@ -363,8 +360,7 @@ def run_attractors(
         np.savez_compressed(npz, **{f"{m.variant}_{i // 2}_{key}": value for i, m in enumerate(maps)
                                     for key, value in (("label", m.label), ("angle", m.angle.astype(np.float32)),
                                                        ("C0", m.C0), ("x", m.x1))})
-        study.files = [str(f) for f in [*files, npz, out / "attractors.json"]]
-        write_json(out / "attractors.json", study.to_json())
+        write_study_json(study, out, [*files, npz])
     return study
 
 

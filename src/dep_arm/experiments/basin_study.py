@@ -18,6 +18,7 @@ import numpy as np
 from dep_arm.experiments.attractor_basins import basin_report
 from dep_arm.experiments.attractors import (CONTRAST_MAP_C0, DEFAULT_MAP_C0, DEFAULT_MAP_STEPS, DEFAULT_RESOLUTION,
                                             DEFAULT_WINDOW, attractor_map)
+from dep_arm.experiments.study import Measurement
 from dep_arm.params import DepParams
 
 #: The parameter sets compared: the defaults and the earlier κ = 2 / τ = 10 of DESIGN.md §1.
@@ -27,7 +28,7 @@ SAMPLE_RESOLUTION = 100
 
 
 @dataclass
-class BasinStudy:
+class BasinStudy(Measurement):
     rows: list
     elapsed_s: float
     info: dict = field(default_factory=dict)
@@ -35,17 +36,9 @@ class BasinStudy:
     experiment: str = "basins"
 
     @property
-    def total(self) -> int:
-        return len(self.rows)
-
-    @property
     def successes(self) -> int:
         """Maps with basins in the measure's sense: agreement above the shuffled null by > 10 of its SDs."""
         return sum(1 for r in self.rows if (r["agreement_excess_in_null_sd"] or 0) > 10)
-
-    @property
-    def all_found(self) -> bool:
-        return True
 
     def summary_lines(self) -> list[str]:
         return [f"{r['parameters']} {r['variant']} C0 {r['C0_kind']} {r['C0']}: agreement "
@@ -78,7 +71,7 @@ def run_basins(*, resolution: int = DEFAULT_RESOLUTION, sample: int = SAMPLE_C0,
                sample_resolution: int = SAMPLE_RESOLUTION, steps: int = DEFAULT_MAP_STEPS,
                out: Path | str | None = None, progress=None) -> BasinStudy:
     """Every map of PARAMETER_SETS × (I, contrast, ``sample`` grid C0) × (strict, C reset), measured."""
-    from dep_arm.experiments.study import ensure_out, prepare_out, quiet, write_csv, write_json
+    from dep_arm.experiments.study import ensure_out, prepare_out, quiet, write_csv, write_study_json
 
     progress = progress or quiet
     out = prepare_out(out) if out is not None else None
@@ -123,6 +116,5 @@ def run_basins(*, resolution: int = DEFAULT_RESOLUTION, sample: int = SAMPLE_C0,
         "sample": f"{sample} C0 of the 8^4 grid drawn with default_rng([0, 17]), at {sample_resolution}² cells"})
     if out is not None:
         ensure_out(out)
-        study.files = [str(write_csv(out / "basins.csv", rows)), str(out / "basins.json")]
-        write_json(out / "basins.json", study.to_json())
+        write_study_json(study, out, [write_csv(out / "basins.csv", rows)])
     return study

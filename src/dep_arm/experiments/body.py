@@ -32,6 +32,7 @@ from dep_arm.body.result import MODES, OUTCOMES, BodyOptions, Push
 from dep_arm.checks import is_real
 from dep_arm.errors import ParameterError
 from dep_arm.experiments import protocols
+from dep_arm.experiments.study import Outcome
 from dep_arm.params import DepParams
 
 if TYPE_CHECKING:
@@ -57,7 +58,7 @@ PUSH_JOINT = 0
 
 
 @dataclass
-class BodyStudy:
+class BodyStudy(Outcome):
     """The runs of the body experiment, rule-major, then plane, κ, seed.
 
     ``total`` counts runs and ``successes`` those that ran to the end with finite results (a push's
@@ -87,10 +88,6 @@ class BodyStudy:
     @property
     def successes(self) -> int:
         return sum(1 for r in self.runs if _finite(r))
-
-    @property
-    def all_found(self) -> bool:
-        return self.successes == self.total
 
     def rows(self) -> list[dict]:
         """One CSV row per run."""
@@ -338,7 +335,7 @@ def run_body_experiment(
 
     from dep_arm.body import simulate
     from dep_arm.experiments.reach import default_arm
-    from dep_arm.experiments.study import ensure_out, prepare_out, quiet, write_csv, write_json
+    from dep_arm.experiments.study import ensure_out, prepare_out, quiet, write_csv, write_study_json
 
     rules, kappas, seeds, seconds, push_torque = check_protocol(rules, kappas, seeds, seconds, push_torque)
     if arm is not None and arm.n_joints != 2:
@@ -381,6 +378,5 @@ def run_body_experiment(
 
         ensure_out(out)
         files = [write_csv(out / "body.csv", study.rows()), body_figure(study, out / "body-modes.png", SERVO_EFFORT)]
-        study.files = [str(f) for f in [*files, out / "body.json"]] + [r.recording for r in runs if r.recording]
-        write_json(out / "body.json", study.to_json())
+        write_study_json(study, out, files, [r.recording for r in runs if r.recording])
     return study

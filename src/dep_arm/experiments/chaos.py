@@ -24,7 +24,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from dep_arm.experiments.plotting import figure, save
-from dep_arm.experiments.study import write_csv, write_json
+from dep_arm.experiments.study import write_csv, write_study_json
 
 if TYPE_CHECKING:
     from dep_arm.experiments.study import SearchStudy
@@ -291,6 +291,5 @@ def run_chaos(arm: Arm, studies: list[SearchStudy], out: Path, *, map_trial=None
     files = [horizon_figure(rows, bins, out / "chaos-horizon.png"), write_csv(out / "chaos-horizon.csv", rows),
              map_figure(m, out / "divergence-map.png"), write_csv(out / "divergence-map.csv", map_rows(m, trial))]
     study.elapsed_s = time.perf_counter() - t0
-    study.files = [str(f) for f in files] + [str(out / "chaos.json")]
-    write_json(out / "chaos.json", study.to_json())
+    write_study_json(study, out, files)
     return study

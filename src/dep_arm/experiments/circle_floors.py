@@ -26,6 +26,7 @@ import numpy as np
 
 from dep_arm.experiments import protocols
 from dep_arm.experiments.grid_profile import candidate_bests
+from dep_arm.experiments.study import Measurement
 from dep_arm.params import DEFAULT_STEPS, DepParams
 
 if TYPE_CHECKING:
@@ -37,7 +38,7 @@ DEFAULT_SEEDS = (0, 3)
 
 
 @dataclass
-class CircleFloorStudy:
+class CircleFloorStudy(Measurement):
     seeds: tuple
     floors: tuple
     tolerances: tuple
@@ -57,10 +58,6 @@ class CircleFloorStudy:
         floor = self.info.get("reported_floor")
         return sum(1 for r in self.rows if r["min_motion"] == floor and r["tolerance"] == self.tolerances[0]
                    and r["solved"])
-
-    @property
-    def all_found(self) -> bool:
-        return True  # a measurement, not a pass/fail protocol
 
     def summary_rows(self) -> list[dict]:
         """Per seed × F × ε: trials solved, and the median over the solved of search steps, successes
@@ -102,7 +99,7 @@ def run_circle_floors(arm: Arm | None = None, *, seeds=DEFAULT_SEEDS, floors=DEF
     """
     from dep_arm.drivers import MOTION_FLOOR
     from dep_arm.experiments.reach import default_arm
-    from dep_arm.experiments.study import ensure_out, prepare_out, quiet, write_csv, write_json
+    from dep_arm.experiments.study import ensure_out, prepare_out, quiet, write_csv, write_study_json
     from dep_arm.search.search import make_circle_task
 
     arm = arm or default_arm()
@@ -141,8 +138,7 @@ def run_circle_floors(arm: Arm | None = None, *, seeds=DEFAULT_SEEDS, floors=DEF
     if out is not None:
         ensure_out(out)
         files = [write_csv(out / "circle-floors.csv", rows), floors_figure(study, out / "circle-floors.png")]
-        study.files = [str(f) for f in files] + [str(out / "circle-floors.json")]
-        write_json(out / "circle-floors.json", study.to_json())
+        write_study_json(study, out, files)
     return study
 
 

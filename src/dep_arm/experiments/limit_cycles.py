@@ -17,6 +17,7 @@ import numpy as np
 from dep_arm.experiments.attractors import (CLASS_NAMES, DEFAULT_KEEP, DEFAULT_MAP_C0, DEFAULT_WINDOW, classify,
                                             dep_tails)
 from dep_arm.experiments.plotting import START, dep_axes, figure, save, time_path
+from dep_arm.experiments.study import Outcome
 from dep_arm.params import DepParams
 
 
@@ -108,7 +109,7 @@ def _transient(x: np.ndarray, kind: str, near: float = 1e-3) -> int:
 
 
 @dataclass
-class LimitCycleStudy:
+class LimitCycleStudy(Outcome):
     """The gallery: ``total`` kinds asked for, ``successes`` kinds found; each example's JSON
     is one of ``trials``."""
 
@@ -126,10 +127,6 @@ class LimitCycleStudy:
     @property
     def successes(self) -> int:
         return len(self.examples)
-
-    @property
-    def all_found(self) -> bool:
-        return self.successes == self.total
 
     def rows(self) -> list[dict]:
         return [{"example": k, "kind": e.kind, "angle": "" if e.angle is None else e.angle,
@@ -161,7 +158,7 @@ def run_limit_cycles(
     Writes ``limit-cycles.csv``, ``limit-cycles.json`` and ``fig2a-limit-cycles.png`` into ``out``.
     """
     from dep_arm.experiments.protocols import check_seed
-    from dep_arm.experiments.study import ensure_out, prepare_out, quiet, write_csv, write_json
+    from dep_arm.experiments.study import ensure_out, prepare_out, quiet, write_csv, write_study_json
 
     seed = check_seed(seed)
     progress = progress or quiet
@@ -176,8 +173,7 @@ def run_limit_cycles(
         ensure_out(out)
         files = [write_csv(out / "limit-cycles.csv", study.rows()),
                  limit_cycle_figure(examples, out / "fig2a-limit-cycles.png")]
-        study.files = [str(f) for f in [*files, out / "limit-cycles.json"]]
-        write_json(out / "limit-cycles.json", study.to_json())
+        write_study_json(study, out, files)
     return study
 
 

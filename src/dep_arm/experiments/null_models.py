@@ -26,6 +26,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from dep_arm.experiments import protocols
+from dep_arm.experiments.study import Measurement
 from dep_arm.params import DEFAULT_STEPS, DepParams
 
 if TYPE_CHECKING:
@@ -42,7 +43,7 @@ DESCRIPTIONS = {"dep": "DEP, eq 8 (the paper's rule)",
 
 
 @dataclass
-class NullModelStudy:
+class NullModelStudy(Measurement):
     seed: int
     rules: tuple
     rows: list  # one per rule × trial
@@ -53,16 +54,8 @@ class NullModelStudy:
     experiment: str = "null-models"
 
     @property
-    def total(self) -> int:
-        return len(self.rows)
-
-    @property
     def successes(self) -> int:
         return sum(1 for r in self.rows if r["found"])
-
-    @property
-    def all_found(self) -> bool:
-        return True  # a comparison, not a pass/fail protocol
 
     def summary_rows(self) -> list[dict]:
         out = []
@@ -117,7 +110,7 @@ def run_null_models(arm: Arm | None = None, *, seed: int = 0, rules=DEFAULT_RULE
     from dep_arm.drivers import JointRange
     from dep_arm.engine.null_models import null_rollouts
     from dep_arm.experiments.reach import default_arm
-    from dep_arm.experiments.study import ensure_out, prepare_out, quiet, write_csv, write_json
+    from dep_arm.experiments.study import ensure_out, prepare_out, quiet, write_csv, write_study_json
     from dep_arm.search.grid import Grid
     from dep_arm.search.search import start_pose
 
@@ -179,8 +172,7 @@ def run_null_models(arm: Arm | None = None, *, seed: int = 0, rules=DEFAULT_RULE
         files = [write_csv(out / "null-models.csv", rows), write_csv(out / "null-models-coverage.csv", coverage)]
         md = out / "null-models.md"
         md.write_text(null_table(study))
-        study.files = [str(f) for f in files] + [str(md), str(out / "null-models.json")]
-        write_json(out / "null-models.json", study.to_json())
+        write_study_json(study, out, [*files, md])
     return study
 
 

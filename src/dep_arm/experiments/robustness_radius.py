@@ -25,6 +25,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from dep_arm.experiments.study import Measurement
+
 if TYPE_CHECKING:
     from dep_arm.kinematics import Arm
 
@@ -32,7 +34,7 @@ TRANSIENT = 50
 
 
 @dataclass
-class RadiusStudy:
+class RadiusStudy(Measurement):
     rows: list
     elapsed_s: float
     info: dict = field(default_factory=dict)
@@ -40,16 +42,8 @@ class RadiusStudy:
     experiment: str = "robustness-radius"
 
     @property
-    def total(self) -> int:
-        return len(self.rows)
-
-    @property
     def successes(self) -> int:
         return sum(1 for r in self.rows if r["radius"] is not None)
-
-    @property
-    def all_found(self) -> bool:
-        return True
 
     def summary(self) -> dict:
         out = {}
@@ -98,7 +92,7 @@ def run_robustness_radius(arm: Arm | None = None, *, results: Path | str = "docs
     """Every found trial of ``results``/reach.json and circle.json (module docstring); writes
     ``robustness-radius.csv`` and ``robustness-radius.json``."""
     from dep_arm.experiments.reach import default_arm
-    from dep_arm.experiments.study import ensure_out, prepare_out, quiet, write_csv, write_json
+    from dep_arm.experiments.study import ensure_out, prepare_out, quiet, write_csv, write_study_json
     from dep_arm.lyapunov import dep_exponent
     from dep_arm.params import DepParams
     from dep_arm.robustness import DELTA_LADDER, DIVERGENCE_BAND, RADIUS_SHARE, robustness_radius
@@ -135,6 +129,5 @@ def run_robustness_radius(arm: Arm | None = None, *, results: Path | str = "docs
         "ladder_k": "successes of K at each δ of the ladder, ascending"})
     if out is not None:
         ensure_out(out)
-        study.files = [str(write_csv(out / "robustness-radius.csv", rows)), str(out / "robustness-radius.json")]
-        write_json(out / "robustness-radius.json", study.to_json())
+        write_study_json(study, out, [write_csv(out / "robustness-radius.csv", rows)])
     return study

@@ -15,8 +15,8 @@ import numpy as np
 
 from dep_arm.experiments import protocols
 from dep_arm.experiments.plotting import figure, save, text_colour
-from dep_arm.experiments.reach import DEFAULT_TOLERANCE, default_arm, reach_specs
-from dep_arm.experiments.study import Progress, SearchStudy, prepare_out, run_trials, summary, to_stderr, write_outputs
+from dep_arm.experiments.reach import DEFAULT_TOLERANCE, reach_specs
+from dep_arm.experiments.study import Progress, SearchStudy, run_study, summary, to_stderr, write_outputs
 from dep_arm.params import DEFAULT_STEPS, DepParams
 
 if TYPE_CHECKING:
@@ -55,7 +55,6 @@ class SensitivityStudy(SearchStudy):
         return out
 
 
-
 def run_sensitivity(
     arm: Arm | None = None,
     *,
@@ -79,35 +78,31 @@ def run_sensitivity(
         out: folder for ``sensitivity.csv`` (one row per search), ``sensitivity-summary.csv``
             (one row per setting), ``sensitivity.json`` and the figure; None writes nothing.
     """
-    arm = arm or default_arm()
-    base = params or DepParams()
-    seed = protocols.check_seed(seed)
     kappas, taus = protocols.distinct_positive("kappas", kappas), protocols.distinct_positive("taus", taus)
-    out = prepare_out(out) if out is not None else None
-    protocol = protocols.reach_protocol(arm, seed, n_starts, n_targets)
-    record_dir = out / "recordings" if (out is not None and record) else None
-    results, labels, elapsed = [], [], 0.0
-    for kappa in kappas:
-        for tau in taus:
-            params = replace(base, kappa=kappa, tau=tau)
-            specs = reach_specs(arm, protocol, tolerance, prefix=f"sensitivity-k{kappa:g}-tau{tau:g}")
-            found, seconds = run_trials(arm, specs, f"sensitivity kappa={kappa:g} tau={tau:g}", params=params,
-                                        steps=steps, grid=grid, engine=engine, record_dir=record_dir,
-                                        progress=progress)
-            for spec in specs:
-                labels.append(dict(spec.label, trial=len(labels), kappa=kappa, tau=tau))
-            results += found
-            elapsed += seconds
-    study = SensitivityStudy("sensitivity", seed, results, labels, elapsed, info={
-        "protocol": {"starts": protocol.starts.tolist(), "targets": protocol.targets.tolist(),
-                     "tolerance": tolerance, "steps": steps, "engine": engine, "kappas": list(kappas),
-                     "taus": list(taus), "pairs": "the first n_starts × n_targets of the reach protocol"},
-        "params": base.to_dict(),
-    }, kappas=kappas, taus=taus)
-    if out is not None:
+
+    def plan(arm, seed, base):
+        protocol = protocols.reach_protocol(arm, seed, n_starts, n_targets)
+        specs = []
+        for kappa in kappas:
+            for tau in taus:
+                setting = replace(base, kappa=kappa, tau=tau)
+                for spec in reach_specs(arm, protocol, tolerance, prefix=f"sensitivity-k{kappa:g}-tau{tau:g}"):
+                    specs.append(replace(spec, label=dict(spec.label, trial=len(specs), kappa=kappa, tau=tau),
+                                         params=setting))
+        return specs, {
+            "protocol": {"starts": protocol.starts.tolist(), "targets": protocol.targets.tolist(),
+                         "tolerance": tolerance, "steps": steps, "engine": engine, "kappas": list(kappas),
+                         "taus": list(taus), "pairs": "the first n_starts × n_targets of the reach protocol"},
+            "params": base.to_dict(),
+        }
+
+    def outputs(study, arm, out):
         write_outputs(study, out, [lambda: sensitivity_figure(study, out / "sensitivity.png")],
                       extra_tables=[("sensitivity-summary.csv", study.summary_rows())])
-    return study
+
+    return run_study("sensitivity", arm, plan, seed=seed, params=params, steps=steps, grid=grid, engine=engine,
+                     out=out, record=record, progress=progress, study_type=SensitivityStudy, outputs=outputs,
+                     kappas=kappas, taus=taus)
 
 
 # --------------------------------------------------------------------------- figures

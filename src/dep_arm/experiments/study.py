@@ -44,19 +44,42 @@ def quiet(line: str) -> None:
     """Progress that prints nothing."""
 
 
+class Outcome:
+    """What ``dep-arm experiment`` reads of a study besides its JSON: ``successes`` of ``total``, and
+    ``all_found`` (exit status 0) when every one succeeded."""
+
+    @property
+    def all_found(self) -> bool:
+        return self.successes == self.total
+
+
+class Measurement(Outcome):
+    """A study that measures (a comparison, a setting swept) rather than passing or failing: its
+    ``all_found`` is always True, so ``dep-arm experiment`` exits 0 whatever it measured. Its
+    ``total`` counts its ``rows`` unless it says otherwise."""
+
+    all_found = True
+
+    @property
+    def total(self) -> int:
+        return len(self.rows)
+
+
 @dataclass(frozen=True)
 class TrialSpec:
     """One search to run: ``task`` from ``start`` [m], named ``name`` (its recording's file
-    stem), with ``label`` (protocol indices and values, JSON-serialisable) for the tables."""
+    stem), with ``label`` (protocol indices and values, JSON-serialisable) for the tables, under
+    ``params`` (None: the study's DEP parameters)."""
 
     name: str
     task: object
     start: np.ndarray
     label: dict
+    params: DepParams | None = None
 
 
 @dataclass
-class SearchStudy:
+class SearchStudy(Outcome):
     """The trials of one search experiment.
 
     Attributes:
@@ -90,10 +113,6 @@ class SearchStudy:
     @property
     def successes(self) -> int:
         return sum(1 for r in self.trials if r.found)
-
-    @property
-    def all_found(self) -> bool:
-        return self.successes == self.total
 
     def search_steps(self) -> np.ndarray:
         """Search steps of the trials that succeeded, in trial order."""
@@ -245,8 +264,8 @@ def run_trials(
     progress: Progress | None,
     reuse: Sequence[SearchResult] = (),
 ) -> tuple[list[SearchResult], float]:
-    """Search every trial in order (recording each when ``record_dir`` is given); return the
-    results and the wall time [s]. One progress line per trial.
+    """Search every trial in order, each under its own ``params`` or the study's (recording each
+    when ``record_dir`` is given); return the results and the wall time [s]. One progress line per trial.
 
     A result in ``reuse`` that is the same search (same start, task, parameters, rollout
     length and grid) stands in for running it again.
@@ -258,13 +277,14 @@ def run_trials(
     results = []
     t0 = time.perf_counter()
     for k, spec in enumerate(specs):
-        same = next((r for r in reuse if _same_search(r, spec, params, steps, grid or Grid(arm.n_joints))), None)
+        spec_params = spec.params or params
+        same = next((r for r in reuse if _same_search(r, spec, spec_params, steps, grid or Grid(arm.n_joints))), None)
         if same is not None:
             results.append(same)
             progress(f"{experiment} {k + 1:>{len(str(len(specs)))}}/{len(specs)} {spec.name}: {outcome(same)} "
                      "(the same search as an earlier trial, reused)")
             continue
-        result = search(arm, spec.task, spec.start, params, steps=steps, grid=grid, engine=engine)
+        result = search(arm, spec.task, spec.start, spec_params, steps=steps, grid=grid, engine=engine)
         if record_dir is not None:
             from dep_arm.recording import record_search
 
@@ -387,7 +407,13 @@ def write_outputs(study: SearchStudy, out: Path, figures: Sequence[Callable[[], 
     files = [write_csv(out / f"{study.experiment}.csv", study.rows())]
     files += [write_csv(out / name, rows) for name, rows in extra_tables]
     files += [make() for make in figures]
-    json_path = out / f"{study.experiment}.json"
     recordings = dict.fromkeys(r.recording for r in study.trials if r.recording)  # reused trials share one
-    study.files = [str(f) for f in [*files, json_path]] + list(recordings)
-    write_json(json_path, study.to_json())
+    write_study_json(study, out, files, recordings)
+
+
+def write_study_json(study, out: Path, files: Sequence, extra: Sequence[str] = ()) -> Path:
+    """``<experiment>.json`` in ``out``, last: the study with its ``files`` set to ``files`` (written
+    before it), the JSON itself, then ``extra`` (the recordings)."""
+    path = out / f"{study.experiment}.json"
+    study.files = [str(f) for f in [*files, path]] + list(extra)
+    return write_json(path, study.to_json())

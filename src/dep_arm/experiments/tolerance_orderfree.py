@@ -34,6 +34,7 @@ import numpy as np
 from dep_arm.experiments import protocols
 from dep_arm.experiments.clustered import clustered_bootstrap
 from dep_arm.experiments.grid_profile import candidate_bests
+from dep_arm.experiments.study import Measurement
 from dep_arm.experiments.tolerance import BASELINE, DEFAULT_TOLERANCES, RELAXED
 from dep_arm.params import DEFAULT_STEPS, DepParams
 
@@ -46,7 +47,7 @@ PAPER_CHANGE = -0.75
 
 
 @dataclass
-class OrderFreeToleranceStudy:
+class OrderFreeToleranceStudy(Measurement):
     rows: list
     estimands: dict
     elapsed_s: float
@@ -61,10 +62,6 @@ class OrderFreeToleranceStudy:
     @property
     def successes(self) -> int:
         return sum(1 for r in self.rows if r["tolerance"] == BASELINE and r["successes"] > 0)
-
-    @property
-    def all_found(self) -> bool:
-        return True
 
     def summary_lines(self) -> list[str]:
         return [f"{name}: {e['estimate']:+.3f} (95 % CI {e['ci95'][0]:+.3f} … {e['ci95'][1]:+.3f}); paper −0.75 "
@@ -129,7 +126,7 @@ def run_tolerance_orderfree(arm: Arm | None = None, *, seeds=DEFAULT_SEEDS, n_st
     Writes ``tolerance-orderfree.csv`` (one row per seed, pair and ε), ``tolerance-orderfree.json`` and
     ``tolerance-orderfree.png``."""
     from dep_arm.experiments.reach import default_arm
-    from dep_arm.experiments.study import ensure_out, prepare_out, quiet, write_csv, write_json
+    from dep_arm.experiments.study import ensure_out, prepare_out, quiet, write_csv, write_study_json
     from dep_arm.tasks import ReachTask
 
     arm = arm or default_arm()
@@ -159,8 +156,7 @@ def run_tolerance_orderfree(arm: Arm | None = None, *, seeds=DEFAULT_SEEDS, n_st
         ensure_out(out)
         files = [write_csv(out / "tolerance-orderfree.csv", rows),
                  orderfree_figure(study, out / "tolerance-orderfree.png")]
-        study.files = [str(f) for f in files] + [str(out / "tolerance-orderfree.json")]
-        write_json(out / "tolerance-orderfree.json", study.to_json())
+        write_study_json(study, out, files)
     return study
 
 
