@@ -2,10 +2,11 @@
 
 The scalar search engine (:mod:`dep_arm.engine.scalar`), the null models' kernel
 (:mod:`dep_arm.engine.null_models`), the body's controller (:mod:`dep_arm.body.kernel`) and,
-through the scalar engine, its coverage kernel all learn, normalise and act through these functions, in place on preallocated arrays. Each performs
-the reference's IEEE operations in its order (:mod:`dep_arm.dep`'s "Rounding"): the C update
-elementwise as written, ‖C‖² summed in row-major order, each row of Ĉx summed left to right, the
-project's tanh; so a kernel built from them is the reference stepper bit for bit (tested).
+through the scalar engine, its coverage kernel all learn, normalise and act through these
+functions, in place on preallocated arrays. Each performs the reference's IEEE operations in its
+order (:mod:`dep_arm.dep`'s "Rounding"): the C update elementwise as written, ‖C‖² summed in
+row-major order, each row of Ĉx summed left to right, the project's tanh; so a kernel built from
+them is the reference stepper bit for bit (tested).
 
 The pieces are separate because the rules differ in which they use: the null models' frozen C
 only normalises and acts, their Hebbian rule has its own C update, the body's dep.cpp variant
