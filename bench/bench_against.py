@@ -7,6 +7,10 @@ into a temporary folder, each tree with its own numba cache — alternating betw
 rounds, after one warm-up call (compile or cache load) in each process. Prints a Markdown table of
 the times and the ratio this tree / base (< 1: faster now).
 
+``--cpu``: one numba thread and the process's CPU time instead of wall time. On a machine shared
+with other work, wall time swings with everyone else's load (two wall-time runs here disagreed by
+±40 %); the CPU time of one thread is the kernel's own work and barely moves.
+
 Run: ``python bench/bench_against.py --base d9681b6`` (``--cases scalar-reach,body``: some cases).
 """
 
@@ -37,13 +41,13 @@ g = np.linspace(-1.0, 1.0, 8)
 GRID = np.ascontiguousarray(np.array(np.meshgrid(g, g, g, g, indexing="ij")).reshape(4, -1).T.reshape(-1, 2, 2))
 X0 = np.array([0.1, 0.6])
 TARGET = np.array([-0.4, 0.5, 0.0])
-def best(run, repeat):
+def best(run, repeat, clock):
     run()
     times = []
     for _ in range(repeat):
-        t = time.perf_counter()
+        t = clock()
         run()
-        times.append(time.perf_counter() - t)
+        times.append(clock() - t)
     print(min(times))
 """
 
@@ -99,9 +103,12 @@ run = lambda: reach_search(GRID, X0, DEP, 20000, JOINTS, ARM, TARGET, 1e-12, cyc
 }
 
 
-def time_case(src: Path, cache: Path, case: str, repeat: int) -> float:
-    code = SETUP.format(src=str(src)) + CASES[case][1].format(root=str(ROOT)) + f"best(run, {repeat})\n"
+def time_case(src: Path, cache: Path, case: str, repeat: int, cpu: bool) -> float:
+    clock = "time.process_time" if cpu else "time.perf_counter"
+    code = SETUP.format(src=str(src)) + CASES[case][1].format(root=str(ROOT)) + f"best(run, {repeat}, {clock})\n"
     env = {**os.environ, "PYTHONPATH": str(src), "NUMBA_CACHE_DIR": str(cache)}
+    if cpu:
+        env["NUMBA_NUM_THREADS"] = "1"
     out = subprocess.run([sys.executable, "-c", code], env=env, check=True, capture_output=True, text=True)
     return float(out.stdout.strip().splitlines()[-1])
 
@@ -112,6 +119,7 @@ def main() -> None:
     parser.add_argument("--cases", default=",".join(CASES), help=f"comma-separated, of: {', '.join(CASES)}")
     parser.add_argument("--rounds", type=int, default=3, help="processes per tree and case, alternating")
     parser.add_argument("--repeat", type=int, default=3, help="timed calls per process")
+    parser.add_argument("--cpu", action="store_true", help="one numba thread, CPU time (robust to a loaded machine)")
     args = parser.parse_args()
     cases = args.cases.split(",")
     unknown = sorted(set(cases) - set(CASES))
@@ -125,13 +133,16 @@ def main() -> None:
         subprocess.run(["tar", "-x", "-C", str(base)], input=archive, check=True)
         trees = {"base": (base / "src").resolve(), "this": (ROOT / "src").resolve()}
         load = os.getloadavg()[0]
-        print(f"base {args.base}; {args.rounds} rounds × best of {args.repeat}; load average {load:.2f} before\n")
+        clock = "CPU time, 1 numba thread" if args.cpu else "wall time"
+        print(f"base {args.base}; {args.rounds} rounds × best of {args.repeat}, {clock}; "
+              f"load average {load:.2f} before\n")
         print("| case | what | base [s] | this tree [s] | this / base |\n|---|---|---:|---:|---:|")
         for case in cases:
             best = {name: float("inf") for name in trees}
             for _ in range(args.rounds):
                 for name, src in trees.items():
-                    best[name] = min(best[name], time_case(src, Path(tmp) / f"cache-{name}", case, args.repeat))
+                    best[name] = min(best[name], time_case(src, Path(tmp) / f"cache-{name}", case, args.repeat,
+                                                           args.cpu))
             print(f"| {case} | {CASES[case][0]} | {best['base']:.3f} | {best['this']:.3f} | "
                   f"{best['this'] / best['base']:.3f} |", flush=True)
         print(f"\nload average {os.getloadavg()[0]:.2f} after")

@@ -48,7 +48,7 @@ def _uniform(seed, candidate, step, joint):
     return float(z >> np.uint64(11)) * (1.0 / 9007199254740992.0)
 
 
-@jit
+@jit(forceinline=True, cache=False)  # inlined: as a called function the kernel ran 2-6 % slower
 def _rule_step(rule, x_prev, x, x_next, C, C_hat, y, tau, kappa, rho, h):
     """In place, one step of rule 0 (DEP, eq 8), 1 (C frozen) or 2 (Hebbian), then eqs 6 and 7."""
     if rule == 0:
