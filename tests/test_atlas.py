@@ -272,3 +272,26 @@ def test_the_crossed_bootstrap_sees_the_spread_between_targets_that_resampling_s
     np.testing.assert_array_equal(_grid_of(rows, np.arange(6.0)), [[0, 1, 2], [3, 4, 5]])
     with pytest.raises(ValueError, match="every start with every target"):
         _grid_of(rows[:-1], np.arange(5.0))
+
+
+def test_contrasts_read_each_finer_atlas_against_the_next_coarser_and_end_to_end():
+    from dep_arm.experiments.generalise import GeneraliseStudy
+
+    # 2 starts × 2 targets; at atlas a the first `solved[a]` pairs (in pair order) are solved at position 1.
+    solved = {"0.05": 4, "0.1": 3, "0.2": 1, "": 0}
+    rows = []
+    for method, atlases in (("nearest-k", ("0.05", "0.1", "0.2")), ("vote", ("0.05", "0.1", "0.2")),
+                            ("random", ("",))):
+        for atlas in atlases:
+            for pair in range(4):
+                rows.append({"method": method, "atlas": atlas, "start_index": pair // 2, "target_index": pair % 2,
+                             "position": 1 if pair < solved[atlas] else None})
+    study = GeneraliseStudy(rows=rows, meta={}, elapsed_s=0.0)
+    got = {(c["first"], c["second"], c["budget"]): c["difference"] for c in study.contrasts()}
+    for m in ("nearest-k", "vote"):
+        assert got[(f"{m} 0.05", f"{m} 0.1", 1)] == 0.25  # one pair more of 4
+        assert got[(f"{m} 0.1", f"{m} 0.2", 64)] == 0.5
+        assert got[(f"{m} 0.05", f"{m} 0.2", 8)] == 0.75  # end to end
+        assert got[(f"{m} 0.05", "random", 1)] == 1.0
+    assert (("nearest-k 0.1", "nearest-k 0.05", 1)) not in got  # always the finer first
+    assert all(c["ci_low"] <= c["difference"] <= c["ci_high"] for c in study.contrasts())

@@ -127,8 +127,9 @@ class GeneraliseStudy:
 
     def contrasts(self, budgets=(1, 8, 64)) -> list[dict]:
         """Paired differences of the fraction solved on the same pairs, with the two-way bootstrap
-        interval of their mean: each method at its finest atlas against its coarsest, the vote
-        against the nearest cells and both against random C0, per atlas."""
+        interval of their mean: each method at each atlas against the next coarser one (so a finer
+        atlas' gain is read step by step, not only end to end) and at its finest against its coarsest,
+        the vote against the nearest cells and both against random C0, per atlas."""
         def solved(method, atlas, budget):
             mine = [r for r in self.rows if r["method"] == method and r["atlas"] == atlas]
             position = np.array([r["position"] if r["position"] is not None else np.inf for r in mine])
@@ -136,8 +137,10 @@ class GeneraliseStudy:
 
         atlases = sorted({r["atlas"] for r in self.rows if r["atlas"]}, key=float)
         pairs = []
-        if len(atlases) > 1:
-            pairs += [((m, atlases[0]), (m, atlases[-1])) for m in ("nearest-k", "vote")]
+        steps = list(zip(atlases, atlases[1:]))  # (finer, the next coarser)
+        if len(atlases) > 2:
+            steps.append((atlases[0], atlases[-1]))
+        pairs += [((m, fine), (m, coarse)) for fine, coarse in steps for m in ("nearest-k", "vote")]
         for a in atlases:
             pairs += [(("vote", a), ("nearest-k", a)), (("vote", a), ("random", "")),
                       (("nearest-k", a), ("random", ""))]
@@ -285,7 +288,7 @@ def plot_generalise(study: GeneraliseStudy, path: Path) -> Path:
     with 95 % bands from the two-way bootstrap over starts and targets."""
     from dep_arm.experiments.plotting import figure, save
 
-    fig = figure(8.0, 5.0)
+    fig = figure(11.0, 5.0)
     ax = fig.add_subplot()
     styles = {"nearest-k": "-", "vote": "--", "random": ":", "search": "-."}
     atlases = sorted({r["atlas"] for r in study.rows if r["atlas"]}, key=float)
@@ -313,7 +316,7 @@ def plot_generalise(study: GeneraliseStudy, path: Path) -> Path:
                  f"{study.meta['starts']} starts × {study.meta['targets']} targets (seed {study.meta['seed']}), "
                  "95 % bands: starts and targets resampled", fontsize=9)
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=7, loc="upper left")
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))  # beside the curves, never over them
     return save(fig, path)
 
 
