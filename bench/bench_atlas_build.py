@@ -21,6 +21,22 @@ import time
 WORKER_TITLES = ("ray::execute", "ray::IDLE")
 
 
+def portable(command: str) -> str:
+    """The command line with no path of this machine in it: an installed file named from its
+    package (``ray/core/src/ray/raylet/raylet``), the environment's own files from its root
+    (``bin/python``), the working tree's files from the tree (``.venv/bin/dep-arm``)."""
+    def one(token: str) -> str:
+        if not token.startswith("/"):
+            return token
+        if "site-packages/" in token:
+            return token.split("site-packages/", 1)[1]
+        for root in (os.getcwd(), sys.prefix):
+            if token.startswith(root.rstrip("/") + "/"):
+                return os.path.relpath(token, root)
+        return os.path.basename(token)
+    return " ".join(one(t) for t in command.split(" "))
+
+
 def _processes() -> dict:
     """pid → (parent pid, CPU seconds, command line) of every process readable in /proc."""
     tick = os.sysconf("SC_CLK_TCK")
@@ -32,7 +48,7 @@ def _processes() -> dict:
             with open(f"/proc/{name}/stat") as f:
                 stat = f.read()
             with open(f"/proc/{name}/cmdline", "rb") as f:
-                command = f.read().replace(b"\0", b" ").decode(errors="replace").strip()[:100]
+                command = portable(f.read().replace(b"\0", b" ").decode(errors="replace").strip())[:100]
         except OSError:  # gone meanwhile
             continue
         fields = stat[stat.rindex(")") + 2:].split()
